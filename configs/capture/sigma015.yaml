@@ -1,0 +1,44 @@
+# The capture experiment with sigma = 0.15 (sigma^2 = 0.0225): the reading of the paper
+# in which the noise is smaller than the sign information u. Otherwise as paper.yaml.
+name: capture-sigma015
+task:
+  kind: capture
+  sight_radius: 5.0        # L (choice)
+  steps_per_trial: 10      # T (choice)
+  capture_radius: 0.1      # R (paper)
+  robot_step: 0.2          # Delta (paper)
+  agent_mean_step: 0.2     # u (paper)
+  agent_var: 0.0225        # sigma = 0.15, the other reading of the paper
+  ydot_max: 1.0            # only used with more than 2 ydot bins (choice)
+seeds: 100                 # seeds 0 ... 99 (paper: 100 runs)
+trials: 20000              # per run (paper)
+dominance_snapshots: [2000, 20000]
+summary_window: 2000
+learners:
+  sarsa1:                  # one layer on (x, y)
+    kind: td
+    target: sarsa
+    epsilon: 0.05
+    gamma: 0.95
+    bias: 0.007
+    layers:
+      - {inputs: {x: 4, y: 100}, weight: 1.0, step_size: 0.08}
+  sarsa2:                  # one layer on (x, y, ydot)
+    kind: td
+    target: sarsa
+    epsilon: 0.05
+    gamma: 0.95
+    bias: 0.007
+    layers:
+      - {inputs: {x: 4, y: 100, ydot: 2}, weight: 1.0, step_size: 0.08}
+  mlrl:                    # both layers, Q = Q1 + Q2 + 0.007 (paper)
+    kind: td
+    target: sarsa
+    epsilon: 0.05
+    gamma: 0.95
+    bias: 0.007
+    layers:
+      - {inputs: {x: 4, y: 100}, weight: 1.0, step_size: 0.08}
+      - {inputs: {x: 4, y: 100, ydot: 2}, weight: 1.0, step_size: 0.08}
+  reference1: {kind: reference, target: position}                  # aims at y_t
+  reference2: {kind: reference, target: position_plus_mean_step}   # aims at y_t + s_t u

@@ -1,0 +1,138 @@
+"""The `mlrl` command line: train, sweep, plot."""
+from __future__ import annotations
+
+import functools
+import json
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from mlrl_cli.config import ConfigError, load_experiment, to_yaml
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="Multi-layered reinforcement learning (MLRL): train, sweep, plot.")
+console = Console(stderr=True)
+out_console = Console()
+
+
+
+@app.callback()
+def _root():
+    """Multi-layered reinforcement learning (MLRL): train, sweep, plot."""
+
+
+SetOption = typer.Option(None, "--set", help="Override a field: dotted.key=value (repeatable).")
+
+
+def user_errors(fn):
+    """A user's mistake is one line on stderr and exit code 2, never a traceback."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except ConfigError as e:
+            console.print(f"[bold red]error:[/] {e}", highlight=False, soft_wrap=True)
+            raise typer.Exit(2)
+
+    return wrapper
+
+
+def prepare_out(out: Path, units, kind: str, resolved_yaml: str) -> None:
+    """Claim a results folder for this plan, or refuse one written by a different plan."""
+    from mlrl_cli.experiments.runner import MANIFEST, plan_hash, write_text_atomic
+
+    digest = plan_hash(units)
+    manifest = out / MANIFEST
+    if manifest.is_file():
+        try:
+            old = json.loads(manifest.read_text())
+        except (json.JSONDecodeError, OSError):
+            raise ConfigError(f"{manifest}: corrupt manifest; use another --out") from None
+        if old.get("plan") != digest:
+            raise ConfigError(
+                f"{out}: holds results of a different {old.get('kind', 'run')} "
+                f"({old.get('name', '?')}, plan {old.get('plan')}); this one is plan {digest}. "
+                "Use another --out or remove the folder")
+    elif out.exists() and any(out.iterdir()):
+        raise ConfigError(f"{out}: exists and is not an mlrl results folder; use another --out")
+    write_text_atomic(out / "config.yaml", resolved_yaml)
+    if not manifest.is_file():
+        write_text_atomic(manifest, json.dumps({"kind": kind, "plan": digest,
+                                                "units": len(units)}, indent=1))
+
+
+def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
+             scheduler: Optional[str], by: list[str]) -> None:
+    """The one path of train and sweep: plan units, run what is missing, summarise."""
+    from mlrl_cli.experiments.execute import execute
+    from mlrl_cli.experiments.runner import plan_units
+
+    if workers < 1:
+        raise ConfigError(f"--workers: must be >= 1, got {workers}")
+    units = plan_units(points)
+    prepare_out(out, units, kind, resolved_yaml)
+    outcome = execute(units, out, workers=workers, scheduler=scheduler, console=console)
+    if outcome.interrupted:
+        console.print(f"[yellow]interrupted[/]: {outcome.done} units finished in this run are kept; "
+                      "rerun the same command to resume")
+        raise typer.Exit(130)
+    if outcome.failed:
+        table = Table(title=f"{len(outcome.failed)} of {outcome.total} units failed")
+        table.add_column("unit")
+        table.add_column("error")
+        for unit, err in outcome.failed:
+            table.add_row(unit.describe(), err)
+        console.print(table)
+        console.print("rerun the same command to retry only the failed units")
+        raise typer.Exit(1)
+    print_summary(out, points[0].config.summary_window, by)
+    console.print(f"results in [bold]{out}[/]")
+
+
+def print_summary(out: Path, window: int, by: list[str]) -> None:
+    from mlrl_cli.analysis import fmt_mean_std, rate_summary
+    from mlrl_cli.results import read_dataset
+
+    trials = read_dataset(out, "trials.parquet", columns=by + ["seed", "trial", "success"])
+    summary = rate_summary(trials, window, by)
+    table = Table(title=f"capture rate, mean ± std over seeds (first / last {window:,} trials)")
+    for col in by:
+        table.add_column(col)
+    table.add_column("seeds", justify="right")
+    table.add_column(f"first {window:,}", justify="right")
+    table.add_column(f"last {window:,}", justify="right")
+    for row in summary.itertuples(index=False):
+        d = row._asdict()
+        table.add_row(*[str(d[c]) for c in by], str(d["seeds"]),
+                      fmt_mean_std(d["early_mean"], d["early_std"]),
+                      fmt_mean_std(d["late_mean"], d["late_std"]))
+    out_console.print(table)
+
+
+@app.command()
+@user_errors
+def train(
+    config: Path = typer.Argument(..., help="Experiment config (YAML)."),
+    out: Optional[Path] = typer.Option(None, help="Results folder [default: results/<name>]."),
+    set_: Optional[list[str]] = SetOption,
+    workers: int = typer.Option(2, help="Local worker processes."),
+):
+    """Run every learner of one config on every seed; write parquet results."""
+    from mlrl_cli.experiments.runner import Point
+
+    cfg = load_experiment(config, set_ or [])
+    out = out or Path("results") / cfg.name
+    run_plan([Point(cfg)], out, "train", to_yaml(cfg), workers, None, ["learner"])
+
+
+def main():  # pragma: no cover - console entry for `python -m mlrl_cli`
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,196 @@
+"""Experiment configs: YAML files validated by pydantic, with `--set dotted.key=value` overrides.
+
+Every error a user can cause surfaces as `ConfigError`, whose message is one line naming the
+file and the field; the CLI prints it and exits with code 2.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import yaml
+from pydantic import Field, ValidationError, field_validator, model_validator
+
+from mlrl_cli.core.spec import Strict, TDLearnerConfig
+from mlrl_cli.envs.capture import COMPONENTS as CAPTURE_COMPONENTS
+from mlrl_cli.envs.capture import CaptureTask
+
+
+class ConfigError(Exception):
+    """A user's mistake in a config file or an override; the message is one line."""
+
+
+class ReferenceConfig(Strict):
+    """A feedback controller of the capture task (paper, 4.1); not a learner."""
+
+    kind: Literal["reference"] = Field(description="'reference': a fixed controller.")
+    target: Literal["position", "position_plus_mean_step"] = Field(
+        description="'position': Reference 1, aims at y_t. 'position_plus_mean_step': "
+        "Reference 2, aims at y_t + s_t u, being told the sign of u (paper, 4.1)."
+    )
+
+
+Learner = Annotated[Union[TDLearnerConfig, ReferenceConfig], Field(discriminator="kind")]
+Task = CaptureTask
+TASK_COMPONENTS = {"capture": CAPTURE_COMPONENTS}
+
+
+class ExperimentConfig(Strict):
+    """One experiment: a task, named learners, seeds and a trial budget."""
+
+    name: str = Field(
+        min_length=1, pattern=r"^[A-Za-z0-9_.-]+$",
+        description="Experiment name; results go to results/<name>/ by default (choice)."
+    )
+    task: Task = Field(description="The task and its parameters.")
+    learners: dict[str, Learner] = Field(
+        min_length=1,
+        description="Learners by name (sarsa1, sarsa2, mlrl, reference1, reference2 in the "
+        "shipped configs); each runs on every seed.",
+    )
+    seeds: int | list[int] = Field(
+        100,
+        description="N means the seeds 0 ... N-1; a list gives the seeds themselves (each >= 0). "
+        "Default 100 (paper: 100 runs per learner).",
+    )
+    trials: int = Field(20000, ge=1, description="Trials per run. Default 20,000 (paper: one set).")
+    dominance_snapshots: list[int] = Field(
+        [2000, 20000],
+        description="Take D_1 (eq. 15) after these many trials [trials]. Default 2,000 and "
+        "20,000 (spec: early and late).",
+    )
+    summary_window: int = Field(
+        2000, ge=1,
+        description="Trials at the start and at the end over which the summary's capture rate "
+        "is taken [trials]. Default 2,000 (paper's moving-average window).",
+    )
+    seeds_per_unit: int = Field(
+        10, ge=1,
+        description="Seeds run together as one unit of work; changes speed and resumption "
+        "granularity, never results. Default 10 (choice).",
+    )
+    engine: Literal["numba", "numpy"] = Field(
+        "numba",
+        description="'numba': the compiled loop; 'numpy': the reference implementation it is "
+        "tested against (same results, slower). Default numba (choice).",
+    )
+
+    @field_validator("seeds")
+    @classmethod
+    def _seeds(cls, v):
+        if isinstance(v, int):
+            if v < 1:
+                raise ValueError(f"must be >= 1 seeds, got {v}")
+            return v
+        if not v:
+            raise ValueError("the list of seeds is empty")
+        if any(s < 0 for s in v):
+            raise ValueError(f"seeds must be >= 0, got {min(v)}")
+        if len(set(v)) != len(v):
+            raise ValueError("seeds must be distinct")
+        return v
+
+    @model_validator(mode="after")
+    def _cross_checks(self):
+        known = TASK_COMPONENTS[self.task.kind]
+        for name, learner in self.learners.items():
+            if isinstance(learner, TDLearnerConfig):
+                for k, layer in enumerate(learner.layers):
+                    for c in layer.inputs:
+                        if c not in known:
+                            raise ValueError(
+                                f"learners.{name}.layers.{k}.inputs: unknown component {c!r} "
+                                f"(the {self.task.kind} task has {', '.join(known)})"
+                            )
+            elif self.task.kind != "capture":
+                raise ValueError(f"learners.{name}: references exist for the capture task only")
+        for s in self.dominance_snapshots:
+            if not 1 <= s <= self.trials:
+                raise ValueError(f"dominance_snapshots: {s} is not within 1 ... trials ({self.trials})")
+        return self
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such config file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of config fields at the top level")
+    return data
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str], source: str) -> dict[str, Any]:
+    """Apply `dotted.key=value` overrides; values are parsed as YAML scalars or lists."""
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {item!r}: expected dotted.key=value")
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            raise ConfigError(f"--set {item!r}: the value is not valid YAML") from None
+        set_dotted(data, key.strip(), value, f"--set {key.strip()}")
+    return data
+
+
+def set_dotted(data: dict[str, Any], key: str, value: Any, what: str) -> None:
+    parts = key.split(".")
+    node: Any = data
+    for i, part in enumerate(parts[:-1]):
+        if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        elif isinstance(node, dict):
+            node = node.setdefault(part, {})
+        else:
+            raise ConfigError(f"{what}: {'.'.join(parts[:i + 1])} is not a mapping")
+    last = parts[-1]
+    if isinstance(node, list) and last.isdigit() and int(last) < len(node):
+        node[int(last)] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise ConfigError(f"{what}: {'.'.join(parts[:-1])} is not a mapping")
+
+
+def format_validation_error(source: str, err: ValidationError) -> str:
+    """One line: the source, the first failing field, what is wrong (and how many more)."""
+    first = err.errors()[0]
+    loc = ".".join(str(p) for p in first["loc"] if not str(p).startswith("function-"))
+    # drop the discriminator tag pydantic inserts into union locations (e.g. learners.x.td.layers)
+    loc = loc.replace(".td.", ".").replace(".reference.", ".")
+    msg = first["msg"].removeprefix("Value error, ")
+    got = first.get("input")
+    shown = "" if first["type"] in ("missing", "extra_forbidden") or isinstance(got, (dict, list)) \
+        else f" (got {got!r})"
+    if first["type"] == "extra_forbidden":
+        msg = "unknown field"
+    more = len(err.errors()) - 1
+    tail = f"; and {more} more error{'s' if more > 1 else ''}" if more else ""
+    return f"{source}: {loc or '(top level)'}: {msg}{shown}{tail}"
+
+
+def validate(model, data: dict[str, Any], source: str):
+    try:
+        return model.model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(source, e)) from None
+
+
+def load_experiment(path: Path, overrides: list[str] = ()) -> ExperimentConfig:
+    data = apply_overrides(read_yaml(path), list(overrides), str(path))
+    return validate(ExperimentConfig, data, str(path))
+
+
+def to_yaml(cfg: Strict) -> str:
+    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)

@@ -1,0 +1,1 @@
+"""The MLRL learner: knows nothing of tasks, files or the CLI."""

@@ -1,0 +1,141 @@
+"""The MLRL learner (paper, section 2.4), batched over runs, in plain numpy.
+
+Q(o, a) = b + sum_k w_k Q_k(phi_k(o), a)                        (eq. 12, plus the bias b)
+delta   = r + gamma' Q(o', a') - Q(o, a)                          (the one TD error)
+Q_k(phi_k(o), a) += alpha_k delta   for every layer k             (eq. 13, alpha_k absorbing w_k)
+
+SARSA1 and SARSA2 are the one-layer cases. The learner knows nothing of any task: a layer is
+declared by the names of the observation components it sees and their numbers of bins, and is
+handed the per-component bin indices. This module is the reference the compiled kernels
+(`mlrl_cli.core.kernels`) are tested against, bit for bit: every floating-point expression
+here is written in the same order as there.
+
+Arrays are batch-first: `[run, ...]`. All layers of all runs live in one table
+`q[run, cell, action]`, layer k owning the cells `offset_k ... offset_k + n_cells_k - 1`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from mlrl_cli.core.spec import TDLearnerConfig
+
+N_ACTIONS_DEFAULT = 3
+
+
+@dataclass(frozen=True)
+class Layer:
+    """One table Q_k over the bins of its own subset of the observation."""
+
+    components: tuple[str, ...]
+    bins: tuple[int, ...]
+    weight: float
+    step_size: float
+
+    @property
+    def n_cells(self) -> int:
+        return int(np.prod(self.bins))
+
+    @property
+    def strides(self) -> tuple[int, ...]:
+        """Row-major strides: the last component varies fastest."""
+        strides, acc = [], 1
+        for n in reversed(self.bins):
+            strides.append(acc)
+            acc *= n
+        return tuple(reversed(strides))
+
+    def cell(self, bin_index: dict[tuple[str, int], np.ndarray]) -> np.ndarray:
+        """phi_k(o): the layer's cell from the per-(component, bins) indices."""
+        cell = np.zeros_like(next(iter(bin_index.values())), dtype=np.int64)
+        for name, n, stride in zip(self.components, self.bins, self.strides):
+            cell = cell + bin_index[(name, n)].astype(np.int64) * stride
+        return cell
+
+
+def layers_from_config(cfg: TDLearnerConfig) -> list[Layer]:
+    return [
+        Layer(tuple(spec.inputs), tuple(spec.inputs.values()), spec.weight, spec.step_size)
+        for spec in cfg.layers
+    ]
+
+
+class MLRL:
+    """R independent multi-layered learners stepping together.
+
+    `select` takes the run's own uniform draws, so the caller owns the random streams:
+    u_explore < epsilon explores, choosing action floor(u_choice * A); otherwise the greedy
+    action, ties broken by taking the floor(u_choice * n_tied)-th tied action in index order.
+    """
+
+    def __init__(
+        self,
+        layers: list[Layer],
+        *,
+        bias: float,
+        epsilon: float,
+        gamma: float,
+        target: Literal["sarsa", "q_learning"],
+        n_runs: int,
+        n_actions: int = N_ACTIONS_DEFAULT,
+    ):
+        self.layers = layers
+        self.bias = bias
+        self.epsilon = epsilon
+        self.gamma = gamma
+        self.target = target
+        self.n_actions = n_actions
+        self.offsets = np.cumsum([0] + [layer.n_cells for layer in layers])[:-1]
+        self.q = np.zeros((n_runs, sum(layer.n_cells for layer in layers), n_actions))
+        self._runs = np.arange(n_runs)
+
+    @classmethod
+    def from_config(cls, cfg: TDLearnerConfig, n_runs: int, n_actions: int = N_ACTIONS_DEFAULT):
+        return cls(
+            layers_from_config(cfg),
+            bias=cfg.bias,
+            epsilon=cfg.epsilon,
+            gamma=cfg.gamma,
+            target=cfg.target,
+            n_runs=n_runs,
+            n_actions=n_actions,
+        )
+
+    def cells(self, bin_index: dict[tuple[str, int], np.ndarray]) -> list[np.ndarray]:
+        """Absolute rows of `q`, one array [run] per layer."""
+        return [off + layer.cell(bin_index) for off, layer in zip(self.offsets, self.layers)]
+
+    def q_values(self, cells: list[np.ndarray]) -> np.ndarray:
+        """Q(o, .) = b + sum_k w_k Q_k(phi_k(o), .), shape [run, action] (eq. 12)."""
+        total = np.full((len(self._runs), self.n_actions), self.bias)
+        for layer, cell in zip(self.layers, cells):
+            total = total + layer.weight * self.q[self._runs, cell]
+        return total
+
+    def select(self, q_values: np.ndarray, u_explore: np.ndarray, u_choice: np.ndarray):
+        """epsilon-greedy with uniform random tie-breaking, one action per run."""
+        explore = u_explore < self.epsilon
+        random_action = np.floor(u_choice * self.n_actions).astype(np.int64)
+        tied = q_values == q_values.max(axis=1, keepdims=True)
+        n_tied = tied.sum(axis=1)
+        k = np.floor(u_choice * n_tied).astype(np.int64)
+        # the k-th True of each row: the first index where the running count exceeds k
+        greedy = np.argmax(np.cumsum(tied, axis=1) > k[:, None], axis=1)
+        return np.where(explore, random_action, greedy)
+
+    def td_error(self, reward, q_now, q_next, discount, terminal):
+        """delta = r + gamma' Q(o', a') - Q(o, a), with the target r alone at the end."""
+        target = np.where(terminal, reward, reward + discount * q_next)
+        return target - q_now
+
+    def update(self, cells: list[np.ndarray], actions: np.ndarray, delta: np.ndarray, active):
+        """Q_k(phi_k(o), a) += alpha_k delta for every layer, in the runs marked active (eq. 13)."""
+        runs = self._runs[active]
+        for layer, cell in zip(self.layers, cells):
+            self.q[runs, cell[active], actions[active]] += layer.step_size * delta[active]
+
+    def greedy_lowest(self, q_values: np.ndarray) -> np.ndarray:
+        """Greedy action with ties toward the lowest index (deterministic, for snapshots)."""
+        return np.argmax(q_values, axis=-1)

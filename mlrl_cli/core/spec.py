@@ -1,0 +1,97 @@
+"""Typed configuration of a learner: what a user writes under `learners:` in a YAML file."""
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class Strict(BaseModel):
+    """Base of every config model: unknown keys are errors, never silently ignored."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class LayerSpec(Strict):
+    """One layer Q_k: the observation components it sees and their bins."""
+
+    inputs: dict[str, int] = Field(
+        description="Observation components this layer sees, each with its number of bins "
+        "(>= 1), in table order, e.g. {x: 4, y: 100}. Source: paper ('100 x 4') for x and y; "
+        "the task names the components and how a value maps to a bin.",
+        min_length=1,
+    )
+    weight: float = Field(
+        1.0,
+        description="w_k, the layer's weight in Q = b + sum_k w_k Q_k (unitless). Default 1.0 "
+        "(paper: 'Q = Q1 + Q2 + 0.007').",
+    )
+    step_size: float = Field(
+        0.08,
+        gt=0,
+        le=1,
+        description="alpha_k, the layer's step size in eq. 13, absorbing w_k (unitless, in (0, 1]). "
+        "Default 0.08 (paper).",
+    )
+
+    @model_validator(mode="after")
+    def _bins_positive(self):
+        for name, n in self.inputs.items():
+            if n < 1:
+                raise ValueError(f"inputs.{name}: number of bins must be >= 1, got {n}")
+        return self
+
+
+class TDLearnerConfig(Strict):
+    """A multi-layered SARSA / Q-learning learner; one layer gives SARSA1 or SARSA2."""
+
+    kind: Literal["td"] = Field(description="'td': a learner updated by one TD error (eq. 13).")
+    target: Literal["sarsa", "q_learning"] = Field(
+        "sarsa",
+        description="TD target: 'sarsa' uses the action actually taken next (chosen before the "
+        "update); 'q_learning' uses max_a Q(o', a) and chooses the next action after the update. "
+        "Default sarsa (paper: the layers are SARSA).",
+    )
+    layers: list[LayerSpec] = Field(
+        min_length=1,
+        description="The layers, first layer first; D_1 (eq. 15) is the dominance of the first.",
+    )
+    bias: float = Field(
+        0.007,
+        description="b, added to the combined Q for optimistic initial selection (unitless). "
+        "Default 0.007 (paper).",
+    )
+    epsilon: float = Field(
+        0.05,
+        ge=0,
+        le=1,
+        description="Exploration probability of epsilon-greedy, constant over the run (in [0, 1]). "
+        "Default 0.05 (choice).",
+    )
+    gamma: float = Field(
+        0.95,
+        ge=0,
+        le=1,
+        description="Discount per unit of time gamma (in [0, 1]); a step lasting dt is "
+        "discounted by gamma**dt (eq. 14). Default 0.95 (choice).",
+    )
+
+    @model_validator(mode="after")
+    def _consistent_bins(self):
+        seen: dict[str, int] = {}
+        for k, layer in enumerate(self.layers):
+            for name, n in layer.inputs.items():
+                if seen.setdefault(name, n) != n:
+                    raise ValueError(
+                        f"layers.{k}.inputs.{name}: {n} bins, but an earlier layer gives {name} "
+                        f"{seen[name]} bins; a component has one binning per learner"
+                    )
+        return self
+
+    @property
+    def components(self) -> dict[str, int]:
+        """Every component any layer sees, with its bins, in order of first appearance."""
+        out: dict[str, int] = {}
+        for layer in self.layers:
+            out.update(layer.inputs)
+        return out

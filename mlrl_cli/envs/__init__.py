@@ -1,0 +1,1 @@
+"""Tasks: the capture task and the guiding task."""

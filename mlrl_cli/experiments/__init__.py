@@ -1,0 +1,1 @@
+"""Experiments: units of work, their runs, and the executors that run them."""

@@ -1,0 +1,182 @@
+"""The capture experiment (paper, 3.1): one learner over a set of seeds, trial by trial.
+
+`run_capture` is the unit of work the runner schedules. It draws each run's random numbers
+block by block (`streams`), steps them with the compiled loop (`capture_kernel`, engine
+"numba") or the numpy reference (`run_block_numpy`, engine "numpy"), and takes dominance
+snapshots after the configured trials.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from mlrl_cli.core.dominance import dominance
+from mlrl_cli.core.kernels import layer_tables
+from mlrl_cli.core.learner import MLRL, layers_from_config
+from mlrl_cli.core.spec import TDLearnerConfig
+from mlrl_cli.envs import capture as env
+from mlrl_cli.experiments.streams import Draws, draw_block, run_generators
+
+BLOCK_TRIALS = 1000
+"""Trials drawn and stepped at once; results do not depend on it (streams are per kind)."""
+
+
+@dataclass
+class CaptureResult:
+    """Per-trial outcomes [run, trial] and dominance snapshots {trial: [run, *first layer bins]}."""
+
+    seeds: list[int]
+    success: np.ndarray
+    steps: np.ndarray
+    returns: np.ndarray
+    dominance: dict[int, np.ndarray]
+    first_layer: tuple[str, ...] = ()
+
+
+def _task_vector(task: env.CaptureTask) -> np.ndarray:
+    return np.array([task.sight_radius, task.steps_per_trial, task.capture_radius, task.robot_step,
+                     task.agent_mean_step, task.agent_std, task.ydot_max], dtype=np.float64)
+
+
+def run_block_numpy(task: env.CaptureTask, learner: MLRL | None, reference: str | None,
+                    draws: Draws):
+    """The numpy reference: all runs step together, one Python iteration per step."""
+    n_runs, n_trials = draws.sign_u.shape
+    success = np.zeros((n_runs, n_trials), dtype=bool)
+    steps = np.zeros((n_runs, n_trials), dtype=np.int64)
+    returns = np.zeros((n_runs, n_trials))
+    features = learner_features(learner) if learner else []
+
+    def bins(state):
+        return {(c, n): env.bin_index(task, c, getattr(state, c), n) for c, n in features}
+
+    for k in range(n_trials):
+        state = env.reset(task, draws.sign_u[:, k], draws.noise[:, k, 0])
+        active = np.ones(n_runs, dtype=bool)
+        total = np.zeros(n_runs)
+        if learner:
+            cells = learner.cells(bins(state))
+            action = learner.select(learner.q_values(cells), *draws.policy[:, k, 0].T)
+        for t in range(task.steps_per_trial):
+            if reference:
+                action = env.reference_action(task, state, reference)
+            state, reward, done = env.step(task, state, action, draws.noise[:, k, t + 1])
+            reward = np.where(active, reward, 0.0)
+            total = total + reward
+            ending = active & done
+            success[ending, k] = reward[ending] == 1.0
+            steps[ending, k] = t + 1
+            returns[ending, k] = total[ending]
+            if learner:
+                q_now = learner.q_values(cells)[learner._runs, action]
+                cells_next = learner.cells(bins(state))
+                qv_next = learner.q_values(cells_next)
+                u = draws.policy[:, k, min(t + 1, task.steps_per_trial - 1)].T
+                if learner.target == "q_learning":
+                    delta = learner.td_error(reward, q_now, qv_next.max(axis=1), learner.gamma, done)
+                    learner.update(cells, action, delta, active)
+                    action_next = learner.select(learner.q_values(cells_next), *u)
+                else:
+                    action_next = learner.select(qv_next, *u)
+                    q_next = qv_next[learner._runs, action_next]
+                    delta = learner.td_error(reward, q_now, q_next, learner.gamma, done)
+                    learner.update(cells, action, delta, active)
+                action, cells = action_next, cells_next
+            active = active & ~done
+            if not active.any():
+                break
+    return success, steps, returns
+
+
+def learner_features(learner) -> list[tuple[str, int]]:
+    """The distinct (component, bins) pairs the learner's layers see, in first-seen order."""
+    out: list[tuple[str, int]] = []
+    for layer in learner.layers:
+        for pair in zip(layer.components, layer.bins):
+            if pair not in out:
+                out.append(pair)
+    return out
+
+
+def _block_edges(n_trials: int, snapshots: list[int]) -> list[int]:
+    edges = set(range(0, n_trials, BLOCK_TRIALS)) | {n_trials} | {s for s in snapshots if s <= n_trials}
+    return sorted(edges)
+
+
+def run_capture(
+    task: env.CaptureTask,
+    learner_cfg,
+    seeds: list[int],
+    n_trials: int,
+    snapshots: list[int],
+    engine: str = "numba",
+    on_trials: Callable[[int], None] | None = None,
+) -> CaptureResult:
+    """Run one learner (or reference) on the given seeds for n_trials trials each."""
+    n_runs = len(seeds)
+    generators = [run_generators(s) for s in seeds]
+    success = np.zeros((n_runs, n_trials), dtype=bool)
+    steps = np.zeros((n_runs, n_trials), dtype=np.int64)
+    returns = np.zeros((n_runs, n_trials))
+    is_td = isinstance(learner_cfg, TDLearnerConfig)
+    learner = MLRL.from_config(learner_cfg, n_runs, env.N_ACTIONS) if is_td else None
+    reference = None if is_td else learner_cfg.target
+    snaps: dict[int, np.ndarray] = {}
+    if engine == "numba":
+        compiled = _compiled_arguments(task, learner) if is_td else None
+    edges = _block_edges(n_trials, snapshots)
+    for start, stop in zip(edges[:-1], edges[1:]):
+        draws = draw_block(generators, stop - start, task.steps_per_trial)
+        out = (success[:, start:stop], steps[:, start:stop], returns[:, start:stop])
+        if engine == "numpy":
+            for dst, src in zip(out, run_block_numpy(task, learner, reference, draws)):
+                dst[...] = src
+        elif is_td:
+            _run_td_numba(learner, compiled, draws, out)
+        else:
+            _run_reference_numba(task, reference, draws, out)
+        if is_td and len(learner.layers) > 1 and stop in snapshots:
+            snaps[stop] = dominance(learner.q, learner.layers, learner.bias)
+        if on_trials:
+            on_trials((stop - start) * n_runs)
+    first = learner.layers[0].components if is_td else ()
+    return CaptureResult(list(seeds), success, steps, returns, snaps, first)
+
+
+def _compiled_arguments(task, learner: MLRL):
+    features = learner_features(learner)
+    codes = {name: i for i, name in enumerate(env.COMPONENTS)}
+    feat_comp = np.array([codes[c] for c, _ in features], dtype=np.int64)
+    feat_bins = np.array([n for _, n in features], dtype=np.int64)
+    layer_feature, layer_stride, layer_ncomp, offsets = layer_tables(learner.layers, features)
+    weights = np.array([layer.weight for layer in learner.layers])
+    step_sizes = np.array([layer.step_size for layer in learner.layers])
+    return (_task_vector(task), feat_comp, feat_bins, layer_feature, layer_stride, layer_ncomp,
+            offsets, weights, step_sizes)
+
+
+def _run_td_numba(learner: MLRL, compiled, draws: Draws, out):
+    from mlrl_cli.experiments.capture_kernel import run_td_block
+
+    # the kernel writes in place into contiguous arrays; `out` are column slices
+    success, steps, returns = (np.ascontiguousarray(a) for a in out)
+    (task_vec, feat_comp, feat_bins, layer_feature, layer_stride, layer_ncomp, offsets, weights,
+     step_sizes) = compiled
+    run_td_block(learner.q, task_vec, feat_comp, feat_bins, layer_feature, layer_stride,
+                 layer_ncomp, offsets, weights, step_sizes, learner.bias, learner.epsilon,
+                 learner.gamma, learner.target == "q_learning", draws.sign_u, draws.noise,
+                 draws.policy, success, steps, returns)
+    for dst, src in zip(out, (success, steps, returns)):
+        dst[...] = src
+
+
+def _run_reference_numba(task, reference: str, draws: Draws, out):
+    from mlrl_cli.experiments.capture_kernel import run_reference_block
+
+    success, steps, returns = (np.ascontiguousarray(a) for a in out)
+    run_reference_block(_task_vector(task), reference == "position_plus_mean_step",
+                        draws.sign_u, draws.noise, success, steps, returns)
+    for dst, src in zip(out, (success, steps, returns)):
+        dst[...] = src

@@ -1,0 +1,109 @@
+"""Run a plan's units on local processes or a Dask cluster, with progress and resumption."""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import os
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                           TimeElapsedColumn, TimeRemainingColumn)
+
+from mlrl_cli.experiments.runner import Unit, is_complete, remove_stale_temporaries, run_unit
+
+
+@dataclass
+class Outcome:
+    total: int
+    skipped: int = 0
+    done: int = 0
+    failed: list[tuple[Unit, str]] = field(default_factory=list)
+    interrupted: bool = False
+
+
+def _warm_up(units: list[Unit]) -> None:
+    """Compile (or load from cache) the kernels once, before workers fork from this process."""
+    if any(u.point.config.engine == "numba" for u in units):
+        from mlrl_cli.experiments.warmup import warm_up
+
+        warm_up()
+
+
+def _last_line(exc: BaseException) -> str:
+    text = "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()
+    return text[-1] if text else type(exc).__name__
+
+
+def make_executor(workers: int, scheduler: str | None):
+    """Local processes, or the same units on a Dask cluster via its concurrent.futures API."""
+    if scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise RuntimeError("--scheduler needs dask: pip install 'mlrl[dask]'") from None
+        client = Client(scheduler, timeout="10s")
+        return client.get_executor(pure=False), client
+    import multiprocessing as mp
+
+    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")), None
+
+
+def execute(units: list[Unit], out: Path, *, workers: int = 2, scheduler: str | None = None,
+            console: Console | None = None) -> Outcome:
+    console = console or Console(stderr=True)
+    remove_stale_temporaries(out)
+    todo = [u for u in units if not is_complete(out, u)]
+    outcome = Outcome(total=len(units), skipped=len(units) - len(todo))
+    if outcome.skipped:
+        console.print(f"[dim]{outcome.skipped} of {len(units)} units already complete, skipped[/]")
+    if not todo:
+        return outcome
+    _warm_up(todo)
+    columns = [TextColumn("[progress.description]{task.description}"), BarColumn(),
+               MofNCompleteColumn(), TextColumn("trials"), TimeElapsedColumn(),
+               TextColumn("ETA"), TimeRemainingColumn()]
+    with Progress(*columns, console=console, transient=False) as progress:
+        bar = progress.add_task(f"units 0/{len(todo)}", total=sum(u.n_trials for u in todo))
+
+        def finished(unit: Unit, error: BaseException | None):
+            if error is None:
+                outcome.done += 1
+            else:
+                outcome.failed.append((unit, _last_line(error)))
+                progress.console.print(f"[red]failed:[/] {unit.describe()}: {_last_line(error)}")
+            progress.update(bar, advance=unit.n_trials,
+                            description=f"units {outcome.done + len(outcome.failed)}/{len(todo)}")
+
+        if workers == 1 and not scheduler:
+            try:
+                for unit in todo:
+                    try:
+                        run_unit(unit, str(out))
+                        finished(unit, None)
+                    except Exception as e:  # a failing unit must not stop the others
+                        finished(unit, e)
+            except KeyboardInterrupt:
+                outcome.interrupted = True
+            return outcome
+
+        executor, client = make_executor(workers, scheduler)
+        futures = {executor.submit(run_unit, u, str(out.resolve())): u for u in todo}
+        try:
+            for fut in cf.as_completed(futures):
+                unit = futures[fut]
+                try:
+                    fut.result()
+                    finished(unit, None)
+                except Exception as e:
+                    finished(unit, e)
+        except KeyboardInterrupt:
+            outcome.interrupted = True
+            for fut in futures:
+                fut.cancel()
+        finally:
+            executor.shutdown(wait=not outcome.interrupted, cancel_futures=True)
+            if client is not None:
+                client.close()
+    return outcome

@@ -1,0 +1,132 @@
+"""Units of work, their names, and running them on an executor: the one path of train and sweep.
+
+A plan is a list of points (a resolved config plus the values of the swept fields); a unit is
+(point, learner, block of seeds). Each unit is named by a hash of everything that determines
+its results, runs in a worker, and writes its own parquet parts atomically (a temporary hidden
+name, then rename), so a part present is a part complete, and a rerun skips it.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from mlrl_cli.config import ExperimentConfig
+
+TRIALS = "trials.parquet"
+DOMINANCE = "dominance.parquet"
+MANIFEST = "manifest.json"
+
+
+@dataclass(frozen=True)
+class Point:
+    """One resolved config of a plan, and the values of the swept fields that made it."""
+
+    config: ExperimentConfig
+    columns: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Unit:
+    point: Point
+    learner: str
+    seeds: tuple[int, ...]
+
+    @property
+    def identity(self) -> dict[str, Any]:
+        cfg = self.point.config
+        return {
+            "task": cfg.task.model_dump(mode="json"),
+            "learner": self.learner,
+            "learner_config": cfg.learners[self.learner].model_dump(mode="json"),
+            "seeds": list(self.seeds),
+            "trials": cfg.trials,
+            "dominance_snapshots": sorted(cfg.dominance_snapshots),
+            "columns": self.point.columns,
+        }
+
+    @property
+    def name(self) -> str:
+        blob = json.dumps(self.identity, sort_keys=True).encode()
+        return hashlib.sha256(blob).hexdigest()[:20]
+
+    @property
+    def n_trials(self) -> int:
+        return len(self.seeds) * self.point.config.trials
+
+    def describe(self) -> str:
+        where = ", ".join(f"{k}={v}" for k, v in self.point.columns.items())
+        seeds = f"seeds {self.seeds[0]}-{self.seeds[-1]}" if len(self.seeds) > 1 else f"seed {self.seeds[0]}"
+        return f"{where + ', ' if where else ''}{self.learner}, {seeds}"
+
+
+def plan_units(points: list[Point]) -> list[Unit]:
+    units = []
+    for point in points:
+        seeds = point.config.seed_list
+        block = point.config.seeds_per_unit
+        for learner in point.config.learners:
+            for i in range(0, len(seeds), block):
+                units.append(Unit(point, learner, tuple(seeds[i:i + block])))
+    return units
+
+
+def plan_hash(units: list[Unit]) -> str:
+    return hashlib.sha256("\n".join(sorted(u.name for u in units)).encode()).hexdigest()[:20]
+
+
+def part_path(out: Path, dataset: str, unit: Unit) -> Path:
+    return out / dataset / f"part-{unit.name}.parquet"
+
+
+def is_complete(out: Path, unit: Unit) -> bool:
+    # the trials part is written last: its presence means the whole unit is on disk
+    return part_path(out, TRIALS, unit).is_file()
+
+
+def write_atomic(table: pa.Table, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
+    pq.write_table(table, tmp, compression="zstd")
+    os.replace(tmp, path)
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def remove_stale_temporaries(out: Path) -> None:
+    for sub in (out, out / TRIALS, out / DOMINANCE):
+        if sub.is_dir():
+            for tmp in sub.glob(".*.tmp"):
+                tmp.unlink(missing_ok=True)
+
+
+def _with_columns(frame: pd.DataFrame, unit: Unit) -> pd.DataFrame:
+    for key, value in unit.point.columns.items():
+        frame[key] = value
+    return frame
+
+
+def run_unit(unit: Unit, out: str) -> dict[str, Any]:
+    """Run one unit in this process and write its parts; returns a small summary."""
+    from mlrl_cli.experiments.tasks import run_task_unit
+
+    out_dir = Path(out)
+    trials, dominance = run_task_unit(unit)
+    if dominance is not None:
+        write_atomic(pa.Table.from_pandas(_with_columns(dominance, unit), preserve_index=False),
+                     part_path(out_dir, DOMINANCE, unit))
+    write_atomic(pa.Table.from_pandas(_with_columns(trials, unit), preserve_index=False),
+                 part_path(out_dir, TRIALS, unit))
+    return {"unit": unit.name, "trials": unit.n_trials}

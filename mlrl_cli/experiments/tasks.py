@@ -1,0 +1,48 @@
+"""From a unit to its result tables, for each task."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from mlrl_cli.experiments.capture import CaptureResult, run_capture
+
+
+def trials_frame(learner: str, seeds, success, steps, returns) -> pd.DataFrame:
+    """The per-trial table: one row per (seed, trial), columns of every task's results."""
+    n_runs, n_trials = success.shape
+    return pd.DataFrame({
+        "learner": np.repeat(np.array([learner], dtype=object), n_runs * n_trials),
+        "seed": np.repeat(np.asarray(seeds, dtype=np.int64), n_trials),
+        "trial": np.tile(np.arange(n_trials, dtype=np.int64), n_runs),
+        "success": success.reshape(-1),
+        "steps": steps.reshape(-1).astype(np.int64),
+        "return": returns.reshape(-1).astype(np.float64),
+    })
+
+
+def dominance_frame(learner: str, result: CaptureResult) -> pd.DataFrame | None:
+    """D_1 snapshots, one row per (seed, snapshot trial, first-layer cell)."""
+    if not result.dominance:
+        return None
+    rows = []
+    for trial, d1 in sorted(result.dominance.items()):
+        shape = d1.shape[1:]
+        idx = np.indices(shape).reshape(len(shape), -1)
+        for r, seed in enumerate(result.seeds):
+            frame = {"learner": learner, "seed": np.int64(seed), "trial": np.int64(trial)}
+            for name, col in zip(result.first_layer, idx):
+                frame[f"i_{name}"] = col.astype(np.int64)
+            frame["d1"] = d1[r].reshape(-1).astype(np.float64)
+            rows.append(pd.DataFrame(frame))
+    return pd.concat(rows, ignore_index=True)
+
+
+def run_task_unit(unit):
+    cfg = unit.point.config
+    if cfg.task.kind == "capture":
+        result = run_capture(cfg.task, cfg.learners[unit.learner], list(unit.seeds), cfg.trials,
+                             cfg.dominance_snapshots, cfg.engine)
+        trials = trials_frame(unit.learner, result.seeds, result.success, result.steps,
+                              result.returns)
+        return trials, dominance_frame(unit.learner, result)
+    raise ValueError(f"no runner for task {cfg.task.kind!r}")

@@ -1,0 +1,15 @@
+"""Compile the numba kernels on tiny inputs (or load them from numba's on-disk cache)."""
+from __future__ import annotations
+
+
+def warm_up() -> None:
+    from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
+    from mlrl_cli.envs.capture import CaptureTask
+    from mlrl_cli.experiments.capture import run_capture
+    from mlrl_cli.config import ReferenceConfig
+
+    task = CaptureTask(steps_per_trial=2)
+    two = TDLearnerConfig(kind="td", layers=[LayerSpec(inputs={"x": 2}), LayerSpec(inputs={"x": 2, "ydot": 2})])
+    for target in ("sarsa", "q_learning"):
+        run_capture(task, two.model_copy(update={"target": target}), [0], 2, [], "numba")
+    run_capture(task, ReferenceConfig(kind="reference", target="position"), [0], 2, [], "numba")
