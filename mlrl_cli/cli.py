@@ -90,16 +90,19 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
         console.print(table)
         console.print("rerun the same command to retry only the failed units")
         raise typer.Exit(1)
-    print_summary(out, points[0].config.summary_window, by)
+    print_summary(out, points[0].config.summary_window, by, points[0].config.learners)
     console.print(f"results in [bold]{out}[/]")
 
 
-def print_summary(out: Path, window: int, by: list[str]) -> None:
+def print_summary(out: Path, window: int, by: list[str], learners) -> None:
     from mlrl_cli.analysis import fmt_mean_std, rate_summary
     from mlrl_cli.results import read_dataset
 
     trials = read_dataset(out, "trials.parquet", columns=by + ["seed", "trial", "success"])
     summary = rate_summary(trials, window, by)
+    order = list(learners)
+    summary = summary.sort_values(
+        by, key=lambda col: col.map(order.index) if col.name == "learner" else col, kind="stable")
     table = Table(title=f"capture rate, mean ± std over seeds (first / last {window:,} trials)")
     for col in by:
         table.add_column(col)

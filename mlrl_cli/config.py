@@ -80,12 +80,12 @@ class ExperimentConfig(Strict):
     def _seeds(cls, v):
         if isinstance(v, int):
             if v < 1:
-                raise ValueError(f"must be >= 1 seeds, got {v}")
+                raise ValueError("must be at least 1")
             return v
         if not v:
             raise ValueError("the list of seeds is empty")
         if any(s < 0 for s in v):
-            raise ValueError(f"seeds must be >= 0, got {min(v)}")
+            raise ValueError(f"seeds must be >= 0, one is {min(v)}")
         if len(set(v)) != len(v):
             raise ValueError("seeds must be distinct")
         return v
@@ -148,7 +148,10 @@ def set_dotted(data: dict[str, Any], key: str, value: Any, what: str) -> None:
     parts = key.split(".")
     node: Any = data
     for i, part in enumerate(parts[:-1]):
-        if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+        if isinstance(node, list):
+            if not (part.isdigit() and int(part) < len(node)):
+                raise ConfigError(f"{what}: {'.'.join(parts[:i])} has no item {part} "
+                                  f"(it has {len(node)})")
             node = node[int(part)]
         elif isinstance(node, dict):
             node = node.setdefault(part, {})

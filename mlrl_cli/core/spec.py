@@ -1,7 +1,7 @@
 """Typed configuration of a learner: what a user writes under `learners:` in a YAML file."""
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -15,7 +15,7 @@ class Strict(BaseModel):
 class LayerSpec(Strict):
     """One layer Q_k: the observation components it sees and their bins."""
 
-    inputs: dict[str, int] = Field(
+    inputs: dict[str, Annotated[int, Field(ge=1)]] = Field(
         description="Observation components this layer sees, each with its number of bins "
         "(>= 1), in table order, e.g. {x: 4, y: 100}. Source: paper ('100 x 4') for x and y; "
         "the task names the components and how a value maps to a bin.",
@@ -33,13 +33,6 @@ class LayerSpec(Strict):
         description="alpha_k, the layer's step size in eq. 13, absorbing w_k (unitless, in (0, 1]). "
         "Default 0.08 (paper).",
     )
-
-    @model_validator(mode="after")
-    def _bins_positive(self):
-        for name, n in self.inputs.items():
-            if n < 1:
-                raise ValueError(f"inputs.{name}: number of bins must be >= 1, got {n}")
-        return self
 
 
 class TDLearnerConfig(Strict):

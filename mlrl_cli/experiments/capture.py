@@ -33,6 +33,7 @@ class CaptureResult:
     returns: np.ndarray
     dominance: dict[int, np.ndarray]
     first_layer: tuple[str, ...] = ()
+    q: np.ndarray | None = None  # the learner's final tables [run, cell, action]
 
 
 def _task_vector(task: env.CaptureTask) -> np.ndarray:
@@ -142,7 +143,8 @@ def run_capture(
         if on_trials:
             on_trials((stop - start) * n_runs)
     first = learner.layers[0].components if is_td else ()
-    return CaptureResult(list(seeds), success, steps, returns, snaps, first)
+    return CaptureResult(list(seeds), success, steps, returns, snaps, first,
+                         learner.q if is_td else None)
 
 
 def _compiled_arguments(task, learner: MLRL):

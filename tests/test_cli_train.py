@@ -1,0 +1,135 @@
+"""`mlrl train` through the real console entry point."""
+from __future__ import annotations
+
+import filecmp
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "configs/capture/smoke.yaml"
+MLRL = [sys.executable, "-m", "mlrl_cli.cli"]
+
+
+def mlrl(*args, cwd=None, timeout=300):
+    return subprocess.run([*MLRL, *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd or ROOT, timeout=timeout)
+
+
+def tree_bytes(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes()
+            for p in sorted(folder.rglob("*.parquet")) if p.is_file()}
+
+
+def test_smoke_config_end_to_end(tmp_path):
+    out = tmp_path / "smoke"
+    res = mlrl("train", SMOKE, "--out", out)
+    assert res.returncode == 0, res.stderr
+    trials = pd.read_parquet(out / "trials.parquet")
+    assert {"learner", "seed", "trial", "success", "steps", "return"} <= set(trials.columns)
+    assert trials["learner"].map(type).eq(str).all()
+    assert set(trials["learner"]) == {"sarsa1", "sarsa2", "mlrl", "reference1", "reference2"}
+    assert len(trials) == 5 * 4 * 400
+    assert trials.groupby(["learner", "seed"])["trial"].agg(["min", "max"]).eq([0, 399]).all().all()
+    assert trials["steps"].between(1, 10).all()
+    assert (trials["return"] == trials["success"].map({True: 1.0, False: -1.0})).all()
+    dom = pd.read_parquet(out / "dominance.parquet")
+    assert set(dom["learner"]) == {"mlrl"}
+    assert sorted(dom["trial"].unique()) == [100, 400]
+    assert len(dom) == 4 * 2 * 4 * 100 and dom["d1"].between(0, 1).all()
+    resolved = yaml.safe_load((out / "config.yaml").read_text())
+    assert resolved["task"]["agent_var"] == 0.0225 and resolved["learners"]["mlrl"]["layers"][0]["step_size"] == 0.08
+    for learner in ("sarsa1", "sarsa2", "mlrl", "reference1", "reference2"):
+        assert learner in res.stdout  # the summary table
+    assert "last 100" in res.stdout
+
+
+def test_same_seed_same_bytes_whatever_the_workers_and_the_seeds_beside(tmp_path):
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    assert mlrl("train", SMOKE, "--out", a, "--workers", "1").returncode == 0
+    assert mlrl("train", SMOKE, "--out", b, "--workers", "2").returncode == 0
+    assert tree_bytes(a) == tree_bytes(b) and len(tree_bytes(a)) > 5
+    # seed 3 alone gives the very rows it had beside seeds 0-2
+    res = mlrl("train", SMOKE, "--out", c, "--set", "seeds=[3]", "--set", "seeds_per_unit=1")
+    assert res.returncode == 0, res.stderr
+    full = pd.read_parquet(a / "trials.parquet")
+    alone = pd.read_parquet(c / "trials.parquet")
+    key = ["learner", "trial"]
+    pd.testing.assert_frame_equal(
+        full[full.seed == 3].sort_values(key).reset_index(drop=True),
+        alone.sort_values(key).reset_index(drop=True))
+
+
+def test_rerun_skips_complete_units_and_a_different_config_is_refused(tmp_path):
+    out = tmp_path / "r"
+    assert mlrl("train", SMOKE, "--out", out).returncode == 0
+    before = tree_bytes(out)
+    again = mlrl("train", SMOKE, "--out", out)
+    assert again.returncode == 0 and "10 of 10 units already complete" in again.stderr
+    assert tree_bytes(out) == before
+    other = mlrl("train", SMOKE, "--out", out, "--set", "task.agent_var=0.1")
+    assert other.returncode == 2 and "different" in other.stderr
+    assert tree_bytes(out) == before
+
+
+BAD = [
+    (["--set", "task.bogus=1"], "task.bogus: unknown field"),
+    (["--set", "trials=many"], "trials: Input should be a valid integer"),
+    (["--set", "task.agent_var=-0.1"], "task.agent_var: Input should be greater than or equal to 0"),
+    (["--set", "learners.mlrl.layers.1.inputs.ydot=0"], "learners.mlrl.layers.1.inputs.ydot"),
+    (["--set", "learners.sarsa1.epsilon=1.2"], "learners.sarsa1.epsilon"),
+    (["--set", "learners.sarsa1.epsilon=-0.01"], "learners.sarsa1.epsilon"),
+    (["--set", "no-equals-sign"], "expected dotted.key=value"),
+    (["--set", "seeds=[1, 2"], "not valid YAML"),
+    (["--set", "learners.mlrl.layers.7.weight=1"], "has no item 7"),
+    (["--set", "learners.mlrl.layers.0.inputs.z=3"], "unknown component 'z'"),
+    (["--set", "dominance_snapshots=[99999]"], "dominance_snapshots"),
+    (["--workers", "0"], "--workers"),
+]
+
+
+@pytest.mark.parametrize("extra,needle", BAD)
+def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, extra, needle):
+    out = tmp_path / "never"
+    res = mlrl("train", SMOKE, "--out", out, *extra)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert needle in lines[0] and "Traceback" not in res.stderr
+    if extra[0] == "--set" and "=" in extra[1] and not extra[1].startswith("seeds=["):
+        assert "smoke.yaml" in lines[0] or "--set" in lines[0]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("content,needle", [
+    ("name: x\ntask: {kind: capture\n", "malformed YAML"),
+    ("- just\n- a list\n", "expected a mapping"),
+    ("name: x\ntask: {kind: capture, agent_var: lots}\nlearners: {r: {kind: reference, target: position}}\n",
+     "task.agent_var: Input should be a valid number"),
+    ("name: x\ntask: {kind: capture}\nlearners: {r: {kind: reference, target: sideways}}\n",
+     "learners.r.target"),
+])
+def test_bad_files_are_one_line_exit_2(tmp_path, content, needle):
+    path = tmp_path / "bad.yaml"
+    path.write_text(content)
+    res = mlrl("train", path, "--out", tmp_path / "never")
+    assert res.returncode == 2
+    assert res.stderr.count("\n") == 1 and needle in res.stderr and str(path) in res.stderr
+    assert not (tmp_path / "never").exists()
+
+
+def test_missing_file(tmp_path):
+    res = mlrl("train", tmp_path / "nope.yaml")
+    assert res.returncode == 2 and "nope.yaml: no such config file" in res.stderr
+    assert res.stderr.count("\n") == 1
+
+
+def test_console_script_is_installed():
+    exe = Path(sys.executable).parent / "mlrl"
+    res = subprocess.run([str(exe), "--help"], capture_output=True, text=True)
+    assert res.returncode == 0 and "train" in res.stdout
