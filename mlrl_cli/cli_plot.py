@@ -1,0 +1,62 @@
+"""`mlrl plot` and `mlrl report`: plain functions that mlrl_cli.cli registers as commands.
+
+They read results folders and never run an experiment. User errors raise ConfigError (or its
+ResultsError), which the CLI prints as one line with exit code 2.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+
+console = Console(stderr=True)
+out_console = Console()
+
+
+def plot(
+    results: Path = typer.Argument(..., help="Results folder written by `mlrl train` or `mlrl sweep`."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Figures folder [default: RESULTS/figures]."),
+    format: str = typer.Option("png", "--format", help="Comma-separated formats: png, pdf, svg."),
+):
+    """Draw the figures (Figs. 5-8, sweep) and the statistics table of a results folder."""
+    from mlrl_cli.plots.draw import draw_results, parse_formats
+    from mlrl_cli.plots.load import load_results, mlrl_learner
+    from mlrl_cli.plots.summary import (display_rows, dominance_rows, dominance_summary,
+                                        rich_table, summary, summary_window, write_summary)
+
+    formats = parse_formats(format)
+    res = load_results(results)
+    out = out or Path(results) / "figures"
+    drawn = draw_results(res, out, formats)
+    df, dom = summary(res), dominance_summary(res)
+    title = f"{res.config.get('name', Path(results).name)}: {res.kind} task"
+    files = write_summary(res, df, dom, out, title)
+    head, rows = display_rows(df, res.swept, mlrl_learner(res), summary_window(res))
+    out_console.print(rich_table(head, rows, f"{title}: mean over seeds [95% bootstrap CI]",
+                                 len(res.swept) + 1))
+    if not dom.empty:
+        h, r = dominance_rows(dom[dom["region"] == "sight"], res.swept)
+        out_console.print(rich_table(h, r, "mean D₁ over the half disc of sight", len(res.swept) + 3))
+    for note in drawn.notes:
+        console.print(f"[yellow]note[/]: {note}", highlight=False)
+    console.print(f"{len(drawn.paths)} figures and {len(files)} tables in [bold]{out}[/]",
+                  highlight=False)
+
+
+def report(
+    paper: Path = typer.Option(Path("results/capture-paper"), "--paper",
+                               help="Results of configs/capture/paper.yaml."),
+    sigma015: Path = typer.Option(Path("results/capture-sigma015"), "--sigma015",
+                                  help="Results of configs/capture/sigma015.yaml."),
+    sweep: Path = typer.Option(Path("results/capture-sigma-sweep"), "--sweep",
+                               help="Results of the sigma sweep."),
+    out: Path = typer.Option(Path("docs/reproduction.md"), "--out",
+                             help="The report; its figures go to figures/ beside it."),
+):
+    """Build the reproduction report (figures, tables, the paper's claims checked) from results."""
+    from mlrl_cli.plots.report import build_report
+
+    path = build_report(paper, sigma015, sweep, out, console)
+    console.print(f"report in [bold]{path}[/]", highlight=False)

@@ -1,0 +1,269 @@
+"""The figures of `mlrl plot`: one function per figure, named after what it shows, that computes
+its data, draws it, saves it and returns what was plotted (read back from the axes).
+
+Figures are built on matplotlib.figure.Figure (no pyplot state); they read Results, never run.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Wedge
+
+from mlrl_cli.plots import stats as st
+from mlrl_cli.plots.load import Point, Results
+
+# The paper's moving-average windows [trials]: Fig. 5 (2,000) and Fig. 6 (200).
+PAPER_WINDOWS = (2000, 200)
+FORMATS = ("png", "pdf", "svg")
+
+STYLE = {
+    "font.size": 9, "axes.titlesize": 9.5, "axes.labelsize": 9, "legend.fontsize": 8,
+    "axes.spines.top": False, "axes.spines.right": False, "axes.grid": True,
+    "grid.alpha": 0.25, "grid.linewidth": 0.6, "legend.frameon": False,
+    "savefig.dpi": 300, "savefig.bbox": "tight", "lines.linewidth": 1.4,
+}
+NAMES = {"sarsa1": "SARSA1", "sarsa2": "SARSA2", "mlrl": "MLRL",
+         "reference1": "Reference 1", "reference2": "Reference 2"}
+COLOURS = {"sarsa1": "#1f77b4", "sarsa2": "#2ca02c", "mlrl": "#d62728",
+           "reference1": "#404040", "reference2": "#8c564b"}
+FIELDS = {"task.agent_var": "σ², variance of the agent's step [length²]",
+          "task.agent_mean_step": "u, mean step of the agent [length]",
+          "task.capture_radius": "R, capture radius [length]",
+          "task.robot_step": "Δ, robot step [length]",
+          "task.sight_radius": "L, sight radius [length]"}
+
+
+def display_name(learner: str) -> str:
+    return NAMES.get(learner, learner)
+
+
+def colour(learner: str, order: list[str]) -> str:
+    if learner in COLOURS:
+        return COLOURS[learner]
+    cycle = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+    return cycle[order.index(learner) % len(cycle)] if learner in order else cycle[0]
+
+
+def field_label(dotted: str) -> str:
+    return FIELDS.get(dotted, dotted)
+
+
+def point_label(res: Results, point: Point) -> str:
+    return ", ".join(f"{_short(k)} = {v:g}" if isinstance(v, float) else f"{_short(k)} = {v}"
+                     for k, v in zip(res.swept, point))
+
+
+def _short(dotted: str) -> str:
+    return {"task.agent_var": "σ²"}.get(dotted, dotted)
+
+
+def run_title(res: Results, point: Point) -> str:
+    """What was run: task, σ², seeds, trials (and the sweep point)."""
+    runs = res.success[point]
+    seeds = max(a.shape[0] for a in runs.values())
+    trials = max(a.shape[1] for a in runs.values())
+    parts = [f"{res.kind} task"]
+    if res.kind == "capture":
+        var = res.value(point, "task.agent_var")
+        if var is not None:
+            parts.append(f"σ² = {float(var):g} (σ = {np.sqrt(float(var)):.3g})")
+    parts += [f"{seeds} seeds", f"{trials:,} trials"]
+    extra = [f"{_short(k)} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+             for k, v in zip(res.swept, point) if k != "task.agent_var"]
+    return ", ".join(parts + extra)
+
+
+def save(fig: Figure, out_base: Path, formats: tuple[str, ...]) -> list[Path]:
+    out_base.parent.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fmt in formats:
+        path = out_base.with_name(f"{out_base.name}.{fmt}")
+        fig.savefig(path, format=fmt)
+        paths.append(path)
+    return paths
+
+
+@dataclass
+class Curves:
+    """What a learning-curve figure shows, read back from its axes."""
+
+    paths: list[Path]
+    window: int
+    lines: dict[str, tuple[np.ndarray, np.ndarray]]       # learner -> (trials, rate) as plotted
+    bands: dict[str, tuple[np.ndarray, np.ndarray]]       # learner -> (low, high) of the band
+    references: dict[str, float] = field(default_factory=dict)  # reference -> its dotted level
+
+
+def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
+                     formats: tuple[str, ...], quantity: str, fig_name: str) -> Curves:
+    runs = res.success[point]
+    order = res.learner_names()
+    refs = [n for n in res.references() if n in runs]
+    n_trials = min(a.shape[1] for a in runs.values())
+    used = min(window, n_trials)
+    note = "" if used == window else f" (shortened from {window:,}: only {n_trials:,} trials)"
+    bands = {}
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(6.4, 3.8))
+        ax = fig.add_subplot()
+        for name in (n for n in order if n in runs and n not in refs):
+            x, m, s = st.learning_curve(runs[name][:, :n_trials], used)
+            c = colour(name, order)
+            (line,) = ax.plot(x, m, color=c, label=display_name(name))
+            line.set_gid(name)
+            if np.isfinite(s).any():
+                ax.fill_between(x, m - s, m + s, color=c, alpha=0.18, linewidth=0)
+                bands[name] = (m - s, m + s)
+        references = {}
+        for name in refs:
+            level = float(runs[name].mean())
+            references[name] = level
+            line = ax.axhline(level, color=colour(name, order), linestyle=":", linewidth=1.6,
+                              label=f"{display_name(name)} ({level:.3f})")
+            line.set_gid(name)
+        ax.set_xlim(0, n_trials)
+        ax.set_xlabel("trial (trials completed) [trials]")
+        ax.set_ylabel(f"{quantity} [fraction of trials]")
+        ax.set_title(f"{fig_name}{quantity.capitalize()}, {used:,}-trial moving average{note}\n"
+                     f"{run_title(res, point)}\nband: ±1 std over seeds; dotted: references "
+                     "(mean over all trials)")
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
+        lines = {ln.get_gid(): (np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
+                 for ln in ax.get_lines() if ln.get_gid() in runs and ln.get_gid() not in refs}
+        paths = save(fig, out_base, formats)
+    return Curves(paths, used, lines, bands, references)
+
+
+def capture_rate_moving_average(res: Results, point: Point, window: int, out_base: Path,
+                                formats: tuple[str, ...] = ("png",)) -> Curves:
+    """Figs. 5 and 6: the capture rate (mean success over seeds) as a `window`-trial moving
+    average per learner, ±1 std over seeds as a band, references as dotted levels."""
+    fig = {2000: "Fig. 5. ", 200: "Fig. 6. "}.get(window, "")
+    return _learning_curves(res, point, window, out_base, formats, "capture rate", fig)
+
+
+def guiding_success_rate(res: Results, point: Point, window: int, out_base: Path,
+                         formats: tuple[str, ...] = ("png",)) -> Curves:
+    """Fig. 8: the success rate of the guiding task over trials, moving average, mean over
+    seeds with ±1 std as a band."""
+    return _learning_curves(res, point, window, out_base, formats, "success rate", "Fig. 8. ")
+
+
+@dataclass
+class DominanceImage:
+    paths: list[Path]
+    images: dict[int, np.ma.MaskedArray]     # snapshot -> D_1 [n_x, n_y] as drawn, masked outside
+    means: dict[int, float]                  # snapshot -> mean over cells inside, then seeds
+
+
+def first_layer_dominance(res: Results, point: Point, learner: str, out_base: Path,
+                          formats: tuple[str, ...] = ("png",)) -> DominanceImage:
+    """Fig. 7: D_1 (eq. 15) over the half disc of sight, robot O at the bottom centre, one panel
+    per snapshot, averaged over seeds; blue = D_1 high (first layer decides), red = low."""
+    dom = res.dominance[point][learner]
+    L = float(res.value(point, "task.sight_radius", 5.0))
+    inside = st.dominance_regions(L, dom.n_x, dom.n_y)["sight"]
+    y_edges = np.linspace(-L, L, dom.n_y + 1)
+    x_edges = np.linspace(0, L, dom.n_x + 1)
+    images, means = {}, {}
+    n = len(dom.snapshots)
+    with matplotlib.rc_context(STYLE | {"axes.grid": False}):
+        fig = Figure(figsize=(3.6 * n + 0.4, 2.9), layout="constrained")
+        axes = fig.subplots(1, n, squeeze=False)[0]
+        for k, (ax, snap) in enumerate(zip(axes, dom.snapshots)):
+            d1 = dom.d1[snap]
+            with np.errstate(invalid="ignore"):
+                image = np.nanmean(d1, axis=0) if np.isfinite(d1).any() else d1[0]
+            image = np.ma.masked_where(~inside | ~np.isfinite(image), image)
+            mesh = ax.pcolormesh(y_edges, x_edges, image, cmap="RdBu", vmin=0.0, vmax=1.0,
+                                 shading="flat")
+            ax.add_patch(Wedge((0, 0), L, 0, 180, fill=False, edgecolor="0.3", linewidth=0.8))
+            ax.plot([0], [0], marker="^", markersize=7, color="black", clip_on=False,
+                    zorder=5)
+            ax.annotate("O (robot)", (0, 0), xytext=(7, 3), textcoords="offset points",
+                        ha="left", va="bottom", fontsize=7.5, annotation_clip=False)
+            ax.set_aspect("equal")
+            ax.set_xlim(-L * 1.02, L * 1.02)
+            ax.set_ylim(0, L * 1.02)
+            ax.spines[["top", "right"]].set_visible(False)
+            ax.set_xlabel("y, horizontal offset of the agent [length]")
+            if k == 0:
+                ax.set_ylabel("x, forward distance [length]")
+            means[snap] = float(np.nanmean(st.region_mean(d1, inside)))
+            stage = "early" if k == 0 and n > 1 else "late" if k == n - 1 and n > 1 else ""
+            ax.set_title(f"after {snap:,} trials{f' ({stage})' if stage else ''}\n"
+                         f"mean D₁ over the half disc = {means[snap]:.3f}")
+            images[snap] = np.ma.MaskedArray(np.asarray(mesh.get_array()).reshape(image.shape),
+                                             mask=np.ma.getmaskarray(mesh.get_array())
+                                             .reshape(image.shape))
+        cbar = fig.colorbar(mesh, ax=list(axes), location="right", shrink=0.9, aspect=18, pad=0.02)
+        cbar.set_label("D₁, dominance of the first layer\n(blue: high, red: low)")
+        seeds = len(dom.seeds)
+        fig.suptitle(f"Fig. 7. Dominance of {display_name(learner)}'s first layer (x, y), mean "
+                     f"over {seeds} seeds\n{run_title(res, point)}", fontsize=9.5)
+        paths = save(fig, out_base, formats)
+    return DominanceImage(paths, images, means)
+
+
+@dataclass
+class SweepCurves:
+    paths: list[Path]
+    field: str
+    lines: dict[str, tuple[np.ndarray, np.ndarray]]          # learner -> (values, late rate)
+    intervals: dict[str, tuple[np.ndarray, np.ndarray]]      # learner -> (low, high)
+
+
+def late_capture_rate_sweep(res: Results, dotted: str, window: int, out_base: Path,
+                            formats: tuple[str, ...] = ("png",),
+                            settings: st.BootstrapSettings = st.BOOTSTRAP) -> SweepCurves:
+    """The capture rate over the last `window` trials against one swept field, one line per
+    learner with its bootstrap confidence interval over seeds; other swept fields are pooled."""
+    k = res.swept.index(dotted)
+    values = sorted({p[k] for p in res.success})
+    order = res.learner_names()
+    refs = set(res.references())
+    lines, intervals = {}, {}
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(6.4, 3.8))
+        ax = fig.add_subplot()
+        for name in order:
+            xs, ys, lo, hi = [], [], [], []
+            for v in values:
+                late = [st.window_rate(runs[name], window, "last")
+                        for p, runs in res.success.items() if p[k] == v and name in runs]
+                if not late:
+                    continue
+                m, a, b = st.estimate((np.concatenate(late),), st.mean, settings)
+                xs.append(v), ys.append(m), lo.append(a), hi.append(b)
+            if not xs:
+                continue
+            xs, ys, lo, hi = map(np.asarray, (xs, ys, lo, hi))
+            c = colour(name, order)
+            style = dict(linestyle=":", marker="s", markersize=3.5) if name in refs else \
+                dict(linestyle="-", marker="o", markersize=3.5)
+            (line,) = ax.plot(xs, ys, color=c, label=display_name(name), **style)
+            line.set_gid(name)
+            ax.fill_between(xs, lo, hi, color=c, alpha=0.15, linewidth=0)
+            intervals[name] = (lo, hi)
+        positive = all(isinstance(v, (int, float)) and v > 0 for v in values)
+        if positive and len(values) > 2 and max(values) / min(values) >= 10:
+            ax.set_xscale("log")
+        ax.set_xlabel(field_label(dotted))
+        ax.set_ylabel(f"capture rate, last {window:,} trials [fraction]")
+        others = [s for s in res.swept if s != dotted]
+        pooled = f"; pooled over {', '.join(others)}" if others else ""
+        first = next(iter(res.success))
+        runs = res.success[first]
+        ax.set_title(f"Late capture rate against {_short(dotted)}\n{res.kind} task, "
+                     f"{max(a.shape[0] for a in runs.values())} seeds, "
+                     f"{max(a.shape[1] for a in runs.values()):,} trials per point; "
+                     f"band: {settings.confidence_level:.0%} bootstrap CI over seeds{pooled}")
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
+        lines = {ln.get_gid(): (np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
+                 for ln in ax.get_lines() if ln.get_gid()}
+        paths = save(fig, out_base, formats)
+    return SweepCurves(paths, dotted, lines, intervals)

@@ -1,0 +1,215 @@
+"""A results folder as arrays: {learner: success[seed, trial]} per sweep point, D_1 per snapshot.
+
+Reads only the parquet results and config.yaml (and sweep.yaml for a sweep) through
+mlrl_cli.results; every problem is a one-line ResultsError naming the file.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow.parquet as pq
+import yaml
+
+from mlrl_cli.results import ResultsError, read_config, read_dataset
+
+Point = tuple  # the swept values of one sweep point, in the order of `Results.swept`; () if no sweep
+
+
+@dataclass
+class Dominance:
+    """D_1 (eq. 15) of one multi-layer learner's first layer, on its (x, y) grid."""
+
+    n_x: int
+    n_y: int
+    snapshots: list[int]                 # trials completed at each snapshot
+    d1: dict[int, np.ndarray]            # snapshot -> [seed, n_x, n_y], NaN where not recorded
+    seeds: np.ndarray
+
+
+@dataclass
+class Results:
+    folder: Path
+    config: dict[str, Any]
+    swept: list[str]                                       # dotted fields of the sweep grid
+    success: dict[Point, dict[str, np.ndarray]]            # point -> learner -> bool [seed, trial]
+    seeds: dict[Point, dict[str, np.ndarray]]              # point -> learner -> seed ids
+    dominance: dict[Point, dict[str, Dominance]] = field(default_factory=dict)
+    dominance_note: str = ""                               # why there is no dominance, if so
+
+    @property
+    def task(self) -> dict[str, Any]:
+        return self.config.get("task", {})
+
+    @property
+    def kind(self) -> str:
+        return str(self.task.get("kind", "capture"))
+
+    def learner_kind(self, name: str) -> str:
+        return str(self.config.get("learners", {}).get(name, {}).get("kind", "td"))
+
+    def references(self) -> list[str]:
+        return [n for n in self.learner_names() if self.learner_kind(n) == "reference"]
+
+    def learner_names(self) -> list[str]:
+        """Learners in config order, then any others found in the data."""
+        order = list(self.config.get("learners", {}))
+        found = {n for runs in self.success.values() for n in runs}
+        return [n for n in order if n in found] + sorted(found - set(order))
+
+    def layers(self, name: str) -> list[dict]:
+        return list(self.config.get("learners", {}).get(name, {}).get("layers", []) or [])
+
+    def value(self, point: Point, dotted: str, default: Any = None) -> Any:
+        """A task/config value at a sweep point: the swept value if swept, else the config's."""
+        if dotted in self.swept:
+            return point[self.swept.index(dotted)]
+        node: Any = self.config
+        for part in dotted.split("."):
+            if not isinstance(node, dict) or part not in node:
+                return default
+            node = node[part]
+        return node
+
+
+def mlrl_learner(results: Results) -> str | None:
+    """The learner the comparisons are about: `mlrl` if present, else the first with >= 2 layers."""
+    names = results.learner_names()
+    if "mlrl" in names:
+        return "mlrl"
+    multi = [n for n in names if len(results.layers(n)) >= 2]
+    return multi[0] if multi else None
+
+
+def read_grid(folder: Path) -> list[str]:
+    """The swept fields of a sweep folder (the keys of sweep.yaml's `grid`), [] for a train folder."""
+    path = Path(folder) / "sweep.yaml"
+    if not path.exists():
+        return []
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError:
+        raise ResultsError(f"{path}: malformed YAML") from None
+    grid = data.get("grid") if isinstance(data, dict) else None
+    if not isinstance(grid, dict) or not grid:
+        raise ResultsError(f"{path}: expected a mapping `grid: {{dotted.field: [values...]}}`")
+    return [str(k) for k in grid]
+
+
+def _require_columns(folder: Path, name: str, columns: list[str]) -> None:
+    """Name the missing column instead of letting the reader call the file corrupt."""
+    parts = sorted((Path(folder) / name).glob("part-*.parquet"))
+    for part in parts:
+        try:
+            have = set(pq.read_schema(part).names)
+        except Exception:  # noqa: BLE001 - read_dataset reports unreadable parts in one line
+            return
+        missing = [c for c in columns if c not in have]
+        if missing:
+            raise ResultsError(f"{part}: missing column{'s' if len(missing) > 1 else ''} "
+                               f"{', '.join(missing)}")
+
+
+def _pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int,
+           values: np.ndarray, fill) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows (seed, index, value) -> (array [seed, index], seed ids, counts [seed, index]).
+
+    No cell may be recorded twice; unrecorded cells hold `fill`.
+    """
+    uniq, inv = np.unique(seeds, return_inverse=True)
+    if index.min() < 0 or index.max() >= n_index:
+        raise ResultsError(f"{path}: {what}: index {int(index.min())} ... {int(index.max())} "
+                           f"outside 0 ... {n_index - 1}")
+    flat = inv * n_index + index
+    counts = np.bincount(flat, minlength=len(uniq) * n_index)
+    if counts.max() > 1:
+        raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
+    out = np.full(len(uniq) * n_index, fill, dtype=np.asarray(fill).dtype)
+    out[flat] = values
+    return out.reshape(len(uniq), n_index), uniq, counts.reshape(len(uniq), n_index)
+
+
+def load_results(folder: Path) -> Results:
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ResultsError(f"{folder}: no such results folder")
+    config = read_config(folder)
+    swept = read_grid(folder)
+    keys = ["learner"] + swept
+    columns = keys + ["seed", "trial", "success"]
+    _require_columns(folder, "trials.parquet", columns)
+    trials = read_dataset(folder, "trials.parquet", columns=columns)
+    if trials.empty:
+        raise ResultsError(f"{folder / 'trials.parquet'}: no trials in it")
+    path = folder / "trials.parquet"
+    seed = trials["seed"].to_numpy(np.int64)
+    trial = trials["trial"].to_numpy(np.int64)
+    success = trials["success"].to_numpy(bool)
+    res = Results(folder, config, swept, {}, {})
+    for key, idx in trials.groupby(keys, sort=True, observed=True).indices.items():
+        key = key if isinstance(key, tuple) else (key,)
+        learner, point = str(key[0]), tuple(_plain(v) for v in key[1:])
+        n_trials = int(trial[idx].max()) + 1
+        what = f"learner {learner}" + "".join(f", {k} = {v}" for k, v in zip(swept, point))
+        arr, uniq, counts = _pivot(path, what, seed[idx], trial[idx], n_trials, success[idx], False)
+        holes = np.flatnonzero(counts.sum(axis=1) < n_trials)
+        if len(holes):
+            s = int(uniq[holes[0]])
+            raise ResultsError(f"{path}: {what}, seed {s}: {int(counts[holes[0]].sum())} of "
+                               f"{n_trials} trials recorded (an interrupted run? rerun the same "
+                               "command to finish it)")
+        res.success.setdefault(point, {})[learner] = arr
+        res.seeds.setdefault(point, {})[learner] = uniq
+    _load_dominance(res)
+    return res
+
+
+def _load_dominance(res: Results) -> None:
+    folder = res.folder
+    path = folder / "dominance.parquet"
+    if not path.exists():
+        res.dominance_note = f"{path} is missing: no dominance figure"
+        return
+    keys = ["learner"] + res.swept
+    columns = keys + ["seed", "trial", "i_x", "i_y", "d1"]
+    _require_columns(folder, "dominance.parquet", columns)
+    dom = read_dataset(folder, "dominance.parquet", columns=columns)
+    if dom.empty:
+        res.dominance_note = f"{path} holds no rows: no dominance figure"
+        return
+    for key, idx in dom.groupby(keys, sort=True, observed=True).indices.items():
+        key = key if isinstance(key, tuple) else (key,)
+        learner, point = str(key[0]), tuple(_plain(v) for v in key[1:])
+        inputs = (res.layers(learner) or [{}])[0].get("inputs", {})
+        if "x" not in inputs or "y" not in inputs:
+            res.dominance_note = (f"{res.folder / 'config.yaml'}: learner {learner}'s first layer "
+                                  "has no (x, y) grid: no dominance figure")
+            continue
+        n_x, n_y = int(inputs["x"]), int(inputs["y"])
+        part = dom.iloc[idx]
+        d1 = {}
+        snaps = sorted(int(t) for t in part["trial"].unique())
+        seeds = np.unique(part["seed"].to_numpy(np.int64))
+        for snap in snaps:
+            rows = part[part["trial"].to_numpy() == snap]
+            i_x, i_y = rows["i_x"].to_numpy(np.int64), rows["i_y"].to_numpy(np.int64)
+            what = f"learner {learner}, snapshot {snap}"
+            if i_x.min() < 0 or i_x.max() >= n_x or i_y.min() < 0 or i_y.max() >= n_y:
+                raise ResultsError(f"{path}: {what}: cell indices outside the {n_x} x {n_y} grid "
+                                   "of the first layer in config.yaml")
+            values = rows["d1"].to_numpy(float)
+            if np.any((values < 0) | (values > 1)):
+                raise ResultsError(f"{path}: {what}: d1 outside [0, 1]")
+            arr, uniq, _ = _pivot(path, what, rows["seed"].to_numpy(np.int64), i_x * n_y + i_y,
+                                  n_x * n_y, values, np.nan)
+            full = np.full((len(seeds), n_x * n_y), np.nan)
+            full[np.searchsorted(seeds, uniq)] = arr
+            d1[snap] = full.reshape(len(seeds), n_x, n_y)
+        res.dominance.setdefault(point, {})[learner] = Dominance(n_x, n_y, snaps, d1, seeds)
+
+
+def _plain(v):
+    """numpy scalars to Python ones, so points print and compare plainly."""
+    return v.item() if hasattr(v, "item") else v

@@ -1,0 +1,161 @@
+"""Statistics as small functions over {learner: scores[run, ...]} (after rliable's metrics.py).
+
+A run is a seed. Confidence intervals are percentile bootstraps over seeds from
+scipy.stats.bootstrap, with a fixed random state so that every number is reproducible.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+from scipy import stats as sps
+
+
+class BootstrapSettings(BaseModel):
+    """How the confidence intervals over seeds are drawn."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    confidence_level: float = Field(
+        0.95, gt=0, lt=1, description="Coverage of every interval. Default 0.95 (issue 4).")
+    n_resamples: int = Field(
+        2000, ge=100, description="Bootstrap resamples of the seeds. Default 2,000 (rliable's "
+        "default; choice).")
+    method: str = Field(
+        "percentile", description="scipy.stats.bootstrap method. Default 'percentile' "
+        "(rliable's default; choice).")
+    random_state: int = Field(
+        0, ge=0, description="Seed of each interval's resampling, fresh for every interval so "
+        "that a number does not depend on what was computed before it. Default 0 (choice).")
+
+
+BOOTSTRAP = BootstrapSettings()
+
+
+# --- learning curves -------------------------------------------------------------------------
+
+def moving_average(scores: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over `window` trials along the last axis, via cumulative sums.
+
+    Out[..., k] averages trials k ... k + window - 1, so it is the rate after trial k + window
+    (trials counted from 1); only full windows are kept: [..., trials - window + 1].
+    """
+    scores = np.asarray(scores, dtype=float)
+    if not 1 <= window <= scores.shape[-1]:
+        raise ValueError(f"window {window} not within 1 ... {scores.shape[-1]} trials")
+    c = np.cumsum(scores, axis=-1)
+    c = np.concatenate([np.zeros(c.shape[:-1] + (1,)), c], axis=-1)
+    return (c[..., window:] - c[..., :-window]) / window
+
+
+def learning_curve(scores: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(trials completed, mean over seeds, std over seeds with ddof = 1) of the moving average.
+
+    The capture rate of the spec: mean success over runs; band: standard deviation over runs.
+    With a single seed the std is NaN (no band).
+    """
+    ma = moving_average(scores, window)
+    x = np.arange(window, scores.shape[-1] + 1)
+    std = ma.std(axis=0, ddof=1) if ma.shape[0] > 1 else np.full(ma.shape[1], np.nan)
+    return x, ma.mean(axis=0), std
+
+
+def window_rate(scores: np.ndarray, window: int, where: str) -> np.ndarray:
+    """Per seed: the mean success over the first or the last `window` trials -> [seed]."""
+    window = min(window, scores.shape[-1])
+    part = scores[..., :window] if where == "first" else scores[..., -window:]
+    return part.mean(axis=-1)
+
+
+def area_under_curve(scores: np.ndarray) -> np.ndarray:
+    """Per seed: the normalised area under the learning curve, the mean success over all trials."""
+    return np.asarray(scores, dtype=float).mean(axis=-1)
+
+
+# --- intervals and comparisons ---------------------------------------------------------------
+
+def bootstrap_ci(samples: tuple[np.ndarray, ...], statistic: Callable,
+                 settings: BootstrapSettings = BOOTSTRAP) -> tuple[float, float]:
+    """Percentile bootstrap interval of `statistic(*samples, axis=-1)`, each sample resampled
+    over its own seeds (independently: paired=False). NaN if a sample has fewer than 2 seeds;
+    a point interval if the data cannot vary."""
+    samples = tuple(np.asarray(s, dtype=float) for s in samples)
+    if any(len(s) < 2 for s in samples):
+        return (np.nan, np.nan)
+    point = float(statistic(*samples, axis=-1))
+    if all(np.ptp(s) == 0 for s in samples):
+        return (point, point)
+    res = sps.bootstrap(samples, statistic, n_resamples=settings.n_resamples,
+                        confidence_level=settings.confidence_level, method=settings.method,
+                        vectorized=True, paired=False, axis=-1, batch=200,
+                        rng=np.random.default_rng(settings.random_state))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def mean(x, axis=-1):
+    return np.mean(x, axis=axis)
+
+
+def mean_difference(x, y, axis=-1):
+    return np.mean(x, axis=axis) - np.mean(y, axis=axis)
+
+
+def probability_of_improvement(x, y, axis=-1):
+    """P(X > Y) + P(X = Y) / 2 over all pairs of a seed of X and a seed of Y (rliable's
+    probability of improvement, on one task)."""
+    x = np.moveaxis(np.asarray(x, dtype=float), axis, -1)
+    y = np.moveaxis(np.asarray(y, dtype=float), axis, -1)
+    gt = (x[..., :, None] > y[..., None, :]).mean(axis=(-2, -1))
+    eq = (x[..., :, None] == y[..., None, :]).mean(axis=(-2, -1))
+    return gt + 0.5 * eq
+
+
+def estimate(samples: tuple[np.ndarray, ...], statistic: Callable,
+             settings: BootstrapSettings = BOOTSTRAP) -> tuple[float, float, float]:
+    """(point estimate, low, high)."""
+    point = float(statistic(*(np.asarray(s, dtype=float) for s in samples), axis=-1))
+    return (point, *bootstrap_ci(samples, statistic, settings))
+
+
+# --- dominance of the first layer (eq. 15) ---------------------------------------------------
+
+def cell_centres(sight_radius: float, n_x: int, n_y: int) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (x [n_x, n_y], y [n_x, n_y]) of the first layer's cells: x bins over [0, L],
+    y bins over [-L, L] (spec, Discretisation)."""
+    L = float(sight_radius)
+    x = (np.arange(n_x) + 0.5) * L / n_x
+    y = -L + (np.arange(n_y) + 0.5) * 2 * L / n_y
+    return np.meshgrid(x, y, indexing="ij")
+
+
+def dominance_regions(sight_radius: float, n_x: int, n_y: int) -> dict[str, np.ndarray]:
+    """Boolean masks [n_x, n_y] over the cells whose centre is inside the half disc of sight.
+
+    With r the distance of a cell's centre from the robot and h = L / n_x (one x bin):
+    - 'sight': r <= L, every cell of the figure;
+    - 'near robot': r <= h, the agent at most one x bin away (the last steps before capture);
+    - 'edge of sight': L - h < r <= L, within one x bin of the limit of sight;
+    - 'middle': h < r <= L - h, the rest.
+    """
+    x, y = cell_centres(sight_radius, n_x, n_y)
+    L = float(sight_radius)
+    h = L / n_x
+    r = np.hypot(x, y)
+    inside = r <= L
+    return {
+        "sight": inside,
+        "near robot": inside & (r <= h),
+        "edge of sight": inside & (r > L - h),
+        "middle": inside & (r > h) & (r <= L - h),
+    }
+
+
+def region_mean(d1: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Per seed: D_1 averaged over the cells of `mask` -> [seed] (the spec's summary number when
+    mask is the half disc; averaging these over seeds gives the figure's number)."""
+    cells = d1[:, mask]
+    counts = np.sum(np.isfinite(cells), axis=1)
+    sums = np.nansum(cells, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)

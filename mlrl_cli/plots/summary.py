@@ -1,0 +1,179 @@
+"""The statistics table of `mlrl plot`: per learner (and sweep point), early and late capture
+rate, area under the learning curve, each with a bootstrap CI over seeds, and the probability
+that MLRL beats each learner; plus the dominance of the first layer by region."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from rich.table import Table
+
+from mlrl_cli.plots import stats as st
+from mlrl_cli.plots.load import Results, mlrl_learner
+
+STATS = ("first", "last", "auc")
+
+
+def definitions(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> list[str]:
+    window = summary_window(res)
+    mlrl = mlrl_learner(res)
+    rate = "capture rate" if res.kind == "capture" else "success rate"
+    out = [
+        f"- first, last: the {rate} of a seed (its mean success) over its first / last "
+        f"{window:,} trials, then the mean over seeds.",
+        f"- auc: the normalised area under the learning curve: the {rate} of a seed over all "
+        "its trials, then the mean over seeds.",
+        f"- [low, high]: {settings.confidence_level:.0%} percentile bootstrap interval over seeds "
+        f"(scipy.stats.bootstrap, {settings.n_resamples:,} resamples, random state "
+        f"{settings.random_state}).",
+    ]
+    if mlrl:
+        out.append(
+            f"- P({mlrl} > learner): over all pairs of a seed of {mlrl} and a seed of the learner, "
+            f"the chance that {mlrl}'s last-{window:,} rate is higher, ties counting one half "
+            "(rliable's probability of improvement); interval from resampling both sets of seeds.")
+    return out
+
+
+def summary_window(res: Results) -> int:
+    return int(res.config.get("summary_window", 2000))
+
+
+def learner_summary(runs: dict[str, np.ndarray], window: int, mlrl: str | None,
+                    settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
+    """One row per learner of {learner: success[seed, trial]}."""
+    rows = []
+    late = {n: st.window_rate(a, window, "last") for n, a in runs.items()}
+    for name, scores in runs.items():
+        row = {"learner": name, "seeds": scores.shape[0], "trials": scores.shape[1]}
+        per_seed = {"first": st.window_rate(scores, window, "first"), "last": late[name],
+                    "auc": st.area_under_curve(scores)}
+        for key in STATS:
+            row[key], row[f"{key}_lo"], row[f"{key}_hi"] = st.estimate((per_seed[key],), st.mean,
+                                                                       settings)
+        if mlrl in runs and name != mlrl:
+            row["p_mlrl_better"], row["p_lo"], row["p_hi"] = st.estimate(
+                (late[mlrl], late[name]), st.probability_of_improvement, settings)
+        else:
+            row["p_mlrl_better"] = row["p_lo"] = row["p_hi"] = np.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
+    window = summary_window(res)
+    mlrl = mlrl_learner(res)
+    order = res.learner_names()
+    frames = []
+    for point, runs in res.success.items():
+        runs = {n: runs[n] for n in order if n in runs}
+        df = learner_summary(runs, window, mlrl, settings)
+        for k, v in reversed(list(zip(res.swept, point))):
+            df.insert(0, k, v)
+        frames.append(df)
+    return pd.concat(frames, ignore_index=True)
+
+
+def dominance_summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
+    """Mean D_1 per region (stats.dominance_regions), per learner, snapshot and sweep point:
+    averaged over the region's cells per seed, then over seeds, with a bootstrap CI."""
+    rows = []
+    for point, by_learner in res.dominance.items():
+        L = float(res.value(point, "task.sight_radius", 5.0))
+        for learner, dom in by_learner.items():
+            regions = st.dominance_regions(L, dom.n_x, dom.n_y)
+            for snap in dom.snapshots:
+                for region, mask in regions.items():
+                    per_seed = st.region_mean(dom.d1[snap], mask)
+                    per_seed = per_seed[np.isfinite(per_seed)]
+                    if not len(per_seed):
+                        continue
+                    d, lo, hi = st.estimate((per_seed,), st.mean, settings)
+                    rows.append({**dict(zip(res.swept, point)), "learner": learner,
+                                 "snapshot": snap, "region": region, "cells": int(mask.sum()),
+                                 "seeds": len(per_seed), "d1": d, "d1_lo": lo, "d1_hi": hi})
+    return pd.DataFrame(rows)
+
+
+def fmt_ci(value: float, lo: float, hi: float, digits: int = 3) -> str:
+    if not np.isfinite(value):
+        return "–"
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return f"{value:.{digits}f}"
+    return f"{value:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def display_rows(df: pd.DataFrame, swept: list[str], mlrl: str | None,
+                 window: int) -> tuple[list[str], list[list[str]]]:
+    """Header and text rows shared by the rich table and the markdown table."""
+    head = swept + ["learner", "seeds", f"first {window:,}", f"last {window:,}", "auc"]
+    if mlrl:
+        head.append(f"P({mlrl} > learner)")
+    rows = []
+    for r in df.to_dict("records"):
+        cells = [f"{r[k]:g}" if isinstance(r[k], float) else str(r[k]) for k in swept]
+        cells += [r["learner"], str(r["seeds"])]
+        cells += [fmt_ci(r[k], r[f"{k}_lo"], r[f"{k}_hi"]) for k in STATS]
+        if mlrl:
+            cells.append(fmt_ci(r["p_mlrl_better"], r["p_lo"], r["p_hi"], 2))
+        rows.append(cells)
+    return head, rows
+
+
+def markdown_table(head: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def dominance_rows(dom: pd.DataFrame, swept: list[str]) -> tuple[list[str], list[list[str]]]:
+    head = swept + ["learner", "after trials", "region", "cells", "seeds", "mean D₁"]
+    rows = [[f"{r[k]:g}" if isinstance(r[k], float) else str(r[k]) for k in swept]
+            + [r["learner"], f"{r['snapshot']:,}", r["region"], str(r["cells"]), str(r["seeds"]),
+               fmt_ci(r["d1"], r["d1_lo"], r["d1_hi"])]
+            for r in dom.to_dict("records")]
+    return head, rows
+
+
+def rich_table(head: list[str], rows: list[list[str]], title: str, left: int) -> Table:
+    """The first `left` columns are names (left-aligned), the rest numbers."""
+    table = Table(title=title)
+    for i, h in enumerate(head):
+        table.add_column(h, justify="left" if i < left else "right")
+    for row in rows:
+        table.add_row(*row)
+    return table
+
+
+def write_summary(res: Results, df: pd.DataFrame, dom: pd.DataFrame, out: Path,
+                  title: str, settings: st.BootstrapSettings = st.BOOTSTRAP) -> list[Path]:
+    """summary.csv (every number), summary.md (the table with its definitions) and, when there
+    is dominance, dominance.csv, in `out`."""
+    out.mkdir(parents=True, exist_ok=True)
+    window = summary_window(res)
+    mlrl = mlrl_learner(res)
+    paths = [out / "summary.csv", out / "summary.md"]
+    df.to_csv(paths[0], index=False)
+    head, rows = display_rows(df, res.swept, mlrl, window)
+    text = [f"# {title}", "", f"Results: `{res.folder}`", "", markdown_table(head, rows), "",
+            *definitions(res, settings), ""]
+    if not dom.empty:
+        paths.append(out / "dominance.csv")
+        dom.to_csv(paths[-1], index=False)
+        h, r = dominance_rows(dom, res.swept)
+        text += ["## Dominance of the first layer (eq. 15)", "", markdown_table(h, r), "",
+                 *dominance_definitions(res), ""]
+    paths[1].write_text("\n".join(text))
+    return paths
+
+
+def dominance_definitions(res: Results) -> list[str]:
+    return [
+        "- D₁ per cell: the fraction of ẏ bins in which the whole system's greedy action equals "
+        "the first layer's (eq. 15); a cell never updated has D₁ = 1.",
+        "- mean D₁: averaged over the region's cells (cell centres inside the half disc of sight) "
+        "per seed, then over seeds, with a bootstrap interval over seeds.",
+        "- regions, with r the distance of a cell's centre from the robot and h = L / n_x (one x "
+        "bin): sight r ≤ L; near robot r ≤ h; edge of sight L − h < r ≤ L; middle h < r ≤ L − h.",
+    ]
