@@ -185,7 +185,8 @@ def first_layer_dominance(res: Results, point: Point, learner: str, out_base: Pa
             ax.plot([0], [0], marker="^", markersize=7, color="black", clip_on=False,
                     zorder=5)
             ax.annotate("O (robot)", (0, 0), xytext=(7, 3), textcoords="offset points",
-                        ha="left", va="bottom", fontsize=7.5, annotation_clip=False)
+                        ha="left", va="bottom", fontsize=7.5, annotation_clip=False,
+                        bbox=dict(facecolor="white", edgecolor="none", alpha=0.75, pad=1))
             ax.set_aspect("equal")
             ax.set_xlim(-L * 1.02, L * 1.02)
             ax.set_ylim(0, L * 1.02)

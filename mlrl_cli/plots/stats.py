@@ -129,26 +129,32 @@ def cell_centres(sight_radius: float, n_x: int, n_y: int) -> tuple[np.ndarray, n
     return np.meshgrid(x, y, indexing="ij")
 
 
-def dominance_regions(sight_radius: float, n_x: int, n_y: int) -> dict[str, np.ndarray]:
-    """Boolean masks [n_x, n_y] over the cells whose centre is inside the half disc of sight.
+# The outer fifth of the sight's half-width at each x counts as its edge (choice): there the
+# agent is one or two steps from leaving the sight sideways, as in the paper's Fig. 7.
+EDGE_FRACTION = 0.2
 
-    With r the distance of a cell's centre from the robot and h = L / n_x (one x bin):
+
+def dominance_regions(sight_radius: float, n_x: int, n_y: int,
+                      edge_fraction: float = EDGE_FRACTION) -> dict[str, np.ndarray]:
+    """Boolean masks [n_x, n_y] over the cells whose centre (x, y) is inside the half disc.
+
+    With r = sqrt(x² + y²) the centre's distance from the robot, h = L / n_x (one x bin) and
+    w(x) = sqrt(L² − x²) the half-width of the sight at the centre's x:
     - 'sight': r <= L, every cell of the figure;
-    - 'near robot': r <= h, the agent at most one x bin away (the last steps before capture);
-    - 'edge of sight': L - h < r <= L, within one x bin of the limit of sight;
-    - 'middle': h < r <= L - h, the rest.
+    - 'near robot': r <= h, the agent at most one x bin away (its last steps before capture);
+    - 'edge of sight': not near the robot and |y| >= (1 − edge_fraction)·w(x), the outer part
+      of the sight on the left and the right at each distance;
+    - 'middle': the rest of the sight.
     """
     x, y = cell_centres(sight_radius, n_x, n_y)
     L = float(sight_radius)
-    h = L / n_x
     r = np.hypot(x, y)
     inside = r <= L
-    return {
-        "sight": inside,
-        "near robot": inside & (r <= h),
-        "edge of sight": inside & (r > L - h),
-        "middle": inside & (r > h) & (r <= L - h),
-    }
+    near = inside & (r <= L / n_x)
+    half_width = np.sqrt(np.maximum(L * L - x * x, 0.0))
+    edge = inside & ~near & (np.abs(y) >= (1 - edge_fraction) * half_width)
+    return {"sight": inside, "near robot": near, "edge of sight": edge,
+            "middle": inside & ~near & ~edge}
 
 
 def region_mean(d1: np.ndarray, mask: np.ndarray) -> np.ndarray:

@@ -174,6 +174,8 @@ def dominance_definitions(res: Results) -> list[str]:
         "the first layer's (eq. 15); a cell never updated has D₁ = 1.",
         "- mean D₁: averaged over the region's cells (cell centres inside the half disc of sight) "
         "per seed, then over seeds, with a bootstrap interval over seeds.",
-        "- regions, with r the distance of a cell's centre from the robot and h = L / n_x (one x "
-        "bin): sight r ≤ L; near robot r ≤ h; edge of sight L − h < r ≤ L; middle h < r ≤ L − h.",
+        "- regions, with (x, y) a cell's centre, r = √(x² + y²), h = L / n_x (one x bin) and "
+        "w(x) = √(L² − x²) the half-width of the sight at that x: sight r ≤ L; near robot r ≤ h; "
+        f"edge of sight: not near the robot and |y| ≥ {1 - st.EDGE_FRACTION:g}·w(x) (left and "
+        "right sides); middle: the rest of the sight.",
     ]

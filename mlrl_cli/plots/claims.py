@@ -1,0 +1,203 @@
+"""The paper's claims about the capture task, each decided by code from the results' numbers.
+
+A verdict is one of: supported, not supported (the data cannot tell the difference from zero),
+contradicted (the data shows the opposite), not testable (what the claim needs is missing).
+Every decision rests on a bootstrap interval over seeds (stats.BOOTSTRAP): a difference is
+"shown" when its interval excludes 0.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mlrl_cli.plots import stats as st
+from mlrl_cli.plots.figures import display_name
+from mlrl_cli.plots.load import Point, Results
+from mlrl_cli.plots.summary import fmt_ci, summary_window
+
+SUPPORTED, NOT_SUPPORTED, CONTRADICTED, UNTESTABLE = (
+    "supported", "not supported", "contradicted", "not testable")
+# D_1 above this means the first layer picks the system's action in most ẏ bins: it dominates.
+DOMINATES = 0.5
+# A cell at D_1 = 1 in every seed cannot be told from a cell never updated (spec: D_1 = 1 there).
+# When more than this fraction of a region's cells are so, a claim about the region is not
+# testable on these results (choice).
+UNTOUCHED_MAX = 0.5
+
+
+@dataclass
+class Verdict:
+    claim: str
+    verdict: str
+    evidence: str
+
+
+def _sign(lo: float, hi: float) -> int:
+    """+1 if the interval lies above 0, -1 if below, 0 if it holds 0 (or is undefined)."""
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return 0
+    return 1 if lo > 0 else -1 if hi < 0 else 0
+
+
+def _e(samples, statistic=st.mean):
+    return st.estimate(samples, statistic)
+
+
+def higher_rate(res: Results, point: Point, a: str, b: str, measure: str, claim: str) -> Verdict:
+    """Is learner a's `measure` ('last': the late capture rate; 'auc': the area under the
+    learning curve) higher than learner b's? Decided on the difference of the means."""
+    runs = res.success[point]
+    if a not in runs or b not in runs:
+        missing = a if a not in runs else b
+        return Verdict(claim, UNTESTABLE, f"no learner {missing} in {res.folder}")
+    window = summary_window(res)
+    per_seed = {n: (st.window_rate(runs[n], window, "last") if measure == "last"
+                    else st.area_under_curve(runs[n])) for n in (a, b)}
+    what = f"last {window:,} trials" if measure == "last" else "AUC (mean over all trials)"
+    ea, eb = _e((per_seed[a],)), _e((per_seed[b],))
+    d = _e((per_seed[a], per_seed[b]), st.mean_difference)
+    p = _e((per_seed[a], per_seed[b]), st.probability_of_improvement)
+    A, B = display_name(a), display_name(b)
+    verdict = {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[_sign(d[1], d[2])]
+    evidence = (f"{what}: {A} {fmt_ci(*ea)} vs {B} {fmt_ci(*eb)}; difference {fmt_ci(*d)}; "
+                f"P({A} > {B}) = {fmt_ci(*p, 2)}")
+    return Verdict(claim, verdict, evidence)
+
+
+def bounded_by(res: Results, point: Point, learner: str, reference: str, claim: str) -> Verdict:
+    """Does `learner`'s late capture rate stay at or below the reference's rate? Contradicted
+    only if it is shown above; otherwise supported, with how close it comes."""
+    runs = res.success[point]
+    if learner not in runs or reference not in runs:
+        missing = learner if learner not in runs else reference
+        return Verdict(claim, UNTESTABLE, f"no learner {missing} in {res.folder}")
+    window = summary_window(res)
+    late = st.window_rate(runs[learner], window, "last")
+    ref = st.area_under_curve(runs[reference])
+    d = _e((late, ref), st.mean_difference)
+    x, curve, _ = st.learning_curve(runs[learner], min(window, runs[learner].shape[1]))
+    L, R = display_name(learner), display_name(reference)
+    verdict = CONTRADICTED if _sign(d[1], d[2]) > 0 else SUPPORTED
+    evidence = (f"{L} last {window:,} trials {fmt_ci(*_e((late,)))} vs {R} {fmt_ci(*_e((ref,)))}"
+                f" (all trials); difference {fmt_ci(*d)}; the highest point of {L}'s "
+                f"{min(window, runs[learner].shape[1]):,}-trial mean curve is {curve.max():.3f}"
+                f" (after {int(x[curve.argmax()]):,} trials), {curve.max() / ref.mean():.0%} "
+                f"of {R}")
+    if verdict == SUPPORTED and d[2] < 0:
+        evidence += f"; {L} stays shown below {R}, so the bound is not reached"
+    return Verdict(claim, verdict, evidence)
+
+
+def _regions(res: Results, point: Point, learner: str) -> dict[str, np.ndarray]:
+    dom = res.dominance[point][learner]
+    L = float(res.value(point, "task.sight_radius", 5.0))
+    return st.dominance_regions(L, dom.n_x, dom.n_y)
+
+
+def _region_per_seed(res: Results, point: Point, learner: str, snap: int) -> dict[str, np.ndarray]:
+    d1 = res.dominance[point][learner].d1[snap]
+    return {name: st.region_mean(d1, mask) for name, mask in _regions(res, point, learner).items()}
+
+
+def untouched_fraction(d1: np.ndarray, mask: np.ndarray) -> float:
+    """The fraction of the mask's cells at D_1 = 1 in every seed (d1: [seed, n_x, n_y])."""
+    cells = d1[:, mask]
+    return float(np.mean(np.all(cells == 1.0, axis=0))) if cells.size else float("nan")
+
+
+def dominance_claims(res: Results, point: Point, learner: str | None) -> list[Verdict]:
+    """Fig. 7 and section 5.1: the first layer dominates early; late it gives way near the
+    robot and at the edges of sight, and keeps the middle of the sight."""
+    claims = ["Early in learning the first layer dominates (D₁ > 0.5 over the half disc)",
+              "The first layer's dominance falls from the early to the late snapshot",
+              "Late, the first layer gives way near the robot (D₁ near the robot < middle)",
+              "Late, the first layer gives way at the edges of sight (D₁ at the edges < middle)"]
+    if learner is None or learner not in res.dominance.get(point, {}):
+        why = res.dominance_note or "no multi-layer learner's dominance in the results"
+        return [Verdict(c, UNTESTABLE, why) for c in claims]
+    dom = res.dominance[point][learner]
+    early, late = dom.snapshots[0], dom.snapshots[-1]
+    if early == late:
+        return [Verdict(c, UNTESTABLE, "only one dominance snapshot") for c in claims]
+    e, l = _region_per_seed(res, point, learner, early), _region_per_seed(res, point, learner, late)
+    masks = _regions(res, point, learner)
+    out = []
+    sight = _e((e["sight"][np.isfinite(e["sight"])],))
+    above = _sign(sight[1] - DOMINATES, sight[2] - DOMINATES)
+    out.append(Verdict(claims[0], {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[above],
+                       f"mean D₁ over the half disc after {early:,} trials: {fmt_ci(*sight)}; "
+                       f"{untouched_fraction(dom.d1[early], masks['sight']):.0%} of its cells "
+                       "are at D₁ = 1 in every seed (as a cell never updated would be)"))
+
+    def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float]:
+        ok = np.isfinite(a) & np.isfinite(b)
+        return _e((a[ok] - b[ok],))
+
+    fall = paired(e["sight"], l["sight"])
+    out.append(Verdict(claims[1], {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[
+        _sign(fall[1], fall[2])],
+        f"half disc: {fmt_ci(*_e((e['sight'],)))} after {early:,} trials, "
+        f"{fmt_ci(*_e((l['sight'],)))} after {late:,}; early − late per seed {fmt_ci(*fall)}"))
+    for claim, region in ((claims[2], "near robot"), (claims[3], "edge of sight")):
+        d = paired(l["middle"], l[region])
+        untouched = untouched_fraction(dom.d1[late], masks[region])
+        verdict = {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[_sign(d[1], d[2])]
+        if not untouched <= UNTOUCHED_MAX:
+            verdict = UNTESTABLE
+        out.append(Verdict(claim, verdict,
+            f"after {late:,} trials: {region} {fmt_ci(*_e((l[region],)))}, middle "
+            f"{fmt_ci(*_e((l['middle'],)))}; middle − {region} per seed {fmt_ci(*d)} "
+            f"(after {early:,}: {region} {fmt_ci(*_e((e[region],)))}, middle "
+            f"{fmt_ci(*_e((e['middle'],)))}); {untouched:.0%} of the {region} cells are at "
+            f"D₁ = 1 in every seed" + (f", more than {UNTOUCHED_MAX:.0%}: they may never have "
+                                       "been updated, so the region cannot be judged"
+                                       if verdict == UNTESTABLE else "")))
+    return out
+
+
+def capture_claims(res: Results, point: Point, mlrl: str | None) -> list[Verdict]:
+    """Section 4.1's claims on one experiment (one sweep point)."""
+    out = []
+    m = mlrl or "mlrl"
+    for other in ("sarsa1", "sarsa2"):
+        O = display_name(other)
+        out.append(higher_rate(res, point, m, other, "last",
+                               f"MLRL reaches a higher capture rate than {O} (Figs. 5, 6)"))
+        out.append(higher_rate(res, point, m, other, "auc",
+                               f"MLRL learns faster than {O} (abstract; area under the curve)"))
+    out.append(bounded_by(res, point, "sarsa1", "reference1",
+                          "SARSA1 is bounded by Reference 1 (4.1: the best on (x, y) alone)"))
+    out.append(higher_rate(res, point, m, "reference1", "last",
+                           "MLRL exceeds Reference 1, so it uses ẏ (4.1, implied by Fig. 5)"))
+    return out
+
+
+def difficulty_claim(res: Results, dotted: str = "task.agent_var") -> list[Verdict]:
+    """3.1: 'This capturing task is easy when σ² is small, but is difficult when σ² is large':
+    per learner, the late capture rate at the smallest σ² against the largest."""
+    if dotted not in res.swept:
+        return [Verdict("The task gets harder as σ² grows (3.1)", UNTESTABLE,
+                        f"{dotted} is not swept in {res.folder}")]
+    k = res.swept.index(dotted)
+    values = sorted({p[k] for p in res.success})
+    window = summary_window(res)
+    out = []
+    for name in res.learner_names():
+        def late_at(v):
+            rates = [st.window_rate(r[name], window, "last")
+                     for p, r in res.success.items() if p[k] == v and name in r]
+            return np.concatenate(rates) if rates else np.array([])
+        lo_v, hi_v = values[0], values[-1]
+        a, b = late_at(lo_v), late_at(hi_v)
+        claim = f"{display_name(name)}: the task gets harder as σ² grows (3.1)"
+        if len(values) < 2 or not len(a) or not len(b):
+            out.append(Verdict(claim, UNTESTABLE, "fewer than two values of σ²"))
+            continue
+        d = _e((a, b), st.mean_difference)
+        means = ", ".join(f"{v:g}: {np.mean(late_at(v)):.3f}" for v in values if len(late_at(v)))
+        out.append(Verdict(claim, {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[
+            _sign(d[1], d[2])],
+            f"last {window:,} trials, σ² = {lo_v:g} minus σ² = {hi_v:g}: {fmt_ci(*d)}; "
+            f"by σ²: {means}"))
+    return out

@@ -1,0 +1,193 @@
+"""docs/reproduction.md: the figures, the tables and the paper's capture-task claims, each judged
+by code (plots.claims) from the results of paper.yaml, sigma015.yaml and the σ² sweep."""
+from __future__ import annotations
+
+import os
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from mlrl_cli.plots import claims as cl
+from mlrl_cli.plots.draw import draw_results, suffix
+from mlrl_cli.plots.figures import display_name, point_label
+from mlrl_cli.plots.load import Results, load_results, mlrl_learner
+from mlrl_cli.plots.summary import (definitions, display_rows, dominance_definitions,
+                                    dominance_rows, dominance_summary, markdown_table, summary,
+                                    summary_window)
+from mlrl_cli.results import ResultsError
+
+# What produces each results folder the report needs.
+PRODUCERS = {
+    "paper": "mlrl train configs/capture/paper.yaml",
+    "sigma015": "mlrl train configs/capture/sigma015.yaml",
+    "sweep": "mlrl sweep configs/capture/sigma-sweep.yaml",
+}
+REPORT_COMMAND = "mlrl report"
+
+
+def require(folder: Path, key: str) -> Results:
+    folder = Path(folder)
+    if not (folder / "config.yaml").is_file() or not (folder / "trials.parquet").exists():
+        raise ResultsError(f"{folder}: no results there; produce them with `{PRODUCERS[key]}`"
+                           + (f" (or pass --{key} FOLDER)"))
+    res = load_results(folder)
+    if key == "sweep" and not res.swept:
+        raise ResultsError(f"{folder}: not a sweep (no sweep.yaml); produce it with "
+                           f"`{PRODUCERS[key]}`")
+    return res
+
+
+def _rel(path: Path, start: Path) -> str:
+    return Path(os.path.relpath(path, start)).as_posix()
+
+
+def _verdict_table(verdicts: list[cl.Verdict]) -> str:
+    return markdown_table(["claim", "verdict", "evidence (mean [95% CI] over seeds)"],
+                          [[v.claim, f"**{v.verdict}**", v.evidence] for v in verdicts])
+
+
+def _setup(res: Results) -> str:
+    t = res.task
+    runs = next(iter(res.success.values()))
+    seeds = max(a.shape[0] for a in runs.values())
+    trials = max(a.shape[1] for a in runs.values())
+    var = t.get("agent_var")
+    parts = [f"L = {t.get('sight_radius')}", f"T = {t.get('steps_per_trial')} steps",
+             f"R = {t.get('capture_radius')}", f"Δ = {t.get('robot_step')}",
+             f"u = {t.get('agent_mean_step')}"]
+    if "task.agent_var" not in res.swept and var is not None:
+        parts.append(f"σ² = {var} (σ = {np.sqrt(float(var)):.3g})")
+    learners = ", ".join(display_name(n) for n in res.learner_names())
+    return (f"Results `{res.folder}` (config `{res.config.get('name')}`): {seeds} seeds × "
+            f"{trials:,} trials per learner; learners {learners}; task {', '.join(parts)}.")
+
+
+def _figures_md(drawn, fig_dir: Path, md_dir: Path, stems: list[str] | None = None) -> list[str]:
+    lines = []
+    for stem, f in drawn.figures.items():
+        if stems is not None and stem not in stems:
+            continue
+        png = next(p for p in f.paths if p.suffix == ".png")
+        lines += [f"![{stem}]({_rel(png, md_dir)})", ""]
+    return lines
+
+
+def experiment_section(res: Results, heading: str, fig_dir: Path, md_dir: Path
+                       ) -> tuple[list[str], list[cl.Verdict]]:
+    point = next(iter(res.success))
+    mlrl = mlrl_learner(res)
+    drawn = draw_results(res, fig_dir, ("png",))
+    df, dom = summary(res), dominance_summary(res)
+    window = summary_window(res)
+    verdicts = cl.capture_claims(res, point, mlrl) + cl.dominance_claims(res, point, mlrl)
+    head, rows = display_rows(df, res.swept, mlrl, window)
+    md = [f"## {heading}", "", _setup(res), "", *_figures_md(drawn, fig_dir, md_dir),
+          *[f"*{n}*" for n in drawn.notes], "", "### Statistics", "", markdown_table(head, rows),
+          "", *definitions(res), ""]
+    if not dom.empty:
+        h, r = dominance_rows(dom, res.swept)
+        md += ["### Dominance of the first layer by region", "", markdown_table(h, r), "",
+               *dominance_definitions(res), ""]
+    md += ["### The paper's claims on these results", "", _verdict_table(verdicts), ""]
+    return md, verdicts
+
+
+def sweep_section(res: Results, fig_dir: Path, md_dir: Path
+                  ) -> tuple[list[str], dict[str, list[cl.Verdict]]]:
+    mlrl = mlrl_learner(res)
+    drawn = draw_results(res, fig_dir, ("png",))
+    df = summary(res)
+    window = summary_window(res)
+    sweep_stems = [s for s in drawn.figures if s.startswith("late_capture_rate_vs_")]
+    md = ["## The σ² sweep", "", _setup(res), "", *_figures_md(drawn, fig_dir, md_dir, sweep_stems)]
+    per_point = []
+    for point in res.success:
+        tail = suffix(res, point)
+        links = [f"[{stem.removesuffix(tail)}]({_rel(f.paths[0], md_dir)})"
+                 for stem, f in drawn.figures.items() if stem.endswith(tail) and tail]
+        per_point.append(f"- {point_label(res, point)}: {', '.join(links)}")
+    md += ["Learning curves and dominance at each point:", "", *per_point, ""]
+    head, rows = display_rows(df, res.swept, mlrl, window)
+    md += ["### Statistics at each point", "", markdown_table(head, rows), "", *definitions(res), ""]
+    by_claim: dict[str, list[cl.Verdict]] = {}
+    rows = []
+    for point in res.success:
+        verdicts = cl.capture_claims(res, point, mlrl) + cl.dominance_claims(res, point, mlrl)
+        for v in verdicts:
+            by_claim.setdefault(v.claim, []).append(v)
+            rows.append([point_label(res, point), v.claim, f"**{v.verdict}**", v.evidence])
+    difficulty = cl.difficulty_claim(res)
+    md += ["### How hard the task is against σ²", "", _verdict_table(difficulty), "",
+           "### The paper's claims at each point", "",
+           markdown_table(["point", "claim", "verdict", "evidence (mean [95% CI] over seeds)"],
+                          rows), ""]
+    for v in difficulty:
+        by_claim.setdefault(v.claim, []).append(v)
+    return md, by_claim
+
+
+def _overview(exps: dict[str, list[cl.Verdict]], sweep: dict[str, list[cl.Verdict]],
+              names: dict[str, str]) -> list[str]:
+    claims = list(dict.fromkeys([v.claim for vs in exps.values() for v in vs] + list(sweep)))
+    head = ["claim"] + [names[k] for k in exps] + ["σ² sweep (points)"]
+    rows = []
+    for claim in claims:
+        row = [claim]
+        for vs in exps.values():
+            row.append(next((v.verdict for v in vs if v.claim == claim), "–"))
+        counts = Counter(v.verdict for v in sweep.get(claim, []))
+        row.append(", ".join(f"{n} {k}" for k, n in counts.most_common()) or "–")
+        rows.append(row)
+    return [markdown_table(head, rows), ""]
+
+
+def build_report(paper: Path, sigma015: Path, sweep: Path, out: Path, console=None) -> Path:
+    """Write the report `out` and its figures into figures/ beside it; return `out`."""
+    results = {"paper": require(paper, "paper"), "sigma015": require(sigma015, "sigma015"),
+               "sweep": require(sweep, "sweep")}
+    out = Path(out)
+    md_dir = out.parent
+    fig_root = md_dir / "figures"
+    headings = {
+        "paper": f"σ² = {results['paper'].task.get('agent_var')}: the paper read literally",
+        "sigma015": f"σ² = {results['sigma015'].task.get('agent_var')}: σ = 0.15, the other "
+                    "reading",
+    }
+    short = {"paper": f"σ² = {results['paper'].task.get('agent_var')}",
+             "sigma015": f"σ² = {results['sigma015'].task.get('agent_var')}"}
+    sections, verdicts = [], {}
+    for key in ("paper", "sigma015"):
+        res = results[key]
+        if console:
+            console.print(f"report: {res.folder}", highlight=False)
+        md, verdicts[key] = experiment_section(res, headings[key],
+                                               fig_root / str(res.config.get("name", key)), md_dir)
+        sections += md
+    if console:
+        console.print(f"report: {results['sweep'].folder}", highlight=False)
+    sweep_md, sweep_verdicts = sweep_section(
+        results["sweep"], fig_root / str(results["sweep"].config.get("name", "sweep")), md_dir)
+    head = [
+        "# Reproduction: the capture task of “Decoupling MDPs Step by Step from a POMDP”",
+        "",
+        f"Generated by `{REPORT_COMMAND}` from the results folders below; every number, figure "
+        "and verdict is computed from them (do not edit by hand). Rebuild with "
+        f"`{REPORT_COMMAND} --paper {results['paper'].folder} --sigma015 "
+        f"{results['sigma015'].folder} --sweep {results['sweep'].folder} --out {out}`.",
+        "",
+        "How a claim is judged: **supported** when the bootstrap interval (95 %, over seeds) of "
+        "the difference it needs lies on its side of 0; **contradicted** when it lies on the "
+        "other side; **not supported** when it holds 0 (the data cannot tell); **not testable** "
+        "when the results lack what the claim needs. A bound (SARSA1 ≤ Reference 1) is "
+        "supported unless the learner is shown above it. A cell never updated has D₁ = 1 "
+        "(spec), so a cell at D₁ = 1 in every seed may be one the agent never reached: a "
+        f"region where more than {cl.UNTOUCHED_MAX:.0%} of the cells are so is not testable.",
+        "",
+        "## The claims at a glance",
+        "",
+        *_overview(verdicts, sweep_verdicts, short),
+    ]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(head + sections + sweep_md).rstrip() + "\n")
+    return out
