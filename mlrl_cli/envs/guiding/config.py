@@ -1,0 +1,248 @@
+"""Parameters of the guiding task (`GuidingTask`), as ../shared/spec/guiding-task.md states them.
+
+Every number the world, the camera, the perception, the primitives and the rewards use is a
+field here, with its unit, its default and whether the default comes from the paper or is our
+choice. Angles are in radians, lengths in metres, times in simulated seconds, colours RGB 0-255.
+"""
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from mlrl_cli.core.spec import Strict
+
+RGB = tuple[int, int, int]
+
+
+class Arena(Strict):
+    """The square arena and the cage against the middle of its north wall (open side facing c)."""
+
+    size: float = Field(3.0, gt=0.5, description="Side of the square arena [m]. Default 3.0 (choice).")
+    wall_height: float = Field(
+        0.4, gt=0, description="Height of the arena walls, as the camera sees them [m]. "
+        "Default 0.4 (choice: taller than the camera, so nothing shows above them).")
+    wall_thickness: float = Field(
+        0.05, gt=0, description="Thickness of the arena walls [m]. Default 0.05 (choice).")
+    cage_inner: float = Field(
+        0.6, gt=0.26, description="Inner width and depth of the cage [m]. Default 0.6 (choice, spec).")
+    cage_wall_thickness: float = Field(
+        0.03, gt=0, description="Thickness of the cage's three walls [m]. Default 0.03 (choice).")
+    cage_wall_height: float = Field(
+        0.3, gt=0, description="Height of the cage walls [m]. Default 0.3 (choice: above the "
+        "camera, so the camera never sees over them and a column's first cage hit is its only one).")
+
+
+class Robot(Strict):
+    """Both robots alike (paper, Table 1), driven by two tracks through a force-limited joint."""
+
+    length: float = Field(0.25, gt=0, description="Body length [m]. Default 0.25 (paper, Table 1).")
+    width: float = Field(0.12, gt=0, description="Body width [m]. Default 0.12 (paper, Table 1).")
+    height: float = Field(
+        0.08, gt=0, description="Body height, as the camera sees it [m]. Default 0.08 (choice).")
+    mass: float = Field(
+        0.855, gt=0, description="Total mass [kg]. Default 0.855 (paper, Table 1: head 184.7 g + "
+        "front body 370 g + back body 300 g).")
+    wheel_radius: float = Field(
+        0.04, gt=0, description="Track wheel radius, drawn in the animation [m]. Default 0.04 "
+        "(paper, Table 1).")
+    wheel_width: float = Field(
+        0.01, gt=0, description="Track width, drawn in the animation [m]. Default 0.01 (paper, Table 1).")
+    top_speed: float = Field(
+        0.2, gt=0, description="Top speed of each track [m/s]. Default 0.2 (choice, spec).")
+    track_gauge: float = Field(
+        0.12, gt=0, description="Distance between the two tracks [m]; turning rate = (v_r - v_l) "
+        "/ gauge. Default 0.12 (choice: the body width).")
+    drive_force: float = Field(
+        5.0, gt=0, description="Largest force the tracks exert to reach the commanded velocity "
+        "(pymunk pivot joint's max_force, as in pymunk's tank example) [N]. Default 5.0 (choice: "
+        "about 0.6 m g, the grip of rubber tracks).")
+    drive_torque: float = Field(
+        0.5, gt=0, description="Largest torque the tracks exert to reach the commanded turning "
+        "rate (gear joint's max_force) [N m]. Default 0.5 (choice).")
+    heading_gain: float = Field(
+        3.0, gt=0, description="Proportional gain of every heading controller, turning rate per "
+        "heading error [1/s]. Default 3.0 (choice).")
+
+
+class Camera(Strict):
+    """The guiding robot's head camera on a yawing neck (paper, Table 1)."""
+
+    fov: float = Field(2.0, gt=0, lt=math.pi, description="Horizontal field of view [rad]. "
+                       "Default 2.0 (paper, Table 1).")
+    width: int = Field(128, ge=16, description="Image width [px]. Default 128 (paper, Table 1).")
+    image_height: int = Field(32, ge=8, description="Image height [px]. Default 32 (paper, Table 1).")
+    height: float = Field(
+        0.25, gt=0, description="Height of the camera above the floor [m]. Default 0.25 (choice).")
+    horizon_row: float = Field(
+        10.0, description="Image row of the horizon (principal point's row; a lens shift, so the "
+        "head looks down while vertical edges stay vertical) [px]. Default 10 (choice).")
+    head_offset: float = Field(
+        0.1, description="Distance of the neck axis ahead of the body centre [m]. Default 0.1 (choice).")
+    neck_max: float = Field(
+        math.pi / 2, gt=0, le=math.pi, description="Neck yaw limit, either way [rad]; the "
+        "observation's neck yaw is yaw / neck_max. Default pi/2 (choice).")
+    neck_speed: float = Field(
+        2.0, gt=0, description="Neck yaw rate [rad/s]. Default 2.0 (choice).")
+    ambient: float = Field(
+        0.8, ge=0, le=1, description="Shading of a wall facing away from the light, as a fraction "
+        "of its colour; a face toward the light gets 1 (unitless). Default 0.8 (choice: faces "
+        "differ, so the corners show as vertical edges, yet colours stay within their thresholds).")
+    light_angle: float = Field(
+        -2.2, description="Direction the light comes from, in the top view [rad]. Default -2.2 (choice).")
+
+
+class Palette(Strict):
+    """Colours of the rendered scene (RGB, 0-255), all choices."""
+
+    guided_body: RGB = Field((245, 245, 245), description="Guided robot body (white, spec). Default (245, 245, 245) (choice).")
+    led_front: RGB = Field((255, 40, 40), description="Front LED (red). Default (255, 40, 40) (choice).")
+    led_back: RGB = Field((40, 90, 255), description="Back LED (blue). Default (40, 90, 255) (choice).")
+    cage: RGB = Field((40, 180, 70), description="Cage walls (green). Default (40, 180, 70) (choice).")
+    wall: RGB = Field((140, 140, 140), description="Arena walls (grey, spec). Default (140, 140, 140) (choice).")
+    floor: RGB = Field((105, 95, 85), description="Floor. Default (105, 95, 85) (choice).")
+    sky: RGB = Field((55, 55, 65), description="Above the walls. Default (55, 55, 65) (choice).")
+
+
+class Leds(Strict):
+    """The guided robot's two LEDs, small spheres on its top, front and back."""
+
+    offset: float = Field(
+        0.1, gt=0, description="Distance of each LED from the body centre along its axis [m]; "
+        "the LEDs are 2 offset apart. Default 0.1 (choice).")
+    height: float = Field(
+        0.11, gt=0, description="Height of the LEDs' centres above the floor [m]. Default 0.11 (choice).")
+    radius: float = Field(
+        0.02, gt=0, description="Radius of each LED [m]. Default 0.02 (choice).")
+
+
+class Guided(Strict):
+    """The guided robot's behaviour: IR collision avoidance (Table 4) over a force field (Fig. 4)."""
+
+    ir_angle: float = Field(
+        math.radians(30), ge=0, le=math.pi / 2, description="Angle of each IR sensor from the "
+        "side-parallel direction, outward [rad]. Default 30 deg (paper, Table 1).")
+    ir_range: float = Field(0.2, gt=0, description="IR sensor range [m]. Default 0.2 (choice, spec).")
+    avoid_turn_speed: float = Field(
+        0.15, gt=0, description="Track speed of an avoidance turn in place [m/s]. Default 0.15 (choice).")
+    approach_radius: float = Field(
+        0.15, ge=0, description="The flow changes when the guiding robot's body is within this "
+        "distance of the guided robot's body [m]. Default 0.15 (paper: '0.15 m radius').")
+    flee_turn: float = Field(
+        math.radians(45), ge=0, le=math.pi, description="While fleeing, the flow points away "
+        "from the guiding robot turned by +flee_turn (counter-clockwise) in the left half "
+        "(x < c_x) and -flee_turn in the right half [rad]. Default 45 deg (choice).")
+    slow_radius: float = Field(
+        0.3, gt=0, description="Within this distance of c the field's strength falls linearly "
+        "to 0, so the robot settles at c [m]. Default 0.3 (choice).")
+    stop_radius: float = Field(
+        0.03, ge=0, description="Within this distance of c the robot stops [m]. Default 0.03 (choice).")
+
+
+class Perception(Strict):
+    """Colour thresholds and the Hough transform of the pre-processing (paper, Table 2)."""
+
+    body_lo: RGB = Field((185, 185, 185), description="cv2.inRange lower bound of the guided robot's body. Default (185, 185, 185) (choice).")
+    body_hi: RGB = Field((255, 255, 255), description="Upper bound of the body. Default (255, 255, 255) (choice).")
+    led_front_lo: RGB = Field((200, 0, 0), description="Lower bound of the front LED. Default (200, 0, 0) (choice).")
+    led_front_hi: RGB = Field((255, 110, 110), description="Upper bound of the front LED. Default (255, 110, 110) (choice).")
+    led_back_lo: RGB = Field((0, 0, 200), description="Lower bound of the back LED. Default (0, 0, 200) (choice).")
+    led_back_hi: RGB = Field((110, 160, 255), description="Upper bound of the back LED. Default (110, 160, 255) (choice).")
+    cage_lo: RGB = Field((0, 120, 0), description="Lower bound of the cage. Default (0, 120, 0) (choice).")
+    cage_hi: RGB = Field((100, 255, 120), description="Upper bound of the cage. Default (100, 255, 120) (choice).")
+    min_area: int = Field(
+        2, ge=1, description="Fewest pixels of a colour for the body or the cage to count as "
+        "detected [px]. Default 2 (choice).")
+    canny_low: float = Field(50, ge=0, description="Canny's lower hysteresis threshold on the cage mask (0-255). Default 50 (choice).")
+    canny_high: float = Field(150, ge=0, description="Canny's upper threshold. Default 150 (choice).")
+    hough_votes: int = Field(
+        3, ge=1, description="cv2.HoughLines accumulator threshold: a vertical edge must be at "
+        "least this many pixels tall [px]. Default 3 (choice: the cage across the arena is ~4 px tall).")
+    hough_max_theta: float = Field(
+        0.05, gt=0, le=math.pi / 2, description="Only lines within this angle of vertical are "
+        "cage edges [rad]. Default 0.05 (choice).")
+
+
+class Primitives(Strict):
+    """The eight action primitives (paper, Table 3) and their controllers' gains (choices)."""
+
+    durations: tuple[float, float, float, float, float, float, float, float] = Field(
+        (1, 1, 2, 2, 1, 1, 5, 1), description="Delta t of A0 ... A7 [s]. Default (1, 1, 2, 2, 1, "
+        "1, 5, 1) (paper, Table 3).")
+    approach_stop: float = Field(
+        0.35, ge=0, description="A1 stops when its estimate of the guided robot is this close, "
+        "centre to centre [m]. Default 0.35 (choice).")
+    orbit_gain: float = Field(
+        1.0, ge=0, description="A2/A3 steer back to their starting radius at this rate per metre "
+        "of radial error [1/s]. Default 1.0 (choice).")
+    search_period: float = Field(
+        0.25, gt=0, description="A5/A7 look through the camera this often and stop sweeping once "
+        "their target is near the image centre [s]. Default 0.25 (choice).")
+    search_centre_tolerance: float = Field(
+        0.15, gt=0, le=0.5, description="'Near the image centre': within this fraction of the "
+        "image width of it (unitless). Default 0.15 (choice).")
+
+
+class Rewards(Strict):
+    """Rewards after each primitive (paper, 3.2)."""
+
+    overlap: float = Field(0.1, description="The guided robot and the cage overlap on the image. Default 0.1 (paper).")
+    approach: float = Field(1.0, description="From an overlapping state, the primitive was A1. Default 1 (paper).")
+    success: float = Field(10.0, description="The guided robot is in the cage and the camera confirms it; the trial ends. Default 10 (paper).")
+
+
+class Start(Strict):
+    """Random initial poses of a trial (choices)."""
+
+    guided_radius: float = Field(
+        0.3, ge=0, description="The guided robot starts uniformly within this distance of c [m]. Default 0.3 (choice).")
+    wall_margin: float = Field(
+        0.25, ge=0, description="The guiding robot's centre starts at least this far from walls and the cage [m]. Default 0.25 (choice).")
+    min_separation: float = Field(
+        0.5, ge=0, description="The robots' centres start at least this far apart [m]. Default 0.5 (choice).")
+
+
+class GuidingTask(Strict):
+    """The guiding task of the paper (3.2): the world, its camera and perception, primitives, rewards."""
+
+    kind: Literal["guiding"] = Field("guiding", description="Task name.")
+    physics_dt: float = Field(
+        0.05, gt=0, le=0.1, description="Physics step [s]. Default 1/20 (choice, spec).")
+    solver_iterations: int = Field(
+        10, ge=1, description="pymunk solver iterations per step. Default 10 (choice: pymunk's default).")
+    time_limit: float = Field(
+        300.0, gt=0, description="A trial is truncated after this much simulated time [s]. Default 300 (choice).")
+    arena: Arena = Field(default_factory=Arena, description="Arena and cage.")
+    robot: Robot = Field(default_factory=Robot, description="Both robots' bodies and drive.")
+    camera: Camera = Field(default_factory=Camera, description="The guiding robot's camera and neck.")
+    palette: Palette = Field(default_factory=Palette, description="Scene colours.")
+    leds: Leds = Field(default_factory=Leds, description="The guided robot's LEDs.")
+    guided: Guided = Field(default_factory=Guided, description="The guided robot's behaviour.")
+    perception: Perception = Field(default_factory=Perception, description="Pre-processing.")
+    primitives: Primitives = Field(default_factory=Primitives, description="Action primitives.")
+    rewards: Rewards = Field(default_factory=Rewards, description="Rewards.")
+    start: Start = Field(default_factory=Start, description="Initial poses.")
+
+    @model_validator(mode="after")
+    def _fits(self):
+        a, r = self.arena, self.robot
+        if a.cage_inner + 2 * a.cage_wall_thickness >= a.size - 2 * r.length:
+            raise ValueError("arena.cage_inner: the cage leaves no room to drive around it")
+        if self.leds.offset > r.length / 2:
+            raise ValueError("leds.offset: the LEDs must sit on the body (<= robot.length / 2)")
+        if not 0 <= self.camera.horizon_row < self.camera.image_height:
+            raise ValueError("camera.horizon_row: must lie within the image rows")
+        if self.camera.height <= self.leds.height:
+            raise ValueError("camera.height: the camera must look down on the LEDs (above leds.height)")
+        if self.start.min_separation < math.hypot(r.length, r.width):
+            raise ValueError("start.min_separation: must be at least a body diagonal, or the "
+                             "robots could start overlapping")
+        if any(d <= 0 for d in self.primitives.durations):
+            raise ValueError("primitives.durations: every duration must be > 0")
+        return self
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        """c, the field centre: the arena's centre (paper)."""
+        return (self.arena.size / 2, self.arena.size / 2)

@@ -1,0 +1,132 @@
+"""The guiding task as a Gymnasium environment, `mlrl/Guiding-v0` (paper, 3.2).
+
+One step is one action primitive (Table 3), lasting Delta t simulated seconds: `info["dt"]`
+is that duration, for the learner's gamma' = gamma ** dt (eq. 14). The observation is the
+pre-processing's 7 numbers (Table 2), computed from the camera image at the end of each
+primitive. The reward follows the spec: 0.1 while the guided robot and the cage overlap on the
+image, 1 more for A1 taken from such a state, 10 on a confirmed success, which ends the trial;
+the time limit truncates it. Randomness only from `self.np_random`, seeded by reset(seed=...).
+
+`run_primitive(action, on_physics_step=...)` is `step` with a hook called after every
+physics step (the animation draws frames there); without it nothing but the decision-time
+camera image is rendered.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import gymnasium as gym
+import numpy as np
+
+from mlrl_cli.envs.guiding.camera import CameraModel
+from mlrl_cli.envs.guiding.config import GuidingTask
+from mlrl_cli.envs.guiding.perception import OBSERVATION, Percept, Perception
+from mlrl_cli.envs.guiding.primitives import NAMES, SEARCHES, Controller, Estimates, update_estimates
+from mlrl_cli.envs.guiding.world import GuidingWorld, Pose, cage_inside, cage_outline
+
+N_ACTIONS = len(NAMES)
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+class GuidingEnv(gym.Env):
+    """The guiding robot's view of the guiding task: observation Box(7) in [-1, 1] (-1: not
+    detected), action Discrete(8) = primitives A0 ... A7."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(self, task: GuidingTask | None = None, render_mode: str | None = None, **overrides):
+        if task is None:
+            task = GuidingTask(**overrides)
+        elif overrides:
+            task = GuidingTask.model_validate(_merge(task.model_dump(), overrides))
+        self.task = task
+        self.render_mode = render_mode
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, shape=(len(OBSERVATION),), dtype=np.float64)
+        self.action_space = gym.spaces.Discrete(N_ACTIONS)
+        self.camera = CameraModel(task)
+        self.perception = Perception(task)
+        self.world: GuidingWorld | None = None
+        self.estimates = Estimates()
+        self.image: np.ndarray | None = None
+        self.percept: Percept | None = None
+
+    # -- trial start --------------------------------------------------------------------------
+    def _start_poses(self) -> tuple[Pose, Pose]:
+        """The guided robot uniformly within start.guided_radius of c; the guiding robot
+        uniformly where it is free of walls, cage and the guided robot (choice)."""
+        rng, st, s = self.np_random, self.task.start, self.task.arena.size
+        cx, cy = self.task.centre
+        r, phi = st.guided_radius * math.sqrt(rng.random()), 2 * math.pi * rng.random()
+        guided = Pose(cx + r * math.cos(phi), cy + r * math.sin(phi), 2 * math.pi * rng.random() - math.pi)
+        v = cage_outline(self.task)
+        m = st.wall_margin
+        while True:
+            x, y = rng.uniform(m, s - m, size=2)
+            in_cage = v[:, 0].min() - m < x < v[:, 0].max() + m and y > v[:, 1].min() - m
+            if not in_cage and math.hypot(x - guided.x, y - guided.y) >= st.min_separation:
+                return guided, Pose(float(x), float(y), 2 * math.pi * rng.random() - math.pi)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        guided, guiding = self._start_poses()
+        self.world = GuidingWorld(self.task, guided, guiding)
+        self.estimates = Estimates()
+        obs = self._look()
+        return obs, self._info(0.0, False, {"overlap": False, "approach": False, "success": False})
+
+    # -- decisions ----------------------------------------------------------------------------
+    def _look(self) -> np.ndarray:
+        """Camera image, pre-processing and the estimates the primitives steer by."""
+        w = self.world
+        cam = w.camera_pose()
+        self.image = self.camera.render(*cam, w.guided.pose)
+        self.percept = self.perception(self.image)
+        update_estimates(self.task, self.estimates, self.percept, cam, w.guiding.pose.angle)
+        return self.perception.observation(self.percept, w.neck)
+
+    def run_primitive(self, action, on_physics_step: Callable[["GuidingEnv"], None] | None = None):
+        """`step`, calling on_physics_step(self) after every physics step."""
+        a = int(action)
+        if not self.action_space.contains(a):
+            raise ValueError(f"action {action!r} is not one of 0 ... {N_ACTIONS - 1}")
+        task, w = self.task, self.world
+        n = max(1, round(task.primitives.durations[a] / task.physics_dt))
+        look_every = max(1, round(task.primitives.search_period / task.physics_dt))
+        overlap_before = self.percept.overlap()
+        ctrl = Controller(task, w, self.estimates, a)
+        for k in range(n):
+            w.step(*ctrl.command(), self.np_random)
+            if a in SEARCHES and (k + 1) % look_every == 0 and k + 1 < n:
+                image = self.camera.render(*w.camera_pose(), w.guided.pose)
+                blob = self.perception.detect(image, SEARCHES[a])
+                ctrl.look(blob.u if blob is not None else None)
+            if on_physics_step is not None:
+                on_physics_step(self)
+        obs = self._look()
+        g = w.guided.pose
+        success = cage_inside(task, g.x, g.y) and self.percept.inside()
+        given = {"overlap": self.percept.overlap(), "approach": overlap_before and a == 1,
+                 "success": success}
+        r = task.rewards
+        reward = r.overlap * given["overlap"] + r.approach * given["approach"] + r.success * success
+        truncated = not success and w.time >= task.time_limit - 1e-9
+        return obs, float(reward), success, truncated, self._info(n * task.physics_dt, success, given)
+
+    def step(self, action):
+        return self.run_primitive(action)
+
+    def _info(self, dt: float, success: bool, given: dict) -> dict:
+        return {"dt": dt, "time": self.world.time, "success": success, "rewards": given}
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            from mlrl_cli.envs.guiding.render import frame
+            return frame(self)
+        return None

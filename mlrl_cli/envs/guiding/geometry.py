@@ -1,0 +1,75 @@
+"""Plane geometry shared by the camera and the IR sensors: rays against segments, boxes.
+
+Rays are cast analytically against every segment in a compiled loop (numba): the camera's 128
+rays against a dozen faces cost microseconds, where 128 pymunk queries or two dozen numpy
+temporaries would cost the whole time budget of a decision.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def ray_hit(px, py, dx, dy, ax, ay, bx, by) -> float:
+    """t >= 0 where the ray p + t d meets the segment [a, b], inf on a miss (d need not be unit;
+    t is then in units of |d|)."""
+    ex, ey = bx - ax, by - ay
+    denom = dx * ey - dy * ex
+    if denom == 0.0:
+        return np.inf
+    qx, qy = ax - px, ay - py
+    t = (qx * ey - qy * ex) / denom
+    s = (qx * dy - qy * dx) / denom
+    if t >= 0.0 and 0.0 <= s <= 1.0:
+        return t
+    return np.inf
+
+
+@njit(cache=True)
+def ray_segment_t(p: np.ndarray, d: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Ray parameters t [R, S] where the rays p_r + t d_r [R, 2] hit the segments [a_s, b_s]
+    ([S, 2]); inf on a miss."""
+    out = np.empty((d.shape[0], a.shape[0]))
+    for r in range(d.shape[0]):
+        for k in range(a.shape[0]):
+            out[r, k] = ray_hit(p[r, 0], p[r, 1], d[r, 0], d[r, 1], a[k, 0], a[k, 1], b[k, 0], b[k, 1])
+    return out
+
+
+def box_corners(x: float, y: float, angle: float, length: float, width: float) -> np.ndarray:
+    """Corners [4, 2] of a length x width box centred at (x, y), its length along `angle`,
+    counter-clockwise from the front-left: front-left, rear-left, rear-right, front-right."""
+    c, s = math.cos(angle), math.sin(angle)
+    hl, hw = length / 2, width / 2
+    local = ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))
+    return np.array([(x + c * u - s * v, y + s * u + c * v) for u, v in local])
+
+
+def box_edges(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The four edges of a box as segment ends (a [4, 2], b [4, 2])."""
+    return corners, np.roll(corners, -1, axis=0)
+
+
+def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of each point p [P, 2] to each segment [a, b] ([S, 2]); shape [P, S]."""
+    e = b - a
+    ap = p[:, None, :] - a[None, :, :]
+    s = np.clip((ap * e[None]).sum(-1) / (e * e).sum(-1)[None], 0.0, 1.0)
+    q = a[None] + s[..., None] * e[None]
+    return np.linalg.norm(p[:, None, :] - q, axis=-1)
+
+
+def convex_gap(c1: np.ndarray, c2: np.ndarray) -> float:
+    """Distance between two disjoint convex polygons given by their corners (0 if touching):
+    the smallest distance of a corner of one to an edge of the other."""
+    a1, b1 = box_edges(c1)
+    a2, b2 = box_edges(c2)
+    return float(min(point_segment_distance(c1, a2, b2).min(), point_segment_distance(c2, a1, b1).min()))
+
+
+def wrap(angle: float) -> float:
+    """An angle in (-pi, pi]."""
+    return math.atan2(math.sin(angle), math.cos(angle))

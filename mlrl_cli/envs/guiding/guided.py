@@ -1,0 +1,83 @@
+"""The guided robot's mind: IR collision avoidance (paper, Table 4) over a force field (Fig. 4).
+
+Pure functions of poses and parameters; `GuidingWorld` calls them once per physics step. A
+command is (v, omega): forward speed [m/s] and turning rate [rad/s] of the body.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mlrl_cli.envs.guiding.config import GuidingTask
+from mlrl_cli.envs.guiding.geometry import box_corners, ray_segment_t
+
+# Which sensor sits where: the order of `ir_rays` and of the booleans `ir_hits` returns.
+FL, FR, RL, RR = range(4)
+
+
+def ir_rays(task: GuidingTask, x: float, y: float, angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """Origins [4, 2] and unit directions [4, 2] of the sensors FL, FR, RL, RR: at the body's
+    corners, each ir_angle outward from the side-parallel direction (paper, Table 1)."""
+    r, g = task.robot, task.guided
+    fl, rl, rr, fr = box_corners(x, y, angle, r.length, r.width)
+    a = g.ir_angle
+    headings = (angle + a, angle - a, angle + math.pi - a, angle + math.pi + a)
+    dirs = np.array([(math.cos(h), math.sin(h)) for h in headings])
+    return np.array([fl, fr, rl, rr]), dirs
+
+
+def ir_hits(task: GuidingTask, x: float, y: float, angle: float,
+            seg_a: np.ndarray, seg_b: np.ndarray) -> tuple[bool, bool, bool, bool]:
+    """Which of FL, FR, RL, RR see one of the segments within ir_range."""
+    if len(seg_a) == 0:
+        return (False, False, False, False)
+    p, d = ir_rays(task, x, y, angle)
+    t = ray_segment_t(p, d, seg_a, seg_b).min(axis=1)
+    hit = t <= task.guided.ir_range
+    return bool(hit[FL]), bool(hit[FR]), bool(hit[RL]), bool(hit[RR])
+
+
+def avoidance(task: GuidingTask, hits: tuple[bool, bool, bool, bool], random_turn: float):
+    """Table 4, or None when nothing is detected. `random_turn` (+1 left, -1 right) is the
+    direction drawn for 'turn left or right at random' (kept while both front sensors see).
+
+    Rows in the paper's order; combinations the paper leaves open (choice): both rear beats a
+    single side, and a diagonal pair (FL with RR, FR with RL) turns away from its front sensor.
+    """
+    fl, fr, rl, rr = hits
+    if not any(hits):
+        return None
+    w = 2 * task.guided.avoid_turn_speed / task.robot.track_gauge
+    left, right = fl or rl, fr or rr
+    if fl and fr:
+        return 0.0, random_turn * w
+    if rl and rr:
+        return task.robot.top_speed, 0.0
+    if right and not left:
+        return 0.0, w          # turn left
+    if left and not right:
+        return 0.0, -w         # turn right
+    return 0.0, (-w if fl else w)
+
+
+def field_velocity(task: GuidingTask, x: float, y: float, fleeing_from: tuple[float, float] | None):
+    """The force field at (x, y) as a desired velocity (vx, vy) [m/s].
+
+    Normally toward c, slowing within slow_radius and zero within stop_radius (Fig. 4 left).
+    While fleeing (Fig. 4 right): away from the guiding robot's centre at top speed, turned
+    +flee_turn in the left half of the field and -flee_turn in the right half (spec).
+    """
+    g, top = task.guided, task.robot.top_speed
+    cx, cy = task.centre
+    if fleeing_from is not None:
+        ax, ay = x - fleeing_from[0], y - fleeing_from[1]
+        turn = g.flee_turn if x < cx else -g.flee_turn
+        h = math.atan2(ay, ax) + turn
+        return top * math.cos(h), top * math.sin(h)
+    dx, dy = cx - x, cy - y
+    dist = math.hypot(dx, dy)
+    if dist <= g.stop_radius:
+        return 0.0, 0.0
+    speed = top * min(1.0, dist / g.slow_radius)
+    return speed * dx / dist, speed * dy / dist

@@ -1,0 +1,192 @@
+"""The guiding robot's pre-processing (paper, Table 2) with OpenCV on the camera image.
+
+Colour thresholds (cv2.inRange) give masks of the guided robot's body, its two LEDs and the
+cage; image moments give their weight centres; the LEDs give the guided robot's direction;
+cv2.HoughLines on the edges (cv2.Canny) of the cage mask gives the cage's vertical edges, of
+which the outermost two are its corners. `observation` turns this into the 7 numbers of the
+spec, -1 for what is not detected. Image positions are continuous: pixel column j spans
+[j, j+1), so a weight centre is the moments' mean index + 0.5.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from mlrl_cli.envs.guiding.config import GuidingTask
+
+OBSERVATION = ("neck", "guided_u", "guided_cos", "guided_sin", "cage_u", "corner_left", "corner_right")
+"""The observation's components, in order (spec: 'Observation, 7 numbers')."""
+
+
+@dataclass(frozen=True)
+class Blob:
+    """What one colour threshold found: weight centre (u, v), area, and horizontal extent
+    [u_min, u_max) and lowest row edge v_max, all in continuous image coordinates [px]."""
+
+    u: float
+    v: float
+    area: float
+    u_min: float
+    u_max: float
+    v_max: float
+
+
+@dataclass(frozen=True)
+class Percept:
+    """Everything the pre-processing extracted from one image."""
+
+    body: Blob | None
+    led_front: Blob | None
+    led_back: Blob | None
+    direction: float | None      # theta: guided robot's heading relative to the optical axis [rad]
+    cage: Blob | None
+    corner_left: float | None    # u of the cage's left and right vertical edges [px]
+    corner_right: float | None
+    cage_bottom: float | None    # lowest cage row in its weight centre's column [px]
+
+    def overlap(self) -> bool:
+        """Do the guided robot and the cage overlap on the image (their column extents)?"""
+        b, c = self.body, self.cage
+        return b is not None and c is not None and b.u_min < c.u_max and c.u_min < b.u_max
+
+    def inside(self) -> bool:
+        """Is the guided robot's image extent within the cage's (the camera's confirmation)?"""
+        b, c = self.body, self.cage
+        return b is not None and c is not None and c.u_min <= b.u_min and b.u_max <= c.u_max
+
+
+def _blob(mask: np.ndarray, min_area: float) -> Blob | None:
+    m = cv2.moments(mask, binaryImage=True)
+    if m["m00"] < min_area:
+        return None
+    x, y, w, h = cv2.boundingRect(mask)
+    return Blob(m["m10"] / m["m00"] + 0.5, m["m01"] / m["m00"] + 0.5, m["m00"], x, x + w, y + h)
+
+
+class Perception:
+    """The pre-processing of one task (thresholds and camera geometry precomputed)."""
+
+    def __init__(self, task: GuidingTask):
+        self.task = task
+        p, cam = task.perception, task.camera
+        self.W, self.H = cam.width, cam.image_height
+        self.f = cam.width / 2 / math.tan(cam.fov / 2)
+        self._ranges = {name: (np.array(getattr(p, name + "_lo"), np.uint8),
+                               np.array(getattr(p, name + "_hi"), np.uint8))
+                        for name in ("body", "led_front", "led_back", "cage")}
+
+    def mask(self, image: np.ndarray, name: str) -> np.ndarray:
+        lo, hi = self._ranges[name]
+        return cv2.inRange(image, lo, hi)
+
+    def detect(self, image: np.ndarray, name: str) -> Blob | None:
+        """One colour's blob alone, for the searches' quick looks."""
+        area = self.task.perception.min_area if name in ("body", "cage") else 1
+        return _blob(self.mask(image, name), area)
+
+    def __call__(self, image: np.ndarray) -> Percept:
+        p = self.task.perception
+        body_mask, cage_mask = self.mask(image, "body"), self.mask(image, "cage")
+        body, cage = _blob(body_mask, p.min_area), _blob(cage_mask, p.min_area)
+        front, back = self.detect(image, "led_front"), self.detect(image, "led_back")
+        direction = self.direction(front, back, body)
+        left = right = bottom = None
+        if cage is not None:
+            left, right = self.corners(cage_mask, body_mask, cage.u)
+            col = cage_mask[:, min(int(cage.u), self.W - 1)]
+            rows = np.flatnonzero(col)
+            bottom = float(rows[-1] + 1) if len(rows) else None
+        return Percept(body, front, back, direction, cage, left, right, bottom)
+
+    # -- the guided robot's direction from its LEDs ------------------------------------------
+    def led_position(self, blob: Blob) -> tuple[float, float] | None:
+        """An LED's position in the camera frame (depth z, lateral y to the left) [m], from its
+        row (the LEDs' height is known) and its column."""
+        cam = self.task.camera
+        below = blob.v - cam.horizon_row
+        if below <= 0:
+            return None
+        z = self.f * (cam.height - self.task.leds.height) / below
+        return z, z * (self.W / 2 - blob.u) / self.f
+
+    def _row(self, z: float) -> float:
+        """Image row of an LED at depth z."""
+        cam = self.task.camera
+        return cam.horizon_row + self.f * (cam.height - self.task.leds.height) / max(z, 1e-6)
+
+    def direction(self, front: Blob | None, back: Blob | None, body: Blob | None) -> float | None:
+        """theta, the guided robot's heading relative to the optical axis, counter-clockwise
+        (0: it faces away from the camera; pi/2: it faces the image's left) [rad].
+
+        Both LEDs seen: their columns are exact to a pixel, their depths from rows coarse; so
+        theta is solved from the two columns, the known LED spacing and the pair's mean depth,
+        and of the two solutions the one whose predicted LED rows fit best is taken (choice). One LED seen, inside the body's extent: the other hides behind
+        it, so the robot faces away (back LED seen) or toward the camera (front LED seen).
+        """
+        if front is not None and back is not None:
+            pf, pb = self.led_position(front), self.led_position(back)
+            if pf is None or pb is None:
+                return None
+            off, z = self.task.leds.offset, (pf[0] + pb[0]) / 2
+            tf, tb = (self.W / 2 - front.u) / self.f, (self.W / 2 - back.u) / self.f
+            # LEDs at centre +- off (cos, sin)(theta) and on the rays of their columns:
+            # 2 off sin - off (tf + tb) cos = z (tf - tb), with z the centre's depth
+            a, b = 2 * off, -off * (tf + tb)
+            r, phi = math.hypot(a, b), math.atan2(b, a)
+            base = math.asin(max(-1.0, min(1.0, z * (tf - tb) / r)))
+            best, best_err = 0.0, math.inf
+            for theta in (base - phi, math.pi - base - phi):
+                c = off * math.cos(theta)
+                err = (self._row(z + c) - front.v) ** 2 + (self._row(z - c) - back.v) ** 2
+                if err < best_err:
+                    best, best_err = theta, err
+            return math.atan2(math.sin(best), math.cos(best))
+        one = front if front is not None else back
+        if one is None or body is None or not body.u_min <= one.u <= body.u_max:
+            return None
+        if body.u_min <= 0 or body.u_max >= self.W:
+            return None          # the body runs out of the image: the other LED may be outside
+        return 0.0 if one is back else math.pi
+
+    # -- the cage's vertical edges ------------------------------------------------------------
+    def corners(self, cage_mask: np.ndarray, body_mask: np.ndarray, centre: float):
+        """u of the cage's left and right corners [px] (None when not seen): the outermost
+        vertical Hough lines on the cage mask's edges that are not the guided robot's outline
+        in front of the cage. A corner at the image border is not seen (no edge there)."""
+        p = self.task.perception
+        edges = cv2.Canny(cage_mask, p.canny_low, p.canny_high)
+        lines = cv2.HoughLines(edges, 1, math.pi / 180, p.hough_votes,
+                               min_theta=0.0, max_theta=p.hough_max_theta)
+        if lines is None:
+            return None, None
+        near_body = cv2.dilate(body_mask, np.ones((1, 3), np.uint8)).any(axis=0)
+        xs = [float(rho) for rho, _ in lines[:, 0] if not near_body[min(max(int(rho), 0), self.W - 1)]]
+        if not xs:
+            return None, None
+        # an edge pixel sits on either side of the mask's boundary: call it the pixel's middle
+        lo, hi = min(xs) + 0.5, max(xs) + 0.5
+        return (lo if lo < centre else None), (hi if hi > centre else None)
+
+    # -- the observation ----------------------------------------------------------------------
+    def observation(self, percept: Percept, neck: float) -> np.ndarray:
+        """The spec's 7 numbers: neck yaw / neck_max in [-1, 1]; the guided robot's weight
+        centre, (cos theta + 1) / 2 and (sin theta + 1) / 2; the cage's weight centre and its
+        two corners; image positions as u / W in [0, 1]; -1 where not detected (paper)."""
+        W, q = self.W, percept
+        obs = np.full(len(OBSERVATION), -1.0)
+        obs[0] = neck / self.task.camera.neck_max
+        if q.body is not None:
+            obs[1] = q.body.u / W
+        if q.direction is not None:
+            obs[2] = (math.cos(q.direction) + 1) / 2
+            obs[3] = (math.sin(q.direction) + 1) / 2
+        if q.cage is not None:
+            obs[4] = q.cage.u / W
+        if q.corner_left is not None:
+            obs[5] = q.corner_left / W
+        if q.corner_right is not None:
+            obs[6] = q.corner_right / W
+        return obs

@@ -1,0 +1,231 @@
+"""The guiding task's physical world on pymunk 7: arena, cage, two tracked robots.
+
+Top view, x east and y north, the arena's inside is [0, size]^2 and the cage stands against
+the middle of the north wall, open toward c. Each robot is a dynamic box driven like pymunk's
+tank example: a kinematic control body carries the commanded velocity and a pivot joint and a
+gear joint with bounded force and torque drag the body after it. Robots therefore push each
+other and stall at walls instead of being teleported.
+
+The world owns the simulator state (a fresh pymunk Space per trial, so trials never share
+contact caches and a seed replays bit for bit); the parameters stay in `GuidingTask`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+
+from mlrl_cli.envs.guiding import guided as mind
+from mlrl_cli.envs.guiding.config import GuidingTask
+from mlrl_cli.envs.guiding.geometry import box_corners, box_edges, convex_gap
+
+
+@dataclass(frozen=True)
+class Pose:
+    x: float
+    y: float
+    angle: float
+
+
+@dataclass(frozen=True)
+class Faces:
+    """Vertical faces the camera and the IR sensors see: ends a, b [S, 2]."""
+
+    a: np.ndarray
+    b: np.ndarray
+
+
+def arena_faces(task: GuidingTask) -> Faces:
+    """The arena walls' inner faces: south, east, north, west."""
+    s = task.arena.size
+    pts = np.array([(0, 0), (s, 0), (s, s), (0, s)], dtype=float)
+    return Faces(pts, np.roll(pts, -1, axis=0))
+
+
+def cage_outline(task: GuidingTask) -> np.ndarray:
+    """The cage as a U of 8 vertices [8, 2] (outer back-left first, then around the U); the
+    closing edge lies on the arena's north wall and is no face."""
+    ar = task.arena
+    s, a, t = ar.size, ar.cage_inner / 2, ar.cage_wall_thickness
+    cx = s / 2
+    y0 = s - t - ar.cage_inner        # the open side
+    return np.array([
+        (cx - a - t, s), (cx - a - t, y0), (cx - a, y0), (cx - a, s - t),
+        (cx + a, s - t), (cx + a, y0), (cx + a + t, y0), (cx + a + t, s),
+    ], dtype=float)
+
+
+def cage_faces(task: GuidingTask) -> Faces:
+    v = cage_outline(task)
+    return Faces(v[:-1], v[1:])
+
+
+def cage_inside(task: GuidingTask, x: float, y: float) -> bool:
+    """Is (x, y) within the cage's inner square?"""
+    v = cage_outline(task)
+    return bool(v[2, 0] < x < v[4, 0] and v[2, 1] < y < v[3, 1])
+
+
+def tracks(task: GuidingTask, v: float, omega: float) -> tuple[float, float]:
+    """Clip a command to what two tracks of top_speed can do; turning has priority."""
+    r = task.robot
+    w_max = 2 * r.top_speed / r.track_gauge
+    omega = max(-w_max, min(w_max, omega))
+    v_max = r.top_speed - abs(omega) * r.track_gauge / 2
+    return max(-v_max, min(v_max, v)), omega
+
+
+def steer(task: GuidingTask, angle: float, heading: float, speed: float) -> tuple[float, float]:
+    """Turn toward `heading` while driving at `speed` (negative: backwards), slowing while the
+    heading error is large so the robot turns on the spot first."""
+    err = math.atan2(math.sin(heading - angle), math.cos(heading - angle))
+    return tracks(task, speed * max(0.0, math.cos(err)), task.robot.heading_gain * err)
+
+
+class _Robot:
+    """A box body and its kinematic control body (pymunk's tank example)."""
+
+    def __init__(self, task: GuidingTask, space: pymunk.Space, pose: Pose):
+        r = task.robot
+        self.body = pymunk.Body(r.mass, pymunk.moment_for_box(r.mass, (r.length, r.width)))
+        self.body.position = (pose.x, pose.y)
+        self.body.angle = pose.angle
+        self.shape = pymunk.Poly.create_box(self.body, (r.length, r.width))
+        self.shape.friction = 0.0   # track grip is the joints' job; contacts only push
+        self.control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self.control.position = (pose.x, pose.y)
+        pivot = pymunk.PivotJoint(self.control, self.body, (0, 0), (0, 0))
+        pivot.max_bias = 0.0        # match velocities only, never snap positions
+        pivot.max_force = r.drive_force
+        gear = pymunk.GearJoint(self.control, self.body, 0.0, 1.0)
+        gear.max_bias = 0.0
+        gear.max_force = r.drive_torque
+        space.add(self.body, self.shape, self.control, pivot, gear)
+
+    def drive(self, v: float, omega: float) -> None:
+        a = self.body.angle
+        self.control.velocity = (v * math.cos(a), v * math.sin(a))
+        self.control.angular_velocity = omega
+
+    @property
+    def pose(self) -> Pose:
+        p = self.body.position
+        return Pose(p.x, p.y, self.body.angle)
+
+
+class GuidingWorld:
+    """Arena, cage, the guided robot (white, autonomous) and the guiding robot (black, neck).
+
+    `step(v, omega, neck_rate, rng)` advances one physics step: the guided robot decides by its
+    IR sensors and the field, the guiding robot follows the given command.
+    """
+
+    def __init__(self, task: GuidingTask, guided: Pose, guiding: Pose, neck: float = 0.0):
+        self.task = task
+        self.space = pymunk.Space()
+        self.space.iterations = task.solver_iterations
+        self._add_statics()
+        self.guided = _Robot(task, self.space, guided)
+        self.guiding = _Robot(task, self.space, guiding)
+        self.neck = neck
+        self.steps = 0           # physics steps taken; time is steps * dt, never accumulated
+        self.random_turn = 0.0   # the drawn direction of Table 4's 'at random' row, 0 when unset
+        self.ir = (False, False, False, False)
+        self.fleeing = False
+        self._static = Faces(np.concatenate([arena_faces(task).a, cage_faces(task).a]),
+                             np.concatenate([arena_faces(task).b, cage_faces(task).b]))
+        v = cage_outline(task)
+        self._cage_box = (v[:, 0].min(), v[:, 1].min(), v[:, 0].max(), v[:, 1].max())
+        self._half_diag = math.hypot(task.robot.length, task.robot.width) / 2
+
+    def _add_statics(self) -> None:
+        ar = self.task.arena
+        s, t = ar.size, ar.wall_thickness
+        sb = self.space.static_body
+        boxes = [((-t, -t), (s + t, 0)), ((-t, s), (s + t, s + t)),
+                 ((-t, 0), (0, s)), ((s, 0), (s + t, s))]
+        v = cage_outline(self.task)
+        boxes += [(tuple(v[1]), (v[2, 0], s)), ((v[2, 0], v[3, 1]), (v[5, 0], s)),
+                  ((v[5, 0], v[5, 1]), (v[7, 0], s))]
+        for (x0, y0), (x1, y1) in boxes:
+            self.space.add(pymunk.Poly(sb, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]))
+
+    # -- what the robots' senses and the camera need ------------------------------------------
+    def corners(self, which: str) -> np.ndarray:
+        p = (self.guided if which == "guided" else self.guiding).pose
+        return box_corners(p.x, p.y, p.angle, self.task.robot.length, self.task.robot.width)
+
+    def camera_pose(self) -> tuple[float, float, float]:
+        """Camera position (x, y) on the neck axis and its yaw in the world [rad]."""
+        p = self.guiding.pose
+        off = self.task.camera.head_offset
+        return p.x + off * math.cos(p.angle), p.y + off * math.sin(p.angle), p.angle + self.neck
+
+    def body_gap(self) -> float:
+        """Distance between the two robots' bodies [m] (0 when touching)."""
+        return convex_gap(self.corners("guided"), self.corners("guiding"))
+
+    def _near(self, p: Pose, q: Pose) -> bool:
+        """Is the guiding robot's body within approach_radius of the guided robot's body?"""
+        reach = self.task.guided.approach_radius
+        if math.hypot(p.x - q.x, p.y - q.y) > reach + 2 * self._half_diag:
+            return False     # cheap and exact rejection: the bodies cannot be that close
+        return self.body_gap() <= reach
+
+    def _ir(self, p: Pose, q: Pose) -> tuple[bool, bool, bool, bool]:
+        """The guided robot's IR sensors against walls, cage and the guiding robot, casting
+        rays only when something is within reach (most steps nothing is)."""
+        s, reach = self.task.arena.size, self.task.guided.ir_range + self._half_diag
+        a_parts, b_parts = [], []
+        if min(p.x, p.y, s - p.x, s - p.y) < reach:
+            a_parts.append(self._static.a[:4])
+            b_parts.append(self._static.b[:4])
+        x0, y0, x1, y1 = self._cage_box
+        if math.hypot(max(x0 - p.x, 0, p.x - x1), max(y0 - p.y, 0, p.y - y1)) < reach:
+            a_parts.append(self._static.a[4:])
+            b_parts.append(self._static.b[4:])
+        if math.hypot(p.x - q.x, p.y - q.y) < reach + self._half_diag:
+            a, b = box_edges(self.corners("guiding"))
+            a_parts.append(a)
+            b_parts.append(b)
+        if not a_parts:
+            return (False, False, False, False)
+        return mind.ir_hits(self.task, p.x, p.y, p.angle,
+                            np.concatenate(a_parts), np.concatenate(b_parts))
+
+    # -- one physics step ---------------------------------------------------------------------
+    def guided_command(self, rng: np.random.Generator) -> tuple[float, float]:
+        """The guided robot's (v, omega): Table 4 first, else the force field."""
+        p, q = self.guided.pose, self.guiding.pose
+        self.ir = self._ir(p, q)
+        if self.ir[mind.FL] and self.ir[mind.FR]:
+            if self.random_turn == 0.0:
+                self.random_turn = 1.0 if rng.random() < 0.5 else -1.0
+        else:
+            self.random_turn = 0.0
+        cmd = mind.avoidance(self.task, self.ir, self.random_turn)
+        self.fleeing = self._near(p, q)
+        if cmd is not None:
+            return cmd
+        vx, vy = mind.field_velocity(self.task, p.x, p.y, (q.x, q.y) if self.fleeing else None)
+        speed = math.hypot(vx, vy)
+        if speed == 0.0:
+            return 0.0, 0.0
+        return steer(self.task, p.angle, math.atan2(vy, vx), speed)
+
+    def step(self, v: float, omega: float, neck_rate: float, rng: np.random.Generator) -> None:
+        """One physics step; (v, omega) is the guiding robot's command (clipped to its tracks)."""
+        dt, cam = self.task.physics_dt, self.task.camera
+        self.guided.drive(*self.guided_command(rng))
+        self.guiding.drive(*tracks(self.task, v, omega))
+        rate = max(-cam.neck_speed, min(cam.neck_speed, neck_rate))
+        self.neck = max(-cam.neck_max, min(cam.neck_max, self.neck + rate * dt))
+        self.space.step(dt)
+        self.steps += 1
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the trial began [s]."""
+        return self.steps * self.task.physics_dt
