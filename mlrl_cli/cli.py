@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Optional
@@ -42,7 +43,8 @@ def user_errors(fn):
     return wrapper
 
 
-def prepare_out(out: Path, units, kind: str, resolved_yaml: str) -> None:
+def prepare_out(out: Path, units, kind: str, resolved_yaml: str,
+                extra_files: dict[str, str] | None = None) -> None:
     """Claim a results folder for this plan, or refuse one written by a different plan."""
     from mlrl_cli.experiments.runner import MANIFEST, plan_hash, write_text_atomic
 
@@ -61,13 +63,18 @@ def prepare_out(out: Path, units, kind: str, resolved_yaml: str) -> None:
     elif out.exists() and any(out.iterdir()):
         raise ConfigError(f"{out}: exists and is not an mlrl results folder; use another --out")
     write_text_atomic(out / "config.yaml", resolved_yaml)
+    for name, text in (extra_files or {}).items():
+        write_text_atomic(out / name, text)
     if not manifest.is_file():
         write_text_atomic(manifest, json.dumps({"kind": kind, "plan": digest,
-                                                "units": len(units)}, indent=1))
+                                                "name": units[0].point.config.name if units else "",
+                                                "units": len(units)},
+                                               indent=1))
 
 
 def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
-             scheduler: Optional[str], by: list[str]) -> None:
+             scheduler: Optional[str], by: list[str],
+             extra_files: dict[str, str] | None = None) -> None:
     """The one path of train and sweep: plan units, run what is missing, summarise."""
     from mlrl_cli.experiments.execute import execute
     from mlrl_cli.experiments.runner import plan_units
@@ -75,12 +82,14 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
     if workers < 1:
         raise ConfigError(f"--workers: must be >= 1, got {workers}")
     units = plan_units(points)
-    prepare_out(out, units, kind, resolved_yaml)
+    prepare_out(out, units, kind, resolved_yaml, extra_files)
     outcome = execute(units, out, workers=workers, scheduler=scheduler, console=console)
     if outcome.interrupted:
         console.print(f"[yellow]interrupted[/]: {outcome.done} units finished in this run are kept; "
                       "rerun the same command to resume")
-        raise typer.Exit(130)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)  # skip the pool's orderly shutdown: its workers are already stopped
     if outcome.failed:
         table = Table(title=f"{len(outcome.failed)} of {outcome.total} units failed")
         table.add_column("unit")
@@ -109,8 +118,7 @@ def print_summary(out: Path, window: int, by: list[str], learners) -> None:
     table.add_column("seeds", justify="right")
     table.add_column(f"first {window:,}", justify="right")
     table.add_column(f"last {window:,}", justify="right")
-    for row in summary.itertuples(index=False):
-        d = row._asdict()
+    for d in summary.to_dict("records"):
         table.add_row(*[str(d[c]) for c in by], str(d["seeds"]),
                       fmt_mean_std(d["early_mean"], d["early_std"]),
                       fmt_mean_std(d["late_mean"], d["late_std"]))
@@ -131,6 +139,31 @@ def train(
     cfg = load_experiment(config, set_ or [])
     out = out or Path("results") / cfg.name
     run_plan([Point(cfg)], out, "train", to_yaml(cfg), workers, None, ["learner"])
+
+
+@app.command()
+@user_errors
+def sweep(
+    sweep_file: Path = typer.Argument(..., metavar="SWEEP", help="Sweep config (YAML)."),
+    out: Optional[Path] = typer.Option(None, help="Results folder [default: results/<name>]."),
+    workers: int = typer.Option(2, help="Local worker processes."),
+    scheduler: Optional[str] = typer.Option(
+        None, help="Address of a Dask scheduler (tcp://host:port) to run the units on instead."),
+    set_: Optional[list[str]] = SetOption,
+):
+    """Run a grid of configs x learners x seeds, in parallel and resumable."""
+    import yaml
+
+    from mlrl_cli.experiments.sweep import load_sweep
+
+    spec, base, points = load_sweep(sweep_file, set_ or [])
+    out = out or Path("results") / spec.name
+    resolved = to_yaml(base)
+    sweep_yaml = yaml.safe_dump({"name": spec.name, "grid": spec.grid,
+                                 "learners": list(base.learners), "seeds": base.seeds},
+                                sort_keys=False)
+    run_plan(points, out, "sweep", resolved, workers, scheduler, list(spec.grid) + ["learner"],
+             extra_files={"sweep.yaml": sweep_yaml})
 
 
 def main():  # pragma: no cover - console entry for `python -m mlrl_cli`

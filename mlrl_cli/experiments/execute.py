@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
-import os
+import signal
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,7 +47,17 @@ def make_executor(workers: int, scheduler: str | None):
         return client.get_executor(pure=False), client
     import multiprocessing as mp
 
-    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")), None
+    # fork: workers inherit the compiled kernels; they ignore Ctrl-C, which the parent handles
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork"),
+                                  initializer=signal.signal,
+                                  initargs=(signal.SIGINT, signal.SIG_IGN))
+    return pool, None
+
+
+def _stop_now(executor) -> None:
+    """Ctrl-C: end the local workers mid-unit (their unfinished parts were never renamed)."""
+    for process in list((getattr(executor, "_processes", None) or {}).values()):
+        process.terminate()
 
 
 def execute(units: list[Unit], out: Path, *, workers: int = 2, scheduler: str | None = None,
@@ -99,11 +109,17 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, scheduler: str | 
                 except Exception as e:
                     finished(unit, e)
         except KeyboardInterrupt:
+            # Stop at once: completed units are on disk, unfinished parts were never renamed.
+            # The pool is not shut down gracefully; the caller exits the process right away.
             outcome.interrupted = True
-            for fut in futures:
-                fut.cancel()
-        finally:
-            executor.shutdown(wait=not outcome.interrupted, cancel_futures=True)
             if client is not None:
                 client.close()
+            else:
+                _stop_now(executor)
+            return outcome
+        if client is not None:
+            executor.shutdown(wait=True)
+            client.close()
+        else:
+            executor.shutdown(wait=True)
     return outcome

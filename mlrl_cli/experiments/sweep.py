@@ -1,0 +1,82 @@
+"""Sweep configs: a base experiment, a grid over dotted fields (their product), learners, seeds."""
+from __future__ import annotations
+
+import copy
+import itertools
+from pathlib import Path
+from typing import Any
+
+from pydantic import Field, field_validator
+
+from mlrl_cli.config import (ConfigError, ExperimentConfig, apply_overrides, read_yaml,
+                             set_dotted, validate)
+from mlrl_cli.core.spec import Strict
+from mlrl_cli.experiments.runner import Point
+
+
+class SweepConfig(Strict):
+    """A grid of experiment configs: every combination of the grid's values is one point."""
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$",
+                      description="Sweep name; results go to results/<name>/ by default (choice).")
+    base: str | dict[str, Any] = Field(
+        description="The base experiment config: a path (relative to this file) or the config "
+        "itself inline.")
+    grid: dict[str, list[Any]] = Field(
+        min_length=1,
+        description="Dotted config fields and the values each takes, e.g. "
+        "{task.agent_var: [0.01, 0.0225]}; the sweep runs their product.")
+    learners: list[str] | None = Field(
+        None, description="Names of the base's learners to run; default all of them.")
+    seeds: int | list[int] | None = Field(
+        None, description="Overrides the base's seeds (N means 0 ... N-1); default the base's.")
+
+    @field_validator("grid")
+    @classmethod
+    def _grid(cls, grid):
+        for key, values in grid.items():
+            if not values:
+                raise ValueError(f"{key}: needs at least one value")
+            if key in ("seeds", "name") or key.startswith("learners"):
+                raise ValueError(f"{key}: set seeds and learners with their own sweep fields")
+            if len(set(map(repr, values))) != len(values):
+                raise ValueError(f"{key}: values must be distinct")
+        return grid
+
+
+def load_sweep(path: Path, overrides: list[str]) -> tuple[SweepConfig, ExperimentConfig, list[Point]]:
+    """The sweep, its resolved base (overrides applied), and its points."""
+    path = Path(path)
+    sweep = validate(SweepConfig, read_yaml(path), str(path))
+    if isinstance(sweep.base, str):
+        base_path = (path.parent / sweep.base)
+        raw = read_yaml(base_path)
+        source = f"{path}: base {base_path}"
+    else:
+        raw, source = copy.deepcopy(sweep.base), f"{path}: base"
+    for item in overrides:
+        key = item.partition("=")[0].strip()
+        if key in sweep.grid:
+            raise ConfigError(f"--set {key}: this field is swept by {path}'s grid; change the grid")
+    raw = apply_overrides(raw, overrides, source)
+    if sweep.seeds is not None:
+        raw["seeds"] = sweep.seeds
+    raw["name"] = sweep.name
+    base = validate(ExperimentConfig, raw, source)
+    if sweep.learners is not None:
+        unknown = [n for n in sweep.learners if n not in base.learners]
+        if unknown:
+            raise ConfigError(f"{path}: learners: {unknown[0]!r} is not a learner of the base "
+                              f"(it has {', '.join(base.learners)})")
+        raw["learners"] = {n: raw["learners"][n] for n in sweep.learners}
+        base = validate(ExperimentConfig, raw, source)
+    points = []
+    keys = list(sweep.grid)
+    for values in itertools.product(*(sweep.grid[k] for k in keys)):
+        data = copy.deepcopy(raw)
+        for key, value in zip(keys, values):
+            set_dotted(data, key, value, f"{path}: grid.{key}")
+        where = ", ".join(f"{k}={v!r}" for k, v in zip(keys, values))
+        cfg = validate(ExperimentConfig, data, f"{path}: grid point {where}")
+        points.append(Point(cfg, dict(zip(keys, values))))
+    return sweep, base, points

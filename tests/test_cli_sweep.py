@@ -1,0 +1,174 @@
+"""`mlrl sweep` through the real CLI: resumption after SIGKILL, executors, failures."""
+from __future__ import annotations
+
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from mlrl_cli.experiments.runner import TRIALS, part_path, plan_units
+from mlrl_cli.experiments.sweep import load_sweep
+from tests.test_cli_train import MLRL, ROOT, mlrl, tree_bytes
+
+SWEEP = ROOT / "configs/capture/smoke-sweep.yaml"
+# the numpy engine makes each unit slow enough (~0.3 s) to be killed in the middle of a sweep;
+# it gives the very bytes the numba engine gives (tested in test_capture_core)
+SLOW = ["--set", "engine=numpy", "--set", "trials=600", "--set", "dominance_snapshots=[300, 600]"]
+
+
+def test_sweep_dataset_has_one_column_per_swept_field(tmp_path):
+    res = mlrl("sweep", SWEEP, "--out", tmp_path / "s")
+    assert res.returncode == 0, res.stderr
+    trials = pd.read_parquet(tmp_path / "s" / "trials.parquet")
+    assert sorted(trials["task.agent_var"].unique()) == [0.0225, 0.15]
+    assert len(trials) == 2 * 5 * 4 * 400
+    assert not trials.duplicated(["task.agent_var", "learner", "seed", "trial"]).any()
+    dom = pd.read_parquet(tmp_path / "s" / "dominance.parquet")
+    assert sorted(dom["task.agent_var"].unique()) == [0.0225, 0.15]
+    # the point sigma^2 = 0.0225 is exactly what `mlrl train` of the base gives
+    train = tmp_path / "t"
+    assert mlrl("train", ROOT / "configs/capture/smoke.yaml", "--out", train).returncode == 0
+    one = trials[trials["task.agent_var"] == 0.0225].drop(columns="task.agent_var")
+    key = ["learner", "seed", "trial"]
+    pd.testing.assert_frame_equal(
+        one.sort_values(key).reset_index(drop=True),
+        pd.read_parquet(train / TRIALS).sort_values(key).reset_index(drop=True))
+    assert "task.agent_var" in res.stdout and "0.15" in res.stdout
+
+
+def _start(out: Path, *extra):
+    return subprocess.Popen([*MLRL, "sweep", str(SWEEP), "--out", str(out), *SLOW, *extra],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True, text=True)
+
+
+def _parts(out: Path) -> int:
+    folder = out / TRIALS
+    return sum(p.is_file() for p in folder.glob("part-*.parquet")) if folder.is_dir() else 0
+
+
+def _wait_for_parts(proc, out: Path, n: int, timeout=120.0):
+    deadline = time.monotonic() + timeout
+    while _parts(out) < n:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the sweep made no progress"
+        time.sleep(0.02)
+
+
+def test_sigkill_at_any_moment_then_rerun_gives_the_uninterrupted_dataset(tmp_path):
+    reference = tmp_path / "ref"
+    res = mlrl("sweep", SWEEP, "--out", reference, *SLOW)
+    assert res.returncode == 0, res.stderr
+    expected = tree_bytes(reference)
+    total = 20
+    out = tmp_path / "killed"
+    rng = random.Random(0)
+    kills = 0
+    while _parts(out) < total and kills < 4:
+        proc = _start(out)
+        _wait_for_parts(proc, out, min(total, _parts(out) + 1))
+        time.sleep(rng.uniform(0, 0.4))
+        os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its workers, mid-unit
+        proc.wait()
+        kills += 1
+    assert 0 < _parts(out) < total, "no kill landed in the middle of the sweep"
+    res = mlrl("sweep", SWEEP, "--out", out, *SLOW)
+    assert res.returncode == 0, res.stderr
+    assert "units already complete, skipped" in res.stderr
+    assert tree_bytes(out) == expected
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_ctrl_c_stops_promptly_keeps_completed_units(tmp_path):
+    out = tmp_path / "int"
+    proc = _start(out)
+    _wait_for_parts(proc, out, 2)
+    t0 = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert time.monotonic() - t0 < 10
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    kept = _parts(out)
+    assert kept >= 2
+    res = mlrl("sweep", SWEEP, "--out", out, *SLOW)
+    assert res.returncode == 0 and f"{kept} of 20 units already complete" in res.stderr
+
+
+def test_workers_1_2_and_a_dask_cluster_write_the_same_bytes(tmp_path):
+    distributed = pytest.importorskip("distributed")  # a [test] dependency: always present in CI
+    outs = {w: tmp_path / f"w{w}" for w in (1, 2)}
+    for w, out in outs.items():
+        res = mlrl("sweep", SWEEP, "--out", out, "--workers", w)
+        assert res.returncode == 0, res.stderr
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        res = mlrl("sweep", SWEEP, "--out", tmp_path / "dask", "--scheduler",
+                   cluster.scheduler_address, timeout=600)
+        assert res.returncode == 0, res.stderr
+    one = tree_bytes(outs[1])
+    assert len(one) == 20 + 4  # 20 trial parts; dominance parts for mlrl only (2 points x 2 blocks)
+    assert tree_bytes(outs[2]) == one
+    assert tree_bytes(tmp_path / "dask") == one
+
+
+def test_a_failing_unit_is_reported_others_go_on_rerun_retries_it(tmp_path):
+    out = tmp_path / "f"
+    _, _, points = load_sweep(SWEEP, [])
+    units = plan_units(points)
+    victim = units[7]
+    assert mlrl("sweep", SWEEP, "--out", out).returncode == 0
+    for sub in ("trials.parquet", "dominance.parquet"):  # the folder stays this sweep's
+        shutil.rmtree(out / sub)
+    blocker = part_path(out, TRIALS, victim)
+    blocker.mkdir(parents=True)  # a directory where the unit's part must go: its write fails
+    (blocker / "x").write_text("in the way")
+    res = mlrl("sweep", SWEEP, "--out", out)
+    assert res.returncode == 1
+    assert "1 of 20 units failed" in res.stderr
+    assert victim.learner in res.stderr and "task.agent_var" in res.stderr
+    assert "Error" in res.stderr  # the error's last line
+    assert _parts(out) == 19
+    shutil.rmtree(blocker)
+    res = mlrl("sweep", SWEEP, "--out", out)
+    assert res.returncode == 0 and "19 of 20 units already complete" in res.stderr
+    assert _parts(out) == 20
+
+
+def test_a_folder_of_another_run_is_refused(tmp_path):
+    out = tmp_path / "x"
+    assert mlrl("train", ROOT / "configs/capture/smoke.yaml", "--out", out).returncode == 0
+    before = tree_bytes(out)
+    res = mlrl("sweep", SWEEP, "--out", out)
+    assert res.returncode == 2 and "different" in res.stderr and res.stderr.count("\n") == 1
+    assert tree_bytes(out) == before
+    stranger = tmp_path / "stranger"
+    stranger.mkdir()
+    (stranger / "notes.txt").write_text("mine")
+    res = mlrl("sweep", SWEEP, "--out", stranger)
+    assert res.returncode == 2 and "not an mlrl results folder" in res.stderr
+
+
+@pytest.mark.parametrize("content,needle", [
+    ("name: s\nbase: smoke.yaml\ngrid: {task.agent_vr: [0.1]}\n", "task.agent_vr: unknown field"),
+    ("name: s\nbase: smoke.yaml\ngrid: {task.agent_var: [-1.0]}\n", "task.agent_var: Input should be greater"),
+    ("name: s\nbase: nope.yaml\ngrid: {task.agent_var: [0.1]}\n", "no such config file"),
+    ("name: s\nbase: smoke.yaml\ngrid: {task.agent_var: []}\n", "grid"),
+    ("name: s\nbase: smoke.yaml\ngrid: {task.agent_var: [0.1]}\nlearners: [sarsa9]\n", "sarsa9"),
+    ("name: s\nbase: smoke.yaml\ngrid: {task.agent_var: [0.1]}\nworkers: 3\n", "workers: unknown field"),
+])
+def test_bad_sweep_files(tmp_path, content, needle):
+    shutil.copy(ROOT / "configs/capture/smoke.yaml", tmp_path / "smoke.yaml")
+    path = tmp_path / "sweep.yaml"
+    path.write_text(content)
+    res = mlrl("sweep", path, "--out", tmp_path / "never")
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.count("\n") == 1 and needle in res.stderr, res.stderr
+    assert not (tmp_path / "never").exists()
