@@ -40,9 +40,9 @@ def plot(
         h, r = dominance_rows(dom[dom["region"] == "sight"], res.swept)
         out_console.print(rich_table(h, r, "mean D₁ over the half disc of sight", len(res.swept) + 3))
     for note in drawn.notes:
-        console.print(f"[yellow]note[/]: {note}", highlight=False)
-    console.print(f"{len(drawn.paths)} figures and {len(files)} tables in [bold]{out}[/]",
-                  highlight=False)
+        console.print(f"[yellow]note[/]: {note}", highlight=False, soft_wrap=True)
+    console.print(f"{len(drawn.paths)} figure files and {len(files)} tables in [bold]{out}[/]",
+                  highlight=False, soft_wrap=True)
 
 
 def report(
@@ -59,4 +59,4 @@ def report(
     from mlrl_cli.plots.report import build_report
 
     path = build_report(paper, sigma015, sweep, out, console)
-    console.print(f"report in [bold]{path}[/]", highlight=False)
+    console.print(f"report in [bold]{path}[/]", highlight=False, soft_wrap=True)

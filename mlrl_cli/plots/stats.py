@@ -41,11 +41,13 @@ def moving_average(scores: np.ndarray, window: int) -> np.ndarray:
     Out[..., k] averages trials k ... k + window - 1, so it is the rate after trial k + window
     (trials counted from 1); only full windows are kept: [..., trials - window + 1].
     """
-    scores = np.asarray(scores, dtype=float)
+    scores = np.asarray(scores)
     if not 1 <= window <= scores.shape[-1]:
         raise ValueError(f"window {window} not within 1 ... {scores.shape[-1]} trials")
-    c = np.cumsum(scores, axis=-1)
-    c = np.concatenate([np.zeros(c.shape[:-1] + (1,)), c], axis=-1)
+    # successes sum exactly in integers: no rounding drift along 20,000 trials
+    exact = scores.dtype == bool or np.issubdtype(scores.dtype, np.integer)
+    c = np.cumsum(scores, axis=-1, dtype=np.int64 if exact else float)
+    c = np.concatenate([np.zeros(c.shape[:-1] + (1,), c.dtype), c], axis=-1)
     return (c[..., window:] - c[..., :-window]) / window
 
 

@@ -1,0 +1,386 @@
+"""`mlrl plot`: figure data checked against independent computations, statistics with known
+answers, and bad results folders giving one line and exit code 2."""
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+import typer
+import yaml
+from typer.testing import CliRunner
+
+from mlrl_cli.cli import user_errors
+from mlrl_cli.cli_plot import plot
+from mlrl_cli.plots import figures as fg
+from mlrl_cli.plots import stats as st
+from mlrl_cli.plots.draw import draw_results, parse_formats
+from mlrl_cli.plots.load import load_results, mlrl_learner
+from mlrl_cli.plots.summary import dominance_summary, summary
+from mlrl_cli.results import ResultsError
+
+L, N_X, N_Y = 5.0, 4, 20
+TD = {"kind": "td", "target": "sarsa"}
+LEARNERS = {
+    "sarsa1": {**TD, "layers": [{"inputs": {"x": N_X, "y": N_Y}, "weight": 1.0, "step_size": 0.08}]},
+    "sarsa2": {**TD, "layers": [{"inputs": {"x": N_X, "y": N_Y, "ydot": 2}}]},
+    "mlrl": {**TD, "layers": [{"inputs": {"x": N_X, "y": N_Y}}, {"inputs": {"x": N_X, "y": N_Y, "ydot": 2}}]},
+    "reference1": {"kind": "reference", "target": "position"},
+    "reference2": {"kind": "reference", "target": "position_plus_mean_step"},
+}
+
+
+def config(name="synthetic", kind="capture", trials=600, seeds=6, window=100, learners=None,
+           snapshots=(100, 600)):
+    return {"name": name,
+            "task": {"kind": kind, "sight_radius": L, "steps_per_trial": 10, "capture_radius": 0.1,
+                     "robot_step": 0.2, "agent_mean_step": 0.2, "agent_var": 0.0225,
+                     "ydot_max": 1.0},
+            "learners": copy.deepcopy(learners or LEARNERS), "seeds": seeds, "trials": trials,
+            "dominance_snapshots": list(snapshots), "summary_window": window}
+
+
+def write_parts(folder: Path, df: pd.DataFrame, n_parts: int = 2) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    for k, chunk in enumerate(np.array_split(np.arange(len(df)), n_parts)):
+        pq.write_table(pa.Table.from_pandas(df.iloc[chunk], preserve_index=False),
+                       folder / f"part-{k:04d}.parquet")
+
+
+def trials_frame(success: dict[str, np.ndarray], extra: dict | None = None) -> pd.DataFrame:
+    """{learner: bool [seed, trial]} -> rows of the trials schema, shuffled."""
+    frames = []
+    for name, arr in success.items():
+        seeds, trials = np.meshgrid(np.arange(arr.shape[0]), np.arange(arr.shape[1]), indexing="ij")
+        s = arr.ravel().astype(bool)
+        frames.append(pd.DataFrame({"learner": name, "seed": seeds.ravel().astype(np.int64),
+                                    "trial": trials.ravel().astype(np.int64), "success": s,
+                                    "steps": np.full(s.size, 10, np.int64),
+                                    "return": np.where(s, 1.0, -1.0)}))
+    df = pd.concat(frames, ignore_index=True)
+    for k, v in (extra or {}).items():
+        df[k] = v
+    return df.sample(frac=1.0, random_state=0).reset_index(drop=True)
+
+
+def dominance_frame(d1: dict[int, np.ndarray], learner="mlrl", extra: dict | None = None):
+    """{snapshot: [seed, n_x, n_y]} -> rows of the dominance schema."""
+    frames = []
+    for snap, arr in d1.items():
+        s, ix, iy = np.meshgrid(*(np.arange(n) for n in arr.shape), indexing="ij")
+        frames.append(pd.DataFrame({"learner": learner, "seed": s.ravel().astype(np.int64),
+                                    "trial": np.int64(snap), "i_x": ix.ravel().astype(np.int64),
+                                    "i_y": iy.ravel().astype(np.int64), "d1": arr.ravel()}))
+    df = pd.concat(frames, ignore_index=True)
+    for k, v in (extra or {}).items():
+        df[k] = v
+    return df
+
+
+def write_results(folder: Path, success: dict[str, np.ndarray], cfg: dict | None = None,
+                  d1: dict[int, np.ndarray] | None = None) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg or config(), sort_keys=False))
+    write_parts(folder / "trials.parquet", trials_frame(success))
+    if d1 is not None:
+        write_parts(folder / "dominance.parquet", dominance_frame(d1))
+    return folder
+
+
+def random_success(seeds=6, trials=600, rates=None, seed=0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    rates = rates or {"sarsa1": 0.2, "sarsa2": 0.3, "mlrl": 0.4, "reference1": 0.25,
+                      "reference2": 0.45}
+    return {n: rng.random((seeds, trials)) < p for n, p in rates.items()}
+
+
+def random_d1(seeds=6, snapshots=(100, 600), seed=1) -> dict[int, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {s: rng.choice([0.0, 0.5, 1.0], size=(seeds, N_X, N_Y)) for s in snapshots}
+
+
+def independent_moving_average(arr: np.ndarray, window: int) -> np.ndarray:
+    return np.stack([np.convolve(row.astype(float), np.ones(window) / window, mode="valid")
+                     for row in arr])
+
+
+# --- statistics with known answers -----------------------------------------------------------
+
+def test_moving_average_matches_convolution_and_pandas_rolling():
+    x = np.random.default_rng(3).random((4, 97)) < 0.3
+    for w in (1, 7, 97):
+        ma = st.moving_average(x, w)
+        np.testing.assert_allclose(ma, independent_moving_average(x, w), atol=1e-12)
+        rolled = pd.DataFrame(x.T.astype(float)).rolling(w).mean().to_numpy().T[:, w - 1:]
+        np.testing.assert_allclose(ma, rolled, atol=1e-12)
+    with pytest.raises(ValueError):
+        st.moving_average(x, 98)
+
+
+def test_window_rates_and_area_under_curve_known_answers():
+    scores = np.zeros((3, 100), bool)
+    scores[:, 60:] = True                       # fails 60 trials, then always succeeds
+    np.testing.assert_array_equal(st.window_rate(scores, 20, "first"), 0.0)
+    np.testing.assert_array_equal(st.window_rate(scores, 20, "last"), 1.0)
+    np.testing.assert_allclose(st.window_rate(scores, 50, "last"), 0.8)
+    np.testing.assert_allclose(st.area_under_curve(scores), 0.4)
+    x, m, s = st.learning_curve(scores, 10)
+    assert x[0] == 10 and x[-1] == 100 and len(x) == 91
+    np.testing.assert_allclose(s, 0.0, atol=1e-12)          # every seed identical
+    # after 69 trials the last 10 (trials 60 ... 69 from 0) hold 9 successes
+    assert m[50] == 0.0 and x[59] == 69 and m[59] == pytest.approx(0.9) and m[60] == 1.0
+
+
+def test_probability_of_improvement_known_answers():
+    assert st.probability_of_improvement(np.array([2.0, 3.0]), np.array([0.0, 1.0])) == 1.0
+    assert st.probability_of_improvement(np.array([0.0, 1.0]), np.array([2.0, 3.0])) == 0.0
+    same = np.array([0.1, 0.2, 0.3])
+    assert st.probability_of_improvement(same, same) == pytest.approx(0.5)
+    # pairs (1 vs 1: tie, 1 vs 2: lose, 3 vs 1: win, 3 vs 2: win) -> (0.5 + 0 + 1 + 1) / 4
+    assert st.probability_of_improvement(np.array([1.0, 3.0]), np.array([1.0, 2.0])) == 0.625
+
+
+def test_bootstrap_interval_is_reproducible_and_covers_the_mean():
+    x = np.random.default_rng(5).normal(0.4, 0.05, 100)
+    a = st.estimate((x,), st.mean)
+    assert a == st.estimate((x,), st.mean)                  # fixed random state
+    assert a[1] < a[0] < a[2] and a[0] == pytest.approx(x.mean())
+    assert a[2] - a[1] == pytest.approx(2 * 1.96 * x.std(ddof=1) / 10, rel=0.2)
+    assert st.estimate((np.full(10, 0.3),), st.mean) == pytest.approx((0.3,) * 3)  # cannot vary
+    assert np.isnan(st.estimate((np.array([0.3]),), st.mean)[1])           # one seed: no CI
+    d = st.estimate((x + 0.1, x), st.mean_difference)
+    assert d[0] == pytest.approx(0.1) and d[1] < 0.1 < d[2]
+
+
+def test_summary_on_synthetic_results_with_known_answers(tmp_path):
+    seeds, trials, window = 5, 300, 100
+    base = np.zeros((seeds, trials), bool)
+    mlrl = base.copy()
+    mlrl[:, -window:] = True                                 # last 100 all captured
+    sarsa1 = base.copy()
+    sarsa1[:, :window] = True                                # first 100 all captured
+    cfg = config(trials=trials, seeds=seeds, window=window,
+                 learners={"sarsa1": LEARNERS["sarsa1"], "mlrl": LEARNERS["mlrl"]})
+    res = load_results(write_results(tmp_path / "r", {"sarsa1": sarsa1, "mlrl": mlrl}, cfg))
+    assert mlrl_learner(res) == "mlrl"
+    df = summary(res).set_index("learner")
+    assert df.loc["mlrl", "first"] == 0 and df.loc["mlrl", "last"] == 1
+    assert df.loc["sarsa1", "first"] == 1 and df.loc["sarsa1", "last"] == 0
+    assert df.loc["mlrl", "auc"] == pytest.approx(1 / 3) == df.loc["sarsa1", "auc"]
+    assert df.loc["sarsa1", "p_mlrl_better"] == 1.0 and np.isnan(df.loc["mlrl", "p_mlrl_better"])
+    assert df.loc["mlrl", "seeds"] == seeds and df.loc["mlrl", "trials"] == trials
+
+
+def test_dominance_regions_partition_the_half_disc():
+    regions = st.dominance_regions(L, N_X, N_Y)
+    x, y = st.cell_centres(L, N_X, N_Y)
+    inside = x ** 2 + y ** 2 <= L ** 2
+    np.testing.assert_array_equal(regions["sight"], inside)
+    parts = [regions[k] for k in ("near robot", "edge of sight", "middle")]
+    np.testing.assert_array_equal(sum(p.astype(int) for p in parts), inside.astype(int))
+    assert all(p.any() for p in parts)
+    assert np.all(x[regions["near robot"]] < L / N_X)       # the row next to the robot
+    # a cell at the very left/right of a row is edge; the row's centre is not
+    assert regions["edge of sight"][1, 0] is np.False_ or not inside[1, 0]
+    assert regions["edge of sight"][1, np.flatnonzero(inside[1])[0]]
+    assert not regions["edge of sight"][1, N_Y // 2]
+
+
+# --- figure data -----------------------------------------------------------------------------
+
+def test_capture_rate_figure_plots_the_moving_averages(tmp_path):
+    success = random_success()
+    res = load_results(write_results(tmp_path / "r", success, d1=random_d1()))
+    drawn = fg.capture_rate_moving_average(res, (), 200, tmp_path / "f" / "fig6")
+    assert drawn.paths == [tmp_path / "f" / "fig6.png"] and drawn.paths[0].stat().st_size > 10_000
+    assert set(drawn.lines) == {"sarsa1", "sarsa2", "mlrl"}
+    for name, (x, y) in drawn.lines.items():
+        ma = independent_moving_average(success[name], 200)
+        np.testing.assert_allclose(y, ma.mean(axis=0), atol=1e-12)
+        np.testing.assert_array_equal(x, np.arange(200, 601))
+        lo, hi = drawn.bands[name]
+        np.testing.assert_allclose(hi - y, ma.std(axis=0, ddof=1), atol=1e-12)
+        np.testing.assert_allclose(y - lo, ma.std(axis=0, ddof=1), atol=1e-12)
+    for name in ("reference1", "reference2"):
+        assert drawn.references[name] == pytest.approx(success[name].mean())
+
+
+def test_a_window_longer_than_the_run_is_shortened_to_the_run(tmp_path):
+    success = random_success(trials=600)
+    res = load_results(write_results(tmp_path / "r", success))
+    drawn = fg.capture_rate_moving_average(res, (), 2000, tmp_path / "fig5", ("png", "svg"))
+    assert drawn.window == 600 and [p.suffix for p in drawn.paths] == [".png", ".svg"]
+    x, y = drawn.lines["mlrl"]
+    np.testing.assert_allclose(y, [success["mlrl"].mean()])
+
+
+def test_dominance_image_shape_values_and_mask(tmp_path):
+    d1 = random_d1()
+    res = load_results(write_results(tmp_path / "r", random_success(), d1=d1))
+    drawn = fg.first_layer_dominance(res, (), "mlrl", tmp_path / "dom")
+    inside = st.dominance_regions(L, N_X, N_Y)["sight"]
+    assert set(drawn.images) == {100, 600}
+    for snap, image in drawn.images.items():
+        assert image.shape == (N_X, N_Y)
+        np.testing.assert_array_equal(np.ma.getmaskarray(image), ~inside)
+        values = image.compressed()
+        assert values.size == inside.sum() and values.min() >= 0 and values.max() <= 1
+        np.testing.assert_allclose(image.filled(np.nan)[inside], d1[snap].mean(axis=0)[inside])
+        expected = d1[snap][:, inside].mean(axis=1).mean()
+        assert drawn.means[snap] == pytest.approx(expected)
+
+
+def test_sweep_figure_plots_the_late_rate_per_swept_value(tmp_path):
+    folder = tmp_path / "sweep"
+    folder.mkdir()
+    (folder / "config.yaml").write_text(yaml.safe_dump(config(), sort_keys=False))
+    (folder / "sweep.yaml").write_text(yaml.safe_dump({"grid": {"task.agent_var": [0.01, 0.15]}}))
+    rates = {0.01: {"sarsa1": 0.3, "mlrl": 0.5, "reference1": 0.35},
+             0.15: {"sarsa1": 0.1, "mlrl": 0.12, "reference1": 0.14}}
+    frames, late = [], {}
+    for k, (var, r) in enumerate(rates.items()):
+        success = random_success(rates=r, seed=k)
+        frames.append(trials_frame(success, {"task.agent_var": var}))
+        for n, a in success.items():
+            late.setdefault(n, []).append(a[:, -100:].mean())
+    write_parts(folder / "trials.parquet", pd.concat(frames, ignore_index=True), 3)
+    res = load_results(folder)
+    assert res.swept == ["task.agent_var"] and set(res.success) == {(0.01,), (0.15,)}
+    drawn = fg.late_capture_rate_sweep(res, "task.agent_var", 100, tmp_path / "sweep_fig")
+    for name, (x, y) in drawn.lines.items():
+        np.testing.assert_allclose(x, [0.01, 0.15])
+        np.testing.assert_allclose(y, late[name])
+        lo, hi = drawn.intervals[name]
+        assert np.all(lo <= y) and np.all(y <= hi)
+    df = summary(res)
+    assert list(df.columns[:2]) == ["task.agent_var", "learner"] and len(df) == 6
+    figs = draw_results(res, tmp_path / "all", ("png",))
+    assert "late_capture_rate_vs_task.agent_var" in figs.figures
+    assert "capture_rate_ma200__task.agent_var=0.15" in figs.figures
+    assert figs.notes and "dominance" in figs.notes[0]
+
+
+def test_guiding_results_get_the_success_rate_figure(tmp_path):
+    learners = {n: LEARNERS[n] for n in ("sarsa1", "sarsa2", "mlrl")}
+    success = random_success(rates={"sarsa1": 0.2, "sarsa2": 0.25, "mlrl": 0.3})
+    res = load_results(write_results(tmp_path / "g", success,
+                                     config(kind="guiding", learners=learners, window=50)))
+    drawn = draw_results(res, tmp_path / "figs", ("png",))
+    assert list(drawn.figures) == ["success_rate"]
+    x, y = drawn.figures["success_rate"].lines["mlrl"]
+    np.testing.assert_allclose(y, independent_moving_average(success["mlrl"], 50).mean(axis=0))
+
+
+def test_dominance_summary_averages_cells_then_seeds(tmp_path):
+    d1 = random_d1()
+    res = load_results(write_results(tmp_path / "r", random_success(), d1=d1))
+    dom = dominance_summary(res)
+    row = dom[(dom.snapshot == 600) & (dom.region == "sight")].iloc[0]
+    inside = st.dominance_regions(L, N_X, N_Y)["sight"]
+    assert row.d1 == pytest.approx(d1[600][:, inside].mean())
+    assert row.cells == inside.sum() and row.seeds == 6 and row.d1_lo <= row.d1 <= row.d1_hi
+
+
+# --- the command: files, and bad folders ------------------------------------------------------
+
+def plot_app() -> typer.Typer:
+    app = typer.Typer()
+    app.command()(user_errors(plot))
+    return app
+
+
+def test_plot_command_writes_figures_and_tables(tmp_path):
+    folder = write_results(tmp_path / "r", random_success(), d1=random_d1())
+    result = CliRunner().invoke(plot_app(), [str(folder), "--format", "png,pdf"])
+    assert result.exit_code == 0, result.output
+    out = folder / "figures"
+    for stem in ("capture_rate_ma2000", "capture_rate_ma200", "dominance_mlrl"):
+        assert (out / f"{stem}.png").is_file() and (out / f"{stem}.pdf").is_file()
+    csv = pd.read_csv(out / "summary.csv")
+    assert list(csv.learner) == ["sarsa1", "sarsa2", "mlrl", "reference1", "reference2"]
+    assert {"first_lo", "last_hi", "auc", "p_mlrl_better"} <= set(csv.columns)
+    md = (out / "summary.md").read_text()
+    assert "area under the learning curve" in md and "| mlrl |" in md
+    assert (out / "dominance.csv").is_file()
+    assert "mlrl" in result.output and "last 100" in result.output
+
+
+def test_plot_without_dominance_says_so(tmp_path):
+    folder = write_results(tmp_path / "r", random_success())
+    result = CliRunner().invoke(plot_app(), [str(folder), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 0, result.output
+    assert "dominance.parquet is missing: no dominance figure" in result.output
+    assert not list((tmp_path / "o").glob("dominance*"))
+
+
+def _corrupt_part(folder: Path) -> None:
+    part = sorted((folder / "trials.parquet").glob("part-*.parquet"))[0]
+    part.write_bytes(b"not a parquet file" * 10)
+
+
+def _drop_config(folder: Path) -> None:
+    (folder / "config.yaml").unlink()
+
+
+def _bad_config(folder: Path) -> None:
+    (folder / "config.yaml").write_text("task: [unclosed\n")
+
+
+def _no_trials(folder: Path) -> None:
+    for p in (folder / "trials.parquet").iterdir():
+        p.unlink()
+
+
+def _missing_column(folder: Path) -> None:
+    df = trials_frame(random_success()).drop(columns=["success"])
+    for p in (folder / "trials.parquet").iterdir():
+        p.unlink()
+    write_parts(folder / "trials.parquet", df)
+
+
+def _hole(folder: Path) -> None:
+    df = trials_frame(random_success())
+    df = df[~((df.learner == "sarsa2") & (df.seed == 3) & (df.trial > 500))]
+    for p in (folder / "trials.parquet").iterdir():
+        p.unlink()
+    write_parts(folder / "trials.parquet", df)
+
+
+def _corrupt_dominance(folder: Path) -> None:
+    d = dominance_frame(random_d1())
+    d.loc[0, "d1"] = 1.5
+    write_parts(folder / "dominance.parquet", d)
+
+
+@pytest.mark.parametrize("damage, needle", [
+    (_corrupt_part, "corrupt or unreadable parquet"),
+    (_drop_config, "config.yaml: missing"),
+    (_bad_config, "config.yaml: malformed YAML"),
+    (_no_trials, "no result parts"),
+    (_missing_column, "missing column success"),
+    (_hole, "learner sarsa2, seed 3: 501 of 600 trials recorded"),
+    (_corrupt_dominance, "d1 outside [0, 1]"),
+])
+def test_a_damaged_results_folder_is_one_line_and_exit_2(tmp_path, damage, needle):
+    folder = write_results(tmp_path / "r", random_success())
+    damage(folder)
+    result = CliRunner().invoke(plot_app(), [str(folder)])
+    assert result.exit_code == 2, result.output
+    text = " ".join(result.output.split())
+    assert needle in text, text
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) <= 2
+
+
+def test_a_missing_folder_and_a_bad_format_are_one_line_and_exit_2(tmp_path):
+    result = CliRunner().invoke(plot_app(), [str(tmp_path / "nowhere")])
+    assert result.exit_code == 2 and "no such results folder" in result.output
+    folder = write_results(tmp_path / "r", random_success())
+    result = CliRunner().invoke(plot_app(), [str(folder), "--format", "png,gif"])
+    assert result.exit_code == 2 and "--format" in result.output
+    assert parse_formats("PNG, svg,png") == ("png", "svg")
+    with pytest.raises(ResultsError):
+        load_results(tmp_path / "nowhere")
