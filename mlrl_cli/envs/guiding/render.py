@@ -1,0 +1,223 @@
+"""Looking at the guiding task: one episode from above beside the guiding robot's camera.
+
+Left: the arena from above: walls, cage, the force field as it acts on the guided robot right
+now (arrows), the guided robot (white, red front LED, blue back LED) with its IR rays (red when
+they see something) and its 0.15 m flee zone, the guiding robot (black, tracks, the camera's
+field of view) and, as a cross, where the guiding robot believes the guided robot is. Right:
+the camera image scaled up, with what the pre-processing found drawn on it, and the 7-number
+observation. Frames are RGB arrays; `write_animation` writes GIF (Pillow) or MP4 (OpenCV).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable
+
+import cv2
+import numpy as np
+from pydantic import Field
+
+from mlrl_cli.core.spec import Strict
+from mlrl_cli.envs.guiding import guided as mind
+from mlrl_cli.envs.guiding.env import GuidingEnv
+from mlrl_cli.envs.guiding.perception import OBSERVATION
+from mlrl_cli.envs.guiding.primitives import NAMES
+from mlrl_cli.envs.guiding.world import cage_outline
+
+INK, PAPER = (30, 30, 35), (246, 244, 238)
+FIELD, FLEE = (170, 170, 190), (235, 150, 60)
+CAGE_TOP, WALL_TOP = (40, 160, 70), (120, 120, 120)
+FONT = cv2.FONT_HERSHEY_SIMPLEX
+
+
+class Animation(Strict):
+    """How an episode becomes a film (all choices)."""
+
+    top_px: int = Field(520, ge=100, description="Side of the top view [px]. Default 520 (choice).")
+    camera_scale: int = Field(4, ge=1, description="Camera image magnification (nearest pixel). Default 4 (choice).")
+    frame_every: int = Field(2, ge=1, description="One frame every this many physics steps. Default 2 (choice: 10 frames per simulated second).")
+    fps: float = Field(20.0, gt=0, description="Playback rate [frames/s]; with the defaults the film runs at 2x real time. Default 20 (choice).")
+    field_grid: int = Field(11, ge=2, description="Field arrows per side of the arena. Default 11 (choice).")
+
+
+def _top_view(env: GuidingEnv, size: int, grid: int) -> np.ndarray:
+    task, w = env.task, env.world
+    s = task.arena.size
+    margin = 14
+    scale = (size - 2 * margin) / s
+    img = np.full((size, size, 3), PAPER, dtype=np.uint8)
+
+    def px(x, y):       # world (y up) -> image (row down)
+        return int(round(margin + x * scale)), int(round(size - margin - y * scale))
+
+    def poly(points, colour, filled=True, thickness=1):
+        pts = np.array([px(*p) for p in points], dtype=np.int32)
+        if filled:
+            cv2.fillPoly(img, [pts], colour, cv2.LINE_AA)
+        else:
+            cv2.polylines(img, [pts], True, colour, thickness, cv2.LINE_AA)
+
+    t = task.arena.wall_thickness
+    cv2.rectangle(img, px(-t, s + t), px(s + t, -t), WALL_TOP, -1)
+    cv2.rectangle(img, px(0, s), px(s, 0), (228, 224, 214), -1)
+    # the field acting on the guided robot now, sampled on a grid
+    g, q = w.guided.pose, w.guiding.pose
+    flee = (q.x, q.y) if w.fleeing else None
+    step = s / grid
+    for i in range(grid):
+        for j in range(grid):
+            x, y = (i + 0.5) * step, (j + 0.5) * step
+            vx, vy = mind.field_velocity(task, x, y, flee)
+            n = math.hypot(vx, vy)
+            if n > 0:
+                k = 0.4 * step / task.robot.top_speed
+                cv2.arrowedLine(img, px(x - vx * k / 2, y - vy * k / 2), px(x + vx * k / 2, y + vy * k / 2),
+                                FLEE if flee else FIELD, 1, cv2.LINE_AA, tipLength=0.35)
+    cx, cy = task.centre
+    cv2.drawMarker(img, px(cx, cy), FIELD, cv2.MARKER_CROSS, 10, 1, cv2.LINE_AA)
+    v = cage_outline(task)
+    for a, b in (((v[1, 0], v[1, 1]), (v[2, 0], s)), ((v[2, 0], v[3, 1]), (v[5, 0], s)), ((v[5, 0], v[5, 1]), (v[7, 0], s))):
+        cv2.rectangle(img, px(*a), px(*b), CAGE_TOP, -1)
+    # the guiding robot: camera wedge, body, tracks, head
+    cam_x, cam_y, yaw = w.camera_pose()
+    half = task.camera.fov / 2
+    reach = 0.9
+    wedge = [(cam_x, cam_y)] + [(cam_x + reach * math.cos(yaw + a), cam_y + reach * math.sin(yaw + a))
+                                for a in np.linspace(-half, half, 9)]
+    over = img.copy()
+    poly(wedge, (250, 230, 120))
+    cv2.addWeighted(over, 0.55, img, 0.45, 0, img)
+    _robot(img, px, task, q, (25, 25, 25), (90, 90, 90))
+    cv2.line(img, px(cam_x, cam_y), px(cam_x + 0.12 * math.cos(yaw), cam_y + 0.12 * math.sin(yaw)),
+             (250, 200, 40), 2, cv2.LINE_AA)
+    cv2.circle(img, px(cam_x, cam_y), 3, (250, 200, 40), -1, cv2.LINE_AA)
+    # the guided robot: flee zone, IR rays, body, LEDs
+    zone = math.hypot(task.robot.length, task.robot.width) / 2 + task.guided.approach_radius
+    cv2.circle(img, px(g.x, g.y), int(zone * scale), FLEE if w.fleeing else (200, 200, 200), 1, cv2.LINE_AA)
+    origins, dirs = mind.ir_rays(task, g.x, g.y, g.angle)
+    for k, (o, d) in enumerate(zip(origins, dirs)):
+        end = o + d * task.guided.ir_range
+        cv2.line(img, px(*o), px(*end), (220, 40, 40) if w.ir[k] else (240, 170, 170), 1, cv2.LINE_AA)
+    _robot(img, px, task, g, (252, 252, 252), (120, 120, 120))
+    for sign, colour in ((1, task.palette.led_front), (-1, task.palette.led_back)):
+        o = task.leds.offset
+        cv2.circle(img, px(g.x + sign * o * math.cos(g.angle), g.y + sign * o * math.sin(g.angle)),
+                   max(2, int(task.leds.radius * scale)), colour, -1, cv2.LINE_AA)
+    est = env.estimates.guided
+    if est is not None:
+        cv2.drawMarker(img, px(*est), (250, 160, 0), cv2.MARKER_TILTED_CROSS, 12, 2, cv2.LINE_AA)
+    return img
+
+
+def _robot(img, px, task, pose, body, edge):
+    r = task.robot
+    c, s = math.cos(pose.angle), math.sin(pose.angle)
+
+    def rect(u0, v0, u1, v1):
+        pts = [(pose.x + c * u - s * v, pose.y + s * u + c * v) for u, v in ((u0, v0), (u1, v0), (u1, v1), (u0, v1))]
+        return np.array([px(*p) for p in pts], dtype=np.int32)
+
+    hl, hw = r.length / 2, r.width / 2
+    tw = max(r.wheel_width, 0.02)
+    for side in (1, -1):   # tracks as dark strips along each side
+        cv2.fillPoly(img, [rect(-hl, side * hw, hl, side * (hw - tw))], (70, 70, 70), cv2.LINE_AA)
+    cv2.fillPoly(img, [rect(-hl, -hw + tw, hl, hw - tw)], body, cv2.LINE_AA)
+    cv2.polylines(img, [rect(-hl, -hw, hl, hw)], True, edge, 1, cv2.LINE_AA)
+    cv2.line(img, px(pose.x, pose.y), px(pose.x + 0.8 * hl * c, pose.y + 0.8 * hl * s), edge, 1, cv2.LINE_AA)
+
+
+def _camera_view(env: GuidingEnv, k: int) -> np.ndarray:
+    q, W, H = env.percept, env.task.camera.width, env.task.camera.image_height
+    img = cv2.resize(env.image, (W * k, H * k), interpolation=cv2.INTER_NEAREST)
+    yellow, magenta, green = (255, 220, 0), (255, 0, 255), (0, 255, 120)
+    if q.body is not None:
+        b = q.body
+        cv2.rectangle(img, (int(b.u_min * k), 1), (int(b.u_max * k) - 1, H * k - 2), yellow, 1)
+        cv2.line(img, (int(b.u * k), 0), (int(b.u * k), H * k), yellow, 1)
+    for led, colour in ((q.led_front, (255, 255, 255)), (q.led_back, (255, 255, 255))):
+        if led is not None:
+            cv2.circle(img, (int(led.u * k), int(led.v * k)), 2 * k, colour, 1, cv2.LINE_AA)
+    if q.direction is not None and q.body is not None:
+        # theta as a top-view arrow above the robot: up = away from the camera, left = left
+        o = (int(q.body.u * k), int(4 * k))
+        r = 3 * k
+        tip = (int(o[0] - r * math.sin(q.direction)), int(o[1] - r * math.cos(q.direction)))
+        cv2.arrowedLine(img, o, tip, yellow, 2, cv2.LINE_AA, tipLength=0.4)
+    if q.cage is not None:
+        cv2.line(img, (int(q.cage.u * k), 0), (int(q.cage.u * k), H * k), green, 1)
+    for x in (q.corner_left, q.corner_right):
+        if x is not None:
+            cv2.line(img, (int(x * k), 0), (int(x * k), H * k), magenta, 2)
+    return img
+
+
+def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = None) -> np.ndarray:
+    """One RGB frame of the env's current state: top view beside the annotated camera."""
+    anim = anim or Animation()
+    top = _top_view(env, anim.top_px, anim.field_grid)
+    cam = _camera_view(env, anim.camera_scale)
+    pad = 16
+    width = top.shape[1] + cam.shape[1] + 3 * pad
+    canvas = np.full((top.shape[0] + 2 * pad, width, 3), PAPER, dtype=np.uint8)
+    canvas[pad:pad + top.shape[0], pad:pad + top.shape[1]] = top
+    x0 = 2 * pad + top.shape[1]
+    y = pad + 18
+    cv2.putText(canvas, "guiding robot's camera (128 x 32) and what perception found", (x0, y), FONT, 0.5, INK, 1, cv2.LINE_AA)
+    y += 10
+    canvas[y:y + cam.shape[0], x0:x0 + cam.shape[1]] = cam
+    y += cam.shape[0] + 26
+    w = env.world
+    lines = [f"t = {w.time:6.1f} s" + (f"   primitive A{action}: {NAMES[action].replace('_', ' ')}" if action is not None else ""),
+             "guided robot: " + ("FLEEING" if w.fleeing else "follows the field") +
+             ("   IR " + "".join(n for n, h in zip(("FL ", "FR ", "RL ", "RR "), w.ir) if h) if any(w.ir) else ""),
+             "observation:"]
+    obs = env.perception.observation(env.percept, w.neck)
+    for name, value in zip(OBSERVATION, obs):
+        lines.append(f"   {name:<13} {value:+.3f}" + ("   (not detected)" if value == -1 and name != "neck" else ""))
+    lines.append("yellow: body weight centre and extent   magenta: cage corners (Hough)")
+    lines.append("green: cage weight centre   circles: LEDs   x: guided robot as estimated")
+    for text in lines:
+        cv2.putText(canvas, text, (x0, y), FONT, 0.5, INK, 1, cv2.LINE_AA)
+        y += 21
+    return canvas
+
+
+def record_episode(env: GuidingEnv, policy: Callable[[np.ndarray, dict], int], seed: int,
+                   anim: Animation | None = None, max_time: float | None = None):
+    """Frames of one episode (until it ends or max_time simulated seconds have passed) and
+    the last step's info."""
+    anim = anim or Animation()
+    obs, info = env.reset(seed=seed)
+    frames = [frame(env, anim)]
+    done = False
+    while not done and (max_time is None or env.world.time < max_time):
+        action = int(policy(obs, info))
+
+        def hook(e, a=action):
+            if e.world.steps % anim.frame_every == 0:
+                frames.append(frame(e, anim, a))
+        obs, _, term, trunc, info = env.run_primitive(action, on_physics_step=hook)
+        done = term or trunc
+    return frames, info
+
+
+def write_animation(frames: list[np.ndarray], out: Path, fps: float) -> None:
+    """GIF through Pillow or MP4 ('mp4v') through cv2.VideoWriter, by the file's extension."""
+    out = Path(out)
+    ext = out.suffix.lower()
+    if ext == ".gif":
+        from PIL import Image
+        images = [Image.fromarray(f).quantize(colors=128, method=Image.Quantize.MEDIANCUT) for f in frames]
+        images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    elif ext == ".mp4":
+        h, w = frames[0].shape[:2]
+        writer = cv2.VideoWriter(str(out), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+        if not writer.isOpened():
+            raise OSError(f"{out}: OpenCV cannot write an MP4 here")
+        for f in frames:
+            writer.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+        writer.release()
+    elif ext == ".png":
+        cv2.imwrite(str(out), cv2.cvtColor(frames[-1], cv2.COLOR_RGB2BGR))
+    else:
+        raise ValueError(f"{out}: unknown extension {ext!r} (use .gif, .mp4 or .png for one frame)")
