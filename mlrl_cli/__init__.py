@@ -5,3 +5,5 @@ __version__ = "0.1.0"
 
 if "mlrl/Capture-v0" not in registry:
     register(id="mlrl/Capture-v0", entry_point="mlrl_cli.envs.capture:CaptureEnv")
+if "mlrl/Guiding-v0" not in registry:
+    register(id="mlrl/Guiding-v0", entry_point="mlrl_cli.envs.guiding.env:GuidingEnv")

@@ -166,6 +166,18 @@ def sweep(
              extra_files={"sweep.yaml": sweep_yaml})
 
 
+def _register_commands() -> None:
+    """Commands written in their own modules, wrapped so user errors exit with code 2."""
+    from mlrl_cli.cli_plot import plot, report
+    from mlrl_cli.cli_render import render
+
+    for fn in (plot, report, render):
+        app.command(name=fn.__name__)(user_errors(fn))
+
+
+_register_commands()
+
+
 def main():  # pragma: no cover - console entry for `python -m mlrl_cli`
     app()
 

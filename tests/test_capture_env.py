@@ -44,7 +44,8 @@ def test_episode_follows_the_spec_and_is_seeded():
 
 def test_reference2_captures_more_than_reference1_on_the_gym_env():
     """Told the sign, the controller does better: 300 episodes, rates differ by > 0.1
-    (measured 0.25 vs 0.45 at sigma = 0.15; sampling sd of each rate is about 0.03)."""
+    (0.29 vs 0.42 over 100 seeds x 20,000 trials at sigma = 0.15; the sampling sd of
+    each rate over 300 episodes is about 0.03, so a gap of 0.1 is over 2 sd of the difference)."""
     task = capture.CaptureTask(agent_var=0.0225)
     rates = {}
     for target in ("position", "position_plus_mean_step"):
