@@ -95,7 +95,7 @@ class Perception:
         direction = self.direction(front, back, body)
         left = right = bottom = None
         if cage is not None:
-            left, right = self.corners(cage_mask, body_mask, cage.u)
+            left, right = self.corners(cage_mask, body_mask, cage)
             col = cage_mask[:, min(int(cage.u), self.W - 1)]
             rows = np.flatnonzero(col)
             bottom = float(rows[-1] + 1) if len(rows) else None
@@ -152,10 +152,11 @@ class Perception:
         return 0.0 if one is back else math.pi
 
     # -- the cage's vertical edges ------------------------------------------------------------
-    def corners(self, cage_mask: np.ndarray, body_mask: np.ndarray, centre: float):
-        """u of the cage's left and right corners [px] (None when not seen): the outermost
-        vertical Hough lines on the cage mask's edges that are not the guided robot's outline
-        in front of the cage. A corner at the image border is not seen (no edge there)."""
+    def corners(self, cage_mask: np.ndarray, body_mask: np.ndarray, cage: Blob):
+        """u of the cage's left and right corners [px] (None when not seen): the vertical Hough
+        lines on the cage mask's edges that bound the cage's extent, not being the guided
+        robot's outline in front of the cage. A corner beyond the image border is not seen,
+        even if another of the cage's vertical edges is (choice: the corners are the outermost)."""
         p = self.task.perception
         edges = cv2.Canny(cage_mask, p.canny_low, p.canny_high)
         lines = cv2.HoughLines(edges, 1, math.pi / 180, p.hough_votes,
@@ -163,12 +164,16 @@ class Perception:
         if lines is None:
             return None, None
         near_body = cv2.dilate(body_mask, np.ones((1, 3), np.uint8)).any(axis=0)
-        xs = [float(rho) for rho, _ in lines[:, 0] if not near_body[min(max(int(rho), 0), self.W - 1)]]
+        # an edge pixel sits on either side of the mask's boundary: call it the pixel's middle
+        xs = [float(rho) + 0.5 for rho, _ in lines[:, 0]
+              if not near_body[min(max(int(rho), 0), self.W - 1)]]
         if not xs:
             return None, None
-        # an edge pixel sits on either side of the mask's boundary: call it the pixel's middle
-        lo, hi = min(xs) + 0.5, max(xs) + 0.5
-        return (lo if lo < centre else None), (hi if hi > centre else None)
+        lo, hi = min(xs), max(xs)
+        reach = 2.0   # px: a bounding edge lies on the extent's first or last column
+        left = lo if cage.u_min > 0 and lo - cage.u_min <= reach else None
+        right = hi if cage.u_max < self.W and cage.u_max - hi <= reach else None
+        return left, right
 
     # -- the observation ----------------------------------------------------------------------
     def observation(self, percept: Percept, neck: float) -> np.ndarray:
