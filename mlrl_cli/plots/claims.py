@@ -201,3 +201,27 @@ def difficulty_claim(res: Results, dotted: str = "task.agent_var") -> list[Verdi
             f"last {window:,} trials, σ² = {lo_v:g} minus σ² = {hi_v:g}: {fmt_ci(*d)}; "
             f"by σ²: {means}"))
     return out
+
+
+def observations(res: Results, point: Point) -> list[str]:
+    """Plain statements of what the numbers show beside the claims: how far each learner is from
+    the references at the end, and whether it was still improving then."""
+    runs = res.success[point]
+    window = summary_window(res)
+    refs = [r for r in res.references() if r in runs]
+    level = {r: float(runs[r].mean()) for r in refs}
+    out = []
+    for name in (n for n in res.learner_names() if n in runs and n not in refs):
+        scores = runs[name]
+        late = st.window_rate(scores, window, "last")
+        parts = [f"{display_name(name)} ends at {late.mean():.3f} over the last {window:,} trials"]
+        parts += [f"{late.mean() / level[r]:.0%} of {display_name(r)}" for r in refs if level[r] > 0]
+        text = ", ".join(parts)
+        if scores.shape[1] >= 2 * window:
+            before = scores[:, -2 * window:-window].mean(axis=1)
+            d = _e((late - before,))
+            trend = {1: "still rising", 0: "flat within noise", -1: "falling"}[_sign(d[1], d[2])]
+            text += (f"; against the {window:,} trials before, its rate changed by {fmt_ci(*d)}: "
+                     f"{trend}")
+        out.append(f"- {text}.")
+    return out

@@ -12,6 +12,7 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Wedge
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.load import Point, Results
@@ -126,6 +127,8 @@ def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
                               label=f"{display_name(name)} ({level:.3f})")
             line.set_gid(name)
         ax.set_xlim(0, n_trials)
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=8, integer=True))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))
         ax.set_xlabel("trial (trials completed) [trials]")
         ax.set_ylabel(f"{quantity} [fraction of trials]")
         ax.set_title(f"{fig_name}{quantity.capitalize()}, {used:,}-trial moving average{note}\n"

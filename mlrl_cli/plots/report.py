@@ -82,7 +82,8 @@ def experiment_section(res: Results, heading: str, fig_dir: Path, md_dir: Path
     window = summary_window(res)
     verdicts = cl.capture_claims(res, point, mlrl) + cl.dominance_claims(res, point, mlrl)
     head, rows = display_rows(df, res.swept, mlrl, window)
-    md = [f"## {heading}", "", _setup(res), "", *_figures_md(drawn, fig_dir, md_dir),
+    md = [f"## {heading}", "", _setup(res), "", *cl.observations(res, point), "",
+          *_figures_md(drawn, fig_dir, md_dir),
           *[f"*{n}*" for n in drawn.notes], "", "### Statistics", "", markdown_table(head, rows),
           "", *definitions(res), ""]
     if not dom.empty:

@@ -96,12 +96,17 @@ def dominance_summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRA
     return pd.DataFrame(rows)
 
 
+def fmt_num(value: float, digits: int = 3) -> str:
+    text = f"{value:.{digits}f}"
+    return text.lstrip("-") if float(text) == 0 else text     # no "-0.000"
+
+
 def fmt_ci(value: float, lo: float, hi: float, digits: int = 3) -> str:
     if not np.isfinite(value):
         return "–"
     if not (np.isfinite(lo) and np.isfinite(hi)):
-        return f"{value:.{digits}f}"
-    return f"{value:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+        return fmt_num(value, digits)
+    return f"{fmt_num(value, digits)} [{fmt_num(lo, digits)}, {fmt_num(hi, digits)}]"
 
 
 def display_rows(df: pd.DataFrame, swept: list[str], mlrl: str | None,
