@@ -17,7 +17,7 @@ out_console = Console()
 
 def plot(
     results: Path = typer.Argument(..., help="Results folder written by `mlrl train` or `mlrl sweep`."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Figures folder [default: RESULTS/figures]."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Figures folder; default RESULTS/figures."),
     format: str = typer.Option("png", "--format", help="Comma-separated formats: png, pdf, svg."),
 ):
     """Draw the figures (Figs. 5-8, sweep) and the statistics table of a results folder."""

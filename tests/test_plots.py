@@ -384,3 +384,26 @@ def test_a_missing_folder_and_a_bad_format_are_one_line_and_exit_2(tmp_path):
     assert parse_formats("PNG, svg,png") == ("png", "svg")
     with pytest.raises(ResultsError):
         load_results(tmp_path / "nowhere")
+
+
+# --- the registered entry point ---------------------------------------------------------------
+
+def test_mlrl_plot_through_the_real_app(tmp_path):
+    from mlrl_cli.cli import app
+
+    folder = write_results(tmp_path / "r", random_success(), d1=random_d1())
+    result = CliRunner().invoke(app, ["plot", str(folder), "--out", str(tmp_path / "figs")])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "figs" / "capture_rate_ma2000.png").is_file()
+    assert pd.read_csv(tmp_path / "figs" / "summary.csv").shape[0] == 5
+
+
+def test_mlrl_plot_subprocess_corrupt_folder_exit_2(tmp_path):
+    from tests.test_cli_train import mlrl
+
+    folder = write_results(tmp_path / "r", random_success())
+    _corrupt_part(folder)
+    proc = mlrl("plot", folder)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "corrupt or unreadable parquet" in lines[0], proc.stderr
