@@ -7,6 +7,7 @@ task:
   kind: guiding
   physics_dt: 0.05              # choice (spec: 1/20 s)
   solver_iterations: 10         # choice
+  collision_slop: 0.001         # choice [m]
   time_limit: 300.0             # choice: a trial fails after 300 s
   arena:
     size: 3.0                   # choice: 3 m x 3 m

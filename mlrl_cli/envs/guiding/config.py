@@ -211,6 +211,9 @@ class GuidingTask(Strict):
         0.05, gt=0, le=0.1, description="Physics step [s]. Default 1/20 (choice, spec).")
     solver_iterations: int = Field(
         10, ge=1, description="pymunk solver iterations per step. Default 10 (choice: pymunk's default).")
+    collision_slop: float = Field(
+        0.001, gt=0, description="Overlap pymunk allows between shapes before pushing them apart "
+        "[m]. Default 0.001 (choice: pymunk's default 0.1 is meant for pixels, not metres).")
     time_limit: float = Field(
         300.0, gt=0, description="A trial is truncated after this much simulated time [s]. Default 300 (choice).")
     arena: Arena = Field(default_factory=Arena, description="Arena and cage.")

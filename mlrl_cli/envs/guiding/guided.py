@@ -42,23 +42,23 @@ def avoidance(task: GuidingTask, hits: tuple[bool, bool, bool, bool], random_tur
     """Table 4, or None when nothing is detected. `random_turn` (+1 left, -1 right) is the
     direction drawn for 'turn left or right at random' (kept while both front sensors see).
 
-    Rows in the paper's order; combinations the paper leaves open (choice): both rear beats a
-    single side, and a diagonal pair (FL with RR, FR with RL) turns away from its front sensor.
+    Rows in the paper's order: both front -> turn on the spot at random; both rear -> move
+    forward; right only -> turn left; left only -> turn right. Choices where the paper is
+    silent: 'right' and 'left' are the front sensors (a lone rear sensor moves forward like
+    both rear, since turning on the spot would swing the rear into what it sees), and a front
+    sensor outranks the rear ones.
     """
     fl, fr, rl, rr = hits
     if not any(hits):
         return None
     w = 2 * task.guided.avoid_turn_speed / task.robot.track_gauge
-    left, right = fl or rl, fr or rr
     if fl and fr:
         return 0.0, random_turn * w
-    if rl and rr:
-        return task.robot.top_speed, 0.0
-    if right and not left:
+    if fr:
         return 0.0, w          # turn left
-    if left and not right:
+    if fl:
         return 0.0, -w         # turn right
-    return 0.0, (-w if fl else w)
+    return task.robot.top_speed, 0.0
 
 
 def field_velocity(task: GuidingTask, x: float, y: float, fleeing_from: tuple[float, float] | None):

@@ -126,6 +126,7 @@ class GuidingWorld:
         self.task = task
         self.space = pymunk.Space()
         self.space.iterations = task.solver_iterations
+        self.space.collision_slop = task.collision_slop
         self._add_statics()
         self.guided = _Robot(task, self.space, guided)
         self.guiding = _Robot(task, self.space, guiding)
