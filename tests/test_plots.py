@@ -407,3 +407,25 @@ def test_mlrl_plot_subprocess_corrupt_folder_exit_2(tmp_path):
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "corrupt or unreadable parquet" in lines[0], proc.stderr
+
+
+def test_a_two_field_sweep_pools_the_other_field_and_places_text_values(tmp_path):
+    folder = tmp_path / "sweep2"
+    folder.mkdir()
+    (folder / "config.yaml").write_text(yaml.safe_dump(config(), sort_keys=False))
+    grid = {"task.agent_var": [0.01, 0.15], "learners.mlrl.target": ["sarsa", "q_learning"]}
+    (folder / "sweep.yaml").write_text(yaml.safe_dump({"grid": grid}))
+    frames, late = [], {}
+    for k, (var, target) in enumerate([(v, t) for v in grid["task.agent_var"]
+                                       for t in grid["learners.mlrl.target"]]):
+        success = random_success(rates={"sarsa1": 0.2, "mlrl": 0.1 + 0.1 * k}, seed=k)
+        frames.append(trials_frame(success, {"task.agent_var": var, "learners.mlrl.target": target}))
+        late.setdefault(target, []).append(success["mlrl"][:, -100:].mean(axis=1))
+    write_parts(folder / "trials.parquet", pd.concat(frames, ignore_index=True))
+    res = load_results(folder)
+    assert len(res.success) == 4
+    drawn = fg.late_capture_rate_sweep(res, "learners.mlrl.target", 100, tmp_path / "f")
+    x, y = drawn.lines["mlrl"]
+    np.testing.assert_array_equal(x, [0.0, 1.0])               # "q_learning", "sarsa"
+    np.testing.assert_allclose(y, [np.concatenate(late["q_learning"]).mean(),
+                                   np.concatenate(late["sarsa"]).mean()])

@@ -227,7 +227,15 @@ def late_capture_rate_sweep(res: Results, dotted: str, window: int, out_base: Pa
     """The capture rate over the last `window` trials against one swept field, one line per
     learner with its bootstrap confidence interval over seeds; other swept fields are pooled."""
     k = res.swept.index(dotted)
-    values = sorted({p[k] for p in res.success})
+    values = list({p[k] for p in res.success})
+    try:
+        values.sort()
+    except TypeError:
+        values.sort(key=str)
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    # non-numeric values (e.g. a learner's target) stand at evenly spaced positions
+    where = {v: (float(v) if numeric else float(i)) for i, v in enumerate(values)}
+    quantity = "capture rate" if res.kind == "capture" else "success rate"
     order = res.learner_names()
     refs = set(res.references())
     lines, intervals = {}, {}
@@ -242,7 +250,7 @@ def late_capture_rate_sweep(res: Results, dotted: str, window: int, out_base: Pa
                 if not late:
                     continue
                 m, a, b = st.estimate((np.concatenate(late),), st.mean, settings)
-                xs.append(v), ys.append(m), lo.append(a), hi.append(b)
+                xs.append(where[v]), ys.append(m), lo.append(a), hi.append(b)
             if not xs:
                 continue
             xs, ys, lo, hi = map(np.asarray, (xs, ys, lo, hi))
@@ -253,16 +261,17 @@ def late_capture_rate_sweep(res: Results, dotted: str, window: int, out_base: Pa
             line.set_gid(name)
             ax.fill_between(xs, lo, hi, color=c, alpha=0.15, linewidth=0)
             intervals[name] = (lo, hi)
-        positive = all(isinstance(v, (int, float)) and v > 0 for v in values)
-        if positive and len(values) > 2 and max(values) / min(values) >= 10:
+        if not numeric:
+            ax.set_xticks([where[v] for v in values], [str(v) for v in values])
+        elif min(values) > 0 and len(values) > 2 and max(values) / min(values) >= 10:
             ax.set_xscale("log")
         ax.set_xlabel(field_label(dotted))
-        ax.set_ylabel(f"capture rate, last {window:,} trials [fraction]")
+        ax.set_ylabel(f"{quantity}, last {window:,} trials [fraction of trials]")
         others = [s for s in res.swept if s != dotted]
         pooled = f"; pooled over {', '.join(others)}" if others else ""
         first = next(iter(res.success))
         runs = res.success[first]
-        ax.set_title(f"Late capture rate against {_short(dotted)}\n{res.kind} task, "
+        ax.set_title(f"Late {quantity} against {_short(dotted)}\n{res.kind} task, "
                      f"{max(a.shape[0] for a in runs.values())} seeds, "
                      f"{max(a.shape[1] for a in runs.values()):,} trials per point; "
                      f"band: {settings.confidence_level:.0%} bootstrap CI over seeds{pooled}")
