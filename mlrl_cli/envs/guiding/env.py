@@ -81,6 +81,16 @@ class GuidingEnv(gym.Env):
         obs = self._look()
         return obs, self._info(0.0, False, {"overlap": False, "approach": False, "success": False})
 
+    def place(self, guided: Pose, guiding: Pose, neck: float = 0.0):
+        """Start a trial from given poses instead of random ones (tests, demonstrations);
+        returns (observation, info) like reset. Seed first with reset(seed=...)."""
+        if self.world is None:
+            self.reset()
+        self.world = GuidingWorld(self.task, guided, guiding, neck)
+        self.estimates = Estimates()
+        obs = self._look()
+        return obs, self._info(0.0, False, {"overlap": False, "approach": False, "success": False})
+
     # -- decisions ----------------------------------------------------------------------------
     def _look(self) -> np.ndarray:
         """Camera image, pre-processing and the estimates the primitives steer by."""
@@ -101,6 +111,9 @@ class GuidingEnv(gym.Env):
         look_every = max(1, round(task.primitives.search_period / task.physics_dt))
         overlap_before = self.percept.overlap()
         ctrl = Controller(task, w, self.estimates, a)
+        if a in SEARCHES:    # what the last image showed counts as the search's first look
+            blob = self.percept.body if SEARCHES[a] == "body" else self.percept.cage
+            ctrl.look(blob.u if blob is not None else None)
         for k in range(n):
             w.step(*ctrl.command(), self.np_random)
             if a in SEARCHES and (k + 1) % look_every == 0 and k + 1 < n:

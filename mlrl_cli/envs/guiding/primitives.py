@@ -90,6 +90,7 @@ class Controller:
     def __init__(self, task: GuidingTask, world: GuidingWorld, est: Estimates, index: int):
         self.task, self.world, self.est, self.index = task, world, est, index
         self.found = False
+        self.side: float | None = None     # a search's sweep direction once it saw its target
         p = world.guiding.pose
         g = est.guided
         self.radius = math.hypot(p.x - g[0], p.y - g[1]) if g is not None else 0.0
@@ -143,14 +144,18 @@ class Controller:
         if self.found:
             return 0.0, 0.0, 0.0
         cam = self.task.camera
-        side = self.est.guided_side if self.index == 5 else self.est.cage_side
+        side = self.side if self.side is not None else (
+            self.est.guided_side if self.index == 5 else self.est.cage_side)
         if abs(self.world.neck) >= cam.neck_max and self.world.neck * side > 0:
             return 0.0, side * cam.neck_speed, 0.0     # neck at its stop: the body turns on
         return 0.0, 0.0, side * cam.neck_speed
 
-    def look(self, q_blob_u: float | None) -> None:
-        """A search's look through the camera: stop once the target is near the centre."""
-        if q_blob_u is not None:
-            W = self.task.camera.width
-            if abs(q_blob_u / W - 0.5) <= self.task.primitives.search_centre_tolerance:
-                self.found = True
+    def look(self, u: float | None) -> None:
+        """A search's look through the camera (u: the target's weight centre, None if not
+        seen): stop once the target is near the image centre, else turn toward it."""
+        if u is None:
+            return
+        W = self.task.camera.width
+        if abs(u / W - 0.5) <= self.task.primitives.search_centre_tolerance:
+            self.found = True
+        self.side = 1.0 if u < W / 2 else -1.0     # left of the image centre: turn left

@@ -1,0 +1,191 @@
+"""The guiding task as a Gymnasium env: API, seeding, rewards, time limit, the primitives."""
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.envs.registration import register, registry
+from gymnasium.utils.env_checker import check_env
+
+from mlrl_cli.envs.guiding.config import GuidingTask
+from mlrl_cli.envs.guiding.env import GuidingEnv
+from mlrl_cli.envs.guiding.world import Pose, cage_outline
+
+if "mlrl/Guiding-v0" not in registry:
+    register(id="mlrl/Guiding-v0", entry_point="mlrl_cli.envs.guiding.env:GuidingEnv")
+
+CX, CY = GuidingTask().centre
+
+
+def test_registered_env_passes_check_env():
+    env = gym.make("mlrl/Guiding-v0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")      # no warning from the checker either
+        check_env(env.unwrapped, skip_render_check=True)
+    assert env.observation_space.shape == (7,) and env.action_space.n == 8
+
+
+def test_constructor_takes_a_task_and_overrides():
+    env = GuidingEnv(GuidingTask(time_limit=30.0), camera={"neck_speed": 1.0})
+    assert env.task.time_limit == 30.0 and env.task.camera.neck_speed == 1.0
+    assert GuidingEnv(time_limit=20.0).task.time_limit == 20.0
+
+
+def episode(seed, actions, **task):
+    env = GuidingEnv(**task)
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append(np.concatenate([obs, [r, term, trunc, info["time"]]]))
+        if term or trunc:
+            break
+    g, q = env.world.guided.pose, env.world.guiding.pose
+    return np.concatenate([np.concatenate(out), [g.x, g.y, g.angle, q.x, q.y, q.angle]])
+
+
+def test_same_seed_same_trajectory_bit_for_bit():
+    actions = np.random.default_rng(7).integers(0, 8, size=40)
+    a, b = episode(3, actions), episode(3, actions)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, episode(4, actions))
+
+
+def test_info_dt_is_the_primitive_duration_and_the_time_limit_truncates():
+    env = GuidingEnv(time_limit=9.0)
+    env.reset(seed=0)
+    durations = env.task.primitives.durations
+    total, truncated = 0.0, False
+    for a in (6, 2, 0, 6):
+        _, _, term, truncated, info = env.step(a)
+        assert info["dt"] == durations[a]
+        total += info["dt"]
+        assert info["time"] == pytest.approx(total)
+        assert set(info["rewards"]) == {"overlap", "approach", "success"} and not term
+        if truncated:
+            break
+    assert truncated and total >= 9.0 and a == 6
+
+
+def placed(env, guided, guiding, neck=0.0):
+    env.reset(seed=0)
+    return env.place(guided, guiding, neck)
+
+
+def test_overlap_approach_and_success_rewards():
+    env = GuidingEnv()
+    # the guided robot between the guiding robot and the cage: they overlap on the image
+    placed(env, Pose(CX, 1.6, 0.0), Pose(CX, 0.9, math.pi / 2))
+    assert env.percept.overlap()
+    _, r, term, _, info = env.step(0)
+    assert info["rewards"] == {"overlap": True, "approach": False, "success": False}
+    assert r == pytest.approx(0.1) and not term
+    _, r, _, _, info = env.step(1)                  # A1 from an overlapping state
+    assert info["rewards"]["approach"] and r == pytest.approx(1.0 + 0.1 * info["rewards"]["overlap"])
+    # not overlapping: no reward, A1 or not
+    placed(env, Pose(CX, 1.0, 0.0), Pose(0.6, 1.0, 0.0))
+    assert not env.percept.overlap()
+    _, r, _, _, info = env.step(1)
+    assert not info["rewards"]["approach"]
+    # the guided robot deep in the cage, seen through its open side: success, trial over
+    v = cage_outline(env.task)
+    inside = Pose(CX, (v[2, 1] + v[3, 1]) / 2 + 0.05, math.pi / 2)
+    placed(env, inside, Pose(CX, 1.4, math.pi / 2))
+    _, r, term, trunc, info = env.step(0)
+    assert term and not trunc and info["success"] and r == pytest.approx(10 + 0.1)
+    # in the cage but not confirmed by the camera (looking away): no success
+    placed(env, inside, Pose(CX, 1.4, -math.pi / 2))
+    _, r, term, _, info = env.step(0)
+    assert not term and not info["success"] and r == 0
+
+
+def dist(env):
+    p, q = env.world.guiding.pose, env.world.guided.pose
+    return math.hypot(p.x - q.x, p.y - q.y)
+
+
+def bearing_around_guided(env):
+    p, q = env.world.guiding.pose, env.world.guided.pose
+    return math.atan2(p.y - q.y, p.x - q.x)
+
+
+# the guided robot resting at c, the guiding robot 0.7 m south of it, looking at it
+AT_C, SOUTH = Pose(CX, CY, 0.3), Pose(CX, CY - 0.7, math.pi / 2)
+
+
+def test_a0_stays_a1_approaches_a4_backs_away():
+    env = GuidingEnv()
+    placed(env, AT_C, SOUTH)
+    p0 = env.world.guiding.pose
+    env.step(0)
+    p = env.world.guiding.pose
+    assert math.hypot(p.x - p0.x, p.y - p0.y) < 1e-3
+    d0 = dist(env)
+    env.step(1)
+    assert dist(env) < d0 - 0.15
+    placed(env, AT_C, SOUTH)
+    d0 = dist(env)
+    env.step(4)
+    assert dist(env) > d0 + 0.15
+    assert env.percept.body is not None          # it backed away facing the guided robot
+
+
+@pytest.mark.parametrize("action,sense", [(2, -1.0), (3, 1.0)])
+def test_a2_a3_circle_the_guided_robot(action, sense):
+    env = GuidingEnv()
+    placed(env, AT_C, SOUTH)
+    a0, d0 = bearing_around_guided(env), dist(env)
+    env.step(action)
+    turned = math.atan2(math.sin(bearing_around_guided(env) - a0), math.cos(bearing_around_guided(env) - a0))
+    assert sense * turned > math.radians(15)     # clockwise (A2) or counter-clockwise (A3)
+    assert abs(dist(env) - d0) < 0.1             # around it, not toward or away
+
+
+def test_a5_searches_for_the_guided_robot_by_turning_the_neck():
+    env = GuidingEnv()
+    obs, _ = placed(env, AT_C, Pose(CX, CY - 0.7, -math.pi / 2))     # facing away
+    assert obs[1] == -1
+    necks = []
+    for _ in range(4):
+        obs, *_ = env.step(5)
+        necks.append(env.world.neck)
+        if obs[1] != -1:
+            break
+    assert obs[1] != -1 and abs(obs[1] - 0.5) < 0.25    # found, near the image centre
+    assert abs(necks[0]) > 1.0                          # the neck turned first
+    # already in view at the centre: the search keeps it
+    obs, _ = placed(env, AT_C, SOUTH)
+    obs2, *_ = env.step(5)
+    assert obs2[1] == pytest.approx(obs[1], abs=0.05) and env.world.neck == 0
+
+
+def test_a6_moves_away_from_the_cage_and_a7_finds_it():
+    env = GuidingEnv()
+    v = cage_outline(env.task)
+    cage = (CX, (v[2, 1] + v[3, 1]) / 2)
+    obs, _ = placed(env, AT_C, Pose(CX + 0.3, CY + 0.3, math.pi / 2))   # cage in view ahead
+    assert obs[4] != -1
+    d0 = math.hypot(env.world.guiding.pose.x - cage[0], env.world.guiding.pose.y - cage[1])
+    env.step(6)
+    d = math.hypot(env.world.guiding.pose.x - cage[0], env.world.guiding.pose.y - cage[1])
+    assert d > d0 + 0.5
+    obs, _ = placed(env, Pose(0.5, 0.5, 0.0), Pose(CX, 1.2, -math.pi / 2))   # cage behind
+    assert obs[4] == -1
+    for _ in range(5):
+        obs, *_ = env.step(7)
+        if obs[4] != -1:
+            break
+    assert obs[4] != -1 and abs(obs[4] - 0.5) < 0.25
+
+
+def test_run_primitive_hook_sees_every_physics_step():
+    env = GuidingEnv()
+    env.reset(seed=1)
+    steps = []
+    env.run_primitive(2, on_physics_step=lambda e: steps.append(e.world.steps))
+    assert steps == list(range(1, 41))
+    with pytest.raises(ValueError):
+        env.step(8)
