@@ -190,7 +190,7 @@ def test_random_turn_and_replay_are_seeded():
         rng = np.random.default_rng(seed)
         out = []
         run(w, 5, command=(0.1, 0.2, 0.5), rng=rng,
-            each=lambda w: out.append((*w.guided.pose.__dict__.values(), *w.guiding.pose.__dict__.values(), w.neck)))
+            each=lambda w: out.append((*w.guided.pose, *w.guiding.pose, w.neck)))
         return np.array(out)
     np.testing.assert_array_equal(trace(1), trace(1))
     assert any(not np.array_equal(trace(1), trace(s)) for s in range(2, 8))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pymunk
@@ -22,8 +23,9 @@ from mlrl_cli.envs.guiding.config import GuidingTask
 from mlrl_cli.envs.guiding.geometry import box_corners, box_edges, convex_gap
 
 
-@dataclass(frozen=True)
-class Pose:
+class Pose(NamedTuple):
+    """A body's position [m] and heading [rad] in the world."""
+
     x: float
     y: float
     angle: float
@@ -103,16 +105,17 @@ class _Robot:
         gear.max_bias = 0.0
         gear.max_force = r.drive_torque
         space.add(self.body, self.shape, self.control, pivot, gear)
+        self.sync()
+
+    def sync(self) -> None:
+        """Read the pose once after each physics step (the controllers read it many times)."""
+        x, y = self.body.position
+        self.pose = Pose(x, y, self.body.angle)
 
     def drive(self, v: float, omega: float) -> None:
-        a = self.body.angle
+        a = self.pose.angle
         self.control.velocity = (v * math.cos(a), v * math.sin(a))
         self.control.angular_velocity = omega
-
-    @property
-    def pose(self) -> Pose:
-        p = self.body.position
-        return Pose(p.x, p.y, self.body.angle)
 
 
 class GuidingWorld:
@@ -224,6 +227,8 @@ class GuidingWorld:
         rate = max(-cam.neck_speed, min(cam.neck_speed, neck_rate))
         self.neck = max(-cam.neck_max, min(cam.neck_max, self.neck + rate * dt))
         self.space.step(dt)
+        self.guided.sync()
+        self.guiding.sync()
         self.steps += 1
 
     @property
