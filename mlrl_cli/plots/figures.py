@@ -187,9 +187,7 @@ def first_layer_dominance(res: Results, point: Point, learner: str, out_base: Pa
             ax.add_patch(Wedge((0, 0), L, 0, 180, fill=False, edgecolor="0.3", linewidth=0.8))
             ax.plot([0], [0], marker="^", markersize=7, color="black", clip_on=False,
                     zorder=5)
-            ax.annotate("O (robot)", (0, 0), xytext=(7, 3), textcoords="offset points",
-                        ha="left", va="bottom", fontsize=7.5, annotation_clip=False,
-                        bbox=dict(facecolor="white", edgecolor="none", alpha=0.75, pad=1))
+            _draw_region_bounds(ax, L, dom.n_x)
             ax.set_aspect("equal")
             ax.set_xlim(-L * 1.02, L * 1.02)
             ax.set_ylim(0, L * 1.02)
@@ -208,9 +206,24 @@ def first_layer_dominance(res: Results, point: Point, learner: str, out_base: Pa
         cbar.set_label("D₁, dominance of the first layer\n(blue: high, red: low)")
         seeds = len(dom.seeds)
         fig.suptitle(f"Fig. 7. Dominance of {display_name(learner)}'s first layer (x, y), mean "
-                     f"over {seeds} seeds\n{run_title(res, point)}", fontsize=9.5)
+                     f"over {seeds} seeds\n{run_title(res, point)}\n▲: the robot O; dashed: bounds "
+                     "of the regions 'near robot' and 'edge of sight' of the summary",
+                     fontsize=9.5)
         paths = save(fig, out_base, formats)
     return DominanceImage(paths, images, means)
+
+
+def _draw_region_bounds(ax, L: float, n_x: int) -> None:
+    """The bounds of stats.dominance_regions: the arc r = L / n_x and |y| = (1 - f)·w(x)."""
+    t = np.linspace(0, np.pi, 90)
+    h = L / n_x
+    x = np.linspace(0, L, 200)
+    w = (1 - st.EDGE_FRACTION) * np.sqrt(L * L - x * x)
+    keep = np.hypot(x, w) > h
+    curves = [(h * np.cos(t), h * np.sin(t))] + [(sign * w[keep], x[keep]) for sign in (-1, 1)]
+    for cx, cy in curves:   # a white halo keeps the dashes visible on dark and light cells
+        ax.plot(cx, cy, color="white", linewidth=1.6, alpha=0.8)
+        ax.plot(cx, cy, color="black", linestyle=(0, (3, 2)), linewidth=0.8)
 
 
 @dataclass
