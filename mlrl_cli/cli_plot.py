@@ -39,7 +39,7 @@ def plot(
     if not dom.empty:
         h, r = dominance_rows(dom[dom["region"] == "sight"], res.swept)
         out_console.print(rich_table(h, r, "mean D₁ over the half disc of sight", len(res.swept) + 3))
-    for note in drawn.notes:
+    for note in res.notes + drawn.notes:
         console.print(f"[yellow]note[/]: {note}", highlight=False, soft_wrap=True)
     console.print(f"{len(drawn.paths)} figure files and {len(files)} tables in [bold]{out}[/]",
                   highlight=False, soft_wrap=True)

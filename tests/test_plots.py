@@ -429,3 +429,16 @@ def test_a_two_field_sweep_pools_the_other_field_and_places_text_values(tmp_path
     np.testing.assert_array_equal(x, [0.0, 1.0])               # "q_learning", "sarsa"
     np.testing.assert_allclose(y, [np.concatenate(late["q_learning"]).mean(),
                                    np.concatenate(late["sarsa"]).mean()])
+
+
+def test_fewer_seeds_than_configured_is_a_note_other_trials_an_error(tmp_path):
+    success = random_success()
+    success["sarsa2"] = success["sarsa2"][:4]
+    folder = write_results(tmp_path / "r", success)
+    result = CliRunner().invoke(plot_app(), [str(folder)])
+    assert result.exit_code == 0, result.output
+    assert "learner sarsa2: 4 of 6 seeds recorded" in " ".join(result.output.split())
+    folder = write_results(tmp_path / "t", random_success(), config(trials=700))
+    result = CliRunner().invoke(plot_app(), [str(folder)])
+    assert result.exit_code == 2
+    assert "600 trials per seed, but" in result.output and "trials: 700" in result.output

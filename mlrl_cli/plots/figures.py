@@ -5,6 +5,7 @@ Figures are built on matplotlib.figure.Figure (no pyplot state); they read Resul
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -179,8 +180,9 @@ def first_layer_dominance(res: Results, point: Point, learner: str, out_base: Pa
         axes = fig.subplots(1, n, squeeze=False)[0]
         for k, (ax, snap) in enumerate(zip(axes, dom.snapshots)):
             d1 = dom.d1[snap]
-            with np.errstate(invalid="ignore"):
-                image = np.nanmean(d1, axis=0) if np.isfinite(d1).any() else d1[0]
+            with warnings.catch_warnings():   # a cell no seed recorded stays NaN, then masked
+                warnings.simplefilter("ignore", RuntimeWarning)
+                image = np.nanmean(d1, axis=0)
             image = np.ma.masked_where(~inside | ~np.isfinite(image), image)
             mesh = ax.pcolormesh(y_edges, x_edges, image, cmap="RdBu", vmin=0.0, vmax=1.0,
                                  shading="flat")
@@ -195,7 +197,8 @@ def first_layer_dominance(res: Results, point: Point, learner: str, out_base: Pa
             ax.set_xlabel("y, horizontal offset of the agent [length]")
             if k == 0:
                 ax.set_ylabel("x, forward distance [length]")
-            means[snap] = float(np.nanmean(st.region_mean(d1, inside)))
+            per_seed = st.region_mean(d1, inside)
+            means[snap] = float(np.nanmean(per_seed)) if np.isfinite(per_seed).any() else np.nan
             stage = "early" if k == 0 and n > 1 else "late" if k == n - 1 and n > 1 else ""
             ax.set_title(f"after {snap:,} trials{f' ({stage})' if stage else ''}\n"
                          f"mean D₁ over the half disc = {means[snap]:.3f}")

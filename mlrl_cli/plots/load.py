@@ -38,6 +38,7 @@ class Results:
     seeds: dict[Point, dict[str, np.ndarray]]              # point -> learner -> seed ids
     dominance: dict[Point, dict[str, Dominance]] = field(default_factory=dict)
     dominance_note: str = ""                               # why there is no dominance, if so
+    notes: list[str] = field(default_factory=list)         # e.g. fewer seeds than configured
 
     @property
     def task(self) -> dict[str, Any]:
@@ -162,8 +163,23 @@ def load_results(folder: Path) -> Results:
                                "command to finish it)")
         res.success.setdefault(point, {})[learner] = arr
         res.seeds.setdefault(point, {})[learner] = uniq
+        _check_budget(res, point, what, len(uniq), n_trials)
     _load_dominance(res)
     return res
+
+
+def _check_budget(res: Results, point: Point, what: str, n_seeds: int, n_trials: int) -> None:
+    """Fewer seeds than configured: an unfinished run, worth a note (its figures still draw);
+    a different number of trials than configured: results that do not belong to config.yaml."""
+    seeds = res.value(point, "seeds")
+    want = seeds if isinstance(seeds, int) else len(seeds) if isinstance(seeds, list) else None
+    if want is not None and n_seeds < want:
+        res.notes.append(f"{what}: {n_seeds} of {want} seeds recorded (an unfinished run?); "
+                         "the figures and statistics use those")
+    trials = res.value(point, "trials")
+    if isinstance(trials, int) and n_trials != trials:
+        raise ResultsError(f"{res.folder / 'trials.parquet'}: {what}: {n_trials:,} trials per "
+                           f"seed, but {res.folder / 'config.yaml'} says trials: {trials:,}")
 
 
 def _load_dominance(res: Results) -> None:

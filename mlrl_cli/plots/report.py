@@ -84,7 +84,8 @@ def experiment_section(res: Results, heading: str, fig_dir: Path, md_dir: Path
     head, rows = display_rows(df, res.swept, mlrl, window)
     md = [f"## {heading}", "", _setup(res), "", *cl.observations(res, point), "",
           *_figures_md(drawn, fig_dir, md_dir),
-          *[f"*{n}*" for n in drawn.notes], "", "### Statistics", "", markdown_table(head, rows),
+          *[f"*{n}*" for n in res.notes + drawn.notes], "", "### Statistics", "",
+          markdown_table(head, rows),
           "", *definitions(res), ""]
     if not dom.empty:
         h, r = dominance_rows(dom, res.swept)
@@ -101,7 +102,8 @@ def sweep_section(res: Results, fig_dir: Path, md_dir: Path
     df = summary(res)
     window = summary_window(res)
     sweep_stems = [s for s in drawn.figures if s.startswith("late_capture_rate_vs_")]
-    md = ["## The σ² sweep", "", _setup(res), "", *_figures_md(drawn, fig_dir, md_dir, sweep_stems)]
+    md = ["## The σ² sweep", "", _setup(res), "", *[f"*{n}*" for n in res.notes], "",
+          *_figures_md(drawn, fig_dir, md_dir, sweep_stems)]
     per_point = []
     for point in res.success:
         tail = suffix(res, point)
