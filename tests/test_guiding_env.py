@@ -189,3 +189,46 @@ def test_run_primitive_hook_sees_every_physics_step():
     assert steps == list(range(1, 41))
     with pytest.raises(ValueError):
         env.step(8)
+
+
+# -- mlrl render ----------------------------------------------------------------------------
+from pathlib import Path  # noqa: E402
+
+from mlrl_cli.cli_render import render  # noqa: E402
+from mlrl_cli.config import ConfigError  # noqa: E402
+
+SMOKE = Path(__file__).resolve().parents[1] / "configs" / "guiding" / "smoke.yaml"
+
+
+def test_render_writes_a_gif_and_an_mp4(tmp_path):
+    from PIL import Image
+    import cv2
+
+    gif = tmp_path / "episode.gif"
+    render(SMOKE, seed=1, policy="random", out=gif, overrides=None, max_time=2.0)
+    with Image.open(gif) as im:
+        assert im.n_frames >= 20 and im.size[0] > im.size[1] > 400
+    mp4 = tmp_path / "episode.mp4"
+    render(SMOKE, seed=1, policy="A3", out=mp4, overrides=["task.camera.neck_speed=1.0"], max_time=2.0)
+    cap = cv2.VideoCapture(str(mp4))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n >= 20
+
+
+@pytest.mark.parametrize("args,needle", [
+    (dict(config=Path("nope.yaml")), "nope.yaml"),
+    (dict(overrides=["task.robot.mass=-1"]), "task: robot.mass"),
+    (dict(overrides=["task.robot.wings=2"]), "robot.wings: unknown field"),
+    (dict(policy="clever"), "--policy"),
+    (dict(out=Path("episode.avi")), "episode.avi"),
+    (dict(out=Path("/no/such/folder/e.gif")), "/no/such/folder"),
+    (dict(overrides=["task=3"]), "task: missing"),
+])
+def test_render_user_errors_are_one_line_config_errors(args, needle, tmp_path):
+    kw = dict(config=SMOKE, seed=0, policy="random", out=tmp_path / "e.gif", overrides=None, max_time=1.0)
+    kw.update(args)
+    with pytest.raises(ConfigError) as e:
+        render(**kw)
+    assert needle in str(e.value) and "\n" not in str(e.value)

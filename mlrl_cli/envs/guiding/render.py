@@ -22,6 +22,7 @@ from mlrl_cli.envs.guiding import guided as mind
 from mlrl_cli.envs.guiding.env import GuidingEnv
 from mlrl_cli.envs.guiding.perception import OBSERVATION
 from mlrl_cli.envs.guiding.primitives import NAMES
+from mlrl_cli.envs.guiding.geometry import ray_segment_t
 from mlrl_cli.envs.guiding.world import cage_outline
 
 INK, PAPER = (30, 30, 35), (246, 244, 238)
@@ -37,10 +38,11 @@ class Animation(Strict):
     camera_scale: int = Field(4, ge=1, description="Camera image magnification (nearest pixel). Default 4 (choice).")
     frame_every: int = Field(2, ge=1, description="One frame every this many physics steps. Default 2 (choice: 10 frames per simulated second).")
     fps: float = Field(20.0, gt=0, description="Playback rate [frames/s]; with the defaults the film runs at 2x real time. Default 20 (choice).")
+    trail: int = Field(150, ge=0, description="Frames of each robot's path drawn behind it. Default 150 (choice: 15 simulated s).")
     field_grid: int = Field(11, ge=2, description="Field arrows per side of the arena. Default 11 (choice).")
 
 
-def _top_view(env: GuidingEnv, size: int, grid: int) -> np.ndarray:
+def _top_view(env: GuidingEnv, size: int, grid: int, trails=None) -> np.ndarray:
     task, w = env.task, env.world
     s = task.arena.size
     margin = 14
@@ -80,13 +82,18 @@ def _top_view(env: GuidingEnv, size: int, grid: int) -> np.ndarray:
         cv2.rectangle(img, px(*a), px(*b), CAGE_TOP, -1)
     # the guiding robot: camera wedge, body, tracks, head
     cam_x, cam_y, yaw = w.camera_pose()
-    half = task.camera.fov / 2
-    reach = 0.9
-    wedge = [(cam_x, cam_y)] + [(cam_x + reach * math.cos(yaw + a), cam_y + reach * math.sin(yaw + a))
-                                for a in np.linspace(-half, half, 9)]
+    # the field of view, cut where the rays meet a wall or the cage (what the camera can see)
+    angles = yaw + np.linspace(-task.camera.fov / 2, task.camera.fov / 2, 33)
+    dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    origin = np.repeat([[cam_x, cam_y]], len(dirs), axis=0)
+    reach = ray_segment_t(origin, dirs, env.camera.static_a, env.camera.static_b).min(axis=1)
+    wedge = [(cam_x, cam_y)] + [(cam_x + r * d[0], cam_y + r * d[1]) for r, d in zip(reach, dirs)]
     over = img.copy()
-    poly(wedge, (250, 230, 120))
-    cv2.addWeighted(over, 0.55, img, 0.45, 0, img)
+    poly(wedge, (250, 232, 140))
+    cv2.addWeighted(over, 0.6, img, 0.4, 0, img)
+    for path, colour in zip(trails or (), ((150, 150, 150), (60, 60, 60))):
+        if len(path) > 1:
+            cv2.polylines(img, [np.array([px(*p) for p in path], dtype=np.int32)], False, colour, 1, cv2.LINE_AA)
     _robot(img, px, task, q, (25, 25, 25), (90, 90, 90))
     cv2.line(img, px(cam_x, cam_y), px(cam_x + 0.12 * math.cos(yaw), cam_y + 0.12 * math.sin(yaw)),
              (250, 200, 40), 2, cv2.LINE_AA)
@@ -126,9 +133,9 @@ def _robot(img, px, task, pose, body, edge):
     cv2.line(img, px(pose.x, pose.y), px(pose.x + 0.8 * hl * c, pose.y + 0.8 * hl * s), edge, 1, cv2.LINE_AA)
 
 
-def _camera_view(env: GuidingEnv, k: int) -> np.ndarray:
-    q, W, H = env.percept, env.task.camera.width, env.task.camera.image_height
-    img = cv2.resize(env.image, (W * k, H * k), interpolation=cv2.INTER_NEAREST)
+def _camera_view(env: GuidingEnv, image: np.ndarray, q, k: int) -> np.ndarray:
+    W, H = env.task.camera.width, env.task.camera.image_height
+    img = cv2.resize(image, (W * k, H * k), interpolation=cv2.INTER_NEAREST)
     yellow, magenta, green = (255, 220, 0), (255, 0, 255), (0, 255, 120)
     if q.body is not None:
         b = q.body
@@ -151,11 +158,17 @@ def _camera_view(env: GuidingEnv, k: int) -> np.ndarray:
     return img
 
 
-def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = None) -> np.ndarray:
-    """One RGB frame of the env's current state: top view beside the annotated camera."""
+def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = None,
+          trails=None) -> np.ndarray:
+    """One RGB frame of the env's current state: top view beside the annotated camera;
+    `trails` are the recent paths [(x, y), ...] of the guided and the guiding robot."""
     anim = anim or Animation()
-    top = _top_view(env, anim.top_px, anim.field_grid)
-    cam = _camera_view(env, anim.camera_scale)
+    w = env.world
+    # the camera as it sees now (the env itself looks only at decisions)
+    image = env.camera.render(*w.camera_pose(), w.guided.pose)
+    percept = env.perception(image)
+    top = _top_view(env, anim.top_px, anim.field_grid, trails)
+    cam = _camera_view(env, image, percept, anim.camera_scale)
     pad = 16
     width = top.shape[1] + cam.shape[1] + 3 * pad
     canvas = np.full((top.shape[0] + 2 * pad, width, 3), PAPER, dtype=np.uint8)
@@ -166,12 +179,11 @@ def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = N
     y += 10
     canvas[y:y + cam.shape[0], x0:x0 + cam.shape[1]] = cam
     y += cam.shape[0] + 26
-    w = env.world
     lines = [f"t = {w.time:6.1f} s" + (f"   primitive A{action}: {NAMES[action].replace('_', ' ')}" if action is not None else ""),
              "guided robot: " + ("FLEEING" if w.fleeing else "follows the field") +
              ("   IR " + "".join(n for n, h in zip(("FL ", "FR ", "RL ", "RR "), w.ir) if h) if any(w.ir) else ""),
-             "observation:"]
-    obs = env.perception.observation(env.percept, w.neck)
+             "observation (as the camera sees now):"]
+    obs = env.perception.observation(percept, w.neck)
     for name, value in zip(OBSERVATION, obs):
         lines.append(f"   {name:<13} {value:+.3f}" + ("   (not detected)" if value == -1 and name != "neck" else ""))
     lines.append("yellow: body weight centre and extent   magenta: cage corners (Hough)")
@@ -189,13 +201,17 @@ def record_episode(env: GuidingEnv, policy: Callable[[np.ndarray, dict], int], s
     anim = anim or Animation()
     obs, info = env.reset(seed=seed)
     frames = [frame(env, anim)]
+    trails = ([], [])
     done = False
     while not done and (max_time is None or env.world.time < max_time):
         action = int(policy(obs, info))
 
         def hook(e, a=action):
             if e.world.steps % anim.frame_every == 0:
-                frames.append(frame(e, anim, a))
+                for trail, robot in zip(trails, (e.world.guided, e.world.guiding)):
+                    trail.append((robot.pose.x, robot.pose.y))
+                    del trail[:-anim.trail]
+                frames.append(frame(e, anim, a, trails))
         obs, _, term, trunc, info = env.run_primitive(action, on_physics_step=hook)
         done = term or trunc
     return frames, info
