@@ -157,3 +157,26 @@ def test_robot_in_front_of_the_cage_overlaps_and_is_not_a_corner():
     left, right = cage_truth(cam)
     assert q.overlap()
     assert abs(q.corner_left - left) <= 3 and abs(q.corner_right - right) <= 3
+
+
+@pytest.mark.parametrize("heading,expected", [(0.0, 0.0), (math.pi, math.pi)])
+def test_one_led_hidden_behind_the_other_gives_along_the_view(heading, expected):
+    # straight ahead and aligned with the view: the near LED covers the far one
+    g = placed(LOOK_NORTH, 1.4, 0.0, heading)
+    img, lab = CAM.render(*LOOK_NORTH, g, labels=True)
+    q = PER(img)
+    hidden = LED_FRONT if heading == 0.0 else LED_BACK
+    if (lab == hidden).any():           # the far LED peeks over the near one
+        assert q.led_front is not None and q.led_back is not None
+    assert q.direction is not None and abs(wrap(q.direction - expected)) <= math.radians(20)
+
+
+def test_a_lone_led_counts_only_in_the_middle_of_the_body():
+    from mlrl_cli.envs.guiding.perception import Blob
+
+    body = Blob(u=60.0, v=20.0, area=40, u_min=55, u_max=65, v_max=24)
+    led = lambda u: Blob(u=u, v=16.0, area=2, u_min=u - 1, u_max=u + 1, v_max=17)  # noqa: E731
+    assert PER.direction(led(60.5), None, body) == math.pi      # front LED toward the camera
+    assert PER.direction(None, led(59.5), body) == 0.0          # back LED: facing away
+    assert PER.direction(led(64.0), None, body) is None          # the other LED hidden elsewhere
+    assert PER.direction(led(60.0), None, None) is None

@@ -66,6 +66,8 @@ task:
     cage_lo: [0, 120, 0]
     cage_hi: [100, 255, 120]
     min_area: 2
+    led_min_area: 1
+    lone_led_centring: 0.25
     canny_low: 50.0
     canny_high: 150.0
     hough_votes: 3

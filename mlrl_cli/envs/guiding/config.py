@@ -154,6 +154,13 @@ class Perception(Strict):
     min_area: int = Field(
         2, ge=1, description="Fewest pixels of a colour for the body or the cage to count as "
         "detected [px]. Default 2 (choice).")
+    led_min_area: int = Field(
+        1, ge=1, description="Fewest pixels of an LED's colour for it to count as detected [px]. "
+        "Default 1 (choice: a far LED lights a single pixel).")
+    lone_led_centring: float = Field(
+        0.25, ge=0, le=0.5, description="With one LED seen, the direction counts only if the LED "
+        "lies within this fraction of the body's image width of its weight centre (the other "
+        "LED then hides behind it) (unitless). Default 0.25 (choice).")
     canny_low: float = Field(50, ge=0, description="Canny's lower hysteresis threshold on the cage mask (0-255). Default 50 (choice).")
     canny_high: float = Field(150, ge=0, description="Canny's upper threshold. Default 150 (choice).")
     hough_votes: int = Field(

@@ -84,8 +84,8 @@ class Perception:
 
     def detect(self, image: np.ndarray, name: str) -> Blob | None:
         """One colour's blob alone, for the searches' quick looks."""
-        area = self.task.perception.min_area if name in ("body", "cage") else 1
-        return _blob(self.mask(image, name), area)
+        p = self.task.perception
+        return _blob(self.mask(image, name), p.min_area if name in ("body", "cage") else p.led_min_area)
 
     def __call__(self, image: np.ndarray) -> Percept:
         p = self.task.perception
@@ -123,8 +123,8 @@ class Perception:
 
         Both LEDs seen: their columns are exact to a pixel, their depths from rows coarse; so
         theta is solved from the two columns, the known LED spacing and the pair's mean depth,
-        and of the two solutions the one whose predicted LED rows fit best is taken (choice). One LED seen, inside the body's extent: the other hides behind
-        it, so the robot faces away (back LED seen) or toward the camera (front LED seen).
+        and of the two solutions the one whose predicted LED rows fit best is taken (choice). One LED seen, near the middle of the body's extent: the other hides
+        behind it, so the robot faces away (back LED seen) or toward the camera (front LED seen).
         """
         if front is not None and back is not None:
             pf, pb = self.led_position(front), self.led_position(back)
@@ -145,8 +145,11 @@ class Perception:
                     best, best_err = theta, err
             return math.atan2(math.sin(best), math.cos(best))
         one = front if front is not None else back
-        if one is None or body is None or not body.u_min <= one.u <= body.u_max:
+        if one is None or body is None:
             return None
+        width = body.u_max - body.u_min
+        if abs(one.u - body.u) > self.task.perception.lone_led_centring * width:
+            return None          # off the body's middle: the other LED is hidden by something else
         if body.u_min <= 0 or body.u_max >= self.W:
             return None          # the body runs out of the image: the other LED may be outside
         return 0.0 if one is back else math.pi
