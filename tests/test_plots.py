@@ -442,3 +442,16 @@ def test_fewer_seeds_than_configured_is_a_note_other_trials_an_error(tmp_path):
     result = CliRunner().invoke(plot_app(), [str(folder)])
     assert result.exit_code == 2
     assert "600 trials per seed, but" in result.output and "trials: 700" in result.output
+
+
+def test_null_successes_are_one_line_and_exit_2(tmp_path):
+    folder = write_results(tmp_path / "r", random_success())
+    df = trials_frame(random_success())
+    df["success"] = df["success"].astype(object)
+    df.loc[5, "success"] = None
+    for p in (folder / "trials.parquet").iterdir():
+        p.unlink()
+    write_parts(folder / "trials.parquet", df)
+    result = CliRunner().invoke(plot_app(), [str(folder)])
+    assert result.exit_code == 2, result.output
+    assert "column success: missing or non-bool values" in result.output

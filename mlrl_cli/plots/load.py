@@ -145,11 +145,12 @@ def load_results(folder: Path) -> Results:
     if trials.empty:
         raise ResultsError(f"{folder / 'trials.parquet'}: no trials in it")
     path = folder / "trials.parquet"
-    seed = trials["seed"].to_numpy(np.int64)
-    trial = trials["trial"].to_numpy(np.int64)
-    success = trials["success"].to_numpy(bool)
+    seed, trial, success = (_column(path, trials, c, t) for c, t in
+                            (("seed", np.int64), ("trial", np.int64), ("success", bool)))
+    groups = trials.groupby(keys, sort=True, observed=True).indices
+    del trials          # the arrays above are all that is needed from here: halve the memory
     res = Results(folder, config, swept, {}, {})
-    for key, idx in trials.groupby(keys, sort=True, observed=True).indices.items():
+    for key, idx in groups.items():
         key = key if isinstance(key, tuple) else (key,)
         learner, point = str(key[0]), tuple(_plain(v) for v in key[1:])
         n_trials = int(trial[idx].max()) + 1
@@ -166,6 +167,17 @@ def load_results(folder: Path) -> Results:
         _check_budget(res, point, what, len(uniq), n_trials)
     _load_dominance(res)
     return res
+
+
+def _column(path: Path, df, name: str, dtype) -> np.ndarray:
+    """A column as a numpy array of `dtype`; nulls would silently become False or 0."""
+    try:
+        if df[name].isna().any():
+            raise ValueError
+        return df[name].to_numpy(dtype)
+    except (TypeError, ValueError):
+        raise ResultsError(f"{path}: column {name}: missing or non-{np.dtype(dtype).name} "
+                           "values") from None
 
 
 def _check_budget(res: Results, point: Point, what: str, n_seeds: int, n_trials: int) -> None:
@@ -210,13 +222,13 @@ def _load_dominance(res: Results) -> None:
         seeds = np.unique(part["seed"].to_numpy(np.int64))
         for snap in snaps:
             rows = part[part["trial"].to_numpy() == snap]
-            i_x, i_y = rows["i_x"].to_numpy(np.int64), rows["i_y"].to_numpy(np.int64)
+            i_x, i_y = (_column(path, rows, c, np.int64) for c in ("i_x", "i_y"))
             what = f"learner {learner}, snapshot {snap}"
             if i_x.min() < 0 or i_x.max() >= n_x or i_y.min() < 0 or i_y.max() >= n_y:
                 raise ResultsError(f"{path}: {what}: cell indices outside the {n_x} x {n_y} grid "
                                    "of the first layer in config.yaml")
-            values = rows["d1"].to_numpy(float)
-            if np.any((values < 0) | (values > 1)):
+            values = _column(path, rows, "d1", float)
+            if not np.all((values >= 0) & (values <= 1)):   # NaN fails too
                 raise ResultsError(f"{path}: {what}: d1 outside [0, 1]")
             arr, uniq, _ = _pivot(path, what, rows["seed"].to_numpy(np.int64), i_x * n_y + i_y,
                                   n_x * n_y, values, np.nan)
