@@ -232,3 +232,26 @@ def test_render_user_errors_are_one_line_config_errors(args, needle, tmp_path):
     with pytest.raises(ConfigError) as e:
         render(**kw)
     assert needle in str(e.value) and "\n" not in str(e.value)
+
+
+def test_render_registers_as_a_typer_command(tmp_path):
+    import typer
+    from typer.testing import CliRunner
+
+    app = typer.Typer()
+    app.command()(render)
+
+    @app.command()
+    def other():   # a second command, so that `render` is a sub-command as in `mlrl render`
+        pass
+
+    runner = CliRunner()
+    help_ = runner.invoke(app, ["render", "--help"])
+    assert help_.exit_code == 0 and "--policy" in help_.output and "--seed" in help_.output
+    out = tmp_path / "last.png"
+    result = runner.invoke(app, ["render", str(SMOKE), "--seed", "2", "--policy", "search_guided",
+                                 "--out", str(out), "--max-time", "1"])
+    assert result.exit_code == 0, result.output
+    assert out.is_file() and "frames" in result.output
+    bad = runner.invoke(app, ["render", str(SMOKE), "--out", str(tmp_path / "x.webm")])
+    assert isinstance(bad.exception, ConfigError)
