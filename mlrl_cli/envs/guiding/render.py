@@ -223,7 +223,9 @@ def write_animation(frames: list[np.ndarray], out: Path, fps: float) -> None:
     ext = out.suffix.lower()
     if ext == ".gif":
         from PIL import Image
-        images = [Image.fromarray(f).quantize(colors=128, method=Image.Quantize.MEDIANCUT) for f in frames]
+        # one palette for the whole film: no flicker between frames, and quantising is quick
+        palette = Image.fromarray(frames[len(frames) // 2]).quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+        images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
         images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
     elif ext == ".mp4":
         h, w = frames[0].shape[:2]
