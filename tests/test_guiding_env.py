@@ -255,3 +255,21 @@ def test_render_registers_as_a_typer_command(tmp_path):
     assert out.is_file() and "frames" in result.output
     bad = runner.invoke(app, ["render", str(SMOKE), "--out", str(tmp_path / "x.webm")])
     assert isinstance(bad.exception, ConfigError)
+
+
+def test_random_episodes_stay_in_the_observation_space():
+    env = GuidingEnv(time_limit=60.0)
+    env.action_space.seed(0)
+    allowed = {0.0, 0.1, 1.0, 1.1, 10.0, 10.1, 11.1}
+    seen_detected = 0
+    for seed in range(4):
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            assert env.observation_space.contains(obs)
+            obs, r, term, trunc, info = env.step(env.action_space.sample())
+            assert round(r, 6) in allowed and info["dt"] > 0
+            seen_detected += obs[1] != -1
+            done = term or trunc
+        assert trunc or info["success"]
+    assert seen_detected > 0

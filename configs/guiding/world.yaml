@@ -71,6 +71,7 @@ task:
     canny_low: 50.0
     canny_high: 150.0
     hough_votes: 3
+    corner_margin: 2.0
     hough_max_theta: 0.05
   primitives:
     durations: [1, 1, 2, 2, 1, 1, 5, 1]   # paper, Table 3

@@ -166,6 +166,10 @@ class Perception(Strict):
     hough_votes: int = Field(
         3, ge=1, description="cv2.HoughLines accumulator threshold: a vertical edge must be at "
         "least this many pixels tall [px]. Default 3 (choice: the cage across the arena is ~4 px tall).")
+    corner_margin: float = Field(
+        2.0, ge=0, description="A vertical line is a corner only within this distance of the "
+        "cage mask's first or last column [px]. Default 2 (choice: an edge pixel lies on either "
+        "side of the boundary).")
     hough_max_theta: float = Field(
         0.05, gt=0, le=math.pi / 2, description="Only lines within this angle of vertical are "
         "cage edges [rad]. Default 0.05 (choice).")

@@ -173,7 +173,7 @@ class Perception:
         if not xs:
             return None, None
         lo, hi = min(xs), max(xs)
-        reach = 2.0   # px: a bounding edge lies on the extent's first or last column
+        reach = p.corner_margin
         left = lo if cage.u_min > 0 and lo - cage.u_min <= reach else None
         right = hi if cage.u_max < self.W and cage.u_max - hi <= reach else None
         return left, right
