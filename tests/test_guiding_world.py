@@ -194,3 +194,20 @@ def test_random_turn_and_replay_are_seeded():
         return np.array(out)
     np.testing.assert_array_equal(trace(1), trace(1))
     assert any(not np.array_equal(trace(1), trace(s)) for s in range(2, 8))
+
+
+def test_shipped_configs_validate_and_world_yaml_writes_out_every_field():
+    from pathlib import Path
+
+    from mlrl_cli.config import read_yaml, validate
+
+    root = Path(__file__).resolve().parents[1] / "configs" / "guiding"
+    world = read_yaml(root / "world.yaml")
+    assert validate(GuidingTask, world["task"], "world.yaml: task") == GuidingTask()
+
+    def keys(d, prefix=""):
+        return {prefix + k for k in d} | {x for k, v in d.items() if isinstance(v, dict)
+                                           for x in keys(v, prefix + k + ".")}
+    assert keys(world["task"]) == keys(GuidingTask().model_dump())
+    smoke = validate(GuidingTask, read_yaml(root / "smoke.yaml")["task"], "smoke.yaml: task")
+    assert smoke.time_limit < GuidingTask().time_limit
