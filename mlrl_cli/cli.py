@@ -83,6 +83,9 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
         raise ConfigError(f"--workers: must be >= 1, got {workers}")
     units = plan_units(points)
     prepare_out(out, units, kind, resolved_yaml, extra_files)
+    from mlrl_cli.experiments.tasks import prepare
+
+    prepare(points, console)
     outcome = execute(units, out, workers=workers, scheduler=scheduler, console=console)
     if outcome.interrupted:
         console.print(f"[yellow]interrupted[/]: {outcome.done} units finished in this run are kept; "

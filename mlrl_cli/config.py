@@ -14,6 +14,8 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 from mlrl_cli.core.spec import Strict, TDLearnerConfig
 from mlrl_cli.envs.capture import COMPONENTS as CAPTURE_COMPONENTS
 from mlrl_cli.envs.capture import CaptureTask
+from mlrl_cli.envs.guiding.config import GuidingTask
+from mlrl_cli.envs.guiding.perception import OBSERVATION as GUIDING_OBSERVATION
 
 
 class ConfigError(Exception):
@@ -31,8 +33,38 @@ class ReferenceConfig(Strict):
 
 
 Learner = Annotated[Union[TDLearnerConfig, ReferenceConfig], Field(discriminator="kind")]
-Task = CaptureTask
-TASK_COMPONENTS = {"capture": CAPTURE_COMPONENTS}
+Task = Annotated[Union[CaptureTask, GuidingTask], Field(discriminator="kind")]
+PREDICTED = "predicted"
+"""The guiding learners' extra component: the mesh predictor's output (paper, 3.2)."""
+TASK_COMPONENTS = {"capture": CAPTURE_COMPONENTS, "guiding": GUIDING_OBSERVATION + (PREDICTED,)}
+
+
+class PredictorConfig(Strict):
+    """The guiding task's mesh predictor of the guided robot's velocity (paper, 3.2)."""
+
+    inputs: dict[str, Annotated[int, Field(ge=1)]] = Field(
+        {"neck": 3, "guided_u": 9, "guided_cos": 5, "guided_sin": 5},
+        min_length=1,
+        description="The mesh: observation components and their bins (image quantities: one "
+        "bin of the count is 'not detected'). Default neck 3, guided_u 9, guided_cos 5, "
+        "guided_sin 5 (choice).")
+    training_time: float = Field(
+        36000.0, gt=0,
+        description="Simulated time of random primitives to train on [s]. Default 36,000 "
+        "(paper: 10 hours).")
+    holdout: float = Field(
+        0.2, gt=0, lt=1,
+        description="Share of the training samples (the last ones) held out to report the fit "
+        "(unitless). Default 0.2 (choice).")
+    seed: int = Field(0, ge=0, description="Seed of the training run. Default 0 (choice).")
+    output_range: float = Field(
+        0.2, gt=0,
+        description="The 'predicted' component is binned uniformly over [-output_range, "
+        "output_range] [m/s]. Default 0.2, the top speed (choice).")
+    cache_dir: str = Field(
+        "results/.artefacts",
+        description="Where trained predictors are kept, named by a hash of the world config, "
+        "the mesh and the seed. Default results/.artefacts (choice).")
 
 
 class ExperimentConfig(Strict):
@@ -69,6 +101,10 @@ class ExperimentConfig(Strict):
         description="Seeds run together as one unit of work; changes speed and resumption "
         "granularity, never results. Default 10 (choice).",
     )
+    predictor: PredictorConfig | None = Field(
+        None,
+        description="Guiding task only: the mesh predictor whose binned output is the "
+        "'predicted' component. Default none (needed when a layer sees 'predicted').")
     engine: Literal["numba", "numpy"] = Field(
         "numba",
         description="'numba': the compiled loop; 'numpy': the reference implementation it is "
@@ -104,6 +140,20 @@ class ExperimentConfig(Strict):
                             )
             elif self.task.kind != "capture":
                 raise ValueError(f"learners.{name}: references exist for the capture task only")
+        uses_prediction = any(
+            PREDICTED in layer.inputs for learner in self.learners.values()
+            if isinstance(learner, TDLearnerConfig) for layer in learner.layers)
+        if uses_prediction and self.predictor is None:
+            raise ValueError("predictor: a layer sees 'predicted', so a predictor section is needed")
+        if self.predictor is not None:
+            if self.task.kind != "guiding":
+                raise ValueError("predictor: only the guiding task has a predictor")
+            for c in self.predictor.inputs:
+                if c not in GUIDING_OBSERVATION:
+                    raise ValueError(f"predictor.inputs: unknown component {c!r} (the guiding "
+                                     f"observation has {', '.join(GUIDING_OBSERVATION)})")
+        if self.task.kind == "guiding":
+            return self
         for s in self.dominance_snapshots:
             if not 1 <= s <= self.trials:
                 raise ValueError(f"dominance_snapshots: {s} is not within 1 ... trials ({self.trials})")
@@ -166,12 +216,27 @@ def set_dotted(data: dict[str, Any], key: str, value: Any, what: str) -> None:
         raise ConfigError(f"{what}: {'.'.join(parts[:-1])} is not a mapping")
 
 
-def format_validation_error(source: str, err: ValidationError) -> str:
+def _field_path(loc, data) -> str:
+    """The dotted path of an error location, without the tags pydantic inserts for
+    discriminated unions (learners.x.td.layers -> learners.x.layers)."""
+    parts, node = [], data
+    for p in loc:
+        if isinstance(node, dict) and p not in node and node.get("kind") == p:
+            continue  # a union tag, not a field
+        parts.append(str(p))
+        if isinstance(node, dict):
+            node = node.get(p)
+        elif isinstance(node, list) and isinstance(p, int) and p < len(node):
+            node = node[p]
+        else:
+            node = None
+    return ".".join(parts)
+
+
+def format_validation_error(source: str, err: ValidationError, data=None) -> str:
     """One line: the source, the first failing field, what is wrong (and how many more)."""
     first = err.errors()[0]
-    loc = ".".join(str(p) for p in first["loc"] if not str(p).startswith("function-"))
-    # drop the discriminator tag pydantic inserts into union locations (e.g. learners.x.td.layers)
-    loc = loc.replace(".td.", ".").replace(".reference.", ".")
+    loc = _field_path([p for p in first["loc"] if not str(p).startswith("function-")], data)
     msg = first["msg"].removeprefix("Value error, ")
     got = first.get("input")
     shown = "" if first["type"] in ("missing", "extra_forbidden") or isinstance(got, (dict, list)) \
@@ -187,7 +252,7 @@ def validate(model, data: dict[str, Any], source: str):
     try:
         return model.model_validate(data)
     except ValidationError as e:
-        raise ConfigError(format_validation_error(source, e)) from None
+        raise ConfigError(format_validation_error(source, e, data)) from None
 
 
 def load_experiment(path: Path, overrides: list[str] = ()) -> ExperimentConfig:

@@ -136,6 +136,24 @@ class MLRL:
         for layer, cell in zip(self.layers, cells):
             self.q[runs, cell[active], actions[active]] += layer.step_size * delta[active]
 
+    def learn(self, cells, action, reward, cells_next, discount, terminal, u_next, active):
+        """One step of learning: the TD error, eq. 13 on every layer, and the next action.
+
+        SARSA chooses a' at o' with the tables as they are before the update (spec); Q-learning
+        bootstraps on max_a Q(o', a) and chooses its next action after the update. `u_next` is
+        the pair of uniform draws (u_explore, u_choice) for that choice, arrays [run].
+        """
+        q_now = self.q_values(cells)[self._runs, action]
+        qv_next = self.q_values(cells_next)
+        if self.target == "q_learning":
+            delta = self.td_error(reward, q_now, qv_next.max(axis=1), discount, terminal)
+            self.update(cells, action, delta, active)
+            return self.select(self.q_values(cells_next), *u_next)
+        action_next = self.select(qv_next, *u_next)
+        delta = self.td_error(reward, q_now, qv_next[self._runs, action_next], discount, terminal)
+        self.update(cells, action, delta, active)
+        return action_next
+
     def greedy_lowest(self, q_values: np.ndarray) -> np.ndarray:
         """Greedy action with ties toward the lowest index (deterministic, for snapshots)."""
         return np.argmax(q_values, axis=-1)

@@ -71,20 +71,11 @@ def run_block_numpy(task: env.CaptureTask, learner: MLRL | None, reference: str 
             steps[ending, k] = t + 1
             returns[ending, k] = total[ending]
             if learner:
-                q_now = learner.q_values(cells)[learner._runs, action]
                 cells_next = learner.cells(bins(state))
-                qv_next = learner.q_values(cells_next)
                 u = draws.policy[:, k, min(t + 1, task.steps_per_trial - 1)].T
-                if learner.target == "q_learning":
-                    delta = learner.td_error(reward, q_now, qv_next.max(axis=1), learner.gamma, done)
-                    learner.update(cells, action, delta, active)
-                    action_next = learner.select(learner.q_values(cells_next), *u)
-                else:
-                    action_next = learner.select(qv_next, *u)
-                    q_next = qv_next[learner._runs, action_next]
-                    delta = learner.td_error(reward, q_now, q_next, learner.gamma, done)
-                    learner.update(cells, action, delta, active)
-                action, cells = action_next, cells_next
+                action = learner.learn(cells, action, reward, cells_next, learner.gamma, done, u,
+                                       active)
+                cells = cells_next
             active = active & ~done
             if not active.any():
                 break

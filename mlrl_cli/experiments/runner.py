@@ -50,6 +50,7 @@ class Unit:
             "trials": cfg.trials,
             "dominance_snapshots": sorted(cfg.dominance_snapshots),
             "columns": self.point.columns,
+            **({"predictor": cfg.predictor.model_dump(mode="json")} if cfg.predictor else {}),
         }
 
     @property

@@ -37,8 +37,43 @@ def dominance_frame(learner: str, result: CaptureResult) -> pd.DataFrame | None:
     return pd.concat(rows, ignore_index=True)
 
 
+def prepare(points, console) -> None:
+    """Work that units share, done once in this process before they run: the guiding task's
+    predictors (trained, or loaded from their artefact), with their fit reported."""
+    from mlrl_cli.experiments.guiding import get_predictor
+
+    seen = set()
+    for point in points:
+        cfg = point.config
+        if cfg.task.kind != "guiding" or cfg.predictor is None:
+            continue
+        key = (cfg.task.model_dump_json(), cfg.predictor.model_dump_json())
+        if key in seen:
+            continue
+        seen.add(key)
+        from rich.progress import Progress
+
+        with Progress(console=console, transient=True) as progress:
+            bar = progress.add_task("training the predictor [simulated s]",
+                                    total=cfg.predictor.training_time)
+            trained = get_predictor(cfg.task, cfg.predictor,
+                                    on_time=lambda dt: progress.advance(bar, dt))
+        console.print(f"predictor {trained.path.name}: {trained.samples:,} samples, explains "
+                      f"{trained.explained_variance:.1%} of the held-out velocity variance")
+
+
 def run_task_unit(unit):
     cfg = unit.point.config
+    if cfg.task.kind == "guiding":
+        from mlrl_cli.experiments.guiding import get_predictor, run_guiding
+
+        trained = get_predictor(cfg.task, cfg.predictor) if cfg.predictor else None
+        result = run_guiding(cfg.task, cfg.learners[unit.learner], list(unit.seeds), cfg.trials,
+                             trained.predictor if trained else None, cfg.predictor)
+        trials = trials_frame(unit.learner, result.seeds, result.success, result.steps,
+                              result.returns)
+        trials["duration"] = result.duration.reshape(-1)
+        return trials, None
     if cfg.task.kind == "capture":
         result = run_capture(cfg.task, cfg.learners[unit.learner], list(unit.seeds), cfg.trials,
                              cfg.dominance_snapshots, cfg.engine)
