@@ -180,3 +180,17 @@ def test_a_lone_led_counts_only_in_the_middle_of_the_body():
     assert PER.direction(None, led(59.5), body) == 0.0          # back LED: facing away
     assert PER.direction(led(64.0), None, body) is None          # the other LED hidden elsewhere
     assert PER.direction(led(60.0), None, None) is None
+    # the body runs out of the image's bottom: the near LED may be below it, not hidden
+    cut = Blob(u=60.0, v=25.0, area=80, u_min=55, u_max=65, v_max=TASK.camera.image_height)
+    assert PER.direction(led(60.5), None, cut) is None
+
+
+def test_close_behind_the_guided_robot_its_near_led_is_below_the_image():
+    """The guiding robot right behind the guided robot (as when it pushes it): only the front
+    LED is in the image; that must not read as 'facing the camera'."""
+    g = Pose(1.2, 1.5, math.pi / 2)
+    cam = (1.2, 1.5 - 2 * 0.125 - 0.12 + TASK.camera.head_offset, math.pi / 2)
+    img, lab = CAM.render(*cam, g, labels=True)
+    assert (lab == LED_FRONT).any() and not (lab == LED_BACK).any()
+    q = PER(img)
+    assert q.direction is None or abs(wrap(q.direction)) <= math.radians(20)

@@ -123,8 +123,9 @@ class Perception:
 
         Both LEDs seen: their columns are exact to a pixel, their depths from rows coarse; so
         theta is solved from the two columns, the known LED spacing and the pair's mean depth,
-        and of the two solutions the one whose predicted LED rows fit best is taken (choice). One LED seen, near the middle of the body's extent: the other hides
-        behind it, so the robot faces away (back LED seen) or toward the camera (front LED seen).
+        and of the two solutions the one whose predicted LED rows fit best is taken (choice). One LED seen, near the middle of the body's extent and the body
+        wholly in the image: the other hides behind it, so the robot faces away (back LED seen)
+        or toward the camera (front LED seen); otherwise not detected.
         """
         if front is not None and back is not None:
             pf, pb = self.led_position(front), self.led_position(back)
@@ -147,6 +148,8 @@ class Perception:
         one = front if front is not None else back
         if one is None or body is None:
             return None
+        if body.u_min <= 0 or body.u_max >= self.W or body.v_max >= self.H:
+            return None          # the body runs out of the image: so may the other LED
         width = body.u_max - body.u_min
         if abs(one.u - body.u) > self.task.perception.lone_led_centring * width:
             return None          # off the body's middle: the other LED is hidden by something else
