@@ -194,3 +194,19 @@ def test_close_behind_the_guided_robot_its_near_led_is_below_the_image():
     assert (lab == LED_FRONT).any() and not (lab == LED_BACK).any()
     q = PER(img)
     assert q.direction is None or abs(wrap(q.direction)) <= math.radians(20)
+
+
+def test_primitives_locate_the_guided_robot_from_the_image_alone():
+    """The world estimate the primitives steer by (from the LEDs' rows and the weight
+    centre's column) is within 10 cm of the truth up to 1.5 m away."""
+    from mlrl_cli.envs.guiding.primitives import Estimates, update_estimates
+
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        cam = (1.5, 0.5, math.pi / 2 + rng.uniform(-0.3, 0.3))
+        g = placed(cam, rng.uniform(0.3, 1.5), rng.uniform(-0.8, 0.8), rng.uniform(-math.pi, math.pi))
+        est = Estimates()
+        update_estimates(TASK, est, PER(CAM.render(*cam, g)), cam, cam[2])
+        assert est.guided is not None
+        assert math.hypot(est.guided[0] - g.x, est.guided[1] - g.y) <= 0.1
+        assert est.cage is not None and est.cage[1] > 2.2         # the cage is ahead, north
