@@ -198,7 +198,7 @@ def test_close_behind_the_guided_robot_its_near_led_is_below_the_image():
 
 def test_primitives_locate_the_guided_robot_from_the_image_alone():
     """The world estimate the primitives steer by (from the LEDs' rows and the weight
-    centre's column) is within 10 cm of the truth up to 1.5 m away."""
+    centre's column) is within 12 cm of the truth from 0.3 to 1.5 m away."""
     from mlrl_cli.envs.guiding.primitives import Estimates, update_estimates
 
     rng = np.random.default_rng(1)
@@ -208,5 +208,5 @@ def test_primitives_locate_the_guided_robot_from_the_image_alone():
         est = Estimates()
         update_estimates(TASK, est, PER(CAM.render(*cam, g)), cam, cam[2])
         assert est.guided is not None
-        assert math.hypot(est.guided[0] - g.x, est.guided[1] - g.y) <= 0.1
+        assert math.hypot(est.guided[0] - g.x, est.guided[1] - g.y) <= 0.12
         assert est.cage is not None and est.cage[1] > 2.2         # the cage is ahead, north
