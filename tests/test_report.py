@@ -65,11 +65,12 @@ def contrary(folder: Path) -> Path:
                          EDGES_UNTOUCHED)
 
 
-def sweep(folder: Path) -> Path:
+def sweep(folder: Path, grid: dict[float, float] | None = None) -> Path:
+    """A σ² sweep; `grid` maps each σ² to MLRL's rate (the others are fixed fractions of it)."""
     folder.mkdir(parents=True)
     (folder / "config.yaml").write_text(yaml.safe_dump(
         config("capture-sigma-sweep", trials=TRIALS, seeds=SEEDS), sort_keys=False))
-    grid = {0.01: 0.5, 0.15: 0.1}          # every learner's rate at each σ²
+    grid = grid or {0.01: 0.5, 0.15: 0.1}
     (folder / "sweep.yaml").write_text(yaml.safe_dump({"grid": {"task.agent_var": list(grid)}}))
     trials, dom = [], []
     for k, (var, rate) in enumerate(grid.items()):
@@ -133,6 +134,11 @@ def test_difficulty_claim_on_the_sweep(tmp_path):
     v = cl.difficulty_claim(res)
     assert [x.verdict for x in v] == [cl.SUPPORTED] * 5
     assert "σ² = 0.01 minus σ² = 0.15" in v[0].evidence
+    # lower at the end than at the start, but shown to rise on the way: not supported
+    res = load_results(sweep(tmp_path / "bump", {0.01: 0.3, 0.05: 0.6, 0.15: 0.1}))
+    v = cl.difficulty_claim(res)
+    assert [x.verdict for x in v] == [cl.NOT_SUPPORTED] * 5
+    assert "it rises from σ² = 0.01 to 0.05" in v[2].evidence
 
 
 def test_report_is_built_with_figures_tables_and_verdicts(tmp_path):
@@ -148,7 +154,7 @@ def test_report_is_built_with_figures_tables_and_verdicts(tmp_path):
     row = next(r for r in glance.splitlines() if r.startswith("| MLRL reaches a higher capture "
                                                                "rate than SARSA1"))
     assert [c.strip() for c in row.strip("|").split("|")][1:] == [
-        "supported", "contradicted", "2 supported"]
+        "supported", "contradicted", "supported at 0.01, 0.15"]
     assert "| learner | seeds | first 100 | last 100 | auc | P(mlrl > learner) |" in md
     assert "Dominance of the first layer by region" in md
     assert f"--paper {paper}" in md                      # the rebuild command names the inputs

@@ -175,7 +175,8 @@ def capture_claims(res: Results, point: Point, mlrl: str | None) -> list[Verdict
 
 def difficulty_claim(res: Results, dotted: str = "task.agent_var") -> list[Verdict]:
     """3.1: 'This capturing task is easy when σ² is small, but is difficult when σ² is large':
-    per learner, the late capture rate at the smallest σ² against the largest."""
+    per learner, the late capture rate must fall from the smallest σ² to the largest, and not be
+    shown to rise between any two neighbouring values of σ² on the way."""
     if dotted not in res.swept:
         return [Verdict("The task gets harder as σ² grows (3.1)", UNTESTABLE,
                         f"{dotted} is not swept in {res.folder}")]
@@ -184,22 +185,30 @@ def difficulty_claim(res: Results, dotted: str = "task.agent_var") -> list[Verdi
     window = summary_window(res)
     out = []
     for name in res.learner_names():
-        def late_at(v):
+        late = {}
+        for v in values:
             rates = [st.window_rate(r[name], window, "last")
                      for p, r in res.success.items() if p[k] == v and name in r]
-            return np.concatenate(rates) if rates else np.array([])
-        lo_v, hi_v = values[0], values[-1]
-        a, b = late_at(lo_v), late_at(hi_v)
+            if rates:
+                late[v] = np.concatenate(rates)
         claim = f"{display_name(name)}: the task gets harder as σ² grows (3.1)"
-        if len(values) < 2 or not len(a) or not len(b):
+        if len(late) < 2:
             out.append(Verdict(claim, UNTESTABLE, "fewer than two values of σ²"))
             continue
-        d = _e((a, b), st.mean_difference)
-        means = ", ".join(f"{v:g}: {np.mean(late_at(v)):.3f}" for v in values if len(late_at(v)))
-        out.append(Verdict(claim, {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[
-            _sign(d[1], d[2])],
-            f"last {window:,} trials, σ² = {lo_v:g} minus σ² = {hi_v:g}: {fmt_ci(*d)}; "
-            f"by σ²: {means}"))
+        vs = list(late)
+        d = _e((late[vs[0]], late[vs[-1]]), st.mean_difference)
+        verdict = {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[_sign(d[1], d[2])]
+        rises = []
+        for a, b in zip(vs, vs[1:]):
+            up = _e((late[b], late[a]), st.mean_difference)
+            if _sign(up[1], up[2]) > 0:
+                rises.append(f"it rises from σ² = {a:g} to {b:g} by {fmt_ci(*up)}")
+        if rises and verdict == SUPPORTED:
+            verdict = NOT_SUPPORTED
+        means = ", ".join(f"{v:g}: {late[v].mean():.3f}" for v in vs)
+        out.append(Verdict(claim, verdict,
+                           f"last {window:,} trials, σ² = {vs[0]:g} minus σ² = {vs[-1]:g}: "
+                           f"{fmt_ci(*d)}; by σ²: {means}" + "".join(f"; {r}" for r in rises)))
     return out
 
 

@@ -55,11 +55,12 @@ def field_label(dotted: str) -> str:
 
 
 def point_label(res: Results, point: Point) -> str:
-    return ", ".join(f"{_short(k)} = {v:g}" if isinstance(v, float) else f"{_short(k)} = {v}"
-                     for k, v in zip(res.swept, point))
+    return ", ".join(f"{short_name(k)} = {v:g}" if isinstance(v, float)
+                     else f"{short_name(k)} = {v}" for k, v in zip(res.swept, point))
 
 
-def _short(dotted: str) -> str:
+def short_name(dotted: str) -> str:
+    """A swept field as the paper writes it (task.agent_var -> σ²)."""
     return {"task.agent_var": "σ²"}.get(dotted, dotted)
 
 
@@ -74,7 +75,7 @@ def run_title(res: Results, point: Point) -> str:
         if var is not None:
             parts.append(f"σ² = {float(var):g} (σ = {np.sqrt(float(var)):.3g})")
     parts += [f"{seeds} seeds", f"{trials:,} trials"]
-    extra = [f"{_short(k)} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+    extra = [f"{short_name(k)} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
              for k, v in zip(res.swept, point) if k != "task.agent_var"]
     return ", ".join(parts + extra)
 
@@ -287,7 +288,7 @@ def late_capture_rate_sweep(res: Results, dotted: str, window: int, out_base: Pa
         pooled = f"; pooled over {', '.join(others)}" if others else ""
         first = next(iter(res.success))
         runs = res.success[first]
-        ax.set_title(f"Late {quantity} against {_short(dotted)}\n{res.kind} task, "
+        ax.set_title(f"Late {quantity} against {short_name(dotted)}\n{res.kind} task, "
                      f"{max(a.shape[0] for a in runs.values())} seeds, "
                      f"{max(a.shape[1] for a in runs.values()):,} trials per point; "
                      f"band: {settings.confidence_level:.0%} bootstrap CI over seeds{pooled}")

@@ -3,14 +3,13 @@ by code (plots.claims) from the results of paper.yaml, sigma015.yaml and the σ�
 from __future__ import annotations
 
 import os
-from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 from mlrl_cli.plots import claims as cl
 from mlrl_cli.plots.draw import draw_results, suffix
-from mlrl_cli.plots.figures import display_name, point_label
+from mlrl_cli.plots.figures import display_name, point_label, short_name
 from mlrl_cli.plots.load import Results, load_results, mlrl_learner
 from mlrl_cli.plots.summary import (definitions, display_rows, dominance_definitions,
                                     dominance_rows, dominance_summary, markdown_table, summary,
@@ -113,12 +112,12 @@ def sweep_section(res: Results, fig_dir: Path, md_dir: Path
     md += ["Learning curves and dominance at each point:", "", *per_point, ""]
     head, rows = display_rows(df, res.swept, mlrl, window)
     md += ["### Statistics at each point", "", markdown_table(head, rows), "", *definitions(res), ""]
-    by_claim: dict[str, list[cl.Verdict]] = {}
+    by_claim: dict[str, list[tuple[str, cl.Verdict]]] = {}   # claim -> [(point label, verdict)]
     rows = []
     for point in res.success:
         verdicts = cl.capture_claims(res, point, mlrl) + cl.dominance_claims(res, point, mlrl)
         for v in verdicts:
-            by_claim.setdefault(v.claim, []).append(v)
+            by_claim.setdefault(v.claim, []).append((_values(res, point), v))
             rows.append([point_label(res, point), v.claim, f"**{v.verdict}**", v.evidence])
     difficulty = cl.difficulty_claim(res)
     md += ["### How hard the task is against σ²", "", _verdict_table(difficulty), "",
@@ -126,21 +125,29 @@ def sweep_section(res: Results, fig_dir: Path, md_dir: Path
            markdown_table(["point", "claim", "verdict", "evidence (mean [95% CI] over seeds)"],
                           rows), ""]
     for v in difficulty:
-        by_claim.setdefault(v.claim, []).append(v)
+        by_claim.setdefault(v.claim, []).append(("", v))
     return md, by_claim
 
 
-def _overview(exps: dict[str, list[cl.Verdict]], sweep: dict[str, list[cl.Verdict]],
-              names: dict[str, str]) -> list[str]:
+def _values(res: Results, point) -> str:
+    return ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in point)
+
+
+def _overview(exps: dict[str, list[cl.Verdict]],
+              sweep: dict[str, list[tuple[str, cl.Verdict]]], names: dict[str, str],
+              swept: str) -> list[str]:
     claims = list(dict.fromkeys([v.claim for vs in exps.values() for v in vs] + list(sweep)))
-    head = ["claim"] + [names[k] for k in exps] + ["σ² sweep (points)"]
+    head = ["claim"] + [names[k] for k in exps] + [f"σ² sweep ({swept})"]
     rows = []
     for claim in claims:
         row = [claim]
         for vs in exps.values():
             row.append(next((v.verdict for v in vs if v.claim == claim), "–"))
-        counts = Counter(v.verdict for v in sweep.get(claim, []))
-        row.append(", ".join(f"{n} {k}" for k, n in counts.most_common()) or "–")
+        at: dict[str, list[str]] = {}
+        for label, v in sweep.get(claim, []):
+            at.setdefault(v.verdict, []).append(label)
+        row.append("; ".join(f"{k} at {', '.join(labels)}" if any(labels) else k
+                             for k, labels in at.items()) or "–")
         rows.append(row)
     return [markdown_table(head, rows), ""]
 
@@ -189,7 +196,8 @@ def build_report(paper: Path, sigma015: Path, sweep: Path, out: Path, console=No
         "",
         "## The claims at a glance",
         "",
-        *_overview(verdicts, sweep_verdicts, short),
+        *_overview(verdicts, sweep_verdicts, short,
+                   ", ".join(short_name(k) for k in results["sweep"].swept)),
     ]
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(head + sections + sweep_md).rstrip() + "\n")
