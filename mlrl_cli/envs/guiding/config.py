@@ -19,7 +19,8 @@ RGB = tuple[int, int, int]
 class Arena(Strict):
     """The square arena and the cage against the middle of its north wall (open side facing c)."""
 
-    size: float = Field(3.0, gt=0.5, description="Side of the square arena [m]. Default 3.0 (choice).")
+    size: float = Field(
+        3.0, gt=0.5, description="Side of the square arena [m]. Default 3.0 (choice).")
     wall_height: float = Field(
         0.4, gt=0, description="Height of the arena walls, as the camera sees them [m]. "
         "Default 0.4 (choice: taller than the camera, so nothing shows above them).")
@@ -72,7 +73,8 @@ class Camera(Strict):
     fov: float = Field(2.0, gt=0, lt=math.pi, description="Horizontal field of view [rad]. "
                        "Default 2.0 (paper, Table 1).")
     width: int = Field(128, ge=16, description="Image width [px]. Default 128 (paper, Table 1).")
-    image_height: int = Field(32, ge=8, description="Image height [px]. Default 32 (paper, Table 1).")
+    image_height: int = Field(
+        32, ge=8, description="Image height [px]. Default 32 (paper, Table 1).")
     height: float = Field(
         0.25, gt=0, description="Height of the camera above the floor [m]. Default 0.25 (choice).")
     horizon_row: float = Field(
@@ -96,11 +98,17 @@ class Camera(Strict):
 class Palette(Strict):
     """Colours of the rendered scene (RGB, 0-255), all choices."""
 
-    guided_body: RGB = Field((245, 245, 245), description="Guided robot body (white, spec). Default (245, 245, 245) (choice).")
-    led_front: RGB = Field((255, 40, 40), description="Front LED (red). Default (255, 40, 40) (choice).")
-    led_back: RGB = Field((40, 90, 255), description="Back LED (blue). Default (40, 90, 255) (choice).")
-    cage: RGB = Field((40, 180, 70), description="Cage walls (green). Default (40, 180, 70) (choice).")
-    wall: RGB = Field((140, 140, 140), description="Arena walls (grey, spec). Default (140, 140, 140) (choice).")
+    guided_body: RGB = Field(
+        (245, 245, 245), description="Guided robot body (white, spec). Default (245, 245, 245) "
+        "(choice).")
+    led_front: RGB = Field(
+        (255, 40, 40), description="Front LED (red). Default (255, 40, 40) (choice).")
+    led_back: RGB = Field(
+        (40, 90, 255), description="Back LED (blue). Default (40, 90, 255) (choice).")
+    cage: RGB = Field(
+        (40, 180, 70), description="Cage walls (green). Default (40, 180, 70) (choice).")
+    wall: RGB = Field(
+        (140, 140, 140), description="Arena walls (grey, spec). Default (140, 140, 140) (choice).")
     floor: RGB = Field((105, 95, 85), description="Floor. Default (105, 95, 85) (choice).")
     sky: RGB = Field((55, 55, 65), description="Above the walls. Default (55, 55, 65) (choice).")
 
@@ -123,7 +131,8 @@ class Guided(Strict):
     ir_angle: float = Field(
         math.radians(30), ge=0, le=math.pi / 2, description="Angle of each IR sensor from the "
         "side-parallel direction, outward [rad]. Default 30 deg (paper, Table 1).")
-    ir_range: float = Field(0.2, gt=0, description="IR sensor range [m]. Default 0.2 (choice, spec).")
+    ir_range: float = Field(
+        0.2, gt=0, description="IR sensor range [m]. Default 0.2 (choice, spec).")
     avoid_turn_speed: float = Field(
         0.15, gt=0, description="Track speed of an avoidance turn in place [m/s]. Default 0.15 (choice).")
     approach_radius: float = Field(
@@ -143,14 +152,25 @@ class Guided(Strict):
 class Perception(Strict):
     """Colour thresholds and the Hough transform of the pre-processing (paper, Table 2)."""
 
-    body_lo: RGB = Field((185, 185, 185), description="cv2.inRange lower bound of the guided robot's body. Default (185, 185, 185) (choice).")
-    body_hi: RGB = Field((255, 255, 255), description="Upper bound of the body. Default (255, 255, 255) (choice).")
-    led_front_lo: RGB = Field((200, 0, 0), description="Lower bound of the front LED. Default (200, 0, 0) (choice).")
-    led_front_hi: RGB = Field((255, 110, 110), description="Upper bound of the front LED. Default (255, 110, 110) (choice).")
-    led_back_lo: RGB = Field((0, 0, 200), description="Lower bound of the back LED. Default (0, 0, 200) (choice).")
-    led_back_hi: RGB = Field((110, 160, 255), description="Upper bound of the back LED. Default (110, 160, 255) (choice).")
-    cage_lo: RGB = Field((0, 120, 0), description="Lower bound of the cage. Default (0, 120, 0) (choice).")
-    cage_hi: RGB = Field((100, 255, 120), description="Upper bound of the cage. Default (100, 255, 120) (choice).")
+    body_lo: RGB = Field(
+        (185, 185, 185), description="cv2.inRange lower bound of the guided robot's body. Default "
+        "(185, 185, 185) (choice).")
+    body_hi: RGB = Field(
+        (255, 255, 255), description="Upper bound of the body. Default (255, 255, 255) (choice).")
+    led_front_lo: RGB = Field(
+        (200, 0, 0), description="Lower bound of the front LED. Default (200, 0, 0) (choice).")
+    led_front_hi: RGB = Field(
+        (255, 110, 110), description="Upper bound of the front LED. Default (255, 110, 110) "
+        "(choice).")
+    led_back_lo: RGB = Field(
+        (0, 0, 200), description="Lower bound of the back LED. Default (0, 0, 200) (choice).")
+    led_back_hi: RGB = Field(
+        (110, 160, 255), description="Upper bound of the back LED. Default (110, 160, 255) "
+        "(choice).")
+    cage_lo: RGB = Field(
+        (0, 120, 0), description="Lower bound of the cage. Default (0, 120, 0) (choice).")
+    cage_hi: RGB = Field(
+        (100, 255, 120), description="Upper bound of the cage. Default (100, 255, 120) (choice).")
     min_area: int = Field(
         2, ge=1, description="Fewest pixels of a colour for the body or the cage to count as "
         "detected [px]. Default 2 (choice).")
@@ -161,8 +181,11 @@ class Perception(Strict):
         0.25, ge=0, le=0.5, description="With one LED seen, the direction counts only if the LED "
         "lies within this fraction of the body's image width of its weight centre (the other "
         "LED then hides behind it) (unitless). Default 0.25 (choice).")
-    canny_low: float = Field(50, ge=0, description="Canny's lower hysteresis threshold on the cage mask (0-255). Default 50 (choice).")
-    canny_high: float = Field(150, ge=0, description="Canny's upper threshold. Default 150 (choice).")
+    canny_low: float = Field(
+        50, ge=0, description="Canny's lower hysteresis threshold on the cage mask (0-255). "
+        "Default 50 (choice).")
+    canny_high: float = Field(
+        150, ge=0, description="Canny's upper threshold. Default 150 (choice).")
     hough_votes: int = Field(
         3, ge=1, description="cv2.HoughLines accumulator threshold: a vertical edge must be at "
         "least this many pixels tall [px]. Default 3 (choice: the cage across the arena is ~4 px tall).")
@@ -198,9 +221,13 @@ class Primitives(Strict):
 class Rewards(Strict):
     """Rewards after each primitive (paper, 3.2)."""
 
-    overlap: float = Field(0.1, description="The guided robot and the cage overlap on the image. Default 0.1 (paper).")
-    approach: float = Field(1.0, description="From an overlapping state, the primitive was A1. Default 1 (paper).")
-    success: float = Field(10.0, description="The guided robot is in the cage and the camera confirms it; the trial ends. Default 10 (paper).")
+    overlap: float = Field(
+        0.1, description="The guided robot and the cage overlap on the image. Default 0.1 (paper).")
+    approach: float = Field(
+        1.0, description="From an overlapping state, the primitive was A1. Default 1 (paper).")
+    success: float = Field(
+        10.0, description="The guided robot is in the cage and the camera confirms it; the trial "
+        "ends. Default 10 (paper).")
 
 
 class Start(Strict):
@@ -229,7 +256,8 @@ class GuidingTask(Strict):
         300.0, gt=0, description="A trial is truncated after this much simulated time [s]. Default 300 (choice).")
     arena: Arena = Field(default_factory=Arena, description="Arena and cage.")
     robot: Robot = Field(default_factory=Robot, description="Both robots' bodies and drive.")
-    camera: Camera = Field(default_factory=Camera, description="The guiding robot's camera and neck.")
+    camera: Camera = Field(
+        default_factory=Camera, description="The guiding robot's camera and neck.")
     palette: Palette = Field(default_factory=Palette, description="Scene colours.")
     leds: Leds = Field(default_factory=Leds, description="The guided robot's LEDs.")
     guided: Guided = Field(default_factory=Guided, description="The guided robot's behaviour.")

@@ -35,11 +35,19 @@ class Animation(Strict):
     """How an episode becomes a film (all choices)."""
 
     top_px: int = Field(520, ge=100, description="Side of the top view [px]. Default 520 (choice).")
-    camera_scale: int = Field(4, ge=1, description="Camera image magnification (nearest pixel). Default 4 (choice).")
-    frame_every: int = Field(2, ge=1, description="One frame every this many physics steps. Default 2 (choice: 10 frames per simulated second).")
-    fps: float = Field(20.0, gt=0, description="Playback rate [frames/s]; with the defaults the film runs at 2x real time. Default 20 (choice).")
-    trail: int = Field(150, ge=0, description="Frames of each robot's path drawn behind it. Default 150 (choice: 15 simulated s).")
-    field_grid: int = Field(11, ge=2, description="Field arrows per side of the arena. Default 11 (choice).")
+    camera_scale: int = Field(
+        4, ge=1, description="Camera image magnification (nearest pixel). Default 4 (choice).")
+    frame_every: int = Field(
+        2, ge=1, description="One frame every this many physics steps. Default 2 (choice: 10 "
+        "frames per simulated second).")
+    fps: float = Field(
+        20.0, gt=0, description="Playback rate [frames/s]; with the defaults the film runs at 2x "
+        "real time. Default 20 (choice).")
+    trail: int = Field(
+        150, ge=0, description="Frames of each robot's path drawn behind it. Default 150 (choice: "
+        "15 simulated s).")
+    field_grid: int = Field(
+        11, ge=2, description="Field arrows per side of the arena. Default 11 (choice).")
 
 
 def _top_view(env: GuidingEnv, size: int, grid: int, trails=None) -> np.ndarray:
