@@ -7,13 +7,16 @@ choice. Angles are in radians, lengths in metres, times in simulated seconds, co
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
 from mlrl_cli.core.spec import Strict
 
-RGB = tuple[int, int, int]
+Channel = Annotated[int, Field(ge=0, le=255)]
+RGB = tuple[Channel, Channel, Channel]
+"""A colour, or a colour threshold, as (red, green, blue), each 0-255."""
+Duration = Annotated[float, Field(gt=0)]
 
 
 class Arena(Strict):
@@ -201,7 +204,7 @@ class Perception(Strict):
 class Primitives(Strict):
     """The eight action primitives (paper, Table 3) and their controllers' gains (choices)."""
 
-    durations: tuple[float, float, float, float, float, float, float, float] = Field(
+    durations: tuple[Duration, Duration, Duration, Duration, Duration, Duration, Duration, Duration] = Field(
         (1, 1, 2, 2, 1, 1, 5, 1), description="Delta t of A0 ... A7 [s]. Default (1, 1, 2, 2, 1, "
         "1, 5, 1) (paper, Table 3).")
     approach_stop: float = Field(
@@ -280,8 +283,6 @@ class GuidingTask(Strict):
         if self.start.min_separation < math.hypot(r.length, r.width):
             raise ValueError("start.min_separation: must be at least a body diagonal, or the "
                              "robots could start overlapping")
-        if any(d <= 0 for d in self.primitives.durations):
-            raise ValueError("primitives.durations: every duration must be > 0")
         return self
 
     @property
