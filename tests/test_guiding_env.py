@@ -21,11 +21,14 @@ CX, CY = GuidingTask().centre
 
 
 def test_registered_env_passes_check_env():
-    env = gym.make("mlrl/Guiding-v0")
+    env = gym.make("mlrl/Guiding-v0", render_mode="rgb_array")
     with warnings.catch_warnings():
         warnings.simplefilter("error")      # no warning from the checker either
-        check_env(env.unwrapped, skip_render_check=True)
+        check_env(env.unwrapped)            # with its render check
     assert env.observation_space.shape == (7,) and env.action_space.n == 8
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[1] > frame.shape[0]
 
 
 def test_constructor_takes_a_task_and_overrides():
