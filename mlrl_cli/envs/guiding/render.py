@@ -88,6 +88,9 @@ def _top_view(env: GuidingEnv, size: int, grid: int, trails=None) -> np.ndarray:
     v = cage_outline(task)
     for a, b in (((v[1, 0], v[1, 1]), (v[2, 0], s)), ((v[2, 0], v[3, 1]), (v[5, 0], s)), ((v[5, 0], v[5, 1]), (v[7, 0], s))):
         cv2.rectangle(img, px(*a), px(*b), CAGE_TOP, -1)
+    label = px(v[2, 0] + 0.02, v[3, 1] - 0.08)
+    cv2.putText(img, "cage", label, FONT, 0.4, CAGE_TOP, 1, cv2.LINE_AA)
+    cv2.putText(img, "c", px(cx + 0.03, cy + 0.03), FONT, 0.4, FIELD, 1, cv2.LINE_AA)
     # the guiding robot: camera wedge, body, tracks, head
     cam_x, cam_y, yaw = w.camera_pose()
     # the field of view, cut where the rays meet a wall or the cage (what the camera can see)
@@ -98,7 +101,7 @@ def _top_view(env: GuidingEnv, size: int, grid: int, trails=None) -> np.ndarray:
     wedge = [(cam_x, cam_y)] + [(cam_x + r * d[0], cam_y + r * d[1]) for r, d in zip(reach, dirs)]
     over = img.copy()
     poly(wedge, (250, 232, 140))
-    cv2.addWeighted(over, 0.6, img, 0.4, 0, img)
+    cv2.addWeighted(over, 0.7, img, 0.3, 0, img)
     for path, colour in zip(trails or (), ((150, 150, 150), (60, 60, 60))):
         if len(path) > 1:
             cv2.polylines(img, [np.array([px(*p) for p in path], dtype=np.int32)], False, colour, 1, cv2.LINE_AA)
@@ -194,8 +197,11 @@ def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = N
     obs = env.perception.observation(percept, w.neck)
     for name, value in zip(OBSERVATION, obs):
         lines.append(f"   {name:<13} {value:+.3f}" + ("   (not detected)" if value == -1 and name != "neck" else ""))
-    lines.append("yellow: body weight centre and extent   magenta: cage corners (Hough)")
-    lines.append("green: cage weight centre   circles: LEDs   x: guided robot as estimated")
+    lines.append("")
+    lines.append("camera: yellow = guided robot's weight centre, extent, direction;")
+    lines.append("   circles = LEDs; green = cage weight centre; magenta = cage corners")
+    lines.append("top view: arrows = field on the guided robot (orange: fleeing);")
+    lines.append("   red lines = IR rays; x = where the guiding robot thinks it is")
     for text in lines:
         cv2.putText(canvas, text, (x0, y), FONT, 0.5, INK, 1, cv2.LINE_AA)
         y += 21
