@@ -14,7 +14,7 @@ import numpy as np
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.figures import display_name
 from mlrl_cli.plots.load import Point, Results
-from mlrl_cli.plots.summary import fmt_ci, summary_window
+from mlrl_cli.plots.summary import fmt_ci, late_rates_at, regions_of, summary_window
 
 SUPPORTED, NOT_SUPPORTED, CONTRADICTED, UNTESTABLE = (
     "supported", "not supported", "contradicted", "not testable")
@@ -40,6 +40,11 @@ def _sign(lo: float, hi: float) -> int:
     return 1 if lo > 0 else -1 if hi < 0 else 0
 
 
+def _judge(lo: float, hi: float) -> str:
+    """The verdict on a claim that needs the interval [lo, hi] of a difference above 0."""
+    return {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[_sign(lo, hi)]
+
+
 def _e(samples, statistic=st.mean):
     return st.estimate(samples, statistic)
 
@@ -59,7 +64,7 @@ def higher_rate(res: Results, point: Point, a: str, b: str, measure: str, claim:
     d = _e((per_seed[a], per_seed[b]), st.mean_difference)
     p = _e((per_seed[a], per_seed[b]), st.probability_of_improvement)
     A, B = display_name(a), display_name(b)
-    verdict = {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[_sign(d[1], d[2])]
+    verdict = _judge(d[1], d[2])
     evidence = (f"{what}: {A} {fmt_ci(*ea)} vs {B} {fmt_ci(*eb)}; difference {fmt_ci(*d)}; "
                 f"P({A} > {B}) = {fmt_ci(*p, 2)}")
     return Verdict(claim, verdict, evidence)
@@ -89,15 +94,9 @@ def bounded_by(res: Results, point: Point, learner: str, reference: str, claim: 
     return Verdict(claim, verdict, evidence)
 
 
-def _regions(res: Results, point: Point, learner: str) -> dict[str, np.ndarray]:
-    dom = res.dominance[point][learner]
-    L = float(res.value(point, "task.sight_radius", 5.0))
-    return st.dominance_regions(L, dom.n_x, dom.n_y)
-
-
 def _region_per_seed(res: Results, point: Point, learner: str, snap: int) -> dict[str, np.ndarray]:
     d1 = res.dominance[point][learner].d1[snap]
-    return {name: st.region_mean(d1, mask) for name, mask in _regions(res, point, learner).items()}
+    return {name: st.region_mean(d1, mask) for name, mask in regions_of(res, point, learner).items()}
 
 
 def untouched_fraction(d1: np.ndarray, mask: np.ndarray) -> float:
@@ -121,11 +120,10 @@ def dominance_claims(res: Results, point: Point, learner: str | None) -> list[Ve
     if early == late:
         return [Verdict(c, UNTESTABLE, "only one dominance snapshot") for c in claims]
     e, l = _region_per_seed(res, point, learner, early), _region_per_seed(res, point, learner, late)
-    masks = _regions(res, point, learner)
+    masks = regions_of(res, point, learner)
     out = []
     sight = _e((e["sight"][np.isfinite(e["sight"])],))
-    above = _sign(sight[1] - DOMINATES, sight[2] - DOMINATES)
-    out.append(Verdict(claims[0], {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[above],
+    out.append(Verdict(claims[0], _judge(sight[1] - DOMINATES, sight[2] - DOMINATES),
                        f"mean D₁ over the half disc after {early:,} trials: {fmt_ci(*sight)}; "
                        f"{untouched_fraction(dom.d1[early], masks['sight']):.0%} of its cells "
                        "are at D₁ = 1 in every seed (as a cell never updated would be)"))
@@ -135,14 +133,13 @@ def dominance_claims(res: Results, point: Point, learner: str | None) -> list[Ve
         return _e((a[ok] - b[ok],))
 
     fall = paired(e["sight"], l["sight"])
-    out.append(Verdict(claims[1], {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[
-        _sign(fall[1], fall[2])],
+    out.append(Verdict(claims[1], _judge(fall[1], fall[2]),
         f"half disc: {fmt_ci(*_e((e['sight'],)))} after {early:,} trials, "
         f"{fmt_ci(*_e((l['sight'],)))} after {late:,}; early − late per seed {fmt_ci(*fall)}"))
     for claim, region in ((claims[2], "near robot"), (claims[3], "edge of sight")):
         d = paired(l["middle"], l[region])
         untouched = untouched_fraction(dom.d1[late], masks[region])
-        verdict = {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[_sign(d[1], d[2])]
+        verdict = _judge(d[1], d[2])
         if not untouched <= UNTOUCHED_MAX:
             verdict = UNTESTABLE
         out.append(Verdict(claim, verdict,
@@ -180,24 +177,18 @@ def difficulty_claim(res: Results, dotted: str = "task.agent_var") -> list[Verdi
     if dotted not in res.swept:
         return [Verdict("The task gets harder as σ² grows (3.1)", UNTESTABLE,
                         f"{dotted} is not swept in {res.folder}")]
-    k = res.swept.index(dotted)
-    values = sorted({p[k] for p in res.success})
+    values = sorted({p[res.swept.index(dotted)] for p in res.success})
     window = summary_window(res)
     out = []
     for name in res.learner_names():
-        late = {}
-        for v in values:
-            rates = [st.window_rate(r[name], window, "last")
-                     for p, r in res.success.items() if p[k] == v and name in r]
-            if rates:
-                late[v] = np.concatenate(rates)
+        late = {v: r for v in values if len(r := late_rates_at(res, dotted, v, name, window))}
         claim = f"{display_name(name)}: the task gets harder as σ² grows (3.1)"
         if len(late) < 2:
             out.append(Verdict(claim, UNTESTABLE, "fewer than two values of σ²"))
             continue
         vs = list(late)
         d = _e((late[vs[0]], late[vs[-1]]), st.mean_difference)
-        verdict = {1: SUPPORTED, 0: NOT_SUPPORTED, -1: CONTRADICTED}[_sign(d[1], d[2])]
+        verdict = _judge(d[1], d[2])
         rises = []
         for a, b in zip(vs, vs[1:]):
             up = _e((late[b], late[a]), st.mean_difference)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from mlrl_cli.config import ConfigError
 from mlrl_cli.plots import figures as fg
-from mlrl_cli.plots.load import Point, Results
+from mlrl_cli.plots.load import Point, Results, fmt_value
 from mlrl_cli.plots.summary import summary_window
 
 
@@ -30,8 +30,7 @@ def parse_formats(text: str) -> tuple[str, ...]:
 
 
 def suffix(res: Results, point: Point) -> str:
-    return "".join(f"__{k}={v:g}" if isinstance(v, float) else f"__{k}={v}"
-                   for k, v in zip(res.swept, point))
+    return "".join(f"__{k}={fmt_value(v)}" for k, v in zip(res.swept, point))
 
 
 def draw_results(res: Results, out: Path, formats: tuple[str, ...]) -> Drawn:

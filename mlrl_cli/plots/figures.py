@@ -16,7 +16,8 @@ from matplotlib.patches import Wedge
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.load import Point, Results
+from mlrl_cli.plots.load import Point, Results, fmt_value
+from mlrl_cli.plots.summary import late_rates_at, regions_of
 
 # The paper's moving-average windows [trials]: Fig. 5 (2,000) and Fig. 6 (200).
 PAPER_WINDOWS = (2000, 200)
@@ -55,8 +56,7 @@ def field_label(dotted: str) -> str:
 
 
 def point_label(res: Results, point: Point) -> str:
-    return ", ".join(f"{short_name(k)} = {v:g}" if isinstance(v, float)
-                     else f"{short_name(k)} = {v}" for k, v in zip(res.swept, point))
+    return ", ".join(f"{short_name(k)} = {fmt_value(v)}" for k, v in zip(res.swept, point))
 
 
 def short_name(dotted: str) -> str:
@@ -66,18 +66,22 @@ def short_name(dotted: str) -> str:
 
 def run_title(res: Results, point: Point) -> str:
     """What was run: task, σ², seeds, trials (and the sweep point)."""
-    runs = res.success[point]
-    seeds = max(a.shape[0] for a in runs.values())
-    trials = max(a.shape[1] for a in runs.values())
+    seeds, trials = res.budget(point)
     parts = [f"{res.kind} task"]
     if res.kind == "capture":
         var = res.value(point, "task.agent_var")
         if var is not None:
             parts.append(f"σ² = {float(var):g} (σ = {np.sqrt(float(var)):.3g})")
     parts += [f"{seeds} seeds", f"{trials:,} trials"]
-    extra = [f"{short_name(k)} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
-             for k, v in zip(res.swept, point) if k != "task.agent_var"]
+    extra = [f"{short_name(k)} = {fmt_value(v)}" for k, v in zip(res.swept, point)
+             if k != "task.agent_var"]
     return ", ".join(parts + extra)
+
+
+def _plotted(ax, names) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """What the axes show, read back from their lines (tagged with the learner's name)."""
+    return {ln.get_gid(): (np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
+            for ln in ax.get_lines() if ln.get_gid() in names}
 
 
 def save(fig: Figure, out_base: Path, formats: tuple[str, ...]) -> list[Path]:
@@ -137,8 +141,7 @@ def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
                      f"{run_title(res, point)}\nband: ±1 std over seeds; dotted: references "
                      "(mean over all trials)")
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
-        lines = {ln.get_gid(): (np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
-                 for ln in ax.get_lines() if ln.get_gid() in runs and ln.get_gid() not in refs}
+        lines = _plotted(ax, [n for n in runs if n not in refs])
         paths = save(fig, out_base, formats)
     return Curves(paths, used, lines, bands, references)
 
@@ -170,8 +173,8 @@ def first_layer_dominance(res: Results, point: Point, learner: str, out_base: Pa
     """Fig. 7: D_1 (eq. 15) over the half disc of sight, robot O at the bottom centre, one panel
     per snapshot, averaged over seeds; blue = D_1 high (first layer decides), red = low."""
     dom = res.dominance[point][learner]
-    L = float(res.value(point, "task.sight_radius", 5.0))
-    inside = st.dominance_regions(L, dom.n_x, dom.n_y)["sight"]
+    L = res.sight_radius(point)
+    inside = regions_of(res, point, learner)["sight"]
     y_edges = np.linspace(-L, L, dom.n_y + 1)
     x_edges = np.linspace(0, L, dom.n_x + 1)
     images, means = {}, {}
@@ -243,8 +246,7 @@ def late_capture_rate_sweep(res: Results, dotted: str, window: int, out_base: Pa
                             settings: st.BootstrapSettings = st.BOOTSTRAP) -> SweepCurves:
     """The capture rate over the last `window` trials against one swept field, one line per
     learner with its bootstrap confidence interval over seeds; other swept fields are pooled."""
-    k = res.swept.index(dotted)
-    values = list({p[k] for p in res.success})
+    values = list({p[res.swept.index(dotted)] for p in res.success})
     try:
         values.sort()
     except TypeError:
@@ -262,11 +264,10 @@ def late_capture_rate_sweep(res: Results, dotted: str, window: int, out_base: Pa
         for name in order:
             xs, ys, lo, hi = [], [], [], []
             for v in values:
-                late = [st.window_rate(runs[name], window, "last")
-                        for p, runs in res.success.items() if p[k] == v and name in runs]
-                if not late:
+                late = late_rates_at(res, dotted, v, name, window)
+                if not len(late):
                     continue
-                m, a, b = st.estimate((np.concatenate(late),), st.mean, settings)
+                m, a, b = st.estimate((late,), st.mean, settings)
                 xs.append(where[v]), ys.append(m), lo.append(a), hi.append(b)
             if not xs:
                 continue
@@ -286,14 +287,11 @@ def late_capture_rate_sweep(res: Results, dotted: str, window: int, out_base: Pa
         ax.set_ylabel(f"{quantity}, last {window:,} trials [fraction of trials]")
         others = [s for s in res.swept if s != dotted]
         pooled = f"; pooled over {', '.join(others)}" if others else ""
-        first = next(iter(res.success))
-        runs = res.success[first]
+        seeds, trials = res.budget(next(iter(res.success)))
         ax.set_title(f"Late {quantity} against {short_name(dotted)}\n{res.kind} task, "
-                     f"{max(a.shape[0] for a in runs.values())} seeds, "
-                     f"{max(a.shape[1] for a in runs.values()):,} trials per point; "
+                     f"{seeds} seeds, {trials:,} trials per point; "
                      f"band: {settings.confidence_level:.0%} bootstrap CI over seeds{pooled}")
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
-        lines = {ln.get_gid(): (np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
-                 for ln in ax.get_lines() if ln.get_gid()}
+        lines = _plotted(ax, order)
         paths = save(fig, out_base, formats)
     return SweepCurves(paths, dotted, lines, intervals)

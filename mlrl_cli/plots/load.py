@@ -63,6 +63,18 @@ class Results:
     def layers(self, name: str) -> list[dict]:
         return list(self.config.get("learners", {}).get(name, {}).get("layers", []) or [])
 
+    def budget(self, point: Point) -> tuple[int, int]:
+        """(seeds, trials) of the largest learner at a point: what was run there."""
+        runs = self.success[point].values()
+        return max(a.shape[0] for a in runs), max(a.shape[1] for a in runs)
+
+    def sight_radius(self, point: Point) -> float:
+        L = self.value(point, "task.sight_radius")
+        if not isinstance(L, (int, float)):
+            raise ResultsError(f"{self.folder / 'config.yaml'}: task.sight_radius: missing or "
+                               "not a number (the dominance grid needs it)")
+        return float(L)
+
     def value(self, point: Point, dotted: str, default: Any = None) -> Any:
         """A task/config value at a sweep point: the swept value if swept, else the config's."""
         if dotted in self.swept:
@@ -236,6 +248,11 @@ def _load_dominance(res: Results) -> None:
             full[np.searchsorted(seeds, uniq)] = arr
             d1[snap] = full.reshape(len(seeds), n_x, n_y)
         res.dominance.setdefault(point, {})[learner] = Dominance(n_x, n_y, snaps, d1, seeds)
+
+
+def fmt_value(v) -> str:
+    """A swept value as text: 0.0225, not 0.022500000000000003."""
+    return f"{v:g}" if isinstance(v, float) else str(v)
 
 
 def _plain(v):

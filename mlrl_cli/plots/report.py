@@ -10,7 +10,7 @@ import numpy as np
 from mlrl_cli.plots import claims as cl
 from mlrl_cli.plots.draw import draw_results, suffix
 from mlrl_cli.plots.figures import display_name, point_label, short_name
-from mlrl_cli.plots.load import Results, load_results, mlrl_learner
+from mlrl_cli.plots.load import Results, fmt_value, load_results, mlrl_learner
 from mlrl_cli.plots.summary import (definitions, display_rows, dominance_definitions,
                                     dominance_rows, dominance_summary, markdown_table, summary,
                                     summary_window)
@@ -48,9 +48,7 @@ def _verdict_table(verdicts: list[cl.Verdict]) -> str:
 
 def _setup(res: Results) -> str:
     t = res.task
-    runs = next(iter(res.success.values()))
-    seeds = max(a.shape[0] for a in runs.values())
-    trials = max(a.shape[1] for a in runs.values())
+    seeds, trials = res.budget(next(iter(res.success)))
     var = t.get("agent_var")
     parts = [f"L = {t.get('sight_radius')}", f"T = {t.get('steps_per_trial')} steps",
              f"R = {t.get('capture_radius')}", f"Δ = {t.get('robot_step')}",
@@ -130,7 +128,7 @@ def sweep_section(res: Results, fig_dir: Path, md_dir: Path
 
 
 def _values(res: Results, point) -> str:
-    return ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in point)
+    return ", ".join(fmt_value(v) for v in point)
 
 
 def _overview(exps: dict[str, list[cl.Verdict]],

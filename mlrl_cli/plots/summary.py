@@ -10,7 +10,7 @@ import pandas as pd
 from rich.table import Table
 
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.load import Results, mlrl_learner
+from mlrl_cli.plots.load import Results, fmt_value, mlrl_learner
 
 STATS = ("first", "last", "auc")
 
@@ -75,14 +75,28 @@ def summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.D
     return pd.concat(frames, ignore_index=True)
 
 
+def regions_of(res: Results, point, learner: str) -> dict[str, np.ndarray]:
+    """stats.dominance_regions on the grid of a learner's first layer at a point."""
+    dom = res.dominance[point][learner]
+    return st.dominance_regions(res.sight_radius(point), dom.n_x, dom.n_y)
+
+
+def late_rates_at(res: Results, dotted: str, value, learner: str, window: int) -> np.ndarray:
+    """Per seed, the rate over the last `window` trials at every sweep point where the swept
+    field `dotted` has `value`, pooled over the other swept fields -> [seeds x points]."""
+    k = res.swept.index(dotted)
+    rates = [st.window_rate(runs[learner], window, "last")
+             for p, runs in res.success.items() if p[k] == value and learner in runs]
+    return np.concatenate(rates) if rates else np.array([])
+
+
 def dominance_summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
     """Mean D_1 per region (stats.dominance_regions), per learner, snapshot and sweep point:
     averaged over the region's cells per seed, then over seeds, with a bootstrap CI."""
     rows = []
     for point, by_learner in res.dominance.items():
-        L = float(res.value(point, "task.sight_radius", 5.0))
         for learner, dom in by_learner.items():
-            regions = st.dominance_regions(L, dom.n_x, dom.n_y)
+            regions = regions_of(res, point, learner)
             for snap in dom.snapshots:
                 for region, mask in regions.items():
                     per_seed = st.region_mean(dom.d1[snap], mask)
@@ -117,7 +131,7 @@ def display_rows(df: pd.DataFrame, swept: list[str], mlrl: str | None,
         head.append(f"P({mlrl} > learner)")
     rows = []
     for r in df.to_dict("records"):
-        cells = [f"{r[k]:g}" if isinstance(r[k], float) else str(r[k]) for k in swept]
+        cells = [fmt_value(r[k]) for k in swept]
         cells += [r["learner"], str(r["seeds"])]
         cells += [fmt_ci(r[k], r[f"{k}_lo"], r[f"{k}_hi"]) for k in STATS]
         if mlrl:
@@ -134,7 +148,7 @@ def markdown_table(head: list[str], rows: list[list[str]]) -> str:
 
 def dominance_rows(dom: pd.DataFrame, swept: list[str]) -> tuple[list[str], list[list[str]]]:
     head = swept + ["learner", "after trials", "region", "cells", "seeds", "mean D₁"]
-    rows = [[f"{r[k]:g}" if isinstance(r[k], float) else str(r[k]) for k in swept]
+    rows = [[fmt_value(r[k]) for k in swept]
             + [r["learner"], f"{r['snapshot']:,}", r["region"], str(r["cells"]), str(r["seeds"]),
                fmt_ci(r["d1"], r["d1_lo"], r["d1_hi"])]
             for r in dom.to_dict("records")]
