@@ -120,7 +120,10 @@ def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
         for name in (n for n in order if n in runs and n not in refs):
             x, m, s = st.learning_curve(runs[name][:, :n_trials], used)
             c = colour(name, order)
-            (line,) = ax.plot(x, m, color=c, label=display_name(name))
+            # a short curve (a window as long as the run) would be invisible without markers
+            (line,) = ax.plot(x, m, color=c, label=display_name(name),
+                              marker="o" if len(x) < 50 else None, markersize=3,
+                              clip_on=len(x) >= 50)
             line.set_gid(name)
             if np.isfinite(s).any():
                 ax.fill_between(x, m - s, m + s, color=c, alpha=0.18, linewidth=0)
@@ -137,9 +140,11 @@ def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))
         ax.set_xlabel("trial (trials completed) [trials]")
         ax.set_ylabel(f"{quantity} [fraction of trials]")
+        low, high = ax.get_ylim()
+        ax.set_ylim(max(low, 0.0), min(high, 1.0))      # a rate; the band may reach past it
+        dotted = "; dotted: references (mean over all trials)" if refs else ""
         ax.set_title(f"{fig_name}{quantity.capitalize()}, {used:,}-trial moving average{note}\n"
-                     f"{run_title(res, point)}\nband: ±1 std over seeds; dotted: references "
-                     "(mean over all trials)")
+                     f"{run_title(res, point)}\nband: ±1 std over seeds{dotted}")
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
         lines = _plotted(ax, [n for n in runs if n not in refs])
         paths = save(fig, out_base, formats)

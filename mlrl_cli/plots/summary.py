@@ -37,7 +37,9 @@ def definitions(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> 
 
 
 def summary_window(res: Results) -> int:
-    return int(res.config.get("summary_window", 2000))
+    """The config's summary_window [trials], shortened to the shortest run in the results."""
+    shortest = min(a.shape[1] for runs in res.success.values() for a in runs.values())
+    return min(int(res.config.get("summary_window", shortest)), shortest)
 
 
 def learner_summary(runs: dict[str, np.ndarray], window: int, mlrl: str | None,
