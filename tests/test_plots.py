@@ -20,7 +20,7 @@ from mlrl_cli.plots import figures as fg
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.draw import draw_results, parse_formats
 from mlrl_cli.plots.load import load_results, mlrl_learner
-from mlrl_cli.plots.summary import dominance_summary, summary
+from mlrl_cli.plots.summary import dominance_summary, summary, summary_window
 from mlrl_cli.results import ResultsError
 
 L, N_X, N_Y = 5.0, 4, 20
@@ -271,6 +271,11 @@ def test_guiding_results_get_the_success_rate_figure(tmp_path):
                                      config(kind="guiding", learners=learners, window=50)))
     drawn = draw_results(res, tmp_path / "figs", ("png",))
     assert list(drawn.figures) == ["success_rate"]
+    assert "dominance" in drawn.notes[0]
+    cfg = config(kind="guiding", learners=learners, window=2000)      # longer than the runs
+    res_long = load_results(write_results(tmp_path / "g2", success, cfg))
+    assert summary_window(res_long) == 600
+    assert fg.guiding_success_rate(res_long, (), 2000, tmp_path / "f8").window == 600
     x, y = drawn.figures["success_rate"].lines["mlrl"]
     np.testing.assert_allclose(y, independent_moving_average(success["mlrl"], 50).mean(axis=0))
 

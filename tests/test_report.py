@@ -192,3 +192,12 @@ def test_a_train_folder_given_as_the_sweep_is_refused(tmp_path):
     with pytest.raises(ResultsError, match="not a sweep"):
         build_report(paper_like(tmp_path / "p"), contrary(tmp_path / "c"),
                      paper_like(tmp_path / "p2"), tmp_path / "r.md")
+
+
+def test_mlrl_report_through_the_real_app_missing_folder(tmp_path):
+    from mlrl_cli.cli import app
+
+    result = CliRunner().invoke(app, ["report", "--paper", str(tmp_path / "none"),
+                                      "--out", str(tmp_path / "r.md")])
+    assert result.exit_code == 2
+    assert "mlrl train configs/capture/paper.yaml" in " ".join(result.output.split())
