@@ -48,6 +48,37 @@ def box_corners(x: float, y: float, angle: float, length: float, width: float) -
     return np.array([(x + c * u - s * v, y + s * u + c * v) for u, v in local])
 
 
+@njit(cache=True, inline="always")
+def corners_into(out: np.ndarray, x: float, y: float, angle: float, half_l: float, half_w: float):
+    """`box_corners` for compiled code: writes the four corners into out [4, 2]."""
+    c, s = np.cos(angle), np.sin(angle)
+    for k in range(4):
+        u = half_l if k == 0 or k == 3 else -half_l
+        v = half_w if k < 2 else -half_w
+        out[k, 0] = x + c * u - s * v
+        out[k, 1] = y + s * u + c * v
+
+
+@njit(cache=True, inline="always")
+def _point_segment(px, py, ax, ay, bx, by) -> float:
+    ex, ey = bx - ax, by - ay
+    s = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)
+    s = min(max(s, 0.0), 1.0)
+    return np.hypot(px - ax - s * ex, py - ay - s * ey)
+
+
+@njit(cache=True)
+def convex_gap_nb(c1: np.ndarray, c2: np.ndarray) -> float:
+    """`convex_gap` for compiled code."""
+    best = np.inf
+    for i in range(4):
+        for k in range(4):
+            j = (k + 1) % 4
+            best = min(best, _point_segment(c1[i, 0], c1[i, 1], c2[k, 0], c2[k, 1], c2[j, 0], c2[j, 1]),
+                       _point_segment(c2[i, 0], c2[i, 1], c1[k, 0], c1[k, 1], c1[j, 0], c1[j, 1]))
+    return best
+
+
 def box_edges(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The four edges of a box as segment ends (a [4, 2], b [4, 2])."""
     return corners, np.roll(corners, -1, axis=0)

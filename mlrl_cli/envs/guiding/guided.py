@@ -10,9 +10,11 @@ import math
 import numpy as np
 
 from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.geometry import box_corners, ray_segment_t
+from numba import njit
 
-# Which sensor sits where: the order of `ir_rays` and of the booleans `ir_hits` returns.
+from mlrl_cli.envs.guiding.geometry import box_corners, convex_gap_nb, corners_into, ray_hit
+
+# Which sensor sits where: the order of `ir_rays` and of the booleans `senses` returns.
 FL, FR, RL, RR = range(4)
 
 
@@ -27,15 +29,32 @@ def ir_rays(task: GuidingTask, x: float, y: float, angle: float) -> tuple[np.nda
     return np.array([fl, fr, rl, rr]), dirs
 
 
-def ir_hits(task: GuidingTask, x: float, y: float, angle: float,
-            seg_a: np.ndarray, seg_b: np.ndarray) -> tuple[bool, bool, bool, bool]:
-    """Which of FL, FR, RL, RR see one of the segments within ir_range."""
-    if len(seg_a) == 0:
-        return (False, False, False, False)
-    p, d = ir_rays(task, x, y, angle)
-    t = ray_segment_t(p, d, seg_a, seg_b).min(axis=1)
-    hit = t <= task.guided.ir_range
-    return bool(hit[FL]), bool(hit[FR]), bool(hit[RL]), bool(hit[RR])
+@njit(cache=True)
+def senses(x, y, angle, qx, qy, qa, half_l, half_w, ir_angle, ir_range, reach,
+           static_a, static_b):
+    """The guided robot's senses in one compiled call: which of FL, FR, RL, RR see a wall,
+    the cage or the guiding robot (pose qx, qy, qa) within ir_range, and whether the guiding
+    robot's body is within `reach` of its own (the flow change of Fig. 4)."""
+    me, other = np.empty((4, 2)), np.empty((4, 2))
+    corners_into(me, x, y, angle, half_l, half_w)
+    corners_into(other, qx, qy, qa, half_l, half_w)
+    origin = (me[0], me[3], me[1], me[2])                 # FL, FR, RL, RR corners
+    heading = (angle + ir_angle, angle - ir_angle, angle + np.pi - ir_angle, angle + np.pi + ir_angle)
+    hits = np.zeros(4, dtype=np.bool_)
+    for r in range(4):
+        px, py = origin[r][0], origin[r][1]
+        dx, dy = np.cos(heading[r]), np.sin(heading[r])
+        for k in range(static_a.shape[0]):
+            if ray_hit(px, py, dx, dy, static_a[k, 0], static_a[k, 1],
+                       static_b[k, 0], static_b[k, 1]) <= ir_range:
+                hits[r] = True
+        for k in range(4):
+            j = (k + 1) % 4
+            if ray_hit(px, py, dx, dy, other[k, 0], other[k, 1], other[j, 0], other[j, 1]) <= ir_range:
+                hits[r] = True
+    near = np.hypot(x - qx, y - qy) <= reach + 2 * np.hypot(half_l, half_w) \
+        and convex_gap_nb(me, other) <= reach
+    return hits[0], hits[1], hits[2], hits[3], near
 
 
 def avoidance(task: GuidingTask, hits: tuple[bool, bool, bool, bool], random_turn: float):

@@ -20,7 +20,7 @@ import pymunk
 
 from mlrl_cli.envs.guiding import guided as mind
 from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.geometry import box_corners, box_edges, convex_gap
+from mlrl_cli.envs.guiding.geometry import box_corners, convex_gap
 
 
 class Pose(NamedTuple):
@@ -138,11 +138,8 @@ class GuidingWorld:
         self.random_turn = 0.0   # the drawn direction of Table 4's 'at random' row, 0 when unset
         self.ir = (False, False, False, False)
         self.fleeing = False
-        self._static = Faces(np.concatenate([arena_faces(task).a, cage_faces(task).a]),
-                             np.concatenate([arena_faces(task).b, cage_faces(task).b]))
-        v = cage_outline(task)
-        self._cage_box = (v[:, 0].min(), v[:, 1].min(), v[:, 0].max(), v[:, 1].max())
-        self._half_diag = math.hypot(task.robot.length, task.robot.width) / 2
+        self._static_a = np.ascontiguousarray(np.concatenate([arena_faces(task).a, cage_faces(task).a]))
+        self._static_b = np.ascontiguousarray(np.concatenate([arena_faces(task).b, cage_faces(task).b]))
 
     def _add_statics(self) -> None:
         ar = self.task.arena
@@ -171,46 +168,22 @@ class GuidingWorld:
         """Distance between the two robots' bodies [m] (0 when touching)."""
         return convex_gap(self.corners("guided"), self.corners("guiding"))
 
-    def _near(self, p: Pose, q: Pose) -> bool:
-        """Is the guiding robot's body within approach_radius of the guided robot's body?"""
-        reach = self.task.guided.approach_radius
-        if math.hypot(p.x - q.x, p.y - q.y) > reach + 2 * self._half_diag:
-            return False     # cheap and exact rejection: the bodies cannot be that close
-        return self.body_gap() <= reach
-
-    def _ir(self, p: Pose, q: Pose) -> tuple[bool, bool, bool, bool]:
-        """The guided robot's IR sensors against walls, cage and the guiding robot, casting
-        rays only when something is within reach (most steps nothing is)."""
-        s, reach = self.task.arena.size, self.task.guided.ir_range + self._half_diag
-        a_parts, b_parts = [], []
-        if min(p.x, p.y, s - p.x, s - p.y) < reach:
-            a_parts.append(self._static.a[:4])
-            b_parts.append(self._static.b[:4])
-        x0, y0, x1, y1 = self._cage_box
-        if math.hypot(max(x0 - p.x, 0, p.x - x1), max(y0 - p.y, 0, p.y - y1)) < reach:
-            a_parts.append(self._static.a[4:])
-            b_parts.append(self._static.b[4:])
-        if math.hypot(p.x - q.x, p.y - q.y) < reach + self._half_diag:
-            a, b = box_edges(self.corners("guiding"))
-            a_parts.append(a)
-            b_parts.append(b)
-        if not a_parts:
-            return (False, False, False, False)
-        return mind.ir_hits(self.task, p.x, p.y, p.angle,
-                            np.concatenate(a_parts), np.concatenate(b_parts))
-
     # -- one physics step ---------------------------------------------------------------------
     def guided_command(self, rng: np.random.Generator) -> tuple[float, float]:
         """The guided robot's (v, omega): Table 4 first, else the force field."""
         p, q = self.guided.pose, self.guiding.pose
-        self.ir = self._ir(p, q)
+        r, g = self.task.robot, self.task.guided
+        *ir, near = mind.senses(p.x, p.y, p.angle, q.x, q.y, q.angle, r.length / 2, r.width / 2,
+                                g.ir_angle, g.ir_range, g.approach_radius,
+                                self._static_a, self._static_b)
+        self.ir = tuple(ir)
         if self.ir[mind.FL] and self.ir[mind.FR]:
             if self.random_turn == 0.0:
                 self.random_turn = 1.0 if rng.random() < 0.5 else -1.0
         else:
             self.random_turn = 0.0
         cmd = mind.avoidance(self.task, self.ir, self.random_turn)
-        self.fleeing = self._near(p, q)
+        self.fleeing = near
         if cmd is not None:
             return cmd
         vx, vy = mind.field_velocity(self.task, p.x, p.y, (q.x, q.y) if self.fleeing else None)
