@@ -12,6 +12,7 @@ prints the hottest functions of one repetition instead.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import sys
@@ -28,12 +29,15 @@ sys.path.insert(0, str(ROOT))
 import cv2  # noqa: E402
 
 from mlrl_cli.envs.guiding.env import GuidingEnv  # noqa: E402
+from mlrl_cli.envs.guiding.world import Pose  # noqa: E402
 
 PAPER_TRAINING = 10 * 3600.0   # s of simulated time the predictor trains for (paper)
 
 
-def simulate(seconds: float, seed: int) -> tuple[float, float, int]:
-    """(simulated s, wall s, decisions) of random primitives for about `seconds`."""
+def simulate(seconds: float, seed: int, near: bool = False) -> tuple[float, float, int]:
+    """(simulated s, wall s, decisions) of random primitives for about `seconds`; with near,
+    each episode starts with the guiding robot 0.5 m from the guided robot, facing it (the
+    costlier regime: IR rays and body gaps then matter every step)."""
     env = GuidingEnv()
     env.action_space.seed(seed)
     simulated, decisions = 0.0, 0
@@ -41,6 +45,10 @@ def simulate(seconds: float, seed: int) -> tuple[float, float, int]:
     episode = 0
     while simulated < seconds:
         env.reset(seed=seed * 1000 + episode)
+        if near:
+            g = env.world.guided.pose
+            a = env.np_random.uniform(-math.pi, math.pi)
+            env.place(g, Pose(g.x + 0.5 * math.cos(a), g.y + 0.5 * math.sin(a), a + math.pi))
         episode += 1
         done = False
         while not done and simulated < seconds:
@@ -67,15 +75,17 @@ def main() -> None:
         cProfile.run(f"simulate({args.seconds}, 0)", "/tmp/bench_guiding.prof")
         pstats.Stats("/tmp/bench_guiding.prof").sort_stats("tottime").print_stats(20)
         return
-    runs = [simulate(args.seconds, k) for k in range(args.repeats)]
-    rtfs = [sim / wall for sim, wall, _ in runs]
-    rtf = statistics.median(rtfs)
-    per_decision = statistics.median(wall / n for _, wall, n in runs)
-    print(f"guiding task, random primitives, camera + perception at every decision, one core")
-    print(f"real-time factor: {rtf:,.0f} (median of {args.repeats} x {args.seconds:.0f} simulated s; "
-          f"runs {', '.join(f'{r:,.0f}' for r in rtfs)}; target >= 1,000)")
-    print(f"wall time per decision: {per_decision * 1e6:.0f} us; "
-          f"the paper's 10 h of predictor training: {PAPER_TRAINING / rtf:.1f} s (target < 40 s)")
+    print("guiding task, random primitives, camera + perception at every decision, one core")
+    for near, what in ((False, "random starts"), (True, "starts 0.5 m from the guided robot")):
+        runs = [simulate(args.seconds, k, near) for k in range(args.repeats)]
+        rtfs = [sim / wall for sim, wall, _ in runs]
+        rtf = statistics.median(rtfs)
+        per_decision = statistics.median(wall / n for _, wall, n in runs)
+        print(f"{what}: real-time factor {rtf:,.0f} (median of {args.repeats} x "
+              f"{args.seconds:.0f} simulated s; runs {', '.join(f'{r:,.0f}' for r in rtfs)}; "
+              f"target >= 1,000)")
+        print(f"    {per_decision * 1e6:.0f} us per decision; the paper's 10 h of predictor "
+              f"training: {PAPER_TRAINING / rtf:.1f} s (target < 40 s)")
 
 
 if __name__ == "__main__":
