@@ -78,6 +78,10 @@ def run_title(res: Results, point: Point) -> str:
     return ", ".join(parts + extra)
 
 
+def _caption(title: str) -> str:
+    return title.splitlines()[0] if title else ""
+
+
 def _plotted(ax, names) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """What the axes show, read back from their lines (tagged with the learner's name)."""
     return {ln.get_gid(): (np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float))
@@ -103,6 +107,7 @@ class Curves:
     lines: dict[str, tuple[np.ndarray, np.ndarray]]       # learner -> (trials, rate) as plotted
     bands: dict[str, tuple[np.ndarray, np.ndarray]]       # learner -> (low, high) of the band
     references: dict[str, float] = field(default_factory=dict)  # reference -> its dotted level
+    caption: str = ""                                     # the title's first line
 
 
 def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
@@ -148,7 +153,7 @@ def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
         lines = _plotted(ax, [n for n in runs if n not in refs])
         paths = save(fig, out_base, formats)
-    return Curves(paths, used, lines, bands, references)
+    return Curves(paths, used, lines, bands, references, _caption(ax.get_title()))
 
 
 def capture_rate_moving_average(res: Results, point: Point, window: int, out_base: Path,
@@ -171,6 +176,7 @@ class DominanceImage:
     paths: list[Path]
     images: dict[int, np.ma.MaskedArray]     # snapshot -> D_1 [n_x, n_y] as drawn, masked outside
     means: dict[int, float]                  # snapshot -> mean over cells inside, then seeds
+    caption: str = ""
 
 
 def first_layer_dominance(res: Results, point: Point, learner: str, out_base: Path,
@@ -222,7 +228,7 @@ def first_layer_dominance(res: Results, point: Point, learner: str, out_base: Pa
                      "of the regions 'near robot' and 'edge of sight' of the summary",
                      fontsize=9.5)
         paths = save(fig, out_base, formats)
-    return DominanceImage(paths, images, means)
+    return DominanceImage(paths, images, means, _caption(fig.get_suptitle()))
 
 
 def _draw_region_bounds(ax, L: float, n_x: int) -> None:
@@ -244,6 +250,7 @@ class SweepCurves:
     field: str
     lines: dict[str, tuple[np.ndarray, np.ndarray]]          # learner -> (values, late rate)
     intervals: dict[str, tuple[np.ndarray, np.ndarray]]      # learner -> (low, high)
+    caption: str = ""
 
 
 def late_capture_rate_sweep(res: Results, dotted: str, window: int, out_base: Path,
@@ -299,4 +306,4 @@ def late_capture_rate_sweep(res: Results, dotted: str, window: int, out_base: Pa
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
         lines = _plotted(ax, order)
         paths = save(fig, out_base, formats)
-    return SweepCurves(paths, dotted, lines, intervals)
+    return SweepCurves(paths, dotted, lines, intervals, _caption(ax.get_title()))

@@ -66,7 +66,7 @@ def _figures_md(drawn, fig_dir: Path, md_dir: Path, stems: list[str] | None = No
         if stems is not None and stem not in stems:
             continue
         png = next(p for p in f.paths if p.suffix == ".png")
-        lines += [f"![{stem}]({_rel(png, md_dir)})", ""]
+        lines += [f"![{f.caption or stem}]({_rel(png, md_dir)})", ""]
     return lines
 
 
