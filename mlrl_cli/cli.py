@@ -102,11 +102,13 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
         console.print(table)
         console.print("rerun the same command to retry only the failed units")
         raise typer.Exit(1)
-    print_summary(out, points[0].config.summary_window, by, points[0].config.learners)
+    cfg = points[0].config
+    print_summary(out, min(cfg.summary_window, cfg.trials), by, cfg.learners,
+                  "capture rate" if cfg.task.kind == "capture" else "success rate")
     console.print(f"results in [bold]{out}[/]")
 
 
-def print_summary(out: Path, window: int, by: list[str], learners) -> None:
+def print_summary(out: Path, window: int, by: list[str], learners, what: str) -> None:
     from mlrl_cli.analysis import fmt_mean_std, rate_summary
     from mlrl_cli.results import read_dataset
 
@@ -115,7 +117,7 @@ def print_summary(out: Path, window: int, by: list[str], learners) -> None:
     order = list(learners)
     summary = summary.sort_values(
         by, key=lambda col: col.map(order.index) if col.name == "learner" else col, kind="stable")
-    table = Table(title=f"capture rate, mean ± std over seeds (first / last {window:,} trials)")
+    table = Table(title=f"{what}, mean ± std over seeds (first / last {window:,} trials)")
     for col in by:
         table.add_column(col)
     table.add_column("seeds", justify="right")

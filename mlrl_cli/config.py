@@ -43,15 +43,21 @@ class PredictorConfig(Strict):
     """The guiding task's mesh predictor of the guided robot's velocity (paper, 3.2)."""
 
     inputs: dict[str, Annotated[int, Field(ge=1)]] = Field(
-        {"neck": 3, "guided_u": 9, "guided_cos": 5, "guided_sin": 5},
+        {"guided_u": 6, "guided_cos": 5, "guided_sin": 5, "cage_u": 4},
         min_length=1,
         description="The mesh: observation components and their bins (image quantities: one "
-        "bin of the count is 'not detected'). Default neck 3, guided_u 9, guided_cos 5, "
-        "guided_sin 5 (choice).")
+        "bin of the count is 'not detected'). Default guided_u 6, guided_cos 5, guided_sin 5, "
+        "cage_u 4 (choice: where the robot is in view, which way it faces, and where the cage "
+        "is, which tells the half of the field).")
     training_time: float = Field(
         36000.0, gt=0,
         description="Simulated time of random primitives to train on [s]. Default 36,000 "
         "(paper: 10 hours).")
+    training_primitives: list[Annotated[int, Field(ge=0, le=7)]] = Field(
+        [0, 1, 2, 3, 4], min_length=1,
+        description="The primitives drawn uniformly at random during training (indices into "
+        "Table 3). Default A0-A4 (paper: the guiding robot moves randomly 'around the guided "
+        "robot'; choice: the primitives that move relative to it).")
     holdout: float = Field(
         0.2, gt=0, lt=1,
         description="Share of the training samples (the last ones) held out to report the fit "

@@ -65,9 +65,9 @@ def lateral_velocity(env: GuidingEnv, before: tuple[float, float], camera_yaw: f
 
 
 def predictor_key(task: GuidingTask, cfg: PredictorConfig) -> str:
-    blob = json.dumps({"task": task.model_dump(mode="json"), "inputs": cfg.inputs,
-                       "training_time": cfg.training_time, "seed": cfg.seed,
-                       "holdout": cfg.holdout}, sort_keys=True)
+    blob = json.dumps({"task": task.model_dump(mode="json"),
+                       **cfg.model_dump(mode="json", exclude={"cache_dir", "output_range"})},
+                      sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
@@ -89,10 +89,13 @@ def train_predictor(task: GuidingTask, cfg: PredictorConfig, on_time=None):
     while elapsed < cfg.training_time:
         before = (env.world.guided.pose.x, env.world.guided.pose.y)
         yaw = env.world.camera_pose()[2]
+        seen = obs[OBSERVATION.index("guided_u")] != NOT_DETECTED
         cell = mesh_cell(cfg.inputs, obs, cfg.output_range)
-        obs, _, terminated, truncated, info = env.step(int(rng.integers(N_ACTIONS)))
-        cells.append(cell)
-        targets.append(lateral_velocity(env, before, yaw, info["dt"]))
+        action = cfg.training_primitives[int(rng.integers(len(cfg.training_primitives)))]
+        obs, _, terminated, truncated, info = env.step(action)
+        if seen:  # a prediction is only of use, and only trained, while the robot is in view
+            cells.append(cell)
+            targets.append(lateral_velocity(env, before, yaw, info["dt"]))
         elapsed += info["dt"]
         if on_time:
             on_time(info["dt"])

@@ -1,0 +1,113 @@
+"""The guiding experiment: gamma ** dt per primitive, bins, the CLI end to end, same bytes."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
+from mlrl_cli.experiments import guiding
+from tests.test_cli_train import ROOT, mlrl, tree_bytes
+
+
+class ScriptedEnv:
+    """Stands in for GuidingEnv: the observation moves through a fixed script of cells; each
+    step's duration and reward are given, so the expected Q values can be worked out by hand."""
+
+    script = [  # (guided_u, dt, reward, terminated)
+        (0.1, 1.0, 0.0, False), (0.6, 2.0, 0.1, False), (0.9, 5.0, 10.0, True)]
+
+    def __init__(self, task):
+        self.k = 0
+
+    def reset(self, seed=None):
+        self.k = 0
+        return self._obs(0.1), {}
+
+    @staticmethod
+    def _obs(u):
+        return np.array([0.0, u, -1, -1, -1, -1, -1])
+
+    def step(self, action):
+        u, dt, r, term = self.script[self.k]
+        self.k += 1
+        next_u = self.script[self.k][0] if self.k < len(self.script) else 0.9
+        return self._obs(next_u), r, term, False, {"dt": dt, "time": 8.0}
+
+
+def _by_hand(gamma, alpha, n_trials, use_dt=True):
+    """Replay the scripted trials with the run's own policy draws: Q[cell, action]."""
+    policy = np.random.Generator(np.random.PCG64(np.random.SeedSequence(0).spawn(2)[1]))
+    q = np.zeros((3, 8))
+
+    def choose(cell, u):  # epsilon = 0: greedy, ties by the second draw
+        best = np.flatnonzero(q[cell] == q[cell].max())
+        return best[int(np.floor(u[1] * len(best)))]
+
+    nxt_u = {0.1: 0.6, 0.6: 0.9, 0.9: 0.9}
+    for _ in range(n_trials):
+        cell = guiding.bin_index("guided_u", 0.1, 3, 1.0)
+        a = choose(cell, policy.random(2))
+        for u_obs, dt, r, term in ScriptedEnv.script:
+            nxt = guiding.bin_index("guided_u", nxt_u[u_obs], 3, 1.0)
+            a2 = choose(nxt, policy.random(2))
+            target = r if term else r + gamma ** (dt if use_dt else 1.0) * q[nxt, a2]
+            q[cell, a] += alpha * (target - q[cell, a])
+            cell, a = nxt, a2
+    return q
+
+
+def test_gamma_to_the_dt_of_each_primitive_discounts_the_target(monkeypatch):
+    monkeypatch.setattr(guiding, "GuidingEnv", ScriptedEnv)
+    gamma, alpha = 0.9, 0.5
+    cfg = TDLearnerConfig(kind="td", gamma=gamma, epsilon=0.0, bias=0.0,
+                          layers=[LayerSpec(inputs={"guided_u": 3}, step_size=alpha)])
+    result = guiding.run_guiding(None, cfg, [0], 3, None, None)
+    assert result.success.tolist() == [[True] * 3]
+    assert result.steps.tolist() == [[3] * 3] and result.duration.tolist() == [[8.0] * 3]
+    np.testing.assert_allclose(result.returns, [[10.1] * 3])
+    got = _final_tables(monkeypatch, cfg, 3)
+    expected = _by_hand(gamma, alpha, 3)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+    # the test can tell: discounting once per decision instead gives other tables
+    assert not np.allclose(got, _by_hand(gamma, alpha, 3, use_dt=False))
+
+
+def _final_tables(monkeypatch, cfg, n_trials):
+    captured = {}
+    real = guiding.MLRL.from_config
+
+    def spy(*args, **kwargs):
+        learner = real(*args, **kwargs)
+        captured["q"] = learner.q
+        return learner
+
+    monkeypatch.setattr(guiding.MLRL, "from_config", spy)
+    guiding.run_guiding(None, cfg, [0], n_trials, None, None)
+    monkeypatch.setattr(guiding.MLRL, "from_config", real)
+    return captured["q"][0]
+
+
+@pytest.mark.parametrize("component,value,n,expected", [
+    ("guided_u", -1.0, 5, 0), ("guided_u", 0.0, 5, 1), ("guided_u", 0.999, 5, 4),
+    ("guided_u", 1.0, 5, 4), ("cage_u", 0.5, 3, 2), ("neck", -1.0, 4, 0), ("neck", 1.0, 4, 3),
+    ("predicted", -0.5, 3, 0), ("predicted", 0.0, 3, 1), ("predicted", 0.15, 3, 2),
+])
+def test_bins(component, value, n, expected):
+    assert guiding.bin_index(component, value, n, 0.2) == expected
+
+
+def test_smoke_config_end_to_end_and_same_bytes(tmp_path):
+    outs = [tmp_path / "a", tmp_path / "b"]
+    for out, workers in zip(outs, (1, 2)):
+        res = mlrl("train", ROOT / "configs/guiding/smoke.yaml", "--out", out,
+                   "--workers", workers, "--set", f"predictor.cache_dir={tmp_path / 'art'}")
+        assert res.returncode == 0, res.stderr
+    assert "predictor" in res.stderr and "explains" in res.stderr
+    assert tree_bytes(outs[0]) == tree_bytes(outs[1])
+    trials = pd.read_parquet(outs[0] / "trials.parquet")
+    assert {"learner", "seed", "trial", "success", "steps", "return", "duration"} <= set(trials.columns)
+    assert set(trials["learner"]) == {"sarsa1", "sarsa2", "mlrl"}
+    assert (trials["duration"] > 0).all() and (trials["steps"] >= 1).all()
+    assert list((tmp_path / "art").glob("predictor-*.npz"))
+    assert "success rate" in res.stdout
