@@ -276,3 +276,13 @@ def test_random_episodes_stay_in_the_observation_space():
             done = term or trunc
         assert trunc or info["success"]
     assert seen_detected > 0
+
+
+@pytest.mark.parametrize("heading", [0.0, math.pi / 2, math.pi / 4])
+def test_a1_comes_close_enough_to_make_the_guided_robot_flee(heading):
+    env = GuidingEnv()
+    placed(env, Pose(CX, CY, heading), SOUTH)
+    fled = []
+    for _ in range(4):
+        env.run_primitive(1, on_physics_step=lambda e: fled.append(e.world.fleeing))
+    assert any(fled)

@@ -75,7 +75,7 @@ task:
     hough_max_theta: 0.05
   primitives:
     durations: [1, 1, 2, 2, 1, 1, 5, 1]   # paper, Table 3
-    approach_stop: 0.35         # choice
+    approach_stop: 0.25         # choice
     orbit_gain: 1.0             # choice
     search_period: 0.25         # choice
     search_centre_tolerance: 0.15  # choice

@@ -208,8 +208,9 @@ class Primitives(Strict):
         (1, 1, 2, 2, 1, 1, 5, 1), description="Delta t of A0 ... A7 [s]. Default (1, 1, 2, 2, 1, "
         "1, 5, 1) (paper, Table 3).")
     approach_stop: float = Field(
-        0.35, ge=0, description="A1 stops when its estimate of the guided robot is this close, "
-        "centre to centre [m]. Default 0.35 (choice).")
+        0.25, ge=0, description="A1 stops when its estimate of the guided robot is this close, "
+        "centre to centre [m]. Default 0.25 (choice: close enough that the bodies come within "
+        "the 0.15 m that makes the guided robot flee, whichever way it stands).")
     orbit_gain: float = Field(
         1.0, ge=0, description="A2/A3 steer back to their starting radius at this rate per metre "
         "of radial error [1/s]. Default 1.0 (choice).")
