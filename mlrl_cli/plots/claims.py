@@ -111,7 +111,8 @@ def dominance_claims(res: Results, point: Point, learner: str | None) -> list[Ve
     claims = ["Early in learning the first layer dominates (D₁ > 0.5 over the half disc)",
               "The first layer's dominance falls from the early to the late snapshot",
               "Late, the first layer gives way near the robot (D₁ near the robot < middle)",
-              "Late, the first layer gives way at the edges of sight (D₁ at the edges < middle)"]
+              "Late, the first layer gives way at the edges of sight (D₁ at the edges < middle)",
+              "Step by step: near the robot, D₁ falls from the early to the late snapshot (5.1)"]
     if learner is None or learner not in res.dominance.get(point, {}):
         why = res.dominance_note or "no multi-layer learner's dominance in the results"
         return [Verdict(c, UNTESTABLE, why) for c in claims]
@@ -150,6 +151,11 @@ def dominance_claims(res: Results, point: Point, learner: str | None) -> list[Ve
             f"D₁ = 1 in every seed" + (f", more than {UNTOUCHED_MAX:.0%}: they may never have "
                                        "been updated, so the region cannot be judged"
                                        if verdict == UNTESTABLE else "")))
+    step = paired(e["near robot"], l["near robot"])
+    out.append(Verdict(claims[4], _judge(step[1], step[2]),
+                       f"near robot: {fmt_ci(*_e((e['near robot'],)))} after {early:,} trials, "
+                       f"{fmt_ci(*_e((l['near robot'],)))} after {late:,}; early − late per seed "
+                       f"{fmt_ci(*step)}"))
     return out
 
 

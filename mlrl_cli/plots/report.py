@@ -190,7 +190,9 @@ def build_report(paper: Path, sigma015: Path, sweep: Path, out: Path, console=No
         "when the results lack what the claim needs. A bound (SARSA1 ≤ Reference 1) is "
         "supported unless the learner is shown above it. A cell never updated has D₁ = 1 "
         "(spec), so a cell at D₁ = 1 in every seed may be one the agent never reached: a "
-        f"region where more than {cl.UNTOUCHED_MAX:.0%} of the cells are so is not testable.",
+        f"region where more than {cl.UNTOUCHED_MAX:.0%} of the cells are so is not testable. "
+        "There is no correction for the number of checks: of the dozens of verdicts below, one "
+        "whose interval barely excludes 0 could flip with other seeds.",
         "",
         "## The claims at a glance",
         "",
