@@ -1,13 +1,31 @@
-# A few seconds: the guiding task at its defaults, short trials, a couple of seeds.
-# `mlrl render configs/guiding/smoke.yaml --seed 0 --out smoke.gif` animates one 60 s trial.
+# A few seconds: the guiding task at its defaults with 60 s trials, a short predictor training
+# and the three learners of the paper (4.2) on 2 seeds.
+# `mlrl render configs/guiding/smoke.yaml --seed 0 --out smoke.gif` animates one 60 s trial;
+# `mlrl train configs/guiding/smoke.yaml` runs the experiment end to end.
 name: guiding-smoke
 task:
   kind: guiding
   time_limit: 60.0
 seeds: 2
-trials: 5
+trials: 4
+seeds_per_unit: 1
+dominance_snapshots: [2, 4]
+summary_window: 2
+predictor:
+  training_time: 600.0          # 10 simulated minutes instead of the paper's 10 hours
 learners:
+  # layer 1: where the guided robot and the cage are on the image (coarse); layer 2: also
+  # which way the guided robot faces and the predictor's output (provisional bins, issue 6)
   sarsa1:
     kind: td
     layers:
       - {inputs: {guided_u: 5, cage_u: 5}}
+  sarsa2:
+    kind: td
+    layers:
+      - {inputs: {guided_u: 5, cage_u: 5, guided_cos: 3, predicted: 3}}
+  mlrl:
+    kind: td
+    layers:
+      - {inputs: {guided_u: 5, cage_u: 5}}
+      - {inputs: {guided_u: 5, cage_u: 5, guided_cos: 3, predicted: 3}}

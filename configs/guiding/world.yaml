@@ -81,11 +81,22 @@ task:
     search_centre_tolerance: 0.15  # choice
   rewards: {overlap: 0.1, approach: 1.0, success: 10.0}   # paper
   start: {guided_radius: 0.3, wall_margin: 0.25, min_separation: 0.5}   # choices
-# The experiment part (issue 6 writes the learners and their bins; this is a placeholder shape).
+# The experiment part, as in smoke.yaml (the paper's own settings are issue 6's): the predictor
+# at its defaults (10 h of training, paper) and the three learners of 4.2 (provisional bins).
 seeds: 10
 trials: 200
+predictor: {}
 learners:
   sarsa1:
     kind: td
     layers:
       - {inputs: {guided_u: 5, cage_u: 5}}
+  sarsa2:
+    kind: td
+    layers:
+      - {inputs: {guided_u: 5, cage_u: 5, guided_cos: 3, predicted: 3}}
+  mlrl:
+    kind: td
+    layers:
+      - {inputs: {guided_u: 5, cage_u: 5}}
+      - {inputs: {guided_u: 5, cage_u: 5, guided_cos: 3, predicted: 3}}
