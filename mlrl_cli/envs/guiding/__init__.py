@@ -1,5 +1,41 @@
-"""The guiding task (paper, 3.2): pymunk world, ray-cast camera, OpenCV perception, primitives.
+"""The guiding task (paper, 3.2; ../shared/spec/guiding-task.md) on pymunk, a ray-cast camera
+and OpenCV.
 
-config (GuidingTask) -> world (pymunk) -> camera (image) -> perception (7 numbers);
-primitives drive the guiding robot; env wraps it all as `mlrl/Guiding-v0`; render animates it.
+    config      GuidingTask: every number, with unit, default and source (paper or choice)
+    world       pymunk arena, cage and two tracked robots (tank-example drive, bounded force)
+    guided      the guided robot's mind: IR avoidance (Table 4) over the force field (Fig. 4)
+    camera      the guiding robot's 128 x 32 RGB image, one ray per column
+    perception  colour thresholds, moments, LED direction, Hough corners -> 7 numbers
+    primitives  A0 ... A7 (Table 3) as closed-loop controllers
+    env         GuidingEnv, `mlrl/Guiding-v0`: one step = one primitive, info["dt"] = its duration
+    render      the animation behind `mlrl render`
+
+Where the paper is silent, these are the choices (each also in its field's description):
+
+- Geometry: cage against the middle of the north wall; camera 0.25 m high on a neck 0.1 m ahead
+  of the body centre, yaw +-90 deg at 2 rad/s, horizon at image row 10 (a lens shift: the head
+  looks down, vertical edges stay vertical); cage walls 0.3 m, taller than the camera, so the
+  camera never sees over them; LEDs are 2 cm spheres 0.1 m ahead of and behind the guided
+  robot's centre, 0.11 m high, front red, back blue.
+- Table 4: 'right/left sensor only' are read as the front sensors; a lone rear sensor moves
+  the robot forward like both rear ones (turning on the spot would swing the rear into the
+  obstacle); the random turn of 'both front' is drawn once and kept while both front see.
+  Avoidance outranks the field (paper), so the flee flow of Fig. 4 acts only when the IR
+  sensors see nothing, i.e. mostly when the guiding robot comes alongside.
+- Fig. 4: the field points to c at top speed, slowing within 0.3 m and stopping within 3 cm;
+  within 0.15 m body to body it points away from the guiding robot turned +45 deg (left half,
+  x < c_x) or -45 deg (right half).
+- Perception: theta is the guided robot's heading relative to the optical axis (0: facing
+  away, +90 deg: facing image left), solved from the LEDs' columns, their known spacing and
+  their rows' depth; median error about 1.5 deg, 95 % within 20 deg up to 1 m, less sure of
+  the sign of cos theta beyond about 1.2 m. The cage's corners are its extent's outermost
+  vertical Hough lines; a corner beyond the image border is -1 even if another vertical edge
+  of the cage shows. Image positions are u / 128; cos and sin are mapped to (x + 1) / 2.
+- Primitives know the guiding robot's own pose and neck angle (odometry, encoder) and where
+  the camera last saw the guided robot and the cage (world estimates from the image, within
+  about 10 cm for the guided robot), never the simulator's state of either. Without an
+  estimate, A1-A4 and A6 stay still. A1 closes in to 0.25 m, near enough to make it flee.
+- Rewards come after each primitive; 'overlap' is the overlap of the two objects' column
+  extents; success needs the guided robot's centre in the cage and its image extent inside
+  the cage's.
 """
