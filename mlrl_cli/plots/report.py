@@ -157,13 +157,12 @@ def build_report(paper: Path, sigma015: Path, sweep: Path, out: Path, console=No
     out = Path(out)
     md_dir = out.parent
     fig_root = md_dir / "figures"
-    headings = {
-        "paper": f"σ² = {results['paper'].task.get('agent_var')}: the paper read literally",
-        "sigma015": f"σ² = {results['sigma015'].task.get('agent_var')}: σ = 0.15, the other "
-                    "reading",
-    }
-    short = {"paper": f"σ² = {results['paper'].task.get('agent_var')}",
-             "sigma015": f"σ² = {results['sigma015'].task.get('agent_var')}"}
+    var = {k: float(results[k].task.get("agent_var", float("nan"))) for k in ("paper", "sigma015")}
+    short = {k: f"σ² = {v:g}" for k, v in var.items()}
+    headings = {"paper": f"{short['paper']} (σ = {np.sqrt(var['paper']):.3g}): the paper's σ² "
+                         "read literally",
+                "sigma015": f"{short['sigma015']} (σ = {np.sqrt(var['sigma015']):.3g}): the "
+                            "paper's 0.15 read as σ"}
     sections, verdicts = [], {}
     for key in ("paper", "sigma015"):
         res = results[key]
