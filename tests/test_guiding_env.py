@@ -286,3 +286,17 @@ def test_a1_comes_close_enough_to_make_the_guided_robot_flee(heading):
     for _ in range(4):
         env.run_primitive(1, on_physics_step=lambda e: fled.append(e.world.fleeing))
     assert any(fled)
+
+
+def test_a1_follows_a_fleeing_guided_robot():
+    """Pushing from behind its left flank (the left half of the field turns the flight by
+    +45 deg): repeated A1 keep the guided robot fleeing, north, out of the field's pull."""
+    env = GuidingEnv()
+    g = Pose(1.3, 1.5, math.pi / 2)
+    a = math.radians(-135)
+    placed(env, g, Pose(g.x + 0.45 * math.cos(a), g.y + 0.45 * math.sin(a), a + math.pi))
+    fled = []
+    for _ in range(5):
+        env.run_primitive(1, on_physics_step=lambda e: fled.append(e.world.fleeing))
+    assert np.mean(fled) > 0.8
+    assert env.world.guided.pose.y > g.y + 0.6

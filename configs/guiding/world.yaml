@@ -76,6 +76,7 @@ task:
   primitives:
     durations: [1, 1, 2, 2, 1, 1, 5, 1]   # paper, Table 3
     approach_stop: 0.25         # choice
+    track_period: 0.5           # choice
     orbit_gain: 1.0             # choice
     search_period: 0.25         # choice
     search_centre_tolerance: 0.15  # choice

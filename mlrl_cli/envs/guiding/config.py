@@ -211,6 +211,10 @@ class Primitives(Strict):
         0.25, ge=0, description="A1 stops when its estimate of the guided robot is this close, "
         "centre to centre [m]. Default 0.25 (choice: close enough that the bodies come within "
         "the 0.15 m that makes the guided robot flee, whichever way it stands).")
+    track_period: float = Field(
+        0.5, gt=0, description="The other primitives look at the guided robot this often and "
+        "steer by the fresh estimate (weight centre and LEDs only) [s]. Default 0.5 (choice: "
+        "a fleeing robot is followed; more often costs speed).")
     orbit_gain: float = Field(
         1.0, ge=0, description="A2/A3 steer back to their starting radius at this rate per metre "
         "of radial error [1/s]. Default 1.0 (choice).")

@@ -109,6 +109,7 @@ class GuidingEnv(gym.Env):
         task, w = self.task, self.world
         n = max(1, round(task.primitives.durations[a] / task.physics_dt))
         look_every = max(1, round(task.primitives.search_period / task.physics_dt))
+        track_every = max(1, round(task.primitives.track_period / task.physics_dt))
         overlap_before = self.percept.overlap()
         ctrl = Controller(task, w, self.estimates, a)
         if a in SEARCHES:    # what the last image showed counts as the search's first look
@@ -116,10 +117,16 @@ class GuidingEnv(gym.Env):
             ctrl.look(blob.u if blob is not None else None)
         for k in range(n):
             w.step(*ctrl.command(), self.np_random)
-            if a in SEARCHES and (k + 1) % look_every == 0 and k + 1 < n:
+            last = k + 1 == n      # the decision's own look follows
+            if a in SEARCHES and (k + 1) % look_every == 0 and not last:
                 image = self.camera.render(*w.camera_pose(), w.guided.pose)
                 blob = self.perception.detect(image, SEARCHES[a])
                 ctrl.look(blob.u if blob is not None else None)
+            elif a not in SEARCHES and (k + 1) % track_every == 0 and not last:
+                # a quick look keeps the estimate of a moving guided robot fresh
+                cam = w.camera_pose()
+                q = self.perception(self.camera.render(*cam, w.guided.pose), cage=False)
+                update_estimates(task, self.estimates, q, cam, w.guiding.pose.angle)
             if on_physics_step is not None:
                 on_physics_step(self)
         obs = self._look()

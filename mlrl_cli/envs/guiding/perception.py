@@ -87,13 +87,19 @@ class Perception:
         p = self.task.perception
         return _blob(self.mask(image, name), p.min_area if name in ("body", "cage") else p.led_min_area)
 
-    def __call__(self, image: np.ndarray) -> Percept:
+    def __call__(self, image: np.ndarray, cage: bool = True) -> Percept:
+        """The pre-processing of one image; cage=False skips the cage (a primitive's quick
+        look at the guided robot)."""
         p = self.task.perception
-        body_mask, cage_mask = self.mask(image, "body"), self.mask(image, "cage")
-        body, cage = _blob(body_mask, p.min_area), _blob(cage_mask, p.min_area)
+        body_mask = self.mask(image, "body")
+        body = _blob(body_mask, p.min_area)
         front, back = self.detect(image, "led_front"), self.detect(image, "led_back")
         direction = self.direction(front, back, body)
         left = right = bottom = None
+        if not cage:
+            return Percept(body, front, back, direction, None, None, None, None)
+        cage_mask = self.mask(image, "cage")
+        cage = _blob(cage_mask, p.min_area)
         if cage is not None:
             left, right = self.corners(cage_mask, body_mask, cage)
             col = cage_mask[:, min(int(cage.u), self.W - 1)]

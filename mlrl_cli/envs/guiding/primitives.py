@@ -6,7 +6,8 @@ neck encoder, read from the simulator), and where the guided robot and the cage 
 camera saw them, never the simulator's state of either. At the start of a primitive the last
 observation's percept is turned into world estimates (bearing from the weight centre's column,
 depth from the LEDs' rows or the body's lowest row, as a pinhole camera gives it), carried in
-world coordinates by odometry while the primitive runs. The searches (A5, A7) turn the neck
+world coordinates by odometry and refreshed by a quick look (weight centre and LEDs) every
+track_period while the primitive runs. The searches (A5, A7) turn the neck
 (and, at its limit, the body) toward where the target was last seen, looking through the
 camera every search_period, and stop once the target is near the image centre. Motions that
 need an estimate and have none stay still.
