@@ -144,7 +144,11 @@ def test_difficulty_claim_on_the_sweep(tmp_path):
 
 def test_report_is_built_with_figures_tables_and_verdicts(tmp_path):
     paper, s015, sw = paper_like(tmp_path / "p"), contrary(tmp_path / "c"), sweep(tmp_path / "s")
+    stale = tmp_path / "docs" / "figures" / "capture-sigma-sweep" / "dominance_mlrl__old.png"
+    stale.parent.mkdir(parents=True)
+    stale.write_bytes(b"")
     out = build_report(paper, s015, sw, tmp_path / "docs" / "reproduction.md")
+    assert not stale.exists()
     md = out.read_text()
     links = re.findall(r"\]\((figures/[^)]+)\)", md)
     assert len(links) >= 3 + 3 + 1 + 2 * 3

@@ -70,11 +70,24 @@ def _figures_md(drawn, fig_dir: Path, md_dir: Path, stems: list[str] | None = No
     return lines
 
 
+# The stems draw_results gives its figures: the report's figure folders hold only these.
+FIGURE_STEMS = ("capture_rate_ma*", "dominance_*", "late_capture_rate_vs_*", "success_rate*")
+
+
+def _redraw(res: Results, fig_dir: Path):
+    """Draw into fig_dir after removing the figures an earlier build left there, so that a
+    figure of results no longer present cannot linger beside the new ones."""
+    for pattern in FIGURE_STEMS:
+        for old in fig_dir.glob(f"{pattern}.png"):
+            old.unlink()
+    return draw_results(res, fig_dir, ("png",))
+
+
 def experiment_section(res: Results, heading: str, fig_dir: Path, md_dir: Path
                        ) -> tuple[list[str], list[cl.Verdict]]:
     point = next(iter(res.success))
     mlrl = mlrl_learner(res)
-    drawn = draw_results(res, fig_dir, ("png",))
+    drawn = _redraw(res, fig_dir)
     df, dom = summary(res), dominance_summary(res)
     window = summary_window(res)
     verdicts = cl.capture_claims(res, point, mlrl) + cl.dominance_claims(res, point, mlrl)
@@ -95,7 +108,7 @@ def experiment_section(res: Results, heading: str, fig_dir: Path, md_dir: Path
 def sweep_section(res: Results, fig_dir: Path, md_dir: Path
                   ) -> tuple[list[str], dict[str, list[cl.Verdict]]]:
     mlrl = mlrl_learner(res)
-    drawn = draw_results(res, fig_dir, ("png",))
+    drawn = _redraw(res, fig_dir)
     df = summary(res)
     window = summary_window(res)
     sweep_stems = [s for s in drawn.figures if s.startswith("late_capture_rate_vs_")]
