@@ -38,7 +38,9 @@ def test_defaults_follow_the_paper_and_bad_values_are_rejected():
     for bad in ({"physics_dt": 0}, {"robot": {"mass": -1}}, {"camera": {"fov": 4}},
                 {"arena": {"cage_inner": 2.9}}, {"robot": {"wheels": 3}}, {"kind": "capture"},
                 {"palette": {"cage": [0, 300, 0]}}, {"primitives": {"durations": [1] * 7}},
-                {"primitives": {"durations": [1, 1, 2, 2, 1, 1, 0, 1]}}):
+                {"primitives": {"durations": [1, 1, 2, 2, 1, 1, 0, 1]}},
+                {"start": {"guided_radius": 0.9}}, {"start": {"wall_margin": 1.5}},
+                {"start": {"min_separation": 0.1}}):
         with pytest.raises(ValidationError):
             GuidingTask(**bad)
     for name, field in GuidingTask.model_fields.items():

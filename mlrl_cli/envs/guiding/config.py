@@ -288,6 +288,13 @@ class GuidingTask(Strict):
         if self.start.min_separation < math.hypot(r.length, r.width):
             raise ValueError("start.min_separation: must be at least a body diagonal, or the "
                              "robots could start overlapping")
+        half_diag = math.hypot(r.length, r.width) / 2
+        opening = a.size / 2 - a.cage_inner - a.cage_wall_thickness   # from c to the cage
+        if self.start.guided_radius + half_diag >= opening:
+            raise ValueError("start.guided_radius: the guided robot could start in the cage")
+        if not half_diag <= self.start.wall_margin < a.size / 2 - half_diag:
+            raise ValueError("start.wall_margin: must keep a body's half diagonal from the walls "
+                             "and leave room in the arena")
         return self
 
     @property

@@ -67,11 +67,13 @@ class GuidingEnv(gym.Env):
         guided = Pose(cx + r * math.cos(phi), cy + r * math.sin(phi), 2 * math.pi * rng.random() - math.pi)
         v = cage_outline(self.task)
         m = st.wall_margin
-        while True:
+        for _ in range(10_000):
             x, y = rng.uniform(m, s - m, size=2)
             in_cage = v[:, 0].min() - m < x < v[:, 0].max() + m and y > v[:, 1].min() - m
             if not in_cage and math.hypot(x - guided.x, y - guided.y) >= st.min_separation:
                 return guided, Pose(float(x), float(y), 2 * math.pi * rng.random() - math.pi)
+        raise ValueError("start: no free place for the guiding robot; lower start.wall_margin "
+                         "or start.min_separation")
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
