@@ -40,6 +40,20 @@ def _bin_all(x, y, ydot, feat_comp, feat_bins, sight_radius, ydot_max, out):
         out[f] = _bin(c, v, feat_bins[f], sight_radius, ydot_max)
 
 
+@njit(cache=True, inline="always")
+def _step(task, t, y, sign, action, z):
+    """Rules 1-6 of the spec: returns (x', y', ydot', s', reward, trial over)."""
+    L, T, R, delta_robot, u, sigma = task[0], int(task[1]), task[2], task[3], task[4], task[5]
+    d = (action - 1) * delta_robot
+    ydot = sign * u + sigma * z
+    y = y + ydot - d
+    x = L * (1 - (t + 1) / T)
+    left = x * x + y * y > L * L
+    at_end = t + 1 == T
+    reward = -1.0 if left else ((1.0 if abs(y) <= R else -1.0) if at_end else 0.0)
+    return x, y, ydot, -sign, reward, left or at_end
+
+
 @njit(cache=True)
 def run_td_block(
     q, task, feat_comp, feat_bins, layer_feature, layer_stride, layer_ncomp, offsets,
@@ -50,8 +64,7 @@ def run_td_block(
 
     task = (L, T, R, Delta, u, sigma, ydot_max) as float64.
     """
-    L, T, R, delta_robot, u, sigma, ydot_max = (
-        task[0], int(task[1]), task[2], task[3], task[4], task[5], task[6])
+    L, T, u, sigma, ydot_max = task[0], int(task[1]), task[4], task[5], task[6]
     n_layers = offsets.shape[0]
     n_actions = q.shape[2]
     fbin = np.zeros(feat_comp.shape[0], dtype=np.int64)
@@ -70,18 +83,11 @@ def run_td_block(
             a = select_action(qv, epsilon, policy[r, k, 0, 0], policy[r, k, 0, 1])
             total = 0.0
             for t in range(T):
-                d = (a - 1) * delta_robot
-                ydot = sign * u + sigma * noise[r, k, t + 1]
-                y = y + ydot - d
-                x = L * (1 - (t + 1) / T)
-                sign = -sign
-                left = x * x + y * y > L * L
-                at_end = t + 1 == T
-                reward = -1.0 if left else ((1.0 if abs(y) <= R else -1.0) if at_end else 0.0)
+                x, y, ydot, sign, reward, done = _step(task, t, y, sign, a, noise[r, k, t + 1])
                 total += reward
                 q_values(q, r, cells, weights, bias, qv)
                 q_now = qv[a]
-                if left or at_end:
+                if done:
                     td_update(q, r, cells, a, reward - q_now, step_sizes)
                     success[r, k] = reward == 1.0
                     steps[r, k] = t + 1
@@ -107,26 +113,18 @@ def run_td_block(
 @njit(cache=True)
 def run_reference_block(task, aim_mean_step, sign_u, noise, success, steps, returns):
     """References 1 (aim_mean_step False: aim at y_t) and 2 (True: aim at y_t + s_t u)."""
-    L, T, R, delta_robot, u, sigma = task[0], int(task[1]), task[2], task[3], task[4], task[5]
-    half = delta_robot / 2
+    T, u = int(task[1]), task[4]
+    half = task[3] / 2
     for r in range(sign_u.shape[0]):
         for k in range(sign_u.shape[1]):
             sign = 1.0 if sign_u[r, k] < 0.5 else -1.0
-            y = 0.0
-            total = 0.0
+            y, total = 0.0, 0.0
             for t in range(T):
                 aim = y + sign * u if aim_mean_step else y
                 a = 2 if aim > half else (0 if aim < -half else 1)
-                d = (a - 1) * delta_robot
-                ydot = sign * u + sigma * noise[r, k, t + 1]
-                y = y + ydot - d
-                x = L * (1 - (t + 1) / T)
-                sign = -sign
-                left = x * x + y * y > L * L
-                at_end = t + 1 == T
-                reward = -1.0 if left else ((1.0 if abs(y) <= R else -1.0) if at_end else 0.0)
+                x, y, ydot, sign, reward, done = _step(task, t, y, sign, a, noise[r, k, t + 1])
                 total += reward
-                if left or at_end:
+                if done:
                     success[r, k] = reward == 1.0
                     steps[r, k] = t + 1
                     returns[r, k] = total
