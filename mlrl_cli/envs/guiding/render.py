@@ -170,9 +170,10 @@ def _camera_view(env: GuidingEnv, image: np.ndarray, q, k: int) -> np.ndarray:
 
 
 def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = None,
-          trails=None) -> np.ndarray:
+          trails=None, note: str = "", banner: str = "") -> np.ndarray:
     """One RGB frame of the env's current state: top view beside the annotated camera;
-    `trails` are the recent paths [(x, y), ...] of the guided and the guiding robot."""
+    `trails` are the recent paths [(x, y), ...] of the guided and the guiding robot, `note` a
+    line about the rewards so far, `banner` a big word over the top view (the trial's end)."""
     anim = anim or Animation()
     w = env.world
     # the camera as it sees now (the env itself looks only at decisions)
@@ -193,6 +194,7 @@ def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = N
     lines = [f"t = {w.time:6.1f} s" + (f"   primitive A{action}: {NAMES[action].replace('_', ' ')}" if action is not None else ""),
              "guided robot: " + ("FLEEING" if w.fleeing else "follows the field") +
              ("   IR " + "".join(n for n, h in zip(("FL ", "FR ", "RL ", "RR "), w.ir) if h) if any(w.ir) else ""),
+             note or " ",
              "observation (as the camera sees now):"]
     obs = env.perception.observation(percept, w.neck)
     for name, value in zip(OBSERVATION, obs):
@@ -205,6 +207,11 @@ def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = N
     for text in lines:
         cv2.putText(canvas, text, (x0, y), FONT, 0.5, INK, 1, cv2.LINE_AA)
         y += 21
+    if banner:
+        size, _ = cv2.getTextSize(banner, FONT, 1.4, 3)
+        org = (pad + (top.shape[1] - size[0]) // 2, pad + top.shape[0] // 2)
+        cv2.putText(canvas, banner, org, FONT, 1.4, (255, 255, 255), 7, cv2.LINE_AA)
+        cv2.putText(canvas, banner, org, FONT, 1.4, (200, 60, 40) if "time" in banner else (30, 140, 60), 3, cv2.LINE_AA)
     return canvas
 
 
@@ -216,7 +223,7 @@ def record_episode(env: GuidingEnv, policy: Callable[[np.ndarray, dict], int], s
     obs, info = env.reset(seed=seed)
     frames = [frame(env, anim)]
     trails = ([], [])
-    done = False
+    done, total, note = False, 0.0, "return 0.0"
     while not done and (max_time is None or env.world.time < max_time):
         action = int(policy(obs, info))
 
@@ -225,9 +232,15 @@ def record_episode(env: GuidingEnv, policy: Callable[[np.ndarray, dict], int], s
                 for trail, robot in zip(trails, (e.world.guided, e.world.guiding)):
                     trail.append((robot.pose.x, robot.pose.y))
                     del trail[:-anim.trail]
-                frames.append(frame(e, anim, a, trails))
-        obs, _, term, trunc, info = env.run_primitive(action, on_physics_step=hook)
+                frames.append(frame(e, anim, a, trails, note))
+        obs, reward, term, trunc, info = env.run_primitive(action, on_physics_step=hook)
+        total += reward
+        given = [k for k, v in info["rewards"].items() if v]
+        note = f"return {total:.1f}; last primitive: {reward:+.1f}" + (f" ({', '.join(given)})" if given else "")
         done = term or trunc
+    if done:   # hold the end for a second of film
+        banner = "SUCCESS" if info["success"] else "time limit"
+        frames += [frame(env, anim, None, trails, note, banner)] * int(anim.fps)
     return frames, info
 
 
