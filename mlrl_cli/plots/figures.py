@@ -131,7 +131,8 @@ def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
                               clip_on=len(x) >= 50)
             line.set_gid(name)
             if np.isfinite(s).any():
-                ax.fill_between(x, m - s, m + s, color=c, alpha=0.18, linewidth=0)
+                ax.fill_between(x, m - s, m + s, color=c, alpha=0.18, linewidth=0,
+                                rasterized=True)   # vector files stay small
                 bands[name] = (m - s, m + s)
         references = {}
         for name in refs:
