@@ -192,8 +192,9 @@ def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = N
     canvas[y:y + cam.shape[0], x0:x0 + cam.shape[1]] = cam
     y += cam.shape[0] + 26
     lines = [f"t = {w.time:6.1f} s" + (f"   primitive A{action}: {NAMES[action].replace('_', ' ')}" if action is not None else ""),
-             "guided robot: " + ("FLEEING" if w.fleeing else "follows the field") +
-             ("   IR " + "".join(n for n, h in zip(("FL ", "FR ", "RL ", "RR "), w.ir) if h) if any(w.ir) else ""),
+             "guided robot: " + (
+                 "avoids (Table 4), IR " + " ".join(n for n, h in zip(("FL", "FR", "RL", "RR"), w.ir) if h)
+                 if any(w.ir) else "flees (Fig. 4 right)" if w.fleeing else "follows the field to c"),
              note or " ",
              "observation (as the camera sees now):"]
     obs = env.perception.observation(percept, w.neck)

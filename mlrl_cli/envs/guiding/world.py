@@ -136,8 +136,9 @@ class GuidingWorld:
         self.neck = neck
         self.steps = 0           # physics steps taken; time is steps * dt, never accumulated
         self.random_turn = 0.0   # the drawn direction of Table 4's 'at random' row, 0 when unset
-        self.ir = (False, False, False, False)
-        self.fleeing = False
+        self.ir = (False, False, False, False)     # FL, FR, RL, RR at the last step
+        self.fleeing = False     # the guiding robot within approach_radius: the flow is Fig. 4
+        #                          right's (followed when the IR sensors see nothing)
         self._static_a = np.ascontiguousarray(np.concatenate([arena_faces(task).a, cage_faces(task).a]))
         self._static_b = np.ascontiguousarray(np.concatenate([arena_faces(task).b, cage_faces(task).b]))
 
