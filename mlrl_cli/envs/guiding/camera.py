@@ -6,8 +6,9 @@ vertical strip whose rows follow from its depth z and height in perspective,
 v = horizon_row + f (camera height - height) / z, and a depth buffer decides what is in front.
 Faces are shaded by their normal against a fixed light, so the cage's corners show as vertical
 edges. The guided robot's top face shows because the camera looks down on it; its LEDs are
-small spheres drawn as discs, hidden by walls in front. Pixel (i, j) spans [j, j+1) x [i, i+1)
-in continuous image coordinates.
+small spheres drawn as discs, hidden by walls in front. The guiding robot's own body is not
+drawn (the head sits ahead of it and looks away from it). Pixel (i, j) spans [j, j+1) x
+[i, i+1) in continuous image coordinates.
 """
 from __future__ import annotations
 
