@@ -3,6 +3,7 @@ by code (plots.claims) from the results of paper.yaml, sigma015.yaml and the ÏƒÂ
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,12 @@ def require(folder: Path, key: str) -> Results:
         raise ResultsError(f"{folder}: not a sweep (no sweep.yaml); produce it with "
                            f"`{PRODUCERS[key]}`")
     return res
+
+
+def _fig_number(caption: str) -> str:
+    """'Fig. 5' from 'Fig. 5. Capture rate, ...'; '' for a figure the paper does not have."""
+    m = re.match(r"Fig\. \d+", caption)
+    return m.group(0) if m else ""
 
 
 def _rel(path: Path, start: Path) -> str:
@@ -117,7 +124,8 @@ def sweep_section(res: Results, fig_dir: Path, md_dir: Path
     per_point = []
     for point in res.success:
         tail = suffix(res, point)
-        links = [f"[{stem.removesuffix(tail)}]({_rel(f.paths[0], md_dir)})"
+        links = [f"[{_fig_number(f.caption) or stem.removesuffix(tail)}]"
+                 f"({_rel(f.paths[0], md_dir)})"
                  for stem, f in drawn.figures.items() if stem.endswith(tail) and tail]
         per_point.append(f"- {point_label(res, point)}: {', '.join(links)}")
     md += ["Learning curves and dominance at each point:", "", *per_point, ""]
