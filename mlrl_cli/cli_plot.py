@@ -5,14 +5,26 @@ ResultsError), which the CLI prints as one line with exit code 2.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Optional
 
 import typer
 from rich.console import Console
 
+from mlrl_cli.config import ConfigError
+
 console = Console(stderr=True)
 out_console = Console()
+
+
+@contextmanager
+def writable(out: Path):
+    """A folder or file we cannot write is the user's to fix: one line, not a traceback."""
+    try:
+        yield
+    except OSError as e:
+        raise ConfigError(f"--out {out}: cannot write there ({e.strerror or e})") from None
 
 
 def plot(
@@ -29,10 +41,11 @@ def plot(
     formats = parse_formats(format)
     res = load_results(results)
     out = out or Path(results) / "figures"
-    drawn = draw_results(res, out, formats)
     df, dom = summary(res), dominance_summary(res)
     title = f"{res.config.get('name', Path(results).name)}: {res.kind} task"
-    files = write_summary(res, df, dom, out, title)
+    with writable(out):
+        drawn = draw_results(res, out, formats)
+        files = write_summary(res, df, dom, out, title)
     head, rows = display_rows(df, res.swept, mlrl_learner(res), summary_window(res))
     out_console.print(rich_table(head, rows, f"{title}: mean over seeds [95% bootstrap CI]",
                                  len(res.swept) + 1))
@@ -58,5 +71,6 @@ def report(
     """Build the reproduction report (figures, tables, the paper's claims checked) from results."""
     from mlrl_cli.plots.report import build_report
 
-    path = build_report(paper, sigma015, sweep, out, console)
+    with writable(out):
+        path = build_report(paper, sigma015, sweep, out, console)
     console.print(f"report in [bold]{path}[/]", highlight=False, soft_wrap=True)

@@ -460,3 +460,17 @@ def test_null_successes_are_one_line_and_exit_2(tmp_path):
     result = CliRunner().invoke(plot_app(), [str(folder)])
     assert result.exit_code == 2, result.output
     assert "column success: missing or non-bool values" in result.output
+
+
+def test_an_unwritable_out_and_a_malformed_config_are_one_line_and_exit_2(tmp_path):
+    folder = write_results(tmp_path / "r", random_success())
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    result = CliRunner().invoke(plot_app(), [str(folder), "--out", str(blocker / "figs")])
+    assert result.exit_code == 2, result.output
+    assert "cannot write there" in result.output and "Traceback" not in result.output
+    cfg = config()
+    cfg["learners"] = ["sarsa1"]
+    folder = write_results(tmp_path / "bad", random_success(), cfg)
+    result = CliRunner().invoke(plot_app(), [str(folder)])
+    assert result.exit_code == 2 and "learners: expected a mapping" in result.output

@@ -149,6 +149,9 @@ def load_results(folder: Path) -> Results:
     if not folder.is_dir():
         raise ResultsError(f"{folder}: no such results folder")
     config = read_config(folder)
+    for key in ("task", "learners"):
+        if not isinstance(config.get(key, {}), dict):
+            raise ResultsError(f"{folder / 'config.yaml'}: {key}: expected a mapping")
     swept = read_grid(folder)
     keys = ["learner"] + swept
     columns = keys + ["seed", "trial", "success"]
