@@ -48,8 +48,12 @@ class Results:
     def kind(self) -> str:
         return str(self.task.get("kind", "capture"))
 
+    def _learner(self, name: str) -> dict:
+        spec = self.config.get("learners", {}).get(name, {})
+        return spec if isinstance(spec, dict) else {}
+
     def learner_kind(self, name: str) -> str:
-        return str(self.config.get("learners", {}).get(name, {}).get("kind", "td"))
+        return str(self._learner(name).get("kind", "td"))
 
     def references(self) -> list[str]:
         return [n for n in self.learner_names() if self.learner_kind(n) == "reference"]
@@ -61,7 +65,9 @@ class Results:
         return [n for n in order if n in found] + sorted(found - set(order))
 
     def layers(self, name: str) -> list[dict]:
-        return list(self.config.get("learners", {}).get(name, {}).get("layers", []) or [])
+        layers = self._learner(name).get("layers") or []
+        return [layer for layer in layers if isinstance(layer, dict)] if isinstance(layers, list) \
+            else []
 
     def budget(self, point: Point) -> tuple[int, int]:
         """(seeds, trials) of the largest learner at a point: what was run there."""
@@ -226,7 +232,7 @@ def _load_dominance(res: Results) -> None:
         key = key if isinstance(key, tuple) else (key,)
         learner, point = str(key[0]), tuple(_plain(v) for v in key[1:])
         inputs = (res.layers(learner) or [{}])[0].get("inputs", {})
-        if "x" not in inputs or "y" not in inputs:
+        if not isinstance(inputs, dict) or not all(isinstance(inputs.get(c), int) for c in "xy"):
             res.dominance_note = (f"{res.folder / 'config.yaml'}: learner {learner}'s first layer "
                                   "has no (x, y) grid: no dominance figure")
             continue
