@@ -81,16 +81,15 @@ def bounded_by(res: Results, point: Point, learner: str, reference: str, claim: 
     late = st.window_rate(runs[learner], window, "last")
     ref = st.area_under_curve(runs[reference])
     d = _e((late, ref), st.mean_difference)
-    x, curve, _ = st.learning_curve(runs[learner], min(window, runs[learner].shape[1]))
+    x, curve, _ = st.learning_curve(runs[learner], window)
     L, R = display_name(learner), display_name(reference)
     verdict = CONTRADICTED if _sign(d[1], d[2]) > 0 else SUPPORTED
     evidence = (f"{L} last {window:,} trials {fmt_ci(*_e((late,)))} vs {R} {fmt_ci(*_e((ref,)))}"
                 f" (all trials); difference {fmt_ci(*d)}; the highest point of {L}'s "
-                f"{min(window, runs[learner].shape[1]):,}-trial mean curve is {curve.max():.3f}"
-                f" (after {int(x[curve.argmax()]):,} trials), {curve.max() / ref.mean():.0%} "
-                f"of {R}")
+                f"{window:,}-trial mean curve is {curve.max():.3f} (after "
+                f"{int(x[curve.argmax()]):,} trials), {curve.max() / ref.mean():.0%} of {R}")
     if verdict == SUPPORTED and d[2] < 0:
-        evidence += f"; {L} stays shown below {R}, so the bound is not reached"
+        evidence += f"; {L} is shown below {R}: the bound holds but is not reached"
     return Verdict(claim, verdict, evidence)
 
 
