@@ -64,7 +64,7 @@ def report(
     sigma015: Path = typer.Option(Path("results/capture-sigma015"), "--sigma015",
                                   help="Results of configs/capture/sigma015.yaml."),
     sweep: Path = typer.Option(Path("results/capture-sigma-sweep"), "--sweep",
-                               help="Results of the sigma sweep."),
+                               help="Results of configs/capture/sigma-sweep.yaml (`mlrl sweep`)."),
     out: Path = typer.Option(Path("docs/reproduction.md"), "--out",
                              help="The report; its figures go to figures/ beside it."),
 ):
