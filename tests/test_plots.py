@@ -474,3 +474,13 @@ def test_an_unwritable_out_and_a_malformed_config_are_one_line_and_exit_2(tmp_pa
     folder = write_results(tmp_path / "bad", random_success(), cfg)
     result = CliRunner().invoke(plot_app(), [str(folder)])
     assert result.exit_code == 2 and "learners: expected a mapping" in result.output
+
+
+def test_the_plot_layer_does_not_import_the_experiment_runner():
+    import subprocess
+    import sys
+
+    code = ("import sys, mlrl_cli.cli_plot, mlrl_cli.plots.draw, mlrl_cli.plots.report; "
+            "print([m for m in sys.modules if m.startswith('mlrl_cli.experiments')])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
