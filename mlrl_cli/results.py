@@ -25,11 +25,15 @@ def read_dataset(folder: Path, name: str, columns: list[str] | None = None) -> p
     tables = []
     for part in parts:
         try:
-            tables.append(pq.read_table(part, columns=columns))
+            # learner as a dictionary column: 10M rows of a handful of names cost bytes, not GB
+            tables.append(pq.read_table(part, columns=columns, read_dictionary=["learner"]))
         except (pa.ArrowException, OSError) as e:
             raise ResultsError(f"{part}: corrupt or unreadable parquet ({str(e).splitlines()[0]})") from None
     try:
-        return pa.concat_tables(tables, promote_options="default").to_pandas()
+        table = pa.concat_tables(tables, promote_options="default")
+        del tables
+        # free each Arrow column as it is converted: peak memory one copy, not two
+        return table.to_pandas(split_blocks=True, self_destruct=True)
     except pa.ArrowException as e:
         raise ResultsError(f"{path}: parts do not fit together ({str(e).splitlines()[0]})") from None
 
