@@ -5,9 +5,19 @@ import numpy as np
 import pandas as pd
 
 
-def per_seed_rates(trials: pd.DataFrame, window: int, by: list[str]) -> pd.DataFrame:
-    """Capture rate per seed over the first and the last `window` trials of each run."""
-    n = trials.groupby(by + ["seed"], observed=True)["trial"].transform("max") + 1
+def window_filter(window: int, n_trials: int):
+    """Rows of the first and the last `window` trials, as a read filter (pyarrow DNF)."""
+    return [[("trial", "<", window)], [("trial", ">=", n_trials - window)]]
+
+
+def per_seed_rates(trials: pd.DataFrame, window: int, by: list[str],
+                   n_trials: int | None = None) -> pd.DataFrame:
+    """Capture rate per seed over the first and the last `window` trials of each run
+    (`n_trials`: every run's length, when known; else each run's own)."""
+    if n_trials is None:
+        n = trials.groupby(by + ["seed"], observed=True)["trial"].transform("max") + 1
+    else:
+        n = n_trials
     first = trials["trial"] < window
     last = trials["trial"] >= n - window
     keys = by + ["seed"]
@@ -16,9 +26,10 @@ def per_seed_rates(trials: pd.DataFrame, window: int, by: list[str]) -> pd.DataF
     return pd.concat([early, late], axis=1).reset_index()
 
 
-def rate_summary(trials: pd.DataFrame, window: int, by: list[str]) -> pd.DataFrame:
+def rate_summary(trials: pd.DataFrame, window: int, by: list[str],
+                 n_trials: int | None = None) -> pd.DataFrame:
     """Mean and standard deviation (ddof = 1) over seeds of the early and late capture rates."""
-    rates = per_seed_rates(trials, window, by)
+    rates = per_seed_rates(trials, window, by, n_trials)
     g = rates.groupby(by, observed=True, sort=False)
     out = pd.DataFrame({
         "seeds": g["seed"].count(),

@@ -103,17 +103,19 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
         console.print("rerun the same command to retry only the failed units")
         raise typer.Exit(1)
     cfg = points[0].config
-    print_summary(out, min(cfg.summary_window, cfg.trials), by, cfg.learners,
+    print_summary(out, min(cfg.summary_window, cfg.trials), cfg.trials, by, cfg.learners,
                   "capture rate" if cfg.task.kind == "capture" else "success rate")
     console.print(f"results in [bold]{out}[/]")
 
 
-def print_summary(out: Path, window: int, by: list[str], learners, what: str) -> None:
-    from mlrl_cli.analysis import fmt_mean_std, rate_summary
+def print_summary(out: Path, window: int, n_trials: int, by: list[str], learners,
+                  what: str) -> None:
+    from mlrl_cli.analysis import fmt_mean_std, rate_summary, window_filter
     from mlrl_cli.results import read_dataset
 
-    trials = read_dataset(out, "trials.parquet", columns=by + ["seed", "trial", "success"])
-    summary = rate_summary(trials, window, by)
+    trials = read_dataset(out, "trials.parquet", columns=by + ["seed", "trial", "success"],
+                          filters=window_filter(window, n_trials))
+    summary = rate_summary(trials, window, by, n_trials)
     order = list(learners)
     summary = summary.sort_values(
         by, key=lambda col: col.map(order.index) if col.name == "learner" else col, kind="stable")

@@ -15,7 +15,9 @@ class ResultsError(ConfigError):
     """A results folder that is missing, incomplete or corrupt."""
 
 
-def read_dataset(folder: Path, name: str, columns: list[str] | None = None) -> pd.DataFrame:
+def read_dataset(folder: Path, name: str, columns: list[str] | None = None,
+                 filters=None) -> pd.DataFrame:
+    """A results dataset as one table; `filters` (pyarrow's DNF form) drop rows while reading."""
     path = Path(folder) / name
     if not path.exists():
         raise ResultsError(f"{path}: missing (is {folder} an mlrl results folder?)")
@@ -26,7 +28,8 @@ def read_dataset(folder: Path, name: str, columns: list[str] | None = None) -> p
     for part in parts:
         try:
             # learner as a dictionary column: 10M rows of a handful of names cost bytes, not GB
-            tables.append(pq.read_table(part, columns=columns, read_dictionary=["learner"]))
+            tables.append(pq.read_table(part, columns=columns, read_dictionary=["learner"],
+                                        filters=filters))
         except (pa.ArrowException, OSError) as e:
             raise ResultsError(f"{part}: corrupt or unreadable parquet ({str(e).splitlines()[0]})") from None
     try:

@@ -9,13 +9,12 @@ task:
 seeds: 2
 trials: 4
 seeds_per_unit: 1
-dominance_snapshots: [2, 4]
 summary_window: 2
 predictor:
   training_time: 600.0          # 10 simulated minutes instead of the paper's 10 hours
 learners:
-  # layer 1: where the guided robot and the cage are on the image (coarse); layer 2: also
-  # which way the guided robot faces and the predictor's output (provisional bins, issue 6)
+  # the bins of configs/guiding/paper.yaml: layer 1, where the guided robot and the cage are on
+  # the image (coarse); layer 2, also which way the guided robot faces and the predictor's output
   sarsa1:
     kind: td
     layers:
@@ -23,9 +22,9 @@ learners:
   sarsa2:
     kind: td
     layers:
-      - {inputs: {guided_u: 5, cage_u: 5, guided_cos: 3, predicted: 3}}
+      - {inputs: {guided_u: 5, cage_u: 5, guided_cos: 3, guided_sin: 3, predicted: 3}}
   mlrl:
     kind: td
     layers:
       - {inputs: {guided_u: 5, cage_u: 5}}
-      - {inputs: {guided_u: 5, cage_u: 5, guided_cos: 3, predicted: 3}}
+      - {inputs: {guided_u: 5, cage_u: 5, guided_cos: 3, guided_sin: 3, predicted: 3}}

@@ -58,9 +58,9 @@ def load_sweep(path: Path, overrides: list[str]) -> tuple[SweepConfig, Experimen
         key = item.partition("=")[0].strip()
         if key in sweep.grid:
             raise ConfigError(f"--set {key}: this field is swept by {path}'s grid; change the grid")
-    raw = apply_overrides(raw, overrides, source)
     if sweep.seeds is not None:
         raw["seeds"] = sweep.seeds
+    raw = apply_overrides(raw, overrides, source)  # the command line has the last word
     raw["name"] = sweep.name
     base = validate(ExperimentConfig, raw, source)
     if sweep.learners is not None:
