@@ -111,3 +111,38 @@ def test_smoke_config_end_to_end_and_same_bytes(tmp_path):
     assert (trials["duration"] > 0).all() and (trials["steps"] >= 1).all()
     assert list((tmp_path / "art").glob("predictor-*.npz"))
     assert "success rate" in res.stdout
+
+
+def test_predictor_artefact_is_reused_when_it_matches_and_retrained_when_not(tmp_path, monkeypatch):
+    from mlrl_cli.config import PredictorConfig
+    from mlrl_cli.envs.guiding.config import GuidingTask
+
+    calls = []
+    real = guiding.train_predictor
+
+    def counting(task, cfg, on_time=None):
+        calls.append(task.time_limit)
+        return real(task, cfg, on_time)
+
+    monkeypatch.setattr(guiding, "train_predictor", counting)
+    cfg = PredictorConfig(training_time=120.0, cache_dir=str(tmp_path))
+    first = guiding.get_predictor(GuidingTask(), cfg)
+    again = guiding.get_predictor(GuidingTask(), cfg)
+    assert len(calls) == 1 and again.path == first.path
+    np.testing.assert_array_equal(again.predictor.mean, first.predictor.mean)
+    np.testing.assert_equal(again.explained_variance, first.explained_variance)  # nan == nan here
+    assert again.samples == first.samples > 0
+    other = guiding.get_predictor(GuidingTask(time_limit=100.0), cfg)  # another world
+    reseeded = guiding.get_predictor(GuidingTask(), cfg.model_copy(update={"seed": 1}))
+    assert len(calls) == 3 and len({first.path, other.path, reseeded.path}) == 3
+    assert not list(tmp_path.glob(".*.tmp*"))
+
+
+def test_predicted_component_needs_a_predictor_section(tmp_path):
+    res = mlrl("train", ROOT / "configs/guiding/smoke.yaml", "--out", tmp_path / "x",
+               "--set", "predictor=null")
+    assert res.returncode == 2 and res.stderr.count("\n") == 1
+    assert "predictor" in res.stderr and not (tmp_path / "x").exists()
+    res = mlrl("train", ROOT / "configs/guiding/smoke.yaml", "--out", tmp_path / "x",
+               "--set", "learners.sarsa1.layers.0.inputs.cage_z=3")
+    assert res.returncode == 2 and "unknown component 'cage_z'" in res.stderr
