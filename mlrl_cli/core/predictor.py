@@ -33,6 +33,8 @@ class MeshPredictor:
     def explained_variance(self, cells: np.ndarray, targets: np.ndarray) -> float:
         """1 - SSE / SST on (held-out) data: the share of the target's variance explained."""
         targets = np.asarray(targets, dtype=np.float64)
+        if targets.size == 0:
+            return float("nan")
         residual = targets - self.predict(cells)
         total = targets - targets.mean()
         sst = float(total @ total)
