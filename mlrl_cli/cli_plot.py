@@ -65,6 +65,9 @@ def report(
                                   help="Results of configs/capture/sigma015.yaml."),
     sweep: Path = typer.Option(Path("results/capture-sigma-sweep"), "--sweep",
                                help="Results of configs/capture/sigma-sweep.yaml (`mlrl sweep`)."),
+    guiding: Path = typer.Option(Path("results/guiding-paper"), "--guiding",
+                                 help="Results of configs/guiding/paper.yaml; if absent, the "
+                                 "report says so and goes on."),
     out: Path = typer.Option(Path("docs/reproduction.md"), "--out",
                              help="The report; its figures go to figures/ beside it."),
 ):
@@ -72,5 +75,5 @@ def report(
     from mlrl_cli.plots.report import build_report
 
     with writable(out):
-        path = build_report(paper, sigma015, sweep, out, console)
+        path = build_report(paper, sigma015, sweep, out, console, guiding=guiding)
     console.print(f"report in [bold]{path}[/]", highlight=False, soft_wrap=True)

@@ -190,6 +190,28 @@ def load_results(folder: Path) -> Results:
     return res
 
 
+def trial_values(res: Results, column: str) -> dict[Point, dict[str, np.ndarray]]:
+    """Another per-trial column of trials.parquet (e.g. the guiding task's duration [s]) as
+    {point: {learner: float [seed, trial]}}, seeds in the order of `res.seeds`."""
+    folder = res.folder
+    keys = ["learner"] + res.swept
+    columns = keys + ["seed", "trial", column]
+    _require_columns(folder, "trials.parquet", columns)
+    df = read_dataset(folder, "trials.parquet", columns=columns)
+    path = folder / "trials.parquet"
+    seed, trial, values = (_column(path, df, c, t) for c, t in
+                           (("seed", np.int64), ("trial", np.int64), (column, float)))
+    out: dict[Point, dict[str, np.ndarray]] = {}
+    for key, idx in df.groupby(keys, sort=True, observed=True).indices.items():
+        key = key if isinstance(key, tuple) else (key,)
+        learner, point = str(key[0]), tuple(_plain(v) for v in key[1:])
+        n_trials = res.success[point][learner].shape[1]
+        arr, _, _ = _pivot(path, f"learner {learner}, {column}", seed[idx], trial[idx], n_trials,
+                           values[idx], np.nan)
+        out.setdefault(point, {})[learner] = arr
+    return out
+
+
 def _column(path: Path, df, name: str, dtype) -> np.ndarray:
     """A column as a numpy array of `dtype`; nulls would silently become False or 0."""
     try:

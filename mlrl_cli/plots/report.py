@@ -1,5 +1,6 @@
-"""docs/reproduction.md: the figures, the tables and the paper's capture-task claims, each judged
-by code (plots.claims) from the results of paper.yaml, sigma015.yaml and the σ² sweep."""
+"""docs/reproduction.md: the figures, the tables and the paper's claims, each judged by code
+(plots.claims) from the results of capture paper.yaml, sigma015.yaml, the σ² sweep and, when it has
+been run, guiding paper.yaml."""
 from __future__ import annotations
 
 import os
@@ -11,6 +12,8 @@ import numpy as np
 from mlrl_cli.plots import claims as cl
 from mlrl_cli.plots.draw import draw_results, suffix
 from mlrl_cli.plots.figures import display_name, point_label, short_name
+from mlrl_cli.plots.guiding import (guiding_definitions, guiding_observations, guiding_rows,
+                                    guiding_setup, guiding_summary)
 from mlrl_cli.plots.load import Results, fmt_value, load_results, mlrl_learner
 from mlrl_cli.plots.summary import (definitions, display_rows, dominance_definitions,
                                     dominance_rows, dominance_summary, markdown_table, summary,
@@ -22,7 +25,9 @@ PRODUCERS = {
     "paper": "mlrl train configs/capture/paper.yaml",
     "sigma015": "mlrl train configs/capture/sigma015.yaml",
     "sweep": "mlrl sweep configs/capture/sigma-sweep.yaml",
+    "guiding": "mlrl train configs/guiding/paper.yaml",
 }
+GUIDING_HEADING = "The guiding task (paper 4.2, Fig. 8)"
 REPORT_COMMAND = "mlrl report"
 
 
@@ -36,6 +41,26 @@ def require(folder: Path, key: str) -> Results:
         raise ResultsError(f"{folder}: not a sweep (no sweep.yaml); produce it with "
                            f"`{PRODUCERS[key]}`")
     return res
+
+
+def guiding_results(folder: Path | None) -> tuple[Results | None, str]:
+    """The guiding results, or None and the one sentence that says what produces them: the
+    report is whole without them (the capture folders, by contrast, are required)."""
+    make = f"`{PRODUCERS['guiding']}` produces them (then rerun `{REPORT_COMMAND}`)"
+    if folder is None:
+        return None, f"No guiding results were given (--guiding FOLDER); {make}."
+    folder = Path(folder)
+    if not folder.is_dir():
+        return None, f"No guiding results in `{folder}`: {make}."
+    if not (folder / "config.yaml").is_file() or not (folder / "trials.parquet").exists():
+        return None, (f"`{folder}` holds no guiding trials yet (a run in progress, or not "
+                      f"started): {make}.")
+    res = load_results(folder)
+    if res.kind != "guiding" or res.swept:
+        raise ResultsError(f"{folder}: not the results of one guiding experiment (task.kind "
+                           f"{res.kind!r}{', a sweep' if res.swept else ''}); produce them with "
+                           f"`{PRODUCERS['guiding']}` (or pass --guiding FOLDER)")
+    return res, ""
 
 
 def _fig_number(caption: str) -> str:
@@ -148,6 +173,54 @@ def sweep_section(res: Results, fig_dir: Path, md_dir: Path
     return md, by_claim
 
 
+def guiding_section(res: Results | None, why: str, fig_dir: Path, md_dir: Path
+                    ) -> tuple[list[str], dict[tuple[str, str], cl.Verdict]]:
+    """Fig. 8, the statistics per learner and the 4.2 claim; one sentence if not run."""
+    md = [f"## {GUIDING_HEADING}", ""]
+    if res is None:
+        return md + [why, ""], {}
+    mlrl = mlrl_learner(res)
+    drawn = _redraw(res, fig_dir)
+    df = guiding_summary(res)
+    window = summary_window(res)
+    verdicts = cl.guiding_claims(res, mlrl)
+    head, rows = guiding_rows(df, window, mlrl)
+    md += [guiding_setup(res), "", *guiding_observations(res, df), "",
+           *_figures_md(drawn, fig_dir, md_dir, ["success_rate"]),
+           *[f"*{n}*" for n in res.notes], "", "### Statistics", "", markdown_table(head, rows),
+           "", *definitions(res), *guiding_definitions(res), "",
+           f"### The paper's claim: {cl.GUIDING_CLAIM}", "",
+           _verdict_table(list(verdicts.values())), "", *_guiding_conclusion(verdicts), ""]
+    return md, verdicts
+
+
+def _guiding_conclusion(verdicts: dict[tuple[str, str], cl.Verdict]) -> list[str]:
+    """One plain sentence on the claim as a whole: it needs every comparison supported."""
+    found = {v.verdict for v in verdicts.values()}
+    if found == {cl.SUPPORTED}:
+        return ["MLRL's success rate is shown higher than both SARSAs' late and over all trials: "
+                "the claim holds on these results."]
+    if cl.CONTRADICTED in found:
+        return ["At least one SARSA is shown above MLRL: on these results the claim is "
+                "contradicted where the table says so."]
+    if found == {cl.UNTESTABLE}:
+        return ["There are too few successes to compare the learners: these results can neither "
+                "support nor contradict the claim."]
+    return ["Not every comparison shows MLRL higher, and none shows it lower: the claim is "
+            "supported only where the table says so."]
+
+
+def _guiding_glance(res: Results | None, verdicts: dict[tuple[str, str], cl.Verdict]
+                    ) -> list[str]:
+    if res is None:
+        return []
+    others = list(dict.fromkeys(o for o, _ in verdicts))
+    rows = [[cl.guiding_measure(res, m)] + [verdicts[(o, m)].verdict for o in others]
+            for m in cl.GUIDING_MEASURES]
+    return [f"The guiding task (`{res.folder}`): {cl.GUIDING_CLAIM}", "",
+            markdown_table(["measure"] + [f"vs {display_name(o)}" for o in others], rows), ""]
+
+
 def _values(res: Results, point) -> str:
     return ", ".join(fmt_value(v) for v in point)
 
@@ -171,10 +244,13 @@ def _overview(exps: dict[str, list[cl.Verdict]],
     return [markdown_table(head, rows), ""]
 
 
-def build_report(paper: Path, sigma015: Path, sweep: Path, out: Path, console=None) -> Path:
-    """Write the report `out` and its figures into figures/ beside it; return `out`."""
+def build_report(paper: Path, sigma015: Path, sweep: Path, out: Path, console=None,
+                 guiding: Path | None = None) -> Path:
+    """Write the report `out` and its figures into figures/ beside it; return `out`. Without
+    guiding results (None, or a folder without trials) the guiding section is one sentence."""
     results = {"paper": require(paper, "paper"), "sigma015": require(sigma015, "sigma015"),
                "sweep": require(sweep, "sweep")}
+    guide, why = guiding_results(guiding)
     out = Path(out)
     md_dir = out.parent
     fig_root = md_dir / "figures"
@@ -196,13 +272,20 @@ def build_report(paper: Path, sigma015: Path, sweep: Path, out: Path, console=No
         console.print(f"report: {results['sweep'].folder}", highlight=False)
     sweep_md, sweep_verdicts = sweep_section(
         results["sweep"], fig_root / str(results["sweep"].config.get("name", "sweep")), md_dir)
+    if console and guide is not None:
+        console.print(f"report: {guide.folder}", highlight=False)
+    guiding_md, guiding_verdicts = guiding_section(
+        guide, why, fig_root / str(guide.config.get("name", "guiding") if guide else ""), md_dir)
+    rebuild_guiding = f" --guiding {guiding}" if guiding is not None else ""
     head = [
-        "# Reproduction: the capture task of “Decoupling MDPs Step by Step from a POMDP”",
+        "# Reproduction of “Decoupling MDPs Step by Step from a POMDP”: the capture and guiding "
+        "tasks",
         "",
         f"Generated by `{REPORT_COMMAND}` from the results folders below; every number, figure "
         "and verdict is computed from them (do not edit by hand). Rebuild with "
         f"`{REPORT_COMMAND} --paper {results['paper'].folder} --sigma015 "
-        f"{results['sigma015'].folder} --sweep {results['sweep'].folder} --out {out}`.",
+        f"{results['sigma015'].folder} --sweep {results['sweep'].folder}{rebuild_guiding} "
+        f"--out {out}`.",
         "",
         "How a claim is judged: **supported** when the bootstrap interval (95 %, over seeds) of "
         "the difference it needs lies on its side of 0; **contradicted** when it lies on the "
@@ -212,13 +295,17 @@ def build_report(paper: Path, sigma015: Path, sweep: Path, out: Path, console=No
         "(spec), so a cell at D₁ = 1 in every seed may be one the agent never reached: a "
         f"region where more than {cl.UNTOUCHED_MAX:.0%} of the cells are so is not testable. "
         "There is no correction for the number of checks: of the dozens of verdicts below, one "
-        "whose interval barely excludes 0 could flip with other seeds.",
+        "whose interval barely excludes 0 could flip with other seeds. In the guiding task, "
+        f"where successes can be rare, a comparison with fewer than {cl.MIN_SUCCESSES} successes "
+        "in the compared trials of both learners together is not testable: a bootstrap over a "
+        "handful of seeds is too narrow for so few events.",
         "",
         "## The claims at a glance",
         "",
         *_overview(verdicts, sweep_verdicts, short,
                    ", ".join(short_name(k) for k in results["sweep"].swept)),
+        *_guiding_glance(guide, guiding_verdicts),
     ]
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(head + sections + sweep_md).rstrip() + "\n")
+    out.write_text("\n".join(head + sections + sweep_md + guiding_md).rstrip() + "\n")
     return out

@@ -1,0 +1,144 @@
+"""The guiding task's part of the report (paper 3.2, 4.2, Fig. 8): what was run, the statistics
+table per learner and plain statements of how often the robot succeeded."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from mlrl_cli.plots import stats as st
+from mlrl_cli.plots.figures import display_name
+from mlrl_cli.plots.load import Results, mlrl_learner, trial_values
+from mlrl_cli.plots.summary import fmt_ci, learner_summary, summary_window
+
+# Learning parameters as the paper writes them, by their config field.
+PARAMETERS = {"step_size": "α", "epsilon": "ε", "gamma": "γ", "bias": "b"}
+
+
+def _mesh(inputs: dict) -> str:
+    bins = [int(v) for v in inputs.values() if isinstance(v, int)]
+    cells = int(np.prod(bins)) if bins else 0
+    return " × ".join(f"{k} {v}" for k, v in inputs.items()) + f" = {cells:,} cells"
+
+
+def _layers(res: Results, name: str) -> str:
+    layers = [layer.get("inputs") for layer in res.layers(name)]
+    parts = [f"({_mesh(x)})" for x in layers if isinstance(x, dict)]
+    if not parts:
+        return f"{display_name(name)}: no layers in config.yaml"
+    label = "layer" if len(parts) == 1 else "layers"
+    return f"{display_name(name)}: {label} " + ", then ".join(parts)
+
+
+def _parameters(res: Results, names: list[str]) -> str:
+    """The learning parameters, once if every learner shares them."""
+    def of(name: str) -> str:
+        spec = res.config.get("learners", {}).get(name, {})
+        layer = (res.layers(name) or [{}])[0]
+        values = {k: layer.get(k, spec.get(k)) for k in PARAMETERS}
+        return ", ".join(f"{PARAMETERS[k]} = {v:g}" for k, v in values.items()
+                         if isinstance(v, (int, float)))
+    texts = {n: of(n) for n in names}
+    if len(set(texts.values())) == 1:
+        return f"every learner {next(iter(texts.values()))}"
+    return "; ".join(f"{display_name(n)} {t}" for n, t in texts.items())
+
+
+def guiding_setup(res: Results) -> str:
+    """What was run, from config.yaml: budget, time limit, learners and the predictor."""
+    seeds, trials = res.budget(())
+    names = res.learner_names()
+    limit = res.task.get("time_limit")
+    limit_text = (f"; a trial ends at success or after {float(limit):g} s of simulated time"
+                  if isinstance(limit, (int, float)) else "")
+    text = (f"Results `{res.folder}` (config `{res.config.get('name')}`): {seeds} seeds × "
+            f"{trials:,} trials per learner{limit_text}. Learners (inputs and their bins; image "
+            "quantities have one bin for 'not detected'): "
+            + "; ".join(_layers(res, n) for n in names)
+            + f"; {_parameters(res, names)} (γ per second, eq. 14).")
+    pred = res.config.get("predictor")
+    if isinstance(pred, dict) and isinstance(pred.get("inputs"), dict):
+        t = pred.get("training_time")
+        trained = (f", trained on {float(t):,.0f} s ({float(t) / 3600:.3g} h) of simulated "
+                   "random primitives" if isinstance(t, (int, float)) else "")
+        prims = pred.get("training_primitives")
+        if isinstance(prims, list) and prims:
+            trained += " " + ", ".join(f"A{p}" for p in prims)
+        text += (f" The predictor of the guided robot's velocity ('predicted'): a mesh over "
+                 f"{_mesh(pred['inputs'])}{trained}.")
+    return text
+
+
+def guiding_summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
+    """The capture table's columns (first, last, auc, P(MLRL > learner)) plus the successes
+    counted, the seeds with one, and the mean simulated duration of a trial [s]."""
+    runs = {n: res.success[()][n] for n in res.learner_names()}
+    window = summary_window(res)
+    df = learner_summary(runs, window, mlrl_learner(res), settings)
+    duration = trial_values(res, "duration")[()]
+    extra = []
+    for name, scores in runs.items():
+        per_seed = np.nanmean(duration[name], axis=1)
+        d, lo, hi = st.estimate((per_seed,), st.mean, settings)
+        wins = duration[name][scores]
+        extra.append({"successes": int(scores.sum()), "trials_run": scores.size,
+                      "seeds_with_success": int(scores.any(axis=1).sum()),
+                      "most_in_one_seed": int(scores.sum(axis=1).max()),
+                      "duration": d, "duration_lo": lo, "duration_hi": hi,
+                      "success_duration": float(wins.mean()) if wins.size else np.nan})
+    return pd.concat([df, pd.DataFrame(extra)], axis=1)
+
+
+def guiding_rows(df: pd.DataFrame, window: int, mlrl: str | None
+                 ) -> tuple[list[str], list[list[str]]]:
+    head = ["learner", "seeds", f"first {window:,}", f"last {window:,}", "auc", "successes",
+            "mean duration [s]"]
+    if mlrl:
+        head.append(f"P({mlrl} > learner)")
+    rows = []
+    for r in df.to_dict("records"):
+        row = [r["learner"], str(r["seeds"])]
+        row += [fmt_ci(r[k], r[f"{k}_lo"], r[f"{k}_hi"]) for k in ("first", "last", "auc")]
+        row += [f"{r['successes']:,} of {r['trials_run']:,} ({r['seeds_with_success']} seeds)",
+                fmt_ci(r["duration"], r["duration_lo"], r["duration_hi"], 1)]
+        if mlrl:
+            row.append(fmt_ci(r["p_mlrl_better"], r["p_lo"], r["p_hi"], 2))
+        rows.append(row)
+    return head, rows
+
+
+def guiding_definitions(res: Results) -> list[str]:
+    return [
+        "- successes: trials that ended in success, of all trials of all seeds (in how many "
+        "seeds at least one).",
+        "- mean duration: the simulated time of a trial [s], averaged over a seed's trials, then "
+        "over seeds; a trial that fails runs to the time limit.",
+    ]
+
+
+def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
+    """How often each learner succeeded, and where; plainly, with the numbers."""
+    window = summary_window(res)
+    seeds, _ = res.budget(())
+    out = []
+    for r in df.to_dict("records"):
+        name = display_name(r["learner"])
+        if r["successes"] == 0:
+            out.append(f"- {name} never succeeded: 0 of {r['trials_run']:,} trials.")
+            continue
+        took = (f"; a success took {r['success_duration']:.0f} s on average"
+                if np.isfinite(r["success_duration"]) else "")
+        out.append(f"- {name} succeeded in {r['successes']:,} of {r['trials_run']:,} trials "
+                   f"({r['successes'] / r['trials_run']:.1%}), in {r['seeds_with_success']} of "
+                   f"{r['seeds']} seeds, at most {r['most_in_one_seed']} in one seed; "
+                   f"{r['last']:.3f} over the last {window:,} trials{took}.")
+    total, trials = int(df["successes"].sum()), int(df["trials_run"].sum())
+    rate = total / trials if trials else 0.0
+    if total == 0:
+        out.append("- No learner succeeded in any trial: the results cannot compare the "
+                   "learners' success rates at all.")
+    elif rate < 0.1:
+        out.append(f"- Success is rare: {total:,} of {trials:,} trials ({rate:.1%}) of all "
+                   f"learners. One success moves a seed's rate over {window:,} trials by "
+                   f"{1 / window:.3f} and the mean over {seeds} seeds by {1 / window / seeds:.4f}, "
+                   "so a few lucky trials decide the comparisons below.")
+    return out

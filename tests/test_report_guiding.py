@@ -1,0 +1,233 @@
+"""The guiding task in `mlrl report` (paper 4.2, Fig. 8): the claim judged on synthetic results
+whose answer is known, the statistics and Fig. 8 checked against independent computations, and
+the section present with the results and one sentence without them."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from mlrl_cli.plots import claims as cl
+from mlrl_cli.plots.guiding import guiding_summary
+from mlrl_cli.plots.load import load_results
+from mlrl_cli.plots.report import _redraw, build_report, guiding_results, guiding_section
+from mlrl_cli.results import ResultsError
+from tests.test_plots import write_parts
+from tests.test_report import contrary, paper_like, report_app, sweep
+
+SEEDS, TRIALS, WINDOW, TIME_LIMIT = 10, 200, 50, 300.0
+COARSE = {"guided_u": 5, "cage_u": 5}
+FINE = {**COARSE, "guided_cos": 3, "guided_sin": 3, "predicted": 3}
+PARAMS = {"kind": "td", "target": "sarsa", "epsilon": 0.05, "gamma": 0.95, "bias": 0.007}
+LEARNERS = {
+    "sarsa1": {**PARAMS, "layers": [{"inputs": COARSE, "weight": 1.0, "step_size": 0.08}]},
+    "sarsa2": {**PARAMS, "layers": [{"inputs": FINE, "weight": 1.0, "step_size": 0.08}]},
+    "mlrl": {**PARAMS, "layers": [{"inputs": COARSE, "weight": 1.0, "step_size": 0.08},
+                                  {"inputs": FINE, "weight": 1.0, "step_size": 0.08}]},
+}
+CLAIMS = [(o, m) for o in ("sarsa1", "sarsa2") for m in ("last", "auc")]
+
+
+def guiding_config(name="guiding-paper"):
+    return {"name": name, "task": {"kind": "guiding", "time_limit": TIME_LIMIT},
+            "learners": LEARNERS, "seeds": SEEDS, "trials": TRIALS, "summary_window": WINDOW,
+            "predictor": {"inputs": {"guided_u": 6, "guided_cos": 5, "guided_sin": 5,
+                                     "cage_u": 4},
+                          "training_time": 36000.0, "training_primitives": [0, 1, 2, 3, 4]}}
+
+
+def durations(success: np.ndarray, seed: int) -> np.ndarray:
+    """A success takes 20 ... 280 s, a failure runs to the time limit (with a primitive's
+    overshoot of up to 4 s)."""
+    rng = np.random.default_rng(seed)
+    return np.where(success, rng.uniform(20, 280, success.shape),
+                    TIME_LIMIT + rng.integers(0, 5, success.shape))
+
+
+def write_guiding(folder: Path, success: dict[str, np.ndarray]) -> tuple[Path, dict]:
+    """A guiding results folder (trials.parquet with duration [s]); returns it and the
+    durations written, {learner: [seed, trial]}."""
+    folder.mkdir(parents=True)
+    (folder / "config.yaml").write_text(yaml.safe_dump(guiding_config(), sort_keys=False))
+    frames, dur = [], {}
+    for k, (name, arr) in enumerate(success.items()):
+        dur[name] = durations(arr, k)
+        s, t = np.meshgrid(np.arange(arr.shape[0]), np.arange(arr.shape[1]), indexing="ij")
+        frames.append(pd.DataFrame({"learner": name, "seed": s.ravel().astype(np.int64),
+                                    "trial": t.ravel().astype(np.int64),
+                                    "success": arr.ravel().astype(bool),
+                                    "steps": np.full(arr.size, 40, np.int64),
+                                    "return": np.where(arr.ravel(), 10.0, 0.1),
+                                    "duration": dur[name].ravel()}))
+    df = pd.concat(frames, ignore_index=True).sample(frac=1.0, random_state=0)
+    write_parts(folder / "trials.parquet", df.reset_index(drop=True), n_parts=3)
+    return folder, dur
+
+
+def rates(r: dict[str, float], seed=0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {n: rng.random((SEEDS, TRIALS)) < p for n, p in r.items()}
+
+
+def judged(folder: Path) -> dict[tuple[str, str], str]:
+    return {k: v.verdict for k, v in cl.guiding_claims(load_results(folder), "mlrl").items()}
+
+
+# --- the claim on results with a known answer --------------------------------------------------
+
+def test_mlrl_clearly_better_is_supported_and_clearly_worse_contradicted(tmp_path):
+    better, _ = write_guiding(tmp_path / "b", rates({"sarsa1": 0.1, "sarsa2": 0.15, "mlrl": 0.4}))
+    assert judged(better) == {k: cl.SUPPORTED for k in CLAIMS}
+    worse, _ = write_guiding(tmp_path / "w", rates({"sarsa1": 0.4, "sarsa2": 0.35, "mlrl": 0.1}))
+    assert judged(worse) == {k: cl.CONTRADICTED for k in CLAIMS}
+    ev = cl.guiding_claims(load_results(better), "mlrl")[("sarsa2", "last")].evidence
+    s = load_results(better).success[()]
+    assert f"MLRL {s['mlrl'][:, -WINDOW:].mean():.3f} [" in ev
+    assert f"successes: MLRL {int(s['mlrl'][:, -WINDOW:].sum()):,} of {SEEDS * WINDOW:,}" in ev
+
+
+def test_all_equal_is_not_supported(tmp_path):
+    same = rates({"mlrl": 0.2})["mlrl"]
+    folder, _ = write_guiding(tmp_path / "e", {n: same.copy() for n in LEARNERS})
+    assert judged(folder) == {k: cl.NOT_SUPPORTED for k in CLAIMS}
+    ev = cl.guiding_claims(load_results(folder), "mlrl")[("sarsa1", "auc")].evidence
+    # seeds are resampled apart (unpaired), so the interval is around 0, not a point
+    d = re.search(r"difference 0\.000 \[(-[0-9.]+), ([0-9.]+)\]", ev)
+    assert d and float(d[1]) < 0 < float(d[2]) and "P(MLRL > SARSA1) = 0.50 [" in ev
+
+
+def test_no_successes_at_all_is_not_testable_and_said_plainly(tmp_path):
+    zero = np.zeros((SEEDS, TRIALS), bool)
+    folder, _ = write_guiding(tmp_path / "z", {n: zero.copy() for n in LEARNERS})
+    assert judged(folder) == {k: cl.UNTESTABLE for k in CLAIMS}
+    res, _ = guiding_results(folder)
+    md, _ = guiding_section(res, "", tmp_path / "figs", tmp_path)
+    text = "\n".join(md)
+    assert "No learner succeeded in any trial" in text
+    assert "MLRL never succeeded: 0 of 2,000 trials." in text
+    assert "too few successes to compare the learners" in text
+
+
+def test_a_handful_of_successes_is_not_testable_though_the_bootstrap_excludes_zero(tmp_path):
+    """Five seeds of MLRL with one late success each, none for the SARSAs: a percentile bootstrap
+    over 10 seeds puts the difference above 0, but 5 successes cannot tell the learners apart."""
+    zero = np.zeros((SEEDS, TRIALS), bool)
+    mlrl = zero.copy()
+    mlrl[:5, -1] = True
+    folder, _ = write_guiding(tmp_path / "r", {"sarsa1": zero, "sarsa2": zero.copy(), "mlrl": mlrl})
+    res = load_results(folder)
+    raw = cl.higher_rate(res, (), "mlrl", "sarsa1", "last", "raw")
+    assert raw.verdict == cl.SUPPORTED                      # what the interval alone would say
+    v = cl.guiding_claims(res, "mlrl")
+    assert {k: x.verdict for k, x in v.items()} == {k: cl.UNTESTABLE for k in CLAIMS}
+    assert ("MLRL 5 of 500 trials, SARSA1 0 of 500: fewer than 10 together"
+            in v[("sarsa1", "last")].evidence)
+    md, _ = guiding_section(res, "", tmp_path / "figs", tmp_path)
+    assert "Success is rare: 5 of 6,000 trials (0.1%)" in "\n".join(md)
+
+
+# --- the statistics and Fig. 8 against independent computations -------------------------------
+
+def test_statistics_table_matches_independent_numbers(tmp_path):
+    success = rates({"sarsa1": 0.1, "sarsa2": 0.2, "mlrl": 0.3}, seed=3)
+    folder, dur = write_guiding(tmp_path / "s", success)
+    df = guiding_summary(load_results(folder)).set_index("learner")
+    for name, arr in success.items():
+        row = df.loc[name]
+        assert row["first"] == pytest.approx(arr[:, :WINDOW].mean())
+        assert row["last"] == pytest.approx(arr[:, -WINDOW:].mean())
+        assert row["auc"] == pytest.approx(arr.mean())
+        assert row["successes"] == arr.sum() and row["trials_run"] == SEEDS * TRIALS
+        assert row["duration"] == pytest.approx(dur[name].mean(axis=1).mean())
+        assert row["duration_lo"] < row["duration"] < row["duration_hi"]
+        assert row["success_duration"] == pytest.approx(dur[name][arr].mean())
+        assert row["last_lo"] <= row["last"] <= row["last_hi"]
+    late = {n: a[:, -WINDOW:].mean(axis=1) for n, a in success.items()}
+    p = np.mean([[(m > s) + 0.5 * (m == s) for s in late["sarsa1"]] for m in late["mlrl"]])
+    assert df.loc["sarsa1", "p_mlrl_better"] == pytest.approx(p)
+
+
+def test_fig8_plots_the_moving_average_mean_over_seeds_with_a_std_band(tmp_path):
+    success = rates({"sarsa1": 0.1, "sarsa2": 0.2, "mlrl": 0.3}, seed=5)
+    folder, _ = write_guiding(tmp_path / "f", success)
+    drawn = _redraw(load_results(folder), tmp_path / "figs")
+    fig8 = drawn.figures["success_rate"]
+    assert fig8.window == WINDOW and fig8.caption.startswith("Fig. 8. Success rate, 50-trial")
+    for name, arr in success.items():
+        # independently: pandas' rolling mean per seed, then the mean and std over seeds
+        rolled = pd.DataFrame(arr.T.astype(float)).rolling(WINDOW).mean().dropna().to_numpy().T
+        x, y = fig8.lines[name]
+        np.testing.assert_array_equal(x, np.arange(WINDOW, TRIALS + 1))
+        np.testing.assert_allclose(y, rolled.mean(axis=0), atol=1e-12)
+        lo, hi = fig8.bands[name]
+        np.testing.assert_allclose(hi - y, rolled.std(axis=0, ddof=1), atol=1e-12)
+        np.testing.assert_allclose(y - lo, rolled.std(axis=0, ddof=1), atol=1e-12)
+    assert (tmp_path / "figs" / "success_rate.png").stat().st_size > 10_000
+
+
+# --- the section in the report ------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def capture_folders(tmp_path_factory):
+    root = tmp_path_factory.mktemp("capture")
+    return paper_like(root / "p"), contrary(root / "c"), sweep(root / "s")
+
+
+def section(md: str, heading: str) -> str:
+    return md.split(f"## {heading}")[1].split("\n## ")[0]
+
+
+def test_the_section_appears_with_the_results_and_is_one_sentence_without(tmp_path,
+                                                                           capture_folders):
+    guiding, _ = write_guiding(tmp_path / "g", rates({"sarsa1": 0.1, "sarsa2": 0.15, "mlrl": 0.4}))
+    with_it = build_report(*capture_folders, tmp_path / "a" / "reproduction.md",
+                           guiding=guiding).read_text()
+    body = section(with_it, "The guiding task (paper 4.2, Fig. 8)")
+    links = re.findall(r"\]\((figures/[^)]+)\)", body)
+    assert links == ["figures/guiding-paper/success_rate.png"]
+    assert (tmp_path / "a" / links[0]).is_file()
+    assert "10 seeds × 200 trials per learner; a trial ends at success or after 300 s" in body
+    assert "MLRL: layers (guided_u 5 × cage_u 5 = 25 cells), then (guided_u 5 × cage_u 5 × " \
+           "guided_cos 3 × guided_sin 3 × predicted 3 = 675 cells)" in body
+    assert "trained on 36,000 s (10 h)" in body
+    assert "| learner | seeds | first 50 | last 50 | auc | successes | mean duration [s] | " \
+           "P(mlrl > learner) |" in body
+    assert body.count("| **supported** |") == 4
+    glance = section(with_it, "The claims at a glance")
+    assert cl.GUIDING_CLAIM in glance
+    assert "| last 50 trials | supported | supported |" in glance
+    assert "| all trials (AUC) | supported | supported |" in glance
+    assert f"--guiding {guiding}" in with_it
+
+    # through the command: a missing folder is one sentence, exit 0, the rest unchanged
+    out = tmp_path / "b" / "reproduction.md"
+    args = ["report", "--paper", str(capture_folders[0]), "--sigma015", str(capture_folders[1]),
+            "--sweep", str(capture_folders[2]), "--guiding", str(tmp_path / "absent"),
+            "--out", str(out)]
+    result = CliRunner().invoke(report_app(), args)
+    assert result.exit_code == 0, result.output
+    without = out.read_text()
+    body = section(without, "The guiding task (paper 4.2, Fig. 8)").strip()
+    assert body == (f"No guiding results in `{tmp_path / 'absent'}`: `mlrl train "
+                    "configs/guiding/paper.yaml` produces them (then rerun `mlrl report`).")
+    assert cl.GUIDING_CLAIM not in without and not (tmp_path / "b" / "figures" /
+                                                    "guiding-paper").exists()
+    capture = lambda md: md[md.index("\n## σ²"):md.index("## The guiding task")]  # noqa: E731
+    assert capture(with_it) == capture(without)
+
+
+def test_a_folder_without_trials_yet_and_a_wrong_folder(tmp_path):
+    running = tmp_path / "running"
+    running.mkdir()
+    (running / "config.yaml").write_text(yaml.safe_dump(guiding_config()))
+    res, why = guiding_results(running)
+    assert res is None and "holds no guiding trials yet" in why
+    assert "`mlrl train configs/guiding/paper.yaml`" in why
+    assert guiding_results(None)[0] is None
+    with pytest.raises(ResultsError, match="not the results of one guiding experiment"):
+        guiding_results(paper_like(tmp_path / "capture"))
