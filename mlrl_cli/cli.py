@@ -118,7 +118,8 @@ def print_summary(out: Path, window: int, n_trials: int, by: list[str], learners
     summary = rate_summary(trials, window, by, n_trials)
     order = list(learners)
     summary = summary.sort_values(
-        by, key=lambda col: col.map(order.index) if col.name == "learner" else col, kind="stable")
+        by, key=lambda col: col.astype(str).map(order.index) if col.name == "learner" else col,
+        kind="stable")
     table = Table(title=f"{what}, mean ± std over seeds (first / last {window:,} trials)")
     for col in by:
         table.add_column(col)
