@@ -13,6 +13,7 @@ import yaml
 from typer.testing import CliRunner
 
 from mlrl_cli.plots import claims as cl
+from mlrl_cli.plots import figures as fg
 from mlrl_cli.plots.guiding import guiding_summary
 from mlrl_cli.plots.load import load_results
 from mlrl_cli.plots.report import _redraw, build_report, guiding_results, guiding_section
@@ -168,6 +169,16 @@ def test_fig8_plots_the_moving_average_mean_over_seeds_with_a_std_band(tmp_path)
         np.testing.assert_allclose(hi - y, rolled.std(axis=0, ddof=1), atol=1e-12)
         np.testing.assert_allclose(y - lo, rolled.std(axis=0, ddof=1), atol=1e-12)
     assert (tmp_path / "figs" / "success_rate.png").stat().st_size > 10_000
+    # the legend counts the successes: they may be few
+    zero = np.zeros((SEEDS, TRIALS), bool)
+    one = zero.copy()
+    one[0, 7] = True
+    folder, _ = write_guiding(tmp_path / "z", {"sarsa1": zero, "sarsa2": one,
+                                               "mlrl": success["mlrl"]})
+    fig = fg.guiding_success_rate(load_results(folder), (), WINDOW, tmp_path / "z8")
+    assert list(fig.labels.values()) == ["SARSA1 (0 successes)", "SARSA2 (1 success)",
+                      f"MLRL ({int(success['mlrl'].sum()):,} successes)"]
+    np.testing.assert_array_equal(fig.lines["sarsa1"][1], 0.0)
 
 
 # --- the section in the report ------------------------------------------------------------------
@@ -198,6 +209,8 @@ def test_the_section_appears_with_the_results_and_is_one_sentence_without(tmp_pa
     assert "| learner | seeds | first 50 | last 50 | auc | successes | mean duration [s] | " \
            "P(mlrl > learner) |" in body
     assert body.count("| **supported** |") == 4
+    assert "In all, the claim holds on these results; against SARSA1 it is supported over the " \
+           "last 50 trials and over all trials; against SARSA2" in body
     glance = section(with_it, "The claims at a glance")
     assert cl.GUIDING_CLAIM in glance
     assert "| last 50 trials | supported | supported |" in glance

@@ -108,10 +108,12 @@ class Curves:
     bands: dict[str, tuple[np.ndarray, np.ndarray]]       # learner -> (low, high) of the band
     references: dict[str, float] = field(default_factory=dict)  # reference -> its dotted level
     caption: str = ""                                     # the title's first line
+    labels: dict[str, str] = field(default_factory=dict)  # learner -> its legend entry
 
 
 def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
-                     formats: tuple[str, ...], quantity: str, fig_name: str) -> Curves:
+                     formats: tuple[str, ...], quantity: str, fig_name: str,
+                     label=display_name) -> Curves:
     runs = res.success[point]
     order = res.learner_names()
     refs = [n for n in res.references() if n in runs]
@@ -126,7 +128,7 @@ def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
             x, m, s = st.learning_curve(runs[name][:, :n_trials], used)
             c = colour(name, order)
             # a short curve (a window as long as the run) would be invisible without markers
-            (line,) = ax.plot(x, m, color=c, label=display_name(name),
+            (line,) = ax.plot(x, m, color=c, label=label(name),
                               marker="o" if len(x) < 50 else None, markersize=3,
                               clip_on=len(x) >= 50)
             line.set_gid(name)
@@ -147,14 +149,18 @@ def _learning_curves(res: Results, point: Point, window: int, out_base: Path,
         ax.set_xlabel("trial (trials completed) [trials]")
         ax.set_ylabel(f"{quantity} [fraction of trials]")
         low, high = ax.get_ylim()
-        ax.set_ylim(max(low, 0.0), min(high, 1.0))      # a rate; the band may reach past it
+        # a rate; the band may reach past it. A little room below 0 and above 1 keeps a line
+        # that stays at 0 (or 1) in sight instead of under the axis.
+        pad = 0.02 * (min(high, 1.0) - max(low, 0.0))
+        ax.set_ylim(max(low, -pad), min(high, 1.0 + pad))
         dotted = "; dotted: references (mean over all trials)" if refs else ""
         ax.set_title(f"{fig_name}{quantity.capitalize()}, {used:,}-trial moving average{note}\n"
                      f"{run_title(res, point)}\nband: ±1 std over seeds{dotted}")
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
         lines = _plotted(ax, [n for n in runs if n not in refs])
+        labels = {ln.get_gid(): ln.get_label() for ln in ax.get_lines() if ln.get_gid() in runs}
         paths = save(fig, out_base, formats)
-    return Curves(paths, used, lines, bands, references, _caption(ax.get_title()))
+    return Curves(paths, used, lines, bands, references, _caption(ax.get_title()), labels)
 
 
 def capture_rate_moving_average(res: Results, point: Point, window: int, out_base: Path,
@@ -168,8 +174,15 @@ def capture_rate_moving_average(res: Results, point: Point, window: int, out_bas
 def guiding_success_rate(res: Results, point: Point, window: int, out_base: Path,
                          formats: tuple[str, ...] = ("png",)) -> Curves:
     """Fig. 8: the success rate of the guiding task over trials, moving average, mean over
-    seeds with ±1 std as a band."""
-    return _learning_curves(res, point, window, out_base, formats, "success rate", "Fig. 8. ")
+    seeds with ±1 std as a band; the legend counts each learner's successes, since they may be
+    few."""
+    runs = res.success[point]
+
+    def label(name: str) -> str:
+        k = int(runs[name].sum())
+        return f"{display_name(name)} ({k:,} success{'' if k == 1 else 'es'})"
+    return _learning_curves(res, point, window, out_base, formats, "success rate", "Fig. 8. ",
+                            label)
 
 
 @dataclass

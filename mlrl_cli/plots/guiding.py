@@ -115,6 +115,16 @@ def guiding_definitions(res: Results) -> list[str]:
     ]
 
 
+def _trend(scores: np.ndarray, window: int) -> str:
+    """From the first to the last window, with the per-seed change's interval."""
+    first, last = st.window_rate(scores, window, "first"), st.window_rate(scores, window, "last")
+    d = st.estimate((last - first,), st.mean)
+    word = ("a rise" if d[1] > 0 else "a fall" if d[2] < 0 else "within noise"
+            if np.isfinite(d[1]) else "no interval")
+    return (f"its rate went from {first.mean():.3f} over the first {window:,} trials to "
+            f"{last.mean():.3f} over the last {window:,}, {word} (change per seed {fmt_ci(*d)})")
+
+
 def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
     """How often each learner succeeded, and where; plainly, with the numbers."""
     window = summary_window(res)
@@ -130,7 +140,7 @@ def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
         out.append(f"- {name} succeeded in {r['successes']:,} of {r['trials_run']:,} trials "
                    f"({r['successes'] / r['trials_run']:.1%}), in {r['seeds_with_success']} of "
                    f"{r['seeds']} seeds, at most {r['most_in_one_seed']} in one seed; "
-                   f"{r['last']:.3f} over the last {window:,} trials{took}.")
+                   f"{_trend(res.success[()][r['learner']], window)}{took}.")
     total, trials = int(df["successes"].sum()), int(df["trials_run"].sum())
     rate = total / trials if trials else 0.0
     if total == 0:
@@ -139,6 +149,7 @@ def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
     elif rate < 0.1:
         out.append(f"- Success is rare: {total:,} of {trials:,} trials ({rate:.1%}) of all "
                    f"learners. One success moves a seed's rate over {window:,} trials by "
-                   f"{1 / window:.3f} and the mean over {seeds} seeds by {1 / window / seeds:.4f}, "
-                   "so a few lucky trials decide the comparisons below.")
+                   f"{1 / window:.3f} and the mean over {seeds} seeds by {1 / window / seeds:.4f}: "
+                   "a difference of a few successes is noise, and each comparison below says "
+                   "how many successes it rests on.")
     return out

@@ -190,24 +190,31 @@ def guiding_section(res: Results | None, why: str, fig_dir: Path, md_dir: Path
            *[f"*{n}*" for n in res.notes], "", "### Statistics", "", markdown_table(head, rows),
            "", *definitions(res), *guiding_definitions(res), "",
            f"### The paper's claim: {cl.GUIDING_CLAIM}", "",
-           _verdict_table(list(verdicts.values())), "", *_guiding_conclusion(verdicts), ""]
+           _verdict_table(list(verdicts.values())), "", *_guiding_conclusion(res, verdicts), ""]
     return md, verdicts
 
 
-def _guiding_conclusion(verdicts: dict[tuple[str, str], cl.Verdict]) -> list[str]:
-    """One plain sentence on the claim as a whole: it needs every comparison supported."""
+def _guiding_conclusion(res: Results, verdicts: dict[tuple[str, str], cl.Verdict]
+                        ) -> list[str]:
+    """The claim as a whole, per SARSA: it holds only where every comparison is supported."""
     found = {v.verdict for v in verdicts.values()}
-    if found == {cl.SUPPORTED}:
-        return ["MLRL's success rate is shown higher than both SARSAs' late and over all trials: "
-                "the claim holds on these results."]
-    if cl.CONTRADICTED in found:
-        return ["At least one SARSA is shown above MLRL: on these results the claim is "
-                "contradicted where the table says so."]
     if found == {cl.UNTESTABLE}:
         return ["There are too few successes to compare the learners: these results can neither "
                 "support nor contradict the claim."]
-    return ["Not every comparison shows MLRL higher, and none shows it lower: the claim is "
-            "supported only where the table says so."]
+    parts = []
+    for other in dict.fromkeys(o for o, _ in verdicts):
+        by = {}
+        for (o, m), v in verdicts.items():
+            if o == other:
+                by.setdefault(v.verdict, []).append(
+                    f"over the last {summary_window(res):,} trials" if m == "last"
+                    else "over all trials")
+        parts.append(f"against {display_name(other)} it is "
+                     + " and ".join(f"{k} {' and '.join(ms)}" for k, ms in by.items()))
+    whole = ("holds on these results" if found == {cl.SUPPORTED} else
+             "does not hold on these results: a SARSA is shown above MLRL"
+             if cl.CONTRADICTED in found else "is not shown on these results")
+    return [f"In all, the claim {whole}; " + "; ".join(parts) + "."]
 
 
 def _guiding_glance(res: Results | None, verdicts: dict[tuple[str, str], cl.Verdict]
