@@ -14,7 +14,8 @@ from typer.testing import CliRunner
 
 from mlrl_cli.plots import claims as cl
 from mlrl_cli.plots import figures as fg
-from mlrl_cli.plots.guiding import guiding_summary
+from mlrl_cli.plots import stats as st
+from mlrl_cli.plots.guiding import guiding_summary, still_rising
 from mlrl_cli.plots.load import load_results
 from mlrl_cli.plots.report import _redraw, build_report, guiding_results, guiding_section
 from mlrl_cli.results import ResultsError
@@ -211,6 +212,8 @@ def test_the_section_appears_with_the_results_and_is_one_sentence_without(tmp_pa
     assert body.count("| **supported** |") == 4
     assert "In all, the claim holds on these results; against SARSA1 it is supported over the " \
            "last 50 trials and over all trials; against SARSA2" in body
+    assert "These verdicts are for 10 seeds × 200 trials (the paper's text gives no number of " \
+           "trials or seeds for Fig. 8)." in body            # constant rates: nothing rising
     glance = section(with_it, "The claims at a glance")
     assert cl.GUIDING_CLAIM in glance
     assert "| last 50 trials | supported | supported |" in glance
@@ -244,3 +247,22 @@ def test_a_folder_without_trials_yet_and_a_wrong_folder(tmp_path):
     assert guiding_results(None)[0] is None
     with pytest.raises(ResultsError, match="not the results of one guiding experiment"):
         guiding_results(paper_like(tmp_path / "capture"))
+
+
+def test_a_learner_still_rising_at_the_end_is_named(tmp_path):
+    success = rates({"sarsa1": 0.1, "sarsa2": 0.1, "mlrl": 0.1}, seed=7)
+    rng = np.random.default_rng(8)
+    success["sarsa1"][:, -WINDOW:] = rng.random((SEEDS, WINDOW)) < 0.5     # a late jump
+    folder, _ = write_guiding(tmp_path / "up", success)
+    res, _ = guiding_results(folder)
+    assert still_rising(res) == ["sarsa1"]
+    md, _ = guiding_section(res, "", tmp_path / "figs", tmp_path)
+    text = "\n".join(md)
+    assert "SARSA1 was still rising at the end, so a longer run could change them." in text
+    assert text.count(": still rising") == 1
+
+
+def test_an_interval_bound_a_rounding_error_from_zero_is_zero():
+    assert st.interval_sign(2e-18, 0.06) == 0 and st.interval_sign(1e-3, 0.06) == 1
+    assert st.interval_sign(-0.06, -1e-17) == 0 and st.interval_sign(-0.06, -1e-3) == -1
+    assert st.interval_sign(float("nan"), 1.0) == 0

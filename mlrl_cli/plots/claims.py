@@ -35,9 +35,7 @@ class Verdict:
 
 def _sign(lo: float, hi: float) -> int:
     """+1 if the interval lies above 0, -1 if below, 0 if it holds 0 (or is undefined)."""
-    if not (np.isfinite(lo) and np.isfinite(hi)):
-        return 0
-    return 1 if lo > 0 else -1 if hi < 0 else 0
+    return st.interval_sign(lo, hi)
 
 
 def _judge(lo: float, hi: float) -> str:

@@ -119,10 +119,31 @@ def _trend(scores: np.ndarray, window: int) -> str:
     """From the first to the last window, with the per-seed change's interval."""
     first, last = st.window_rate(scores, window, "first"), st.window_rate(scores, window, "last")
     d = st.estimate((last - first,), st.mean)
-    word = ("a rise" if d[1] > 0 else "a fall" if d[2] < 0 else "within noise"
-            if np.isfinite(d[1]) else "no interval")
-    return (f"its rate went from {first.mean():.3f} over the first {window:,} trials to "
+    word = {1: "a rise", -1: "a fall", 0: "within noise"}[st.interval_sign(d[1], d[2])]
+    text = (f"its rate went from {first.mean():.3f} over the first {window:,} trials to "
             f"{last.mean():.3f} over the last {window:,}, {word} (change per seed {fmt_ci(*d)})")
+    e = _end_change(scores, window)
+    if e is not None:
+        end = {1: "still rising", -1: "falling", 0: "flat within noise"}[
+            st.interval_sign(e[1], e[2])]
+        text += f"; against the {window:,} trials before the last, {fmt_ci(*e)}: {end}"
+    return text
+
+
+def _end_change(scores: np.ndarray, window: int) -> tuple[float, float, float] | None:
+    """The last window's rate minus the window's before it, per seed: (mean, low, high)."""
+    if scores.shape[1] < 2 * window:
+        return None
+    late = st.window_rate(scores, window, "last")
+    return st.estimate((late - scores[:, -2 * window:-window].mean(axis=1),), st.mean)
+
+
+def still_rising(res: Results) -> list[str]:
+    """The learners whose last window is shown above the window before it."""
+    window = summary_window(res)
+    return [n for n in res.learner_names()
+            if (e := _end_change(res.success[()][n], window)) is not None
+            and st.interval_sign(e[1], e[2]) > 0]
 
 
 def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:

@@ -13,7 +13,7 @@ from mlrl_cli.plots import claims as cl
 from mlrl_cli.plots.draw import draw_results, suffix
 from mlrl_cli.plots.figures import display_name, point_label, short_name
 from mlrl_cli.plots.guiding import (guiding_definitions, guiding_observations, guiding_rows,
-                                    guiding_setup, guiding_summary)
+                                    guiding_setup, guiding_summary, still_rising)
 from mlrl_cli.plots.load import Results, fmt_value, load_results, mlrl_learner
 from mlrl_cli.plots.summary import (definitions, display_rows, dominance_definitions,
                                     dominance_rows, dominance_summary, markdown_table, summary,
@@ -214,7 +214,13 @@ def _guiding_conclusion(res: Results, verdicts: dict[tuple[str, str], cl.Verdict
     whole = ("holds on these results" if found == {cl.SUPPORTED} else
              "does not hold on these results: a SARSA is shown above MLRL"
              if cl.CONTRADICTED in found else "is not shown on these results")
-    return [f"In all, the claim {whole}; " + "; ".join(parts) + "."]
+    seeds, trials = res.budget(())
+    rising = [display_name(n) for n in still_rising(res)]
+    budget = (f"These verdicts are for {seeds} seeds × {trials:,} trials (the paper's text gives "
+              "no number of trials or seeds for Fig. 8)"
+              + (f"; {' and '.join(rising)} {'was' if len(rising) == 1 else 'were'} still rising "
+                 "at the end, so a longer run could change them." if rising else "."))
+    return [f"In all, the claim {whole}; " + "; ".join(parts) + ".", "", budget]
 
 
 def _guiding_glance(res: Results | None, verdicts: dict[tuple[str, str], cl.Verdict]

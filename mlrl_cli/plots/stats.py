@@ -113,6 +113,18 @@ def probability_of_improvement(x, y, axis=-1):
     return gt + 0.5 * eq
 
 
+# An interval bound this close to 0 is 0: a mean of 0/1 successes resampled can land at 1e-18
+# instead of 0 by rounding, which must not make a difference "shown".
+ZERO_TOLERANCE = 1e-12
+
+
+def interval_sign(lo: float, hi: float) -> int:
+    """+1 if the interval lies above 0, -1 if below, 0 if it holds 0 (or is undefined)."""
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return 0
+    return 1 if lo > ZERO_TOLERANCE else -1 if hi < -ZERO_TOLERANCE else 0
+
+
 def estimate(samples: tuple[np.ndarray, ...], statistic: Callable,
              settings: BootstrapSettings = BOOTSTRAP) -> tuple[float, float, float]:
     """(point estimate, low, high)."""
