@@ -76,17 +76,22 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
              scheduler: Optional[str], by: list[str],
              extra_files: dict[str, str] | None = None) -> None:
     """The one path of train and sweep: plan units, run what is missing, summarise."""
-    from mlrl_cli.experiments.execute import execute
+    from mlrl_cli.experiments.execute import connect, execute
     from mlrl_cli.experiments.runner import plan_units
 
     if workers < 1:
         raise ConfigError(f"--workers: must be >= 1, got {workers}")
     units = plan_units(points)
-    prepare_out(out, units, kind, resolved_yaml, extra_files)
-    from mlrl_cli.experiments.tasks import prepare
+    client = connect(scheduler) if scheduler else None  # before anything is written
+    try:
+        prepare_out(out, units, kind, resolved_yaml, extra_files)
+        from mlrl_cli.experiments.tasks import prepare
 
-    prepare(points, console)
-    outcome = execute(units, out, workers=workers, scheduler=scheduler, console=console)
+        prepare(points, console)
+        outcome = execute(units, out, workers=workers, client=client, console=console)
+    finally:
+        if client is not None:
+            client.close()
     if outcome.interrupted:
         console.print(f"[yellow]interrupted[/]: {outcome.done} units finished in this run are kept; "
                       "rerun the same command to resume")

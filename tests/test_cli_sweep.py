@@ -172,3 +172,10 @@ def test_bad_sweep_files(tmp_path, content, needle):
     assert res.returncode == 2, res.stderr
     assert res.stderr.count("\n") == 1 and needle in res.stderr, res.stderr
     assert not (tmp_path / "never").exists()
+
+
+def test_an_unreachable_scheduler_is_one_line_and_nothing_written(tmp_path):
+    res = mlrl("sweep", SWEEP, "--out", tmp_path / "never", "--scheduler", "tcp://127.0.0.1:1")
+    assert res.returncode == 2 and res.stderr.count("\n") == 1
+    assert "--scheduler tcp://127.0.0.1:1: cannot reach a Dask scheduler" in res.stderr
+    assert not (tmp_path / "never").exists()

@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                            TimeElapsedColumn, TimeRemainingColumn)
 
+from mlrl_cli.config import ConfigError
 from mlrl_cli.experiments.runner import Unit, is_complete, remove_stale_temporaries, run_unit
 
 
@@ -36,22 +37,30 @@ def _last_line(exc: BaseException) -> str:
     return text[-1] if text else type(exc).__name__
 
 
-def make_executor(workers: int, scheduler: str | None):
+def connect(scheduler: str):
+    """A Dask client for the scheduler at this address, or a one-line error."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError("--scheduler needs dask: pip install 'mlrl[dask]'") from None
+    try:
+        return Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as e:
+        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise ConfigError(f"--scheduler {scheduler}: cannot reach a Dask scheduler ({reason})") from None
+
+
+def make_executor(workers: int, client):
     """Local processes, or the same units on a Dask cluster via its concurrent.futures API."""
-    if scheduler:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise RuntimeError("--scheduler needs dask: pip install 'mlrl[dask]'") from None
-        client = Client(scheduler, timeout="10s")
-        return client.get_executor(pure=False), client
+    if client is not None:
+        return client.get_executor(pure=False)
     import multiprocessing as mp
 
     # fork: workers inherit the compiled kernels; they ignore Ctrl-C, which the parent handles
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork"),
                                   initializer=signal.signal,
                                   initargs=(signal.SIGINT, signal.SIG_IGN))
-    return pool, None
+    return pool
 
 
 def _stop_now(executor) -> None:
@@ -60,8 +69,9 @@ def _stop_now(executor) -> None:
         process.terminate()
 
 
-def execute(units: list[Unit], out: Path, *, workers: int = 2, scheduler: str | None = None,
+def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
             console: Console | None = None) -> Outcome:
+    """Run the units not yet on disk; `client`, a Dask client, runs them on its cluster."""
     console = console or Console(stderr=True)
     remove_stale_temporaries(out)
     todo = [u for u in units if not is_complete(out, u)]
@@ -86,7 +96,7 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, scheduler: str | 
             progress.update(bar, advance=unit.n_trials,
                             description=f"units {outcome.done + len(outcome.failed)}/{len(todo)}")
 
-        if workers == 1 and not scheduler:
+        if workers == 1 and client is None:
             try:
                 for unit in todo:
                     try:
@@ -98,7 +108,7 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, scheduler: str | 
                 outcome.interrupted = True
             return outcome
 
-        executor, client = make_executor(workers, scheduler)
+        executor = make_executor(workers, client)
         futures = {executor.submit(run_unit, u, str(out.resolve())): u for u in todo}
         try:
             for fut in cf.as_completed(futures):
@@ -112,14 +122,8 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, scheduler: str | 
             # Stop at once: completed units are on disk, unfinished parts were never renamed.
             # The pool is not shut down gracefully; the caller exits the process right away.
             outcome.interrupted = True
-            if client is not None:
-                client.close()
-            else:
+            if client is None:
                 _stop_now(executor)
             return outcome
-        if client is not None:
-            executor.shutdown(wait=True)
-            client.close()
-        else:
-            executor.shutdown(wait=True)
+        executor.shutdown(wait=True)
     return outcome
