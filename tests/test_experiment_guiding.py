@@ -146,3 +146,18 @@ def test_predicted_component_needs_a_predictor_section(tmp_path):
     res = mlrl("train", ROOT / "configs/guiding/smoke.yaml", "--out", tmp_path / "x",
                "--set", "learners.sarsa1.layers.0.inputs.cage_z=3")
     assert res.returncode == 2 and "unknown component 'cage_z'" in res.stderr
+
+
+def test_guiding_runs_through_mlrl_sweep(tmp_path):
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text(f"name: gs\nbase: {ROOT / 'configs/guiding/smoke.yaml'}\n"
+                     "grid: {task.time_limit: [20.0, 40.0]}\nlearners: [sarsa1, mlrl]\n")
+    res = mlrl("sweep", sweep, "--out", tmp_path / "out",
+               "--set", f"predictor.cache_dir={tmp_path / 'art'}")
+    assert res.returncode == 0, res.stderr
+    trials = pd.read_parquet(tmp_path / "out" / "trials.parquet")
+    assert sorted(trials["task.time_limit"].unique()) == [20.0, 40.0]
+    assert set(trials["learner"]) == {"sarsa1", "mlrl"} and len(trials) == 2 * 2 * 2 * 4
+    short = trials[trials["task.time_limit"] == 20.0]
+    assert (short["duration"] <= 20.0 + 5.0).all()  # the limit, plus at most one primitive
+    assert len(list((tmp_path / "art").glob("predictor-*.npz"))) == 2  # one per world
