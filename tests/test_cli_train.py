@@ -1,8 +1,6 @@
 """`mlrl train` through the real console entry point."""
 from __future__ import annotations
 
-import filecmp
-import os
 import subprocess
 import sys
 from pathlib import Path

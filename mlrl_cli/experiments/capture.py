@@ -14,7 +14,7 @@ import numpy as np
 
 from mlrl_cli.core.dominance import dominance
 from mlrl_cli.core.kernels import layer_tables
-from mlrl_cli.core.learner import MLRL, layers_from_config
+from mlrl_cli.core.learner import MLRL
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.envs import capture as env
 from mlrl_cli.experiments.streams import Draws, draw_block, run_generators
