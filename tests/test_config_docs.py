@@ -1,0 +1,43 @@
+"""Every user-facing number lives in a config model with its unit, default and source."""
+from __future__ import annotations
+
+import pydantic
+import pytest
+
+from mlrl_cli import config
+from mlrl_cli.core import spec
+from mlrl_cli.envs.guiding.config import GuidingTask
+from mlrl_cli.experiments.sweep import SweepConfig
+
+ROOTS = (config.ExperimentConfig, SweepConfig, config.ReferenceConfig, spec.TDLearnerConfig,
+         spec.LayerSpec, config.PredictorConfig, GuidingTask)
+
+
+def _leaf_fields():
+    seen, out = set(), []
+
+    def walk(model, path):
+        if model in seen:
+            return
+        seen.add(model)
+        for name, f in model.model_fields.items():
+            nested = [t for t in getattr(f.annotation, "__args__", ()) + (f.annotation,)
+                      if isinstance(t, type) and issubclass(t, pydantic.BaseModel)]
+            for t in nested:
+                walk(t, f"{path}.{name}")
+            if not nested and name != "kind":
+                out.append((f"{path}.{name}", f))
+
+    for root in ROOTS:
+        walk(root, root.__name__)
+    return out
+
+
+@pytest.mark.parametrize("where,field", _leaf_fields(), ids=lambda x: x if isinstance(x, str) else "")
+def test_field_has_description_default_and_source(where, field):
+    text = field.description or ""
+    assert len(text) > 10, f"{where}: no description"
+    if not field.is_required():
+        assert "efault" in text, f"{where}: the description does not give the default"
+        assert any(s in text for s in ("paper", "choice", "spec", "the base", "all of them")), \
+            f"{where}: the description does not give the default's source"
