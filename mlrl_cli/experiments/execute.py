@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import signal
+import sys
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,8 +57,10 @@ def make_executor(workers: int, client):
         return client.get_executor(pure=False)
     import multiprocessing as mp
 
-    # fork: workers inherit the compiled kernels; they ignore Ctrl-C, which the parent handles
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork"),
+    # fork on Linux: workers inherit the compiled kernels (elsewhere fork is unsafe, and spawned
+    # workers load them from numba's cache); they ignore Ctrl-C, which the parent handles
+    method = "fork" if sys.platform.startswith("linux") else "spawn"
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method),
                                   initializer=signal.signal,
                                   initargs=(signal.SIGINT, signal.SIG_IGN))
     return pool
