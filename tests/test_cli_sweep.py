@@ -178,3 +178,20 @@ def test_an_unreachable_scheduler_is_one_line_and_nothing_written(tmp_path):
     assert res.returncode == 2 and res.stderr.count("\n") == 1
     assert "--scheduler tcp://127.0.0.1:1: cannot reach a Dask scheduler" in res.stderr
     assert not (tmp_path / "never").exists()
+
+
+def test_trial_counter_counts_each_trial_once():
+    from rich.progress import Progress
+
+    from mlrl_cli.experiments.execute import _TrialCounter
+
+    _, _, points = load_sweep(SWEEP, [])
+    unit = plan_units(points)[0]
+    with Progress(disable=True) as progress:
+        bar = progress.add_task("t", total=unit.n_trials)
+        counter = _TrialCounter(progress, bar)
+        counter.report(unit.name, 300)
+        assert progress.tasks[0].completed == 300
+        counter.end(unit)
+        counter.report(unit.name, 500)  # a late report of a finished unit
+        assert progress.tasks[0].completed == unit.n_trials

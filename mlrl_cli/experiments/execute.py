@@ -4,6 +4,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import signal
 import sys
+import threading
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,19 +52,62 @@ def connect(scheduler: str):
         raise ConfigError(f"--scheduler {scheduler}: cannot reach a Dask scheduler ({reason})") from None
 
 
-def make_executor(workers: int, client):
+def make_executor(workers: int, client, queue=None):
     """Local processes, or the same units on a Dask cluster via its concurrent.futures API."""
     if client is not None:
         return client.get_executor(pure=False)
+    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(),
+                                  initializer=_init_local_worker, initargs=(queue,))
+
+
+def _mp_context():
+    """fork on Linux: workers inherit the compiled kernels (elsewhere fork is unsafe, and
+    spawned workers load the kernels from numba's cache)."""
     import multiprocessing as mp
 
-    # fork on Linux: workers inherit the compiled kernels (elsewhere fork is unsafe, and spawned
-    # workers load them from numba's cache); they ignore Ctrl-C, which the parent handles
-    method = "fork" if sys.platform.startswith("linux") else "spawn"
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method),
-                                  initializer=signal.signal,
-                                  initargs=(signal.SIGINT, signal.SIG_IGN))
-    return pool
+    return mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+
+
+_PROGRESS = None  # in a local worker: the queue its units report finished trials to
+
+
+def _init_local_worker(queue) -> None:
+    global _PROGRESS
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    _PROGRESS = queue
+
+
+def _run_reporting(unit: Unit, out: str):
+    """run_unit in a local worker, telling the parent of trials as they finish."""
+    return run_unit(unit, out, on_trials=lambda n: _PROGRESS.put((unit.name, n)))
+
+
+class _TrialCounter:
+    """Advances the bar by trials as workers report them, and by the rest of a unit when it
+    ends; reports that arrive after their unit ended are ignored, so nothing counts twice."""
+
+    def __init__(self, progress, bar):
+        self.progress, self.bar = progress, bar
+        self.reported: dict[str, int] = {}
+        self.ended: set[str] = set()
+        self.lock = threading.Lock()
+
+    def report(self, name: str, n: int) -> None:
+        with self.lock:
+            if name in self.ended:
+                return
+            self.reported[name] = self.reported.get(name, 0) + n
+        self.progress.advance(self.bar, n)
+
+    def end(self, unit: Unit) -> None:
+        with self.lock:
+            self.ended.add(unit.name)
+            rest = unit.n_trials - self.reported.pop(unit.name, 0)
+        self.progress.advance(self.bar, rest)
+
+    def drain(self, queue) -> None:
+        while (item := queue.get()) is not None:
+            self.report(*item)
 
 
 def _stop_now(executor) -> None:
@@ -89,6 +133,7 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
                TextColumn("ETA"), TimeRemainingColumn()]
     with Progress(*columns, console=console, transient=False) as progress:
         bar = progress.add_task(f"units 0/{len(todo)}", total=sum(u.n_trials for u in todo))
+        counter = _TrialCounter(progress, bar)
 
         def finished(unit: Unit, error: BaseException | None):
             if error is None:
@@ -96,14 +141,14 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
             else:
                 outcome.failed.append((unit, _last_line(error)))
                 progress.console.print(f"[red]failed:[/] {unit.describe()}: {_last_line(error)}")
-            progress.update(bar, advance=unit.n_trials,
-                            description=f"units {outcome.done + len(outcome.failed)}/{len(todo)}")
+            counter.end(unit)
+            progress.update(bar, description=f"units {outcome.done + len(outcome.failed)}/{len(todo)}")
 
         if workers == 1 and client is None:
             try:
                 for unit in todo:
                     try:
-                        run_unit(unit, str(out))
+                        run_unit(unit, str(out), lambda n, name=unit.name: counter.report(name, n))
                         finished(unit, None)
                     except Exception as e:  # a failing unit must not stop the others
                         finished(unit, e)
@@ -111,8 +156,13 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
                 outcome.interrupted = True
             return outcome
 
-        executor = make_executor(workers, client)
-        futures = {executor.submit(run_unit, u, str(out.resolve())): u for u in todo}
+        queue = None
+        if client is None:  # local workers report trials as they go; Dask ones per unit
+            queue = _mp_context().Queue()
+            threading.Thread(target=counter.drain, args=(queue,), daemon=True).start()
+        executor = make_executor(workers, client, queue)
+        task = run_unit if client is not None else _run_reporting
+        futures = {executor.submit(task, u, str(out.resolve())): u for u in todo}
         try:
             for fut in cf.as_completed(futures):
                 unit = futures[fut]
@@ -129,4 +179,6 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
                 _stop_now(executor)
             return outcome
         executor.shutdown(wait=True)
+        if queue is not None:
+            queue.put(None)  # ends the drain thread
     return outcome

@@ -119,12 +119,13 @@ def _with_columns(frame: pd.DataFrame, unit: Unit) -> pd.DataFrame:
     return frame
 
 
-def run_unit(unit: Unit, out: str) -> dict[str, Any]:
-    """Run one unit in this process and write its parts; returns a small summary."""
+def run_unit(unit: Unit, out: str, on_trials=None) -> dict[str, Any]:
+    """Run one unit in this process and write its parts; returns a small summary.
+    `on_trials(n)` is told as trials complete (progress only)."""
     from mlrl_cli.experiments.tasks import run_task_unit
 
     out_dir = Path(out)
-    trials, dominance = run_task_unit(unit)
+    trials, dominance = run_task_unit(unit, on_trials)
     if dominance is not None:
         write_atomic(pa.Table.from_pandas(_with_columns(dominance, unit), preserve_index=False),
                      part_path(out_dir, DOMINANCE, unit))

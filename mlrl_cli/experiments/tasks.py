@@ -62,21 +62,21 @@ def prepare(points, console) -> None:
                       f"{trained.explained_variance:.1%} of the held-out velocity variance")
 
 
-def run_task_unit(unit):
+def run_task_unit(unit, on_trials=None):
     cfg = unit.point.config
     if cfg.task.kind == "guiding":
         from mlrl_cli.experiments.guiding import get_predictor, run_guiding
 
         trained = get_predictor(cfg.task, cfg.predictor) if cfg.predictor else None
         result = run_guiding(cfg.task, cfg.learners[unit.learner], list(unit.seeds), cfg.trials,
-                             trained.predictor if trained else None, cfg.predictor)
+                             trained.predictor if trained else None, cfg.predictor, on_trials)
         trials = trials_frame(unit.learner, result.seeds, result.success, result.steps,
                               result.returns)
         trials["duration"] = result.duration.reshape(-1)
         return trials, None
     if cfg.task.kind == "capture":
         result = run_capture(cfg.task, cfg.learners[unit.learner], list(unit.seeds), cfg.trials,
-                             cfg.dominance_snapshots, cfg.engine)
+                             cfg.dominance_snapshots, cfg.engine, on_trials)
         trials = trials_frame(unit.learner, result.seeds, result.success, result.steps,
                               result.returns)
         return trials, dominance_frame(unit.learner, result)
