@@ -10,7 +10,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.envs.guiding.config import GuidingTask
 from mlrl_cli.envs.guiding.env import N_ACTIONS, GuidingEnv
 from mlrl_cli.envs.guiding.perception import OBSERVATION
+from mlrl_cli.experiments.runner import atomic_path, write_text_atomic
 
 NOT_DETECTED = -1.0
 
@@ -118,14 +118,10 @@ def get_predictor(task: GuidingTask, cfg: PredictorConfig, on_time=None) -> Trai
     fitted = MeshPredictor.fit(n_cells, cells[:split], targets[:split])
     r2 = fitted.explained_variance(cells[split:], targets[split:])
     predictor = MeshPredictor.fit(n_cells, cells, targets)  # frozen on all the data
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.stem}.{os.getpid()}.tmp.npz"
-    predictor.save(tmp)
-    os.replace(tmp, path)
-    meta_tmp = path.parent / f".{meta.name}.{os.getpid()}.tmp"
-    meta_tmp.write_text(json.dumps({"explained_variance": r2, "samples": int(len(cells)),
-                                    "training_time": cfg.training_time}))
-    os.replace(meta_tmp, meta)
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        predictor.save(f)  # a file object: np.savez would add .npz to a name
+    write_text_atomic(meta, json.dumps({"explained_variance": r2, "samples": int(len(cells)),
+                                        "training_time": cfg.training_time}))
     return TrainedPredictor(predictor, r2, int(len(cells)), path)
 
 
