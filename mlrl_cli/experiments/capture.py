@@ -45,9 +45,7 @@ def run_block_numpy(task: env.CaptureTask, learner: MLRL | None, reference: str 
                     draws: Draws):
     """The numpy reference: all runs step together, one Python iteration per step."""
     n_runs, n_trials = draws.sign_u.shape
-    success = np.zeros((n_runs, n_trials), dtype=bool)
-    steps = np.zeros((n_runs, n_trials), dtype=np.int64)
-    returns = np.zeros((n_runs, n_trials))
+    success, steps, returns = _outcome_arrays((n_runs, n_trials))
     features = learner_features(learner) if learner else []
 
     def bins(state):
@@ -109,9 +107,7 @@ def run_capture(
     """Run one learner (or reference) on the given seeds for n_trials trials each."""
     n_runs = len(seeds)
     generators = [run_generators(s) for s in seeds]
-    success = np.zeros((n_runs, n_trials), dtype=bool)
-    steps = np.zeros((n_runs, n_trials), dtype=np.int64)
-    returns = np.zeros((n_runs, n_trials))
+    success, steps, returns = _outcome_arrays((n_runs, n_trials))
     is_td = isinstance(learner_cfg, TDLearnerConfig)
     learner = MLRL.from_config(learner_cfg, n_runs, env.N_ACTIONS) if is_td else None
     reference = None if is_td else learner_cfg.target
@@ -121,14 +117,14 @@ def run_capture(
     edges = _block_edges(n_trials, snapshots)
     for start, stop in zip(edges[:-1], edges[1:]):
         draws = draw_block(generators, stop - start, task.steps_per_trial)
-        out = (success[:, start:stop], steps[:, start:stop], returns[:, start:stop])
         if engine == "numpy":
-            for dst, src in zip(out, run_block_numpy(task, learner, reference, draws)):
-                dst[...] = src
+            block = run_block_numpy(task, learner, reference, draws)
         elif is_td:
-            _run_td_numba(learner, compiled, draws, out)
+            block = _run_td_numba(learner, compiled, draws)
         else:
-            _run_reference_numba(task, reference, draws, out)
+            block = _run_reference_numba(task, reference, draws)
+        for dst, src in zip((success, steps, returns), block):
+            dst[:, start:stop] = src
         if is_td and len(learner.layers) > 1 and stop in snapshots:
             snaps[stop] = dominance(learner.q, learner.layers, learner.bias)
         if on_trials:
@@ -150,26 +146,24 @@ def _compiled_arguments(task, learner: MLRL):
             offsets, weights, step_sizes)
 
 
-def _run_td_numba(learner: MLRL, compiled, draws: Draws, out):
+def _outcome_arrays(shape):
+    """Fresh (success, steps, returns) for a block [run, trial], as the run_block_* fill them."""
+    return np.zeros(shape, dtype=bool), np.zeros(shape, dtype=np.int64), np.zeros(shape)
+
+
+def _run_td_numba(learner: MLRL, compiled, draws: Draws):
     from mlrl_cli.experiments.capture_kernel import run_td_block
 
-    # the kernel writes in place into contiguous arrays; `out` are column slices
-    success, steps, returns = (np.ascontiguousarray(a) for a in out)
-    (task_vec, feat_comp, feat_bins, layer_feature, layer_stride, layer_ncomp, offsets, weights,
-     step_sizes) = compiled
-    run_td_block(learner.q, task_vec, feat_comp, feat_bins, layer_feature, layer_stride,
-                 layer_ncomp, offsets, weights, step_sizes, learner.bias, learner.epsilon,
-                 learner.gamma, learner.target == "q_learning", draws.sign_u, draws.noise,
-                 draws.policy, success, steps, returns)
-    for dst, src in zip(out, (success, steps, returns)):
-        dst[...] = src
+    out = _outcome_arrays(draws.sign_u.shape)
+    run_td_block(learner.q, *compiled, learner.bias, learner.epsilon, learner.gamma,
+                 learner.target == "q_learning", draws.sign_u, draws.noise, draws.policy, *out)
+    return out
 
 
-def _run_reference_numba(task, reference: str, draws: Draws, out):
+def _run_reference_numba(task, reference: str, draws: Draws):
     from mlrl_cli.experiments.capture_kernel import run_reference_block
 
-    success, steps, returns = (np.ascontiguousarray(a) for a in out)
+    out = _outcome_arrays(draws.sign_u.shape)
     run_reference_block(_task_vector(task), reference == "position_plus_mean_step",
-                        draws.sign_u, draws.noise, success, steps, returns)
-    for dst, src in zip(out, (success, steps, returns)):
-        dst[...] = src
+                        draws.sign_u, draws.noise, *out)
+    return out
