@@ -11,15 +11,10 @@ def window_filter(window: int, n_trials: int):
 
 
 def per_seed_rates(trials: pd.DataFrame, window: int, by: list[str],
-                   n_trials: int | None = None) -> pd.DataFrame:
-    """Capture rate per seed over the first and the last `window` trials of each run
-    (`n_trials`: every run's length, when known; else each run's own)."""
-    if n_trials is None:
-        n = trials.groupby(by + ["seed"], observed=True)["trial"].transform("max") + 1
-    else:
-        n = n_trials
+                   n_trials: int) -> pd.DataFrame:
+    """Capture rate per seed over the first and the last `window` of its `n_trials` trials."""
     first = trials["trial"] < window
-    last = trials["trial"] >= n - window
+    last = trials["trial"] >= n_trials - window
     keys = by + ["seed"]
     early = trials[first].groupby(keys, observed=True)["success"].mean().rename("early")
     late = trials[last].groupby(keys, observed=True)["success"].mean().rename("late")
@@ -27,7 +22,7 @@ def per_seed_rates(trials: pd.DataFrame, window: int, by: list[str],
 
 
 def rate_summary(trials: pd.DataFrame, window: int, by: list[str],
-                 n_trials: int | None = None) -> pd.DataFrame:
+                 n_trials: int) -> pd.DataFrame:
     """Mean and standard deviation (ddof = 1) over seeds of the early and late capture rates."""
     rates = per_seed_rates(trials, window, by, n_trials)
     g = rates.groupby(by, observed=True, sort=False)
