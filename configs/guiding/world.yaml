@@ -54,6 +54,8 @@ task:
     avoid_turn_speed: 0.15      # choice [m/s]
     approach_radius: 0.15       # paper: "0.15 m radius"
     flee_turn: 0.7853981633974483  # choice: 45 deg
+    home_speed: 0.2             # choice [m/s]: along the field toward c
+    flee_speed: 0.2             # choice [m/s]: along the flee flow
     slow_radius: 0.3            # choice
     stop_radius: 0.03           # choice
   perception:                   # all choices

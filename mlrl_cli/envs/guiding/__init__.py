@@ -22,7 +22,7 @@ Where the paper is silent, these are the choices (each also in its field's descr
   obstacle); the random turn of 'both front' is drawn once and kept while both front see.
   Avoidance outranks the field (paper), so the flee flow of Fig. 4 acts only when the IR
   sensors see nothing, i.e. mostly when the guiding robot comes alongside.
-- Fig. 4: the field points to c at top speed, slowing within 0.3 m and stopping within 3 cm;
+- Fig. 4: the field points to c at home_speed, slowing within 0.3 m and stopping within 3 cm;
   within 0.15 m body to body it points away from the guiding robot turned +45 deg (left half,
   x < c_x) or -45 deg (right half).
 - Perception: theta is the guided robot's heading relative to the optical axis (0: facing

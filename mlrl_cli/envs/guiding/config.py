@@ -145,6 +145,12 @@ class Guided(Strict):
         math.radians(45), ge=0, le=math.pi, description="While fleeing, the flow points away "
         "from the guiding robot turned by +flee_turn (counter-clockwise) in the left half "
         "(x < c_x) and -flee_turn in the right half [rad]. Default 45 deg (choice).")
+    home_speed: float = Field(
+        0.2, gt=0, description="Speed of the guided robot along the field toward c, before it "
+        "slows within slow_radius [m/s]; at most robot.top_speed. Default 0.2 (choice).")
+    flee_speed: float = Field(
+        0.2, gt=0, description="Speed of the guided robot along the flee flow of Fig. 4 (right) "
+        "[m/s]; at most robot.top_speed. Default 0.2 (choice).")
     slow_radius: float = Field(
         0.3, gt=0, description="Within this distance of c the field's strength falls linearly "
         "to 0, so the robot settles at c [m]. Default 0.3 (choice).")
@@ -288,6 +294,10 @@ class GuidingTask(Strict):
         if self.start.min_separation < math.hypot(r.length, r.width):
             raise ValueError("start.min_separation: must be at least a body diagonal, or the "
                              "robots could start overlapping")
+        for name in ("home_speed", "flee_speed"):
+            if getattr(self.guided, name) > r.top_speed:
+                raise ValueError(f"guided.{name}: above robot.top_speed ({r.top_speed:g} m/s), "
+                                 "which the tracks cannot reach")
         half_diag = math.hypot(r.length, r.width) / 2
         opening = a.size / 2 - a.cage_inner - a.cage_wall_thickness   # from c to the cage
         if self.start.guided_radius + half_diag >= opening:

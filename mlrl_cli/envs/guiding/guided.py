@@ -84,19 +84,19 @@ def field_velocity(task: GuidingTask, x: float, y: float, fleeing_from: tuple[fl
     """The force field at (x, y) as a desired velocity (vx, vy) [m/s].
 
     Normally toward c, slowing within slow_radius and zero within stop_radius (Fig. 4 left).
-    While fleeing (Fig. 4 right): away from the guiding robot's centre at top speed, turned
+    While fleeing (Fig. 4 right): away from the guiding robot's centre at flee_speed, turned
     +flee_turn in the left half of the field and -flee_turn in the right half (spec).
     """
-    g, top = task.guided, task.robot.top_speed
+    g = task.guided
     cx, cy = task.centre
     if fleeing_from is not None:
         ax, ay = x - fleeing_from[0], y - fleeing_from[1]
         turn = g.flee_turn if x < cx else -g.flee_turn
         h = math.atan2(ay, ax) + turn
-        return top * math.cos(h), top * math.sin(h)
+        return g.flee_speed * math.cos(h), g.flee_speed * math.sin(h)
     dx, dy = cx - x, cy - y
     dist = math.hypot(dx, dy)
     if dist <= g.stop_radius:
         return 0.0, 0.0
-    speed = top * min(1.0, dist / g.slow_radius)
+    speed = g.home_speed * min(1.0, dist / g.slow_radius)
     return speed * dx / dist, speed * dy / dist
