@@ -34,13 +34,16 @@ def test_defaults_follow_the_paper_and_bad_values_are_rejected():
     assert (TASK.robot.length, TASK.robot.width, TASK.robot.mass) == (0.25, 0.12, 0.855)
     assert (TASK.camera.width, TASK.camera.image_height, TASK.camera.fov) == (128, 32, 2.0)
     assert TASK.primitives.durations == (1, 1, 2, 2, 1, 1, 5, 1)
-    assert TASK.guided.approach_radius == 0.15 and TASK.rewards.success == 10
+    assert TASK.rewards.success == 10
+    # the flee reach departs from the paper's 0.15 m: calibrated with the references (issue 9)
+    assert TASK.guided.approach_radius == 0.3 > TASK.guided.ir_range
     for bad in ({"physics_dt": 0}, {"robot": {"mass": -1}}, {"camera": {"fov": 4}},
                 {"arena": {"cage_inner": 2.9}}, {"robot": {"wheels": 3}}, {"kind": "capture"},
                 {"palette": {"cage": [0, 300, 0]}}, {"primitives": {"durations": [1] * 7}},
                 {"primitives": {"durations": [1, 1, 2, 2, 1, 1, 0, 1]}},
                 {"start": {"guided_radius": 0.9}}, {"start": {"wall_margin": 1.5}},
-                {"start": {"min_separation": 0.1}}):
+                {"start": {"min_separation": 0.1}}, {"guided": {"flee_speed": 0.3}},
+                {"guided": {"home_speed": 0}}):
         with pytest.raises(ValidationError):
             GuidingTask(**bad)
     for name, field in GuidingTask.model_fields.items():
@@ -75,22 +78,24 @@ def test_force_field_points_to_centre_or_away_turned_by_half():
 
 @pytest.mark.parametrize("x,sign", [(1.0, 1.0), (2.0, -1.0)])
 def test_guided_robot_flees_when_approached_veering_by_half(x, sign):
-    """Facing north, the guiding robot 0.12 m below it (within 0.15 m): it moves away
+    """Facing north, the guiding robot below it within the flee reach: it moves away
     (north) and turns toward +45 deg in the left half, -45 deg in the right half, while the
     plain field would pull it toward the centre line."""
-    gap = 0.12
+    reach = TASK.guided.approach_radius
+    gap = 0.8 * reach
     w = GuidingWorld(TASK, Pose(x, 1.5, math.pi / 2), Pose(x, 1.5 - 2 * HALF_L - gap, math.pi / 2))
     assert w.body_gap() == pytest.approx(gap)
     p0 = w.guided.pose
     poses = []
-    run(w, 1.0, each=lambda w: poses.append((w.fleeing, w.guided.pose)))
+    run(w, 2.0, each=lambda w: poses.append((w.fleeing, w.guided.pose)))
     assert poses[0][0] and not poses[-1][0]                  # it fled, then got out of reach
     p = [pose for fleeing, pose in poses if fleeing][-1]      # where the flight ended
     assert p.y > p0.y + 0.02                                  # away from the guiding robot
     assert sign * (p.angle - p0.angle) > math.radians(10)     # turned toward its half's side
     assert sign * (p.x - p0.x) < 0                            # veered outward, not to c
-    # not approached (0.3 m): no fleeing; the field turns it toward the centre instead
-    w = GuidingWorld(TASK, Pose(x, 1.5, math.pi / 2), Pose(x, 1.5 - 2 * HALF_L - 0.3, math.pi / 2))
+    # not approached (0.15 m beyond the reach): no fleeing; the field turns it toward c instead
+    w = GuidingWorld(TASK, Pose(x, 1.5, math.pi / 2),
+                     Pose(x, 1.5 - 2 * HALF_L - reach - 0.15, math.pi / 2))
     fled = []
     run(w, 1.0, each=lambda w: fled.append(w.fleeing))
     assert not any(fled) and sign * (w.guided.pose.x - x) > 0
@@ -169,8 +174,10 @@ def test_a_robot_cannot_pass_through_a_wall(heading):
 
 def test_a_robot_cannot_pass_through_the_other_robot():
     """The guiding robot chases the guided robot at full speed for 10 s: they touch, yet
-    never overlap by more than one step's travel."""
-    w = GuidingWorld(TASK, Pose(CX, CY, math.pi / 2), Pose(CX - 0.6, CY, 0.0))
+    never overlap by more than one step's travel (at the paper's 0.15 m reach, where it
+    flees from the touch instead of outrunning the chase)."""
+    task = GuidingTask(guided={"approach_radius": 0.15})
+    w = GuidingWorld(task, Pose(CX, CY, math.pi / 2), Pose(CX - 0.6, CY, 0.0))
 
     def chase(w):
         p, q = w.guiding.pose, w.guided.pose
@@ -215,3 +222,19 @@ def test_shipped_configs_validate_and_world_yaml_writes_out_every_field():
     assert keys(world["task"]) == keys(GuidingTask().model_dump())
     smoke = validate(GuidingTask, read_yaml(root / "smoke.yaml")["task"], "smoke.yaml: task")
     assert smoke.time_limit < GuidingTask().time_limit
+
+
+def test_a_robot_turning_on_the_spot_against_a_wall_turns_free():
+    """Side-on against the west wall, a turn on the spot swings a corner into the wall: the
+    tracks' torque must push the body off it (drive_torque above drive_force times the half
+    diagonal), or the robot is held there by its own drive (as it was at 0.5 N m)."""
+    def turned(task):
+        half_w = task.robot.width / 2
+        w = GuidingWorld(task, Pose(CX, CY, 0.0), Pose(half_w + 0.005, 1.0, -math.pi / 2))
+        a0 = w.guiding.pose.angle
+        run(w, 1.0, command=(0.0, 3.0, 0.0))
+        return abs(w.guiding.pose.angle - a0)
+
+    assert TASK.robot.drive_torque > TASK.robot.drive_force * math.hypot(HALF_L, TASK.robot.width / 2)
+    assert turned(TASK) > 1.0                                   # rad in 1 s, nearly free
+    assert turned(GuidingTask(robot={"drive_torque": 0.5})) < 0.3   # the old default: stuck

@@ -26,7 +26,7 @@ task:
     top_speed: 0.2              # choice: track speed [m/s]
     track_gauge: 0.12           # choice
     drive_force: 5.0            # choice [N]
-    drive_torque: 0.5           # choice [N m]
+    drive_torque: 1.0           # choice [N m]: turns free of a wall
     heading_gain: 3.0           # choice [1/s]
   camera:
     fov: 2.0                    # paper, Table 1 [rad]
@@ -52,7 +52,7 @@ task:
     ir_angle: 0.5235987755982988  # paper, Table 1: 30 deg from side parallel
     ir_range: 0.2               # choice
     avoid_turn_speed: 0.15      # choice [m/s]
-    approach_radius: 0.15       # paper: "0.15 m radius"
+    approach_radius: 0.3        # choice, calibrated with the references (paper: "0.15 m radius", from the centre)
     flee_turn: 0.7853981633974483  # choice: 45 deg
     home_speed: 0.2             # choice [m/s]: along the field toward c
     flee_speed: 0.2             # choice [m/s]: along the flee flow

@@ -8,6 +8,7 @@ and OpenCV.
     perception  colour thresholds, moments, LED direction, Hough corners -> 7 numbers
     primitives  A0 ... A7 (Table 3) as closed-loop controllers
     env         GuidingEnv, `mlrl/Guiding-v0`: one step = one primitive, info["dt"] = its duration
+    references  the oracle (true state) and random policies that bound the learners
     render      the animation behind `mlrl render`
 
 Where the paper is silent, these are the choices (each also in its field's description):
@@ -23,8 +24,14 @@ Where the paper is silent, these are the choices (each also in its field's descr
   Avoidance outranks the field (paper), so the flee flow of Fig. 4 acts only when the IR
   sensors see nothing, i.e. mostly when the guiding robot comes alongside.
 - Fig. 4: the field points to c at home_speed, slowing within 0.3 m and stopping within 3 cm;
-  within 0.15 m body to body it points away from the guiding robot turned +45 deg (left half,
-  x < c_x) or -45 deg (right half).
+  within approach_radius body to body it points away from the guiding robot, at flee_speed,
+  turned +45 deg (left half, x < c_x) or -45 deg (right half).
+- Calibration (the spec's last section): the world's free choices are set so that the
+  true-state oracle (references.py) succeeds in >= 85% of trials and random primitives in
+  <= 5%, judged on those two references only, never on the learners. Two defaults changed:
+  approach_radius 0.15 -> 0.3 m (the flee must reach beyond the 0.2 m IR range, which
+  outranks it) and drive_torque 0.5 -> 1.0 N m (a robot turning on the spot against a wall
+  was held there by its own drive for ever).
 - Perception: theta is the guided robot's heading relative to the optical axis (0: facing
   away, +90 deg: facing image left), solved from the LEDs' columns, their known spacing and
   their rows' depth; median error about 1.5 deg, 95 % within 20 deg up to 1 m, less sure of

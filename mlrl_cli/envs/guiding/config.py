@@ -63,8 +63,10 @@ class Robot(Strict):
         "(pymunk pivot joint's max_force, as in pymunk's tank example) [N]. Default 5.0 (choice: "
         "about 0.6 m g, the grip of rubber tracks).")
     drive_torque: float = Field(
-        0.5, gt=0, description="Largest torque the tracks exert to reach the commanded turning "
-        "rate (gear joint's max_force) [N m]. Default 0.5 (choice).")
+        1.0, gt=0, description="Largest torque the tracks exert to reach the commanded turning "
+        "rate (gear joint's max_force) [N m]. Default 1.0 (choice: above drive_force times the "
+        "body's half diagonal, 0.69 N m, so that a robot turning on the spot against a wall "
+        "pushes itself free instead of being held there by its own drive for ever).")
     heading_gain: float = Field(
         3.0, gt=0, description="Proportional gain of every heading controller, turning rate per "
         "heading error [1/s]. Default 3.0 (choice).")
@@ -139,8 +141,13 @@ class Guided(Strict):
     avoid_turn_speed: float = Field(
         0.15, gt=0, description="Track speed of an avoidance turn in place [m/s]. Default 0.15 (choice).")
     approach_radius: float = Field(
-        0.15, ge=0, description="The flow changes when the guiding robot's body is within this "
-        "distance of the guided robot's body [m]. Default 0.15 (paper: '0.15 m radius').")
+        0.3, ge=0, description="The flee reach: the flow changes when the guiding robot's body "
+        "is within this distance of the guided robot's body [m]. Default 0.3 (choice, "
+        "calibrated with the reference policies only; the paper's '0.15 m radius' is from the "
+        "guided robot's centre, which two bodies never come near, and a reach below the IR "
+        "range leaves the flee flow masked by the avoidance, which outranks it: at 0.15 m the "
+        "oracle succeeded in 0 of 40 trials, at 0.25 m in 27 of 40, at 0.3 m in 91 of 100, "
+        "random primitives in 0 of 100; docs/reproduction.md).")
     flee_turn: float = Field(
         math.radians(45), ge=0, le=math.pi, description="While fleeing, the flow points away "
         "from the guiding robot turned by +flee_turn (counter-clockwise) in the left half "

@@ -2,7 +2,7 @@
 
 Left: the arena from above: walls, cage, the force field as it acts on the guided robot right
 now (arrows), the guided robot (white, red front LED, blue back LED) with its IR rays (red when
-they see something) and its 0.15 m flee zone, the guiding robot (black, tracks, the camera's
+they see something) and its flee zone (approach_radius), the guiding robot (black, tracks, the camera's
 field of view) and, as a cross, where the guiding robot believes the guided robot is. Right:
 the camera image scaled up, with what the pre-processing found drawn on it, and the 7-number
 observation. Frames are RGB arrays; `write_animation` writes GIF (Pillow) or MP4 (OpenCV).
