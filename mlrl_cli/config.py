@@ -16,6 +16,7 @@ from mlrl_cli.envs.capture import COMPONENTS as CAPTURE_COMPONENTS
 from mlrl_cli.envs.capture import CaptureTask
 from mlrl_cli.envs.guiding.config import GuidingTask
 from mlrl_cli.envs.guiding.perception import OBSERVATION as GUIDING_OBSERVATION
+from mlrl_cli.envs.guiding.references import OracleReference, RandomReference
 
 
 class ConfigError(Exception):
@@ -32,7 +33,12 @@ class ReferenceConfig(Strict):
     )
 
 
-Learner = Annotated[Union[TDLearnerConfig, ReferenceConfig], Field(discriminator="kind")]
+Reference = Annotated[Union[ReferenceConfig, OracleReference, RandomReference],
+                      Field(discriminator="target")]
+"""A reference (kind: reference), told apart by its target: the capture task's Reference 1 and
+2, the guiding task's oracle and random."""
+REFERENCE_TASK = {ReferenceConfig: "capture", OracleReference: "guiding", RandomReference: "guiding"}
+Learner = Annotated[Union[TDLearnerConfig, Reference], Field(discriminator="kind")]
 Task = Annotated[Union[CaptureTask, GuidingTask], Field(discriminator="kind")]
 PREDICTED = "predicted"
 """The guiding learners' extra component: the mesh predictor's output (paper, 3.2)."""
@@ -40,7 +46,10 @@ TASK_COMPONENTS = {"capture": CAPTURE_COMPONENTS, "guiding": GUIDING_OBSERVATION
 
 
 class PredictorConfig(Strict):
-    """The guiding task's mesh predictor of the guided robot's velocity (paper, 3.2)."""
+    """The guiding task's mesh predictor of the guided robot's velocity (paper, 3.2): trained on
+    the guided robot's velocity across the camera's line of sight over each primitive, as the
+    guiding robot measures it (camera estimates and odometry), paired with the observation that
+    ends the primitive."""
 
     inputs: dict[str, Annotated[int, Field(ge=1)]] = Field(
         {"guided_u": 6, "guided_cos": 5, "guided_sin": 5, "cage_u": 4},
@@ -58,6 +67,14 @@ class PredictorConfig(Strict):
         description="The primitives drawn uniformly at random during training (indices into "
         "Table 3). Default A0-A4 (paper: the guiding robot moves randomly 'around the guided "
         "robot'; choice: the primitives that move relative to it).")
+    stay_within: float = Field(
+        0.6, gt=0,
+        description="During training the guiding robot closes in (A1) whenever its estimate of "
+        "the guided robot is farther than this, centre to centre, and searches (A5) whenever "
+        "the last image did not show it; otherwise it takes a random training primitive [m]. "
+        "Default 0.6 (choice: just beyond where the guided robot flees at the default reach, "
+        "about 0.49 m centre to centre, so the training stays 'around the guided robot' "
+        "(paper), where its motion answers the guiding robot's).")
     holdout: float = Field(
         0.2, gt=0, lt=1,
         description="Share of the training samples (the last ones) held out to report the fit "
@@ -144,8 +161,10 @@ class ExperimentConfig(Strict):
                                 f"learners.{name}.layers.{k}.inputs: unknown component {c!r} "
                                 f"(the {self.task.kind} task has {', '.join(known)})"
                             )
-            elif self.task.kind != "capture":
-                raise ValueError(f"learners.{name}: references exist for the capture task only")
+            elif REFERENCE_TASK[type(learner)] != self.task.kind:
+                raise ValueError(f"learners.{name}: target {learner.target!r} is a reference of "
+                                 f"the {REFERENCE_TASK[type(learner)]} task, not of the "
+                                 f"{self.task.kind} task")
         uses_prediction = any(
             PREDICTED in layer.inputs for learner in self.learners.values()
             if isinstance(learner, TDLearnerConfig) for layer in learner.layers)
@@ -227,7 +246,7 @@ def _field_path(loc, data) -> str:
     discriminated unions (learners.x.td.layers -> learners.x.layers)."""
     parts, node = [], data
     for p in loc:
-        if isinstance(node, dict) and p not in node and node.get("kind") == p:
+        if isinstance(node, dict) and p not in node and p in (node.get("kind"), node.get("target")):
             continue  # a union tag, not a field
         parts.append(str(p))
         if isinstance(node, dict):

@@ -22,6 +22,8 @@ from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.envs.guiding.config import GuidingTask
 from mlrl_cli.envs.guiding.env import N_ACTIONS, GuidingEnv
 from mlrl_cli.envs.guiding.perception import OBSERVATION
+from mlrl_cli.envs.guiding.references import (SEARCH_GUIDED, TOWARD, Oracle, OracleReference,
+                                              RandomReference)
 from mlrl_cli.experiments.runner import atomic_path, write_text_atomic
 
 NOT_DETECTED = -1.0
@@ -54,14 +56,56 @@ def mesh_cell(inputs: dict[str, int], obs: np.ndarray, output_range: float) -> i
 
 # -- the predictor -------------------------------------------------------------------------------
 
-def lateral_velocity(env: GuidingEnv, before: tuple[float, float], camera_yaw: float, dt: float):
-    """The guided robot's mean velocity across the camera's line of sight over the last
-    primitive [m/s], positive toward the image's right (the training target, from the
-    simulator: a choice, as the paper does not say how its predictor measured it)."""
-    g = env.world.guided.pose
-    dx, dy = g.x - before[0], g.y - before[1]
+def lateral_velocity(before: tuple[float, float], after: tuple[float, float], camera_yaw: float,
+                     dt: float) -> float:
+    """The velocity [m/s] across the line of sight of a camera looking along camera_yaw,
+    positive toward the image's right, of a point that moved from `before` to `after` (world
+    coordinates [m]) in dt seconds."""
+    dx, dy = after[0] - before[0], after[1] - before[1]
     # image right is the camera's yaw turned clockwise by 90 degrees
     return (dx * math.sin(camera_yaw) - dy * math.cos(camera_yaw)) / dt
+
+
+def training_action(env: GuidingEnv, cfg: PredictorConfig, rng: np.random.Generator) -> int:
+    """The training behaviour (paper: random primitives 'around the guided robot'), on what the
+    guiding robot itself knows: search (A5) when the last image did not show the guided robot,
+    close in (A1) when its estimate is farther than cfg.stay_within, else a uniformly random
+    primitive of cfg.training_primitives. One draw of rng per decision, whichever is taken."""
+    pick = cfg.training_primitives[int(rng.integers(len(cfg.training_primitives)))]
+    est, me = env.estimates.guided, env.world.guiding.pose
+    if env.percept.body is None or est is None:
+        return SEARCH_GUIDED
+    if math.hypot(est[0] - me.x, est[1] - me.y) > cfg.stay_within:
+        return TOWARD
+    return pick
+
+
+def train_predictor(task: GuidingTask, cfg: PredictorConfig, on_time=None):
+    """cfg.training_time simulated seconds of the training behaviour; returns (n_cells, cells,
+    targets). A sample pairs the observation at the end of a primitive with the guided robot's
+    velocity over that primitive as the guiding robot measures it: the change of its camera
+    estimate of the guided robot's position (depth and bearing from the image, carried in the
+    world frame by odometry) over the primitive, across the line of sight of the closing image.
+    Only primitives that began and ended with the guided robot in view give a sample."""
+    env = GuidingEnv(task)
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([cfg.seed, 1])))
+    obs, _ = env.reset(seed=int(np.random.SeedSequence([cfg.seed, 0]).generate_state(1)[0]))
+    cells, targets, elapsed = [], [], 0.0
+    n_cells = int(np.prod(list(cfg.inputs.values())))
+    while elapsed < cfg.training_time:
+        seen = env.percept.body is not None
+        before = env.estimates.guided
+        obs, _, terminated, truncated, info = env.step(training_action(env, cfg, rng))
+        if seen and env.percept.body is not None:
+            cells.append(mesh_cell(cfg.inputs, obs, cfg.output_range))
+            targets.append(lateral_velocity(before, env.estimates.guided,
+                                            env.world.camera_pose()[2], info["dt"]))
+        elapsed += info["dt"]
+        if on_time:
+            on_time(info["dt"])
+        if terminated or truncated:
+            obs, _ = env.reset()
+    return n_cells, np.array(cells, dtype=np.int64), np.array(targets, dtype=np.float64)
 
 
 def predictor_key(task: GuidingTask, cfg: PredictorConfig) -> str:
@@ -78,35 +122,22 @@ class TrainedPredictor:
     samples: int
     path: Path
 
-
-def train_predictor(task: GuidingTask, cfg: PredictorConfig, on_time=None):
-    """Random primitives for cfg.training_time simulated seconds; returns (cells, targets)."""
-    env = GuidingEnv(task)
-    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([cfg.seed, 1])))
-    obs, _ = env.reset(seed=int(np.random.SeedSequence([cfg.seed, 0]).generate_state(1)[0]))
-    cells, targets, elapsed = [], [], 0.0
-    n_cells = int(np.prod(list(cfg.inputs.values())))
-    while elapsed < cfg.training_time:
-        before = (env.world.guided.pose.x, env.world.guided.pose.y)
-        yaw = env.world.camera_pose()[2]
-        seen = obs[OBSERVATION.index("guided_u")] != NOT_DETECTED
-        cell = mesh_cell(cfg.inputs, obs, cfg.output_range)
-        action = cfg.training_primitives[int(rng.integers(len(cfg.training_primitives)))]
-        obs, _, terminated, truncated, info = env.step(action)
-        if seen:  # a prediction is only of use, and only trained, while the robot is in view
-            cells.append(cell)
-            targets.append(lateral_velocity(env, before, yaw, info["dt"]))
-        elapsed += info["dt"]
-        if on_time:
-            on_time(info["dt"])
-        if terminated or truncated:
-            obs, _ = env.reset()
-    return n_cells, np.array(cells), np.array(targets)
+    def fit(self, cfg: PredictorConfig) -> dict:
+        """What `predictor.json` says of the fit: the held-out share of variance explained
+        (a fraction), the samples, the cells visited, the training time and the artefact."""
+        return {"explained_variance": self.explained_variance, "samples": self.samples,
+                "cells": int(self.predictor.count.size),
+                "cells_visited": int((self.predictor.count > 0).sum()),
+                "holdout": cfg.holdout, "training_time": cfg.training_time,
+                "target": "the guided robot's velocity across the camera's line of sight over "
+                          "the primitive that ended at the observation, measured from the camera "
+                          "and odometry [m/s]",
+                "artefact": self.path.name}
 
 
 def get_predictor(task: GuidingTask, cfg: PredictorConfig, on_time=None) -> TrainedPredictor:
     """The trained predictor for this world and mesh: loaded if its artefact exists, else
-    trained, evaluated on held-out samples, and saved atomically."""
+    trained, evaluated on held-out samples (the last cfg.holdout of them), and saved atomically."""
     path = Path(cfg.cache_dir) / f"predictor-{predictor_key(task, cfg)}.npz"
     meta = path.with_suffix(".json")
     if path.is_file() and meta.is_file():
@@ -149,38 +180,86 @@ def _bins(learner: MLRL, obs: np.ndarray, predictor: MeshPredictor | None,
     return out
 
 
-def run_guiding(task: GuidingTask, learner_cfg: TDLearnerConfig, seeds: list[int], n_trials: int,
+class LearnerAgent:
+    """A learner's whole view of the task: the observation, the predictor's output of it, the
+    reward and each primitive's duration; never the environment itself."""
+
+    def __init__(self, cfg: TDLearnerConfig, policy: np.random.Generator,
+                 predictor: MeshPredictor | None, pcfg: PredictorConfig | None):
+        self.learner = MLRL.from_config(cfg, 1, N_ACTIONS)
+        self.policy, self.predictor, self.pcfg = policy, predictor, pcfg
+        self.ones = np.ones(1, dtype=bool)
+
+    def _cells(self, obs: np.ndarray) -> np.ndarray:
+        return self.learner.cells(_bins(self.learner, obs, self.predictor, self.pcfg))
+
+    def begin(self, obs: np.ndarray) -> int:
+        self.cells = self._cells(obs)
+        self.action = self.learner.select(self.learner.q_values(self.cells),
+                                          *self.policy.random((2, 1)))
+        return int(self.action[0])
+
+    def learn(self, obs: np.ndarray, reward: float, terminated: bool, dt: float) -> int:
+        """eq. 13 with the TD target r + gamma ** dt Q(o', a') (eq. 14), r alone on success."""
+        cells = self._cells(obs)
+        self.action = self.learner.learn(self.cells, self.action, reward, cells,
+                                         self.learner.gamma ** dt, np.array([terminated]),
+                                         self.policy.random((2, 1)), self.ones)
+        self.cells = cells
+        return int(self.action[0])
+
+
+class ReferenceAgent:
+    """A reference's decisions: the oracle reads the environment's true state, random draws
+    one uniform of the policy stream per decision."""
+
+    def __init__(self, cfg: OracleReference | RandomReference, policy: np.random.Generator):
+        self.oracle = Oracle(cfg) if isinstance(cfg, OracleReference) else None
+        self.policy = policy
+
+    def begin(self, env: GuidingEnv) -> int:
+        if self.oracle is not None:
+            self.oracle.reset()
+        return self.act(env)
+
+    def act(self, env: GuidingEnv) -> int:
+        if self.oracle is not None:
+            return self.oracle.act(env)
+        return min(int(self.policy.random() * N_ACTIONS), N_ACTIONS - 1)
+
+
+def run_guiding(task: GuidingTask, learner_cfg, seeds: list[int], n_trials: int,
                 predictor: MeshPredictor | None = None, pcfg: PredictorConfig | None = None,
                 on_trials=None) -> GuidingResult:
-    """Each seed: one learner, n_trials trials; the TD target of a primitive lasting dt is
-    r + gamma ** dt * Q(o', a') (eq. 14), r alone on success. A trial cut by the time limit
-    bootstraps from Q(o', a') like any other step (the limit is not part of the task)."""
+    """Each seed: one learner (or reference), n_trials trials. A learner learns by eq. 13 with
+    gamma ** dt per primitive (eq. 14); a trial cut by the time limit bootstraps from Q(o', a')
+    like any other step (the limit is not part of the task)."""
     shape = (len(seeds), n_trials)
     success = np.zeros(shape, dtype=bool)
     steps = np.zeros(shape, dtype=np.int64)
     returns = np.zeros(shape)
     duration = np.zeros(shape)
+    learns = isinstance(learner_cfg, TDLearnerConfig)
     for r, seed in enumerate(seeds):
         env_ss, policy_ss = np.random.SeedSequence(seed).spawn(2)
         policy = np.random.Generator(np.random.PCG64(policy_ss))
         env = GuidingEnv(task)
-        learner = MLRL.from_config(learner_cfg, 1, N_ACTIONS)
-        ones = np.ones(1, dtype=bool)
+        agent = LearnerAgent(learner_cfg, policy, predictor, pcfg) if learns \
+            else ReferenceAgent(learner_cfg, policy)
         for k in range(n_trials):
             obs, _ = env.reset(seed=int(env_ss.generate_state(1)[0]) if k == 0 else None)
-            cells = learner.cells(_bins(learner, obs, predictor, pcfg))
-            action = learner.select(learner.q_values(cells), *policy.random((2, 1)))
+            action = agent.begin(obs) if learns else agent.begin(env)
             total, n = 0.0, 0
             while True:
-                obs, reward, terminated, truncated, info = env.step(int(action[0]))
+                obs, reward, terminated, truncated, info = env.step(action)
                 total += reward
                 n += 1
-                cells_next = learner.cells(_bins(learner, obs, predictor, pcfg))
-                discount = learner.gamma ** info["dt"]
-                action = learner.learn(cells, action, reward, cells_next, discount,
-                                       np.array([terminated]), policy.random((2, 1)), ones)
-                cells = cells_next
-                if terminated or truncated:
+                done = terminated or truncated
+                if learns:     # the last update too, from the trial's last observation
+                    action = agent.learn(obs, reward, terminated, info["dt"])
+                elif not done:
+                    action = agent.act(env)
+                if done:
                     break
             success[r, k], steps[r, k], returns[r, k] = terminated, n, total
             duration[r, k] = info["time"]
