@@ -87,7 +87,7 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
         prepare_out(out, units, kind, resolved_yaml, extra_files)
         from mlrl_cli.experiments.tasks import prepare
 
-        prepare(points, console)
+        prepare(points, out, console)
         outcome = execute(units, out, workers=workers, client=client, console=console)
     finally:
         if client is not None:

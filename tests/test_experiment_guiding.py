@@ -1,6 +1,8 @@
 """The guiding experiment: gamma ** dt per primitive, bins, the CLI end to end, same bytes."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -107,9 +109,12 @@ def test_smoke_config_end_to_end_and_same_bytes(tmp_path):
     assert tree_bytes(outs[0]) == tree_bytes(outs[1])
     trials = pd.read_parquet(outs[0] / "trials.parquet")
     assert {"learner", "seed", "trial", "success", "steps", "return", "duration"} <= set(trials.columns)
-    assert set(trials["learner"]) == {"sarsa1", "sarsa2", "mlrl"}
+    assert set(trials["learner"]) == {"sarsa1", "sarsa2", "mlrl", "oracle", "random"}
     assert (trials["duration"] > 0).all() and (trials["steps"] >= 1).all()
-    assert list((tmp_path / "art").glob("predictor-*.npz"))
+    artefact = list((tmp_path / "art").glob("predictor-*.npz"))
+    fit = json.loads((outs[0] / "predictor.json").read_text())
+    assert fit["artefact"] == artefact[0].name and fit["samples"] > 0
+    assert 0 < fit["cells_visited"] <= fit["cells"] and "explained_variance" in fit
     assert "success rate" in res.stdout
 
 

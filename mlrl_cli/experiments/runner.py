@@ -24,6 +24,7 @@ from mlrl_cli.config import ExperimentConfig
 TRIALS = "trials.parquet"
 DOMINANCE = "dominance.parquet"
 MANIFEST = "manifest.json"
+PREDICTOR = "predictor.json"
 
 
 @dataclass(frozen=True)

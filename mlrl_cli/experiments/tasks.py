@@ -37,20 +37,24 @@ def dominance_frame(learner: str, result: CaptureResult) -> pd.DataFrame | None:
     return pd.concat(rows, ignore_index=True)
 
 
-def prepare(points, console) -> None:
+def prepare(points, out, console) -> None:
     """Work that units share, done once in this process before they run: the guiding task's
-    predictors (trained, or loaded from their artefact), with their fit reported."""
-    from mlrl_cli.experiments.guiding import get_predictor
+    predictors (trained, or loaded from their artefact), their fit reported and written to
+    out/predictor.json (one point: its fit; several: {"points": [{"columns", "fit"}, ...]})."""
+    import json
 
-    seen = set()
+    from mlrl_cli.experiments.guiding import get_predictor
+    from mlrl_cli.experiments.runner import PREDICTOR, write_text_atomic
+
+    seen, fits = {}, []
     for point in points:
         cfg = point.config
         if cfg.task.kind != "guiding" or cfg.predictor is None:
             continue
         key = (cfg.task.model_dump_json(), cfg.predictor.model_dump_json())
         if key in seen:
+            fits.append({"columns": point.columns, "fit": seen[key]})
             continue
-        seen.add(key)
         from rich.progress import Progress
 
         with Progress(console=console, transient=True) as progress:
@@ -60,6 +64,11 @@ def prepare(points, console) -> None:
                                     on_time=lambda dt: progress.advance(bar, dt))
         console.print(f"predictor {trained.path.name}: {trained.samples:,} samples, explains "
                       f"{trained.explained_variance:.1%} of the held-out velocity variance")
+        seen[key] = trained.fit(cfg.predictor)
+        fits.append({"columns": point.columns, "fit": seen[key]})
+    if fits:
+        body = fits[0]["fit"] if len(points) == 1 else {"points": fits}
+        write_text_atomic(out / PREDICTOR, json.dumps(body, indent=1) + "\n")
 
 
 def run_task_unit(unit, on_trials=None):

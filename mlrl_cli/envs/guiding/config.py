@@ -145,9 +145,10 @@ class Guided(Strict):
         "is within this distance of the guided robot's body [m]. Default 0.3 (choice, "
         "calibrated with the reference policies only; the paper's '0.15 m radius' is from the "
         "guided robot's centre, which two bodies never come near, and a reach below the IR "
-        "range leaves the flee flow masked by the avoidance, which outranks it: at 0.15 m the "
-        "oracle succeeded in 0 of 40 trials, at 0.25 m in 27 of 40, at 0.3 m in 91 of 100, "
-        "random primitives in 0 of 100; docs/reproduction.md).")
+        "range leaves the flee flow masked by the avoidance, which outranks it. The oracle "
+        "succeeded in 2, 7, 135, 185, 176, 176 of 200 trials at 0.15, 0.2, 0.25, 0.3, 0.35, "
+        "0.4 m, random primitives in 0 of 200 at each: 0.3 is the smallest reach with >= 85%; "
+        "configs/guiding/calibration.yaml).")
     flee_turn: float = Field(
         math.radians(45), ge=0, le=math.pi, description="While fleeing, the flow points away "
         "from the guiding robot turned by +flee_turn (counter-clockwise) in the left half "
