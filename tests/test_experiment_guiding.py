@@ -77,17 +77,17 @@ def test_gamma_to_the_dt_of_each_primitive_discounts_the_target(monkeypatch):
 
 def _final_tables(monkeypatch, cfg, n_trials):
     captured = {}
-    real = guiding.MLRL.from_config
+    real = guiding.SingleMLRL.from_config
 
     def spy(*args, **kwargs):
         learner = real(*args, **kwargs)
         captured["q"] = learner.q
         return learner
 
-    monkeypatch.setattr(guiding.MLRL, "from_config", spy)
+    monkeypatch.setattr(guiding.SingleMLRL, "from_config", spy)
     guiding.run_guiding(None, cfg, [0], n_trials, None, None)
-    monkeypatch.setattr(guiding.MLRL, "from_config", real)
-    return captured["q"][0]
+    monkeypatch.setattr(guiding.SingleMLRL, "from_config", real)
+    return captured["q"]
 
 
 @pytest.mark.parametrize("component,value,n,expected", [

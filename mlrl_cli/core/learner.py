@@ -15,6 +15,7 @@ Arrays are batch-first: `[run, ...]`. All layers of all runs live in one table
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -157,3 +158,81 @@ class MLRL:
     def greedy_lowest(self, q_values: np.ndarray) -> np.ndarray:
         """Greedy action with ties toward the lowest index (deterministic, for snapshots)."""
         return np.argmax(q_values, axis=-1)
+
+
+class SingleMLRL:
+    """The MLRL learner of a single run in scalar arithmetic, for tasks that decide one run at a
+    time (the guiding task, once per primitive), where numpy's per-call cost on arrays of one
+    element would outweigh the arithmetic. Every expression is MLRL's, in the same order, so it
+    equals MLRL with n_runs=1 bit for bit (tested): Q(o, .) = b + sum_k w_k Q_k (eq. 12), one TD
+    error, Q_k += alpha_k delta on every layer (eq. 13).
+
+    A layer's cell comes from the components' bin indices, {name: index}; `q[cell, action]`
+    holds all layers as MLRL's `q[0]` does.
+    """
+
+    def __init__(self, layers: list[Layer], *, bias: float, epsilon: float, gamma: float,
+                 target: Literal["sarsa", "q_learning"], n_actions: int):
+        self.layers = layers
+        self.bias, self.epsilon, self.gamma, self.target = bias, epsilon, gamma, target
+        self.n_actions = n_actions
+        offsets = np.cumsum([0] + [layer.n_cells for layer in layers])[:-1]
+        # per layer: (offset, ((component, stride), ...), weight, step size)
+        self._plan = [(int(off), tuple(zip(layer.components, layer.strides)), layer.weight,
+                       layer.step_size) for off, layer in zip(offsets, layers)]
+        self._bins = [dict(zip(layer.components, layer.bins)) for layer in layers]
+        self.q = np.zeros((sum(layer.n_cells for layer in layers), n_actions))
+
+    @classmethod
+    def from_config(cls, cfg: TDLearnerConfig, n_actions: int):
+        return cls(layers_from_config(cfg), bias=cfg.bias, epsilon=cfg.epsilon, gamma=cfg.gamma,
+                   target=cfg.target, n_actions=n_actions)
+
+    def cells(self, bin_index: dict[str, int]) -> list[int]:
+        """Absolute rows of `q`, one per layer; every index is checked against its bins."""
+        out = []
+        for (off, parts, _, _), bins in zip(self._plan, self._bins):
+            cell = off
+            for name, stride in parts:
+                b = bin_index[name]
+                if not 0 <= b < bins[name]:
+                    raise IndexError(f"{name}: bin {b} is outside 0 ... {bins[name] - 1}")
+                cell += b * stride
+            out.append(cell)
+        return out
+
+    def q_values(self, cells: list[int]) -> list[float]:
+        rows = [(w, self.q[c].tolist()) for (_, _, w, _), c in zip(self._plan, cells)]
+        out = []
+        for a in range(self.n_actions):
+            total = self.bias
+            for w, row in rows:
+                total = total + w * row[a]
+            out.append(total)
+        return out
+
+    def select(self, q_values: list[float], u_explore: float, u_choice: float) -> int:
+        """MLRL.select for one run: explore below epsilon, else the floor(u n_tied)-th tie."""
+        if u_explore < self.epsilon:
+            return int(math.floor(u_choice * self.n_actions))
+        best = max(q_values)
+        tied = [a for a, v in enumerate(q_values) if v == best]
+        return tied[int(math.floor(u_choice * len(tied)))]
+
+    def learn(self, cells: list[int], action: int, reward: float, cells_next: list[int],
+              discount: float, terminal: bool, u_next: tuple[float, float]) -> int:
+        """MLRL.learn for one run: the TD error, eq. 13 on every layer, the next action."""
+        q_now = self.q_values(cells)[action]
+        qv_next = self.q_values(cells_next)
+        if self.target == "q_learning":
+            delta = (reward if terminal else reward + discount * max(qv_next)) - q_now
+            self._update(cells, action, delta)
+            return self.select(self.q_values(cells_next), *u_next)
+        action_next = self.select(qv_next, *u_next)
+        delta = (reward if terminal else reward + discount * qv_next[action_next]) - q_now
+        self._update(cells, action, delta)
+        return action_next
+
+    def _update(self, cells: list[int], action: int, delta: float) -> None:
+        for (_, _, _, step), c in zip(self._plan, cells):
+            self.q[c, action] += step * delta

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from mlrl_cli.config import PREDICTED, PredictorConfig
-from mlrl_cli.core.learner import MLRL, Layer
+from mlrl_cli.core.learner import Layer, SingleMLRL
 from mlrl_cli.core.predictor import MeshPredictor
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.envs.guiding.config import GuidingTask
@@ -48,10 +48,12 @@ def bin_index(component: str, value: float, n_bins: int, output_range: float) ->
 
 
 def mesh_cell(inputs: dict[str, int], obs: np.ndarray, output_range: float) -> int:
+    """The predictor's mesh cell of an observation: its inputs' bins, row-major (as a Layer)."""
     layer = Layer(tuple(inputs), tuple(inputs.values()), 1.0, 1.0)
-    index = {(c, n): np.array([bin_index(c, obs[OBSERVATION.index(c)], n, output_range)])
-             for c, n in inputs.items()}
-    return int(layer.cell(index)[0])
+    cell = 0
+    for (c, n), stride in zip(inputs.items(), layer.strides):
+        cell += bin_index(c, float(obs[OBSERVATION.index(c)]), n, output_range) * stride
+    return cell
 
 
 # -- the predictor -------------------------------------------------------------------------------
@@ -167,46 +169,42 @@ class GuidingResult:
     duration: np.ndarray  # simulated seconds
 
 
-def _bins(learner: MLRL, obs: np.ndarray, predictor: MeshPredictor | None,
-          pcfg: PredictorConfig | None) -> dict:
-    values = dict(zip(OBSERVATION, obs))
-    if predictor is not None:
-        values[PREDICTED] = float(predictor.predict([mesh_cell(pcfg.inputs, obs, pcfg.output_range)])[0])
-    rng = pcfg.output_range if pcfg else 1.0
-    out = {}
-    for layer in learner.layers:
-        for c, n in zip(layer.components, layer.bins):
-            out[(c, n)] = np.array([bin_index(c, float(values[c]), n, rng)])
-    return out
-
-
 class LearnerAgent:
     """A learner's whole view of the task: the observation, the predictor's output of it, the
     reward and each primitive's duration; never the environment itself."""
 
     def __init__(self, cfg: TDLearnerConfig, policy: np.random.Generator,
                  predictor: MeshPredictor | None, pcfg: PredictorConfig | None):
-        self.learner = MLRL.from_config(cfg, 1, N_ACTIONS)
+        self.learner = SingleMLRL.from_config(cfg, N_ACTIONS)
         self.policy, self.predictor, self.pcfg = policy, predictor, pcfg
-        self.ones = np.ones(1, dtype=bool)
+        self.output_range = pcfg.output_range if pcfg else 1.0
+        self.components = [(c, n, OBSERVATION.index(c) if c != PREDICTED else None)
+                           for c, n in cfg.components.items()]
 
-    def _cells(self, obs: np.ndarray) -> np.ndarray:
-        return self.learner.cells(_bins(self.learner, obs, self.predictor, self.pcfg))
+    def _cells(self, obs: np.ndarray) -> list[int]:
+        bins = {}
+        for c, n, i in self.components:
+            value = float(obs[i]) if i is not None else float(self.predictor.mean[
+                mesh_cell(self.pcfg.inputs, obs, self.pcfg.output_range)])
+            bins[c] = bin_index(c, value, n, self.output_range)
+        return self.learner.cells(bins)
+
+    def _draws(self) -> tuple[float, float]:
+        u = self.policy.random(2)
+        return float(u[0]), float(u[1])
 
     def begin(self, obs: np.ndarray) -> int:
         self.cells = self._cells(obs)
-        self.action = self.learner.select(self.learner.q_values(self.cells),
-                                          *self.policy.random((2, 1)))
-        return int(self.action[0])
+        self.action = self.learner.select(self.learner.q_values(self.cells), *self._draws())
+        return self.action
 
     def learn(self, obs: np.ndarray, reward: float, terminated: bool, dt: float) -> int:
         """eq. 13 with the TD target r + gamma ** dt Q(o', a') (eq. 14), r alone on success."""
         cells = self._cells(obs)
         self.action = self.learner.learn(self.cells, self.action, reward, cells,
-                                         self.learner.gamma ** dt, np.array([terminated]),
-                                         self.policy.random((2, 1)), self.ones)
+                                         self.learner.gamma ** dt, terminated, self._draws())
         self.cells = cells
-        return int(self.action[0])
+        return self.action
 
 
 class ReferenceAgent:
