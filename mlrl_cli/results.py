@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import json
+
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -49,6 +51,20 @@ def read_config(folder: Path) -> dict:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError:
         raise ResultsError(f"{path}: malformed YAML") from None
+    if not isinstance(data, dict):
+        raise ResultsError(f"{path}: expected a mapping")
+    return data
+
+
+def read_predictor_fit(folder: Path) -> dict | None:
+    """predictor.json (the guiding predictor's fit, written by mlrl train), None if absent."""
+    path = Path(folder) / "predictor.json"
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, OSError):
+        raise ResultsError(f"{path}: corrupt (not JSON)") from None
     if not isinstance(data, dict):
         raise ResultsError(f"{path}: expected a mapping")
     return data

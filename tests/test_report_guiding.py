@@ -208,7 +208,8 @@ def test_the_section_appears_with_the_results_and_is_one_sentence_without(tmp_pa
            "guided_cos 3 × guided_sin 3 × predicted 3 = 675 cells)" in body
     assert "trained on 36,000 s (10 h)" in body
     assert "| learner | seeds | first 50 | last 50 | auc | successes | mean duration [s] | " \
-           "P(mlrl > learner) |" in body
+           "time to success [s] | P(mlrl > learner) |" in body
+    assert "Its fit is not recorded in this folder (no predictor.json)." in body
     assert body.count("| **supported** |") == 4
     assert "In all, the claim holds on these results; against SARSA1 it is supported over the " \
            "last 50 trials and over all trials; against SARSA2" in body
@@ -235,6 +236,35 @@ def test_the_section_appears_with_the_results_and_is_one_sentence_without(tmp_pa
                                                     "guiding-paper").exists()
     capture = lambda md: md[md.index("\n## σ²"):md.index("## The guiding task")]  # noqa: E731
     assert capture(with_it) == capture(without)
+
+
+def test_references_and_the_predictors_fit_are_stated(tmp_path):
+    """With the oracle and random beside the learners: they are described, each learner's late
+    rate is given as a fraction of the oracle's, they do not count among the learners'
+    successes, and predictor.json's fit is quoted."""
+    guiding, dur = write_guiding(tmp_path / "g", rates(
+        {"sarsa1": 0.02, "sarsa2": 0.02, "mlrl": 0.04, "oracle": 0.9, "random": 0.0}))
+    cfg = yaml.safe_load((guiding / "config.yaml").read_text())
+    cfg["learners"] |= {"oracle": {"kind": "reference", "target": "oracle"},
+                        "random": {"kind": "reference", "target": "random"}}
+    (guiding / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    (guiding / "predictor.json").write_text(
+        '{"explained_variance": 0.392, "samples": 26528, "cells": 600, "cells_visited": 167, '
+        '"holdout": 0.2, "target": "the measured velocity [m/s]"}')
+    res = load_results(guiding)
+    md, _ = guiding_section(res, "", tmp_path / "fig", tmp_path)
+    body = "\n".join(md)
+    assert "Trained on 26,528 samples, 167 of its 600 cells visited, it explains 39.2% of the " \
+           "variance of the last 20% of the samples" in body
+    assert "References (dotted in Fig. 8): Oracle herds by the simulator's true poses" in body
+    assert "Random takes uniformly random primitives: the floor" in body
+    df = guiding_summary(res)
+    late = dict(zip(df["learner"], df["last"]))
+    assert f"{late['mlrl'] / late['oracle']:.0%} of Oracle's rate" in body
+    learners = sum(int(v.sum()) for k, v in res.success[()].items() if k in LEARNERS)
+    assert f"Success is rare: {learners:,} of {3 * SEEDS * TRIALS:,} trials" in body
+    wins = dur["oracle"][res.success[()]["oracle"]]
+    assert f"| {wins.mean():.1f} |" in body                        # time to success
 
 
 def test_a_folder_without_trials_yet_and_a_wrong_folder(tmp_path):

@@ -30,9 +30,11 @@ STYLE = {
     "savefig.dpi": 300, "savefig.bbox": "tight", "lines.linewidth": 1.4,
 }
 NAMES = {"sarsa1": "SARSA1", "sarsa2": "SARSA2", "mlrl": "MLRL",
-         "reference1": "Reference 1", "reference2": "Reference 2"}
+         "reference1": "Reference 1", "reference2": "Reference 2",
+         "oracle": "Oracle", "random": "Random"}
 COLOURS = {"sarsa1": "#1f77b4", "sarsa2": "#2ca02c", "mlrl": "#d62728",
-           "reference1": "#404040", "reference2": "#8c564b"}
+           "reference1": "#404040", "reference2": "#8c564b",
+           "oracle": "#404040", "random": "#8c564b"}
 FIELDS = {"task.agent_var": "σ², variance of the agent's step [length²]",
           "task.agent_mean_step": "u, mean step of the agent [length]",
           "task.capture_radius": "R, capture radius [length]",

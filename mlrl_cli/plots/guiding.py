@@ -9,6 +9,7 @@ from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.figures import display_name
 from mlrl_cli.plots.load import Results, mlrl_learner, trial_values
 from mlrl_cli.plots.summary import fmt_ci, learner_summary, summary_window
+from mlrl_cli.results import read_predictor_fit
 
 # Learning parameters as the paper writes them, by their config field.
 PARAMETERS = {"step_size": "α", "epsilon": "ε", "gamma": "γ", "bias": "b"}
@@ -32,7 +33,7 @@ def _layers(res: Results, name: str) -> str:
 def _parameters(res: Results, names: list[str]) -> str:
     """The learning parameters, once if every learner shares them."""
     def of(name: str) -> str:
-        spec = res.config.get("learners", {}).get(name, {})
+        spec = _spec(res, name)
         layer = (res.layers(name) or [{}])[0]
         values = {k: layer.get(k, spec.get(k)) for k in PARAMETERS}
         return ", ".join(f"{PARAMETERS[k]} = {v:g}" for k, v in values.items()
@@ -65,7 +66,40 @@ def guiding_setup(res: Results) -> str:
             trained += " " + ", ".join(f"A{p}" for p in prims)
         text += (f" The predictor of the guided robot's velocity ('predicted'): a mesh over "
                  f"{_mesh(pred['inputs'])}{trained}.")
+        text += " " + predictor_fit_text(res)
+    refs = [n for n in names if n in res.references()]
+    if refs:
+        what = {"oracle": "herds by the simulator's true poses, which no learner sees: the upper "
+                          "bound of what the primitives allow, as far as a hand-made controller "
+                          "finds it",
+                "random": "takes uniformly random primitives: the floor"}
+        text += " References (dotted in Fig. 8): " + "; ".join(
+            f"{display_name(n)} {what.get(_spec(res, n).get('target'), 'a fixed controller')}"
+            for n in refs) + "."
     return text
+
+
+def _spec(res: Results, name: str) -> dict:
+    spec = res.config.get("learners", {}).get(name, {})
+    return spec if isinstance(spec, dict) else {}
+
+
+def predictor_fit_text(res: Results) -> str:
+    """The predictor's fit as predictor.json states it (held out, a fraction of the variance)."""
+    fit = read_predictor_fit(res.folder)
+    if fit is None or "points" in fit:
+        return "Its fit is not recorded in this folder (no predictor.json)."
+    ev, n = fit.get("explained_variance"), fit.get("samples")
+    if not isinstance(ev, (int, float)) or not isinstance(n, int):
+        return "Its fit in predictor.json lacks explained_variance or samples."
+    visited = (f", {fit['cells_visited']:,} of its {fit['cells']:,} cells visited"
+               if isinstance(fit.get("cells_visited"), int) and isinstance(fit.get("cells"), int)
+               else "")
+    held = fit.get("holdout")
+    held = f"the last {float(held):.0%} of" if isinstance(held, (int, float)) else "held-out"
+    return (f"Trained on {n:,} samples{visited}, it explains {float(ev):.1%} of the variance of "
+            f"{held} the samples, held out from its fit (predictor.json); its target is "
+            f"{fit.get('target', 'the guided robot velocity')}.")
 
 
 def guiding_summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
@@ -91,7 +125,7 @@ def guiding_summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP)
 def guiding_rows(df: pd.DataFrame, window: int, mlrl: str | None
                  ) -> tuple[list[str], list[list[str]]]:
     head = ["learner", "seeds", f"first {window:,}", f"last {window:,}", "auc", "successes",
-            "mean duration [s]"]
+            "mean duration [s]", "time to success [s]"]
     if mlrl:
         head.append(f"P({mlrl} > learner)")
     rows = []
@@ -99,7 +133,8 @@ def guiding_rows(df: pd.DataFrame, window: int, mlrl: str | None
         row = [r["learner"], str(r["seeds"])]
         row += [fmt_ci(r[k], r[f"{k}_lo"], r[f"{k}_hi"]) for k in ("first", "last", "auc")]
         row += [f"{r['successes']:,} of {r['trials_run']:,} ({r['seeds_with_success']} seeds)",
-                fmt_ci(r["duration"], r["duration_lo"], r["duration_hi"], 1)]
+                fmt_ci(r["duration"], r["duration_lo"], r["duration_hi"], 1),
+                f"{r['success_duration']:.1f}" if np.isfinite(r["success_duration"]) else "–"]
         if mlrl:
             row.append(fmt_ci(r["p_mlrl_better"], r["p_lo"], r["p_hi"], 2))
         rows.append(row)
@@ -112,6 +147,8 @@ def guiding_definitions(res: Results) -> list[str]:
         "seeds at least one).",
         "- mean duration: the simulated time of a trial [s], averaged over a seed's trials, then "
         "over seeds; a trial that fails runs to the time limit.",
+        "- time to success: the simulated time of the trials that succeeded [s], averaged over "
+        "all of them (– if none).",
     ]
 
 
@@ -150,6 +187,9 @@ def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
     """How often each learner succeeded, and where; plainly, with the numbers."""
     window = summary_window(res)
     seeds, _ = res.budget(())
+    refs = set(res.references())
+    oracle = next((n for n in refs if _spec(res, n).get("target") == "oracle"), None)
+    ceiling = float(df.loc[df["learner"] == oracle, "last"].iloc[0]) if oracle else None
     out = []
     for r in df.to_dict("records"):
         name = display_name(r["learner"])
@@ -158,11 +198,15 @@ def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
             continue
         took = (f"; a success took {r['success_duration']:.0f} s on average"
                 if np.isfinite(r["success_duration"]) else "")
+        of_oracle = (f"; over the last {window:,} trials {r['last'] / ceiling:.0%} of "
+                     f"{display_name(oracle)}'s rate" if ceiling and r["learner"] not in refs
+                     else "")
         out.append(f"- {name} succeeded in {r['successes']:,} of {r['trials_run']:,} trials "
                    f"({r['successes'] / r['trials_run']:.1%}), in {r['seeds_with_success']} of "
                    f"{r['seeds']} seeds, at most {r['most_in_one_seed']} in one seed; "
-                   f"{_trend(res.success[()][r['learner']], window)}{took}.")
-    total, trials = int(df["successes"].sum()), int(df["trials_run"].sum())
+                   f"{_trend(res.success[()][r['learner']], window)}{took}{of_oracle}.")
+    learners = df[~df["learner"].isin(refs)]
+    total, trials = int(learners["successes"].sum()), int(learners["trials_run"].sum())
     rate = total / trials if trials else 0.0
     if total == 0:
         out.append("- No learner succeeded in any trial: the results cannot compare the "
