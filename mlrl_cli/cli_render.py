@@ -12,24 +12,29 @@ FORMATS = (".gif", ".mp4", ".png")
 
 
 def _policy(name: str, env):
-    """A policy by name: 'random' (uniform primitives, seeded with the episode) or one
-    primitive's name or index (A0 ... A7), taken at every decision."""
+    """A policy by name: 'random' (uniform primitives, seeded with the episode), 'oracle' (the
+    reference that herds by the true poses) or one primitive's name or index (A0 ... A7),
+    taken at every decision."""
     from mlrl_cli.envs.guiding.primitives import NAMES
+    from mlrl_cli.envs.guiding.references import Oracle, OracleReference
 
     if name == "random":
         return lambda obs, info: env.action_space.sample()
+    if name == "oracle":
+        oracle = Oracle(OracleReference(kind="reference", target="oracle"))
+        return lambda obs, info: oracle.act(env)
     fixed = {n: i for i, n in enumerate(NAMES)} | {f"A{i}": i for i in range(len(NAMES))} \
         | {f"a{i}": i for i in range(len(NAMES))}
     if name in fixed:
         return lambda obs, info, a=fixed[name]: a
-    raise ConfigError(f"--policy: unknown policy {name!r} (random, A0 ... A7 or one of "
+    raise ConfigError(f"--policy: unknown policy {name!r} (random, oracle, A0 ... A7 or one of "
                       f"{', '.join(NAMES)})")
 
 
 def render(
     config: Path = typer.Argument(..., help="Experiment config whose `task` is the guiding task."),
     seed: int = typer.Option(0, "--seed", help="Episode seed (env.reset(seed=...))."),
-    policy: str = typer.Option("random", "--policy", help="random, or a primitive A0 ... A7 taken always."),
+    policy: str = typer.Option("random", "--policy", help="random, oracle (herds by the true poses), or a primitive A0 ... A7 taken always."),
     out: Path = typer.Option(..., "--out", help="Output file: .gif, .mp4 (OpenCV 'mp4v') or .png (last frame)."),
     overrides: Optional[list[str]] = typer.Option(None, "--set", help="Override a field: task.dotted.key=value (repeatable)."),
     max_time: Optional[float] = typer.Option(None, "--max-time", help="Stop after this much simulated time [s] (default: the whole episode)."),

@@ -212,7 +212,7 @@ def test_render_writes_a_gif_and_an_mp4(tmp_path):
     with Image.open(gif) as im:
         assert im.n_frames >= 20 and im.size[0] > im.size[1] > 400
     mp4 = tmp_path / "episode.mp4"
-    render(SMOKE, seed=1, policy="A3", out=mp4, overrides=["task.camera.neck_speed=1.0"], max_time=2.0)
+    render(SMOKE, seed=1, policy="oracle", out=mp4, overrides=["task.camera.neck_speed=1.0"], max_time=2.0)
     cap = cv2.VideoCapture(str(mp4))
     n = 0
     while cap.read()[0]:
