@@ -17,15 +17,24 @@ def ray_hit(px, py, dx, dy, ax, ay, bx, by) -> float:
     """t >= 0 where the ray p + t d meets the segment [a, b], inf on a miss (d need not be unit;
     t is then in units of |d|)."""
     ex, ey = bx - ax, by - ay
+    qx, qy = ax - px, ay - py
+    return ray_hit_from(dx, dy, ex, ey, qx, qy, qx * ey - qy * ex)
+
+
+@njit(cache=True, inline="always")
+def ray_hit_from(dx, dy, ex, ey, qx, qy, t_num) -> float:
+    """`ray_hit` from the parts that do not depend on the ray's direction d: the edge e = b - a,
+    its start relative to the ray's origin q = a - p and t's numerator q x e (the camera's
+    rays share them). t = t_num / (d x e) and s = (q x d) / (d x e); a hit needs 0 <= s <= 1
+    and t >= 0."""
     denom = dx * ey - dy * ex
     if denom == 0.0:
         return np.inf
-    qx, qy = ax - px, ay - py
-    t = (qx * ey - qy * ex) / denom
     s = (qx * dy - qy * dx) / denom
-    if t >= 0.0 and 0.0 <= s <= 1.0:
-        return t
-    return np.inf
+    if not 0.0 <= s <= 1.0:
+        return np.inf
+    t = t_num / denom
+    return t if t >= 0.0 else np.inf
 
 
 @njit(cache=True)
@@ -49,14 +58,15 @@ def box_corners(x: float, y: float, angle: float, length: float, width: float) -
 
 
 @njit(cache=True, inline="always")
-def corners_into(out: np.ndarray, x: float, y: float, angle: float, half_l: float, half_w: float):
-    """`box_corners` for compiled code: writes the four corners into out [4, 2]."""
+def box_xs_ys(x: float, y: float, angle: float, half_l: float, half_w: float):
+    """`box_corners` for compiled code, as two 4-tuples of scalars (xs, ys) in its order:
+    per-step kernels take no arrays, which would cost an allocation and reference counting
+    per call."""
     c, s = np.cos(angle), np.sin(angle)
-    for k in range(4):
-        u = half_l if k == 0 or k == 3 else -half_l
-        v = half_w if k < 2 else -half_w
-        out[k, 0] = x + c * u - s * v
-        out[k, 1] = y + s * u + c * v
+    return ((x + c * half_l - s * half_w, x + c * -half_l - s * half_w,
+             x + c * -half_l - s * -half_w, x + c * half_l - s * -half_w),
+            (y + s * half_l + c * half_w, y + s * -half_l + c * half_w,
+             y + s * -half_l + c * -half_w, y + s * half_l + c * -half_w))
 
 
 @njit(cache=True, inline="always")
@@ -67,15 +77,15 @@ def _point_segment(px, py, ax, ay, bx, by) -> float:
     return np.hypot(px - ax - s * ex, py - ay - s * ey)
 
 
-@njit(cache=True)
-def convex_gap_nb(c1: np.ndarray, c2: np.ndarray) -> float:
-    """`convex_gap` for compiled code."""
+@njit(cache=True, inline="always")
+def box_gap(xs1, ys1, xs2, ys2) -> float:
+    """`convex_gap` for compiled code, of two boxes given as `box_xs_ys` tuples."""
     best = np.inf
     for i in range(4):
         for k in range(4):
             j = (k + 1) % 4
-            best = min(best, _point_segment(c1[i, 0], c1[i, 1], c2[k, 0], c2[k, 1], c2[j, 0], c2[j, 1]),
-                       _point_segment(c2[i, 0], c2[i, 1], c1[k, 0], c1[k, 1], c1[j, 0], c1[j, 1]))
+            best = min(best, _point_segment(xs1[i], ys1[i], xs2[k], ys2[k], xs2[j], ys2[j]),
+                       _point_segment(xs2[i], ys2[i], xs1[k], ys1[k], xs1[j], ys1[j]))
     return best
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from mlrl_cli.envs.guiding.config import GuidingTask
 from numba import njit
 
-from mlrl_cli.envs.guiding.geometry import box_corners, convex_gap_nb, corners_into, ray_hit
+from mlrl_cli.envs.guiding.geometry import box_corners, box_gap, box_xs_ys, ray_hit
 
 # Which sensor sits where: the order of `ir_rays` and of the booleans `senses` returns.
 FL, FR, RL, RR = range(4)
@@ -34,27 +34,30 @@ def senses(x, y, angle, qx, qy, qa, half_l, half_w, ir_angle, ir_range, reach,
            static_a, static_b):
     """The guided robot's senses in one compiled call: which of FL, FR, RL, RR see a wall,
     the cage or the guiding robot (pose qx, qy, qa) within ir_range, and whether the guiding
-    robot's body is within `reach` of its own (the flow change of Fig. 4)."""
-    me, other = np.empty((4, 2)), np.empty((4, 2))
-    corners_into(me, x, y, angle, half_l, half_w)
-    corners_into(other, qx, qy, qa, half_l, half_w)
-    origin = (me[0], me[3], me[1], me[2])                 # FL, FR, RL, RR corners
+    robot's body is within `reach` of its own (the flow change of Fig. 4).
+
+    Called every physics step, so it works on scalars and tuples only: no array is made and
+    no helper takes one (each would cost an allocation or reference counting per call)."""
+    mx, my = box_xs_ys(x, y, angle, half_l, half_w)       # FL, RL, RR, FR corners
+    ox, oy = box_xs_ys(qx, qy, qa, half_l, half_w)
+    origin = (0, 3, 1, 2)                                  # FL, FR, RL, RR sensors' corners
     heading = (angle + ir_angle, angle - ir_angle, angle + np.pi - ir_angle, angle + np.pi + ir_angle)
-    hits = np.zeros(4, dtype=np.bool_)
+    seen = 0                                               # bit r: sensor r sees something
     for r in range(4):
-        px, py = origin[r][0], origin[r][1]
+        px, py = mx[origin[r]], my[origin[r]]
         dx, dy = np.cos(heading[r]), np.sin(heading[r])
-        for k in range(static_a.shape[0]):
-            if ray_hit(px, py, dx, dy, static_a[k, 0], static_a[k, 1],
-                       static_b[k, 0], static_b[k, 1]) <= ir_range:
-                hits[r] = True
-        for k in range(4):
-            j = (k + 1) % 4
-            if ray_hit(px, py, dx, dy, other[k, 0], other[k, 1], other[j, 0], other[j, 1]) <= ir_range:
-                hits[r] = True
+        for k in range(static_a.shape[0] + 4):
+            if k < static_a.shape[0]:
+                t = ray_hit(px, py, dx, dy, static_a[k, 0], static_a[k, 1], static_b[k, 0], static_b[k, 1])
+            else:
+                e, j = k - static_a.shape[0], (k - static_a.shape[0] + 1) % 4
+                t = ray_hit(px, py, dx, dy, ox[e], oy[e], ox[j], oy[j])
+            if t <= ir_range:
+                seen |= 1 << r
+                break
     near = np.hypot(x - qx, y - qy) <= reach + 2 * np.hypot(half_l, half_w) \
-        and convex_gap_nb(me, other) <= reach
-    return hits[0], hits[1], hits[2], hits[3], near
+        and box_gap(mx, my, ox, oy) <= reach
+    return seen & 1 != 0, seen & 2 != 0, seen & 4 != 0, seen & 8 != 0, near
 
 
 def avoidance(task: GuidingTask, hits: tuple[bool, bool, bool, bool], random_turn: float):
