@@ -19,7 +19,7 @@ import numpy as np
 from mlrl_cli.envs.guiding.config import GuidingTask
 from numba import njit
 
-from mlrl_cli.envs.guiding.geometry import ray_hit
+from mlrl_cli.envs.guiding.geometry import ray_hit_from
 from mlrl_cli.envs.guiding.world import Pose, arena_faces, cage_faces
 
 # Labels of the ground-truth label image (`render(..., labels=True)`), for tests and drawing.
@@ -44,27 +44,52 @@ def _normals(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _raster(img, lab, depth, px, py, fx, fy, tan, static_a, static_b, n_walls, wall_rgb, cage_rgb,
-            gx, gy, ga, half_l, half_w, body_rgb, light_x, light_y, ambient, sky_rgb, floor_rgb,
-            f, v0, cam_h, wall_h, cage_h, body_h, leds, led_rgb):
-    """Fill img [H, W, 3], lab [H, W] and depth [H, W] (nearest wall or cage) in place."""
+def _raster(img, lab, px, py, yaw, gx, gy, ga, tan, static_a, static_b, n_walls, wall_rgb, cage_rgb,
+            half_l, half_w, body_rgb, light_x, light_y, ambient, sky_rgb, floor_rgb,
+            f, v0, cam_h, wall_h, cage_h, body_h, led_offset, led_h, led_r, led_rgb):
+    """Fill img [H, W, 3] and lab [H, W] in place: the scene from (px, py) looking along yaw,
+    the guided robot at (gx, gy, ga)."""
     H, W = img.shape[0], img.shape[1]
+    fx, fy = np.cos(yaw), np.sin(yaw)
+    # the guided robot's faces: corners counter-clockwise from the front-left, so right-hand
+    # normals point out; each face's colour, and the roof's (it faces the sky)
     c, s = np.cos(ga), np.sin(ga)
     corners = np.empty((4, 2))
     for k, (u, v) in enumerate(((half_l, half_w), (-half_l, half_w), (-half_l, -half_w), (half_l, -half_w))):
         corners[k, 0] = gx + c * u - s * v
         corners[k, 1] = gy + s * u + c * v
-    shade = np.empty(4)
-    for k in range(4):   # counter-clockwise corners: right-hand normals point out
+    body = np.empty((5, 3), dtype=np.uint8)
+    for k in range(4):
         ex = corners[(k + 1) % 4, 0] - corners[k, 0]
         ey = corners[(k + 1) % 4, 1] - corners[k, 1]
         n = np.hypot(ex, ey)
-        shade[k] = ambient + (1 - ambient) * min(max((ey * light_x - ex * light_y) / n, 0.0), 1.0)
+        shade = ambient + (1 - ambient) * min(max((ey * light_x - ex * light_y) / n, 0.0), 1.0)
+        for ch in range(3):
+            body[k, ch] = np.uint8(body_rgb[ch] * shade)
+    for ch in range(3):
+        body[4, ch] = np.uint8(body_rgb[ch] * 1.0)
+    # every face's ray_hit_from parts (edge, start relative to the camera, t's numerator):
+    # the static faces, then the body's
+    S = static_a.shape[0]
+    seg = np.empty((S + 4, 5))
+    for k in range(S + 4):
+        if k < S:
+            ax, ay, bx, by = static_a[k, 0], static_a[k, 1], static_b[k, 0], static_b[k, 1]
+        else:
+            ax, ay = corners[k - S, 0], corners[k - S, 1]
+            bx, by = corners[(k - S + 1) % 4, 0], corners[(k - S + 1) % 4, 1]
+        ex, ey = bx - ax, by - ay
+        qx, qy = ax - px, ay - py
+        seg[k, 0], seg[k, 1], seg[k, 2], seg[k, 3] = ex, ey, qx, qy
+        seg[k, 4] = qx * ey - qy * ex
+    # one ray per column: the strips of the nearest wall, cage face and body faces
+    strip = np.empty((W, 10))      # top_w, bot_w, zw, top_c, bot_c, zc, top_far, top_r, bot_r, z_in
+    face = np.empty((W, 3), dtype=np.int64)   # iw, ic, ir
     for j in range(W):
         dx, dy = fx - tan[j] * fy, fy + tan[j] * fx      # forward + tan * left: t is depth z
         zw, iw, zc, ic = np.inf, 0, np.inf, 0
-        for k in range(static_a.shape[0]):
-            t = ray_hit(px, py, dx, dy, static_a[k, 0], static_a[k, 1], static_b[k, 0], static_b[k, 1])
+        for k in range(S):
+            t = ray_hit_from(dx, dy, seg[k, 0], seg[k, 1], seg[k, 2], seg[k, 3], seg[k, 4])
             if k < n_walls:
                 if t < zw:
                     zw, iw = t, k
@@ -72,37 +97,64 @@ def _raster(img, lab, depth, px, py, fx, fy, tan, static_a, static_b, n_walls, w
                 zc, ic = t, k - n_walls
         z_in, z_out, ir = np.inf, -np.inf, 0
         for k in range(4):
-            t = ray_hit(px, py, dx, dy, corners[k, 0], corners[k, 1],
-                        corners[(k + 1) % 4, 0], corners[(k + 1) % 4, 1])
+            t = ray_hit_from(dx, dy, seg[S + k, 0], seg[S + k, 1], seg[S + k, 2], seg[S + k, 3], seg[S + k, 4])
             if t < np.inf:
                 if t < z_in:
                     z_in, ir = t, k
                 z_out = max(z_out, t)
-        top_w, bot_w = v0 + f * (cam_h - wall_h) / zw, v0 + f * cam_h / zw
-        top_c, bot_c = v0 + f * (cam_h - cage_h) / zc, v0 + f * cam_h / zc
-        top_r, bot_r = v0 + f * (cam_h - body_h) / z_in, v0 + f * cam_h / z_in
-        top_far = v0 + f * (cam_h - body_h) / z_out if z_out > 0 else np.inf
-        for i in range(H):
-            pc = i + 0.5
+        strip[j, 0], strip[j, 1], strip[j, 2] = v0 + f * (cam_h - wall_h) / zw, v0 + f * cam_h / zw, zw
+        strip[j, 3], strip[j, 4], strip[j, 5] = v0 + f * (cam_h - cage_h) / zc, v0 + f * cam_h / zc, zc
+        strip[j, 6] = v0 + f * (cam_h - body_h) / z_out if z_out > 0 else np.inf
+        strip[j, 7], strip[j, 8], strip[j, 9] = v0 + f * (cam_h - body_h) / z_in, v0 + f * cam_h / z_in, z_in
+        face[j, 0], face[j, 1], face[j, 2] = iw, ic, ir
+    # each pixel once: the wall, then a nearer cage face, then the body if nothing hides it
+    depth = np.empty((H, W))       # of the nearest wall or cage face, for the LEDs
+    for i in range(H):
+        pc = i + 0.5
+        for j in range(W):
             z, label = np.inf, 0
-            for ch in range(3):
-                img[i, j, ch] = sky_rgb[ch] if pc < v0 else floor_rgb[ch]
-            if top_w <= pc < bot_w:
-                z, label = zw, 1
-                for ch in range(3):
-                    img[i, j, ch] = wall_rgb[iw, ch]
-            if top_c <= pc < bot_c and zc < z:
-                z, label = zc, 2
-                for ch in range(3):
-                    img[i, j, ch] = cage_rgb[ic, ch]
+            if strip[j, 0] <= pc < strip[j, 1]:
+                z, label = strip[j, 2], 1
+            if strip[j, 3] <= pc < strip[j, 4] and strip[j, 5] < z:
+                z, label = strip[j, 5], 2
             depth[i, j] = z
-            if top_far <= pc < bot_r and z_in <= z:
+            if strip[j, 6] <= pc < strip[j, 8] and strip[j, 9] <= z:
                 label = 3
-                k = shade[ir] if pc >= top_r else 1.0   # the roof faces the sky
+            if label == 0:
                 for ch in range(3):
-                    img[i, j, ch] = np.uint8(body_rgb[ch] * k)
+                    img[i, j, ch] = sky_rgb[ch] if pc < v0 else floor_rgb[ch]
+            elif label == 1:
+                for ch in range(3):
+                    img[i, j, ch] = wall_rgb[face[j, 0], ch]
+            elif label == 2:
+                for ch in range(3):
+                    img[i, j, ch] = cage_rgb[face[j, 1], ch]
+            else:
+                k = face[j, 2] if pc >= strip[j, 7] else 4
+                for ch in range(3):
+                    img[i, j, ch] = body[k, ch]
             lab[i, j] = label
-    for e in range(leds.shape[0]):          # farther LED first, so the nearer covers it
+    # the LEDs: small spheres (CameraModel.project of each), at least half a pixel's diagonal
+    # in radius so that a far LED still lights a pixel; drawn in order of depth as sorted
+    # below, over what is behind them, hidden by walls and the cage in front
+    leds = np.empty((2, 4))        # z (-1: not drawn), u, v, radius
+    for e in range(2):
+        sign = 1.0 if e == 0 else -1.0
+        lx = gx + sign * led_offset * np.cos(ga)
+        ly = gy + sign * led_offset * np.sin(ga)
+        qx, qy = lx - px, ly - py
+        z = qx * np.cos(yaw) + qy * np.sin(yaw)
+        lat = -qx * np.sin(yaw) + qy * np.cos(yaw)
+        leds[e, 0] = -1.0
+        if z > led_r:      # then z > 0, so u and v are defined
+            leds[e, 0] = z
+            leds[e, 1] = W / 2 - f * lat / z
+            leds[e, 2] = v0 + f * (cam_h - led_h) / z
+            a, b = f * led_r / z, np.sqrt(0.5)
+            leds[e, 3] = b if b > a else a              # max(a, b)
+    first = 1 if leds[1, 0] < leds[0, 0] else 0
+    for n in range(2):
+        e = first if n == 0 else 1 - first
         z, u, v, rad = leds[e, 0], leds[e, 1], leds[e, 2], leds[e, 3]
         if not z > 0:
             continue
@@ -110,8 +162,8 @@ def _raster(img, lab, depth, px, py, fx, fy, tan, static_a, static_b, n_walls, w
             for j in range(max(int(u - rad), 0), min(int(u + rad) + 1, W)):
                 if (j + 0.5 - u) ** 2 + (i + 0.5 - v) ** 2 <= rad * rad and z < depth[i, j]:
                     for ch in range(3):
-                        img[i, j, ch] = led_rgb[int(leds[e, 4]), ch]
-                    lab[i, j] = 4 + int(leds[e, 4])
+                        img[i, j, ch] = led_rgb[e, ch]
+                    lab[i, j] = 4 + e
 
 
 class CameraModel:
@@ -136,6 +188,13 @@ class CameraModel:
         self._body = np.asarray(pal.guided_body, dtype=float)
         self._sky, self._floor = _rgb(pal.sky), _rgb(pal.floor)
         self._led_rgb = _rgb([pal.led_front, pal.led_back])
+        r, ar, leds = task.robot, task.arena, task.leds
+        # _raster's arguments after the poses, gathered once: render runs several times a decision
+        self._scene = (self.tan, self.static_a, self.static_b, self.n_walls, self.wall_rgb,
+                       self.cage_rgb, r.length / 2, r.width / 2, self._body, self.light[0],
+                       self.light[1], cam.ambient, self._sky, self._floor, self.f, cam.horizon_row,
+                       cam.height, ar.wall_height, ar.cage_wall_height, r.height, leds.offset,
+                       leds.height, leds.radius, self._led_rgb)
 
     def project(self, cam_x: float, cam_y: float, yaw: float, x: float, y: float, height: float):
         """Image position (u, v) [px, continuous] and depth z [m] of a world point; z <= 0
@@ -151,27 +210,9 @@ class CameraModel:
     def render(self, cam_x: float, cam_y: float, yaw: float, guided: Pose, labels: bool = False):
         """The image [H, W, 3] uint8 (RGB) seen from (cam_x, cam_y) looking along `yaw`; with
         labels=True also the label image [H, W] (BACKGROUND ... LED_BACK)."""
-        task, cam = self.task, self.task.camera
-        leds = np.zeros((2, 5))
-        for e, sign in enumerate((1.0, -1.0)):
-            lx = guided.x + sign * task.leds.offset * math.cos(guided.angle)
-            ly = guided.y + sign * task.leds.offset * math.sin(guided.angle)
-            u, v, z = self.project(cam_x, cam_y, yaw, lx, ly, task.leds.height)
-            # at least half a pixel's diagonal, so that a far LED still lights a pixel
-            rad = max(self.f * task.leds.radius / z, math.sqrt(0.5)) if z > task.leds.radius else 0.0
-            leds[e] = (z if z > task.leds.radius else -1.0, u, v, rad, e)
-        if leds[1, 0] < leds[0, 0]:
-            leds = leds[::-1].copy()
         img = np.empty((self.H, self.W, 3), dtype=np.uint8)
         lab = np.empty((self.H, self.W), dtype=np.int8)
-        depth = np.empty((self.H, self.W))
-        r = task.robot
-        _raster(img, lab, depth, cam_x, cam_y, math.cos(yaw), math.sin(yaw), self.tan,
-                self.static_a, self.static_b, self.n_walls, self.wall_rgb, self.cage_rgb,
-                guided.x, guided.y, guided.angle, r.length / 2, r.width / 2, self._body,
-                self.light[0], self.light[1], cam.ambient, self._sky, self._floor,
-                self.f, cam.horizon_row, cam.height, task.arena.wall_height,
-                task.arena.cage_wall_height, r.height, leds, self._led_rgb)
+        _raster(img, lab, cam_x, cam_y, yaw, guided[0], guided[1], guided[2], *self._scene)
         return (img, lab) if labels else img
 
 
