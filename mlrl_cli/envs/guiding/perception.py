@@ -6,6 +6,11 @@ cv2.HoughLines on the edges (cv2.Canny) of the cage mask gives the cage's vertic
 which the outermost two are its corners. `observation` turns this into the 7 numbers of the
 spec, -1 for what is not detected. Image positions are continuous: pixel column j spans
 [j, j+1), so a weight centre is the moments' mean index + 0.5.
+
+The thresholds, bounding boxes and moments of every colour of a look are one compiled pass
+over the image (`colour_stats`), the twin of cv2.inRange, cv2.boundingRect and cv2.moments
+(`mask`, `_blob`), which the tests hold it equal to: on a 0/1 mask the moments are sums of
+integers, exact in either. Canny and Hough stay OpenCV's.
 """
 from __future__ import annotations
 
@@ -14,6 +19,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 
 from mlrl_cli.envs.guiding.config import GuidingTask
 
@@ -70,6 +76,65 @@ def _blob(mask: np.ndarray, min_area: float) -> Blob | None:
     return Blob(x + m["m10"] / m["m00"] + 0.5, y + m["m01"] / m["m00"] + 0.5, m["m00"], x, x + w, y + h)
 
 
+@njit(cache=True)
+def colour_stats(image, lut, wanted, stats, mask, mask_of):
+    """One pass over image [H, W, 3] for the colours whose bits are set in `wanted`: stats
+    [C, 7] gets each colour's pixel count, sums of their columns and rows, first and last
+    column, first and last row; mask [H, W] gets colour mask_of's mask, 0 or 255 like
+    cv2.inRange's (mask_of -1: none). lut [3, 256] holds per channel and value the bits of
+    the colours whose range contains it (`colour_lut`), so lut[0, r] & lut[1, g] & lut[2, b]
+    is cv2.inRange's test of every colour at once."""
+    H, W, C = image.shape[0], image.shape[1], stats.shape[0]
+    for c in range(C):
+        stats[c, 0] = stats[c, 1] = stats[c, 2] = 0
+        stats[c, 3] = stats[c, 5] = 1 << 30
+        stats[c, 4] = stats[c, 6] = -1
+    for i in range(H):
+        for j in range(W):
+            m = lut[0, image[i, j, 0]] & lut[1, image[i, j, 1]] & lut[2, image[i, j, 2]] & wanted
+            if mask_of >= 0:
+                mask[i, j] = 255 if (m >> mask_of) & 1 else 0
+            if m == 0:
+                continue
+            for c in range(C):
+                if (m >> c) & 1:
+                    stats[c, 0] += 1
+                    stats[c, 1] += j
+                    stats[c, 2] += i
+                    stats[c, 3] = min(stats[c, 3], j)
+                    stats[c, 4] = max(stats[c, 4], j)
+                    stats[c, 5] = min(stats[c, 5], i)
+                    stats[c, 6] = max(stats[c, 6], i)
+
+
+def colour_lut(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """`colour_stats`' table [3, 256] for the colours lo [C, 3] <= rgb <= hi [C, 3] (C <= 8):
+    bit c of lut[ch, v] is set when lo[c, ch] <= v <= hi[c, ch]."""
+    v = np.arange(256)[None, :, None]
+    inside = (lo.T[:, None, :] <= v) & (v <= hi.T[:, None, :])          # [channel, value, colour]
+    return (inside.astype(np.uint8) << np.arange(lo.shape[0], dtype=np.uint8)).sum(axis=2).astype(np.uint8)
+
+
+def _blob_of(stats: list[int], min_area: float) -> Blob | None:
+    """`_blob` from a colour's `colour_stats`: the bounding box is the first and last column
+    and row, the moments on it are the sums taken relative to its corner."""
+    n, sum_u, sum_v, u0, u1, v0, v1 = stats
+    if n == 0:
+        return None
+    m00 = float(n)
+    if m00 < min_area:
+        return None
+    return Blob(u0 + (sum_u - u0 * n) / m00 + 0.5, v0 + (sum_v - v0 * n) / m00 + 0.5, m00,
+                u0, u1 + 1, v1 + 1)
+
+
+# the colours of a look: bit k of colour_stats' `wanted` and row k of its stats is COLOURS[k]
+COLOURS = ("body", "led_front", "led_back", "cage")
+BODY_I, FRONT_I, BACK_I, CAGE_I = range(4)
+ALL_COLOURS = (1 << len(COLOURS)) - 1
+NO_CAGE = ALL_COLOURS & ~(1 << CAGE_I)
+
+
 class Perception:
     """The pre-processing of one task (thresholds and camera geometry precomputed)."""
 
@@ -80,7 +145,13 @@ class Perception:
         self.f = cam.width / 2 / math.tan(cam.fov / 2)
         self._ranges = {name: (np.array(getattr(p, name + "_lo"), np.uint8),
                                np.array(getattr(p, name + "_hi"), np.uint8))
-                        for name in ("body", "led_front", "led_back", "cage")}
+                        for name in COLOURS}
+        self._lut = colour_lut(np.array([self._ranges[name][0] for name in COLOURS]),
+                               np.array([self._ranges[name][1] for name in COLOURS]))
+        self._min_area = {name: p.min_area if name in ("body", "cage") else p.led_min_area
+                          for name in COLOURS}
+        self._stats = np.empty((len(COLOURS), 7), dtype=np.int64)   # colour_stats' output
+        self._no_mask = np.empty((0, 0), dtype=np.uint8)
 
     def mask(self, image: np.ndarray, name: str) -> np.ndarray:
         lo, hi = self._ranges[name]
@@ -88,22 +159,27 @@ class Perception:
 
     def detect(self, image: np.ndarray, name: str) -> Blob | None:
         """One colour's blob alone, for the searches' quick looks."""
-        p = self.task.perception
-        return _blob(self.mask(image, name), p.min_area if name in ("body", "cage") else p.led_min_area)
+        k = COLOURS.index(name)
+        colour_stats(image, self._lut, 1 << k, self._stats, self._no_mask, -1)
+        return _blob_of(self._stats[k].tolist(), self._min_area[name])
 
     def __call__(self, image: np.ndarray, cage: bool = True) -> Percept:
         """The pre-processing of one image; cage=False skips the cage (a primitive's quick
         look at the guided robot)."""
         p = self.task.perception
-        body_mask = self.mask(image, "body")
-        body = _blob(body_mask, p.min_area)
-        front, back = self.detect(image, "led_front"), self.detect(image, "led_back")
+        if cage:
+            cage_mask = np.empty(image.shape[:2], dtype=np.uint8)
+            colour_stats(image, self._lut, ALL_COLOURS, self._stats, cage_mask, CAGE_I)
+        else:
+            colour_stats(image, self._lut, NO_CAGE, self._stats, self._no_mask, -1)
+        stats = self._stats.tolist()
+        body = _blob_of(stats[BODY_I], p.min_area)
+        front, back = _blob_of(stats[FRONT_I], p.led_min_area), _blob_of(stats[BACK_I], p.led_min_area)
         direction = self.direction(front, back, body)
         left = right = bottom = None
         if not cage:
             return Percept(body, front, back, direction, None, None, None, None)
-        cage_mask = self.mask(image, "cage")
-        cage = _blob(cage_mask, p.min_area)
+        cage = _blob_of(stats[CAGE_I], p.min_area)
         if cage is not None:
             left, right = self.corners(cage_mask, body, cage)
             col = cage_mask[:, min(int(cage.u), self.W - 1)]
