@@ -117,18 +117,20 @@ class GuidingEnv(gym.Env):
         if a in SEARCHES:    # what the last image showed counts as the search's first look
             blob = self.percept.body if SEARCHES[a] == "body" else self.percept.cage
             ctrl.look(blob.u if blob is not None else None)
-        for k in range(n):
-            w.step(*ctrl.command(), self.np_random)
-            last = k + 1 == n      # the decision's own look follows
-            if a in SEARCHES and (k + 1) % look_every == 0 and not last:
-                image = self.camera.render(*w.camera_pose(), w.guided.pose)
-                blob = self.perception.detect(image, SEARCHES[a])
-                ctrl.look(blob.u if blob is not None else None)
-            elif a not in SEARCHES and (k + 1) % track_every == 0 and not last:
-                # a quick look keeps the estimate of a moving guided robot fresh
+        search = SEARCHES.get(a)   # the colour a search looks for, None for the other primitives
+        every = look_every if search is not None else track_every
+        rng, command, step = self.np_random, ctrl.command, w.step
+        for k in range(1, n + 1):
+            step(*command(), rng)
+            if k % every == 0 and k != n:      # at k == n the decision's own look follows
                 cam = w.camera_pose()
-                q = self.perception(self.camera.render(*cam, w.guided.pose), cage=False)
-                update_estimates(task, self.estimates, q, cam, w.guiding.pose.angle)
+                image = self.camera.render(*cam, w.guided.pose)
+                if search is not None:
+                    blob = self.perception.detect(image, search)
+                    ctrl.look(blob.u if blob is not None else None)
+                else:   # a quick look keeps the estimate of a moving guided robot fresh
+                    q = self.perception(image, cage=False)
+                    update_estimates(task, self.estimates, q, cam, w.guiding.pose.angle)
             if on_physics_step is not None:
                 on_physics_step(self)
         obs = self._look()

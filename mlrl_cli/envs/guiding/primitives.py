@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from math import atan2, cos, sin
 
 from mlrl_cli.envs.guiding.config import GuidingTask
 from mlrl_cli.envs.guiding.perception import Percept
@@ -95,34 +96,42 @@ class Controller:
         p = world.guiding.pose
         g = est.guided
         self.radius = math.hypot(p.x - g[0], p.y - g[1]) if g is not None else 0.0
+        # read once: command() runs every physics step
+        self._searching = index in SEARCHES
+        self._top = task.robot.top_speed
+        self._head_offset, self._neck_max = task.camera.head_offset, task.camera.neck_max
+        self._dt = task.physics_dt
 
     def _neck_toward(self, target) -> float:
         """Neck rate that turns the camera toward a world point (rate-limited by the world)."""
         if target is None:
             return 0.0
-        x, y, _ = self.world.camera_pose()
-        p = self.world.guiding.pose
-        want = math.atan2(target[1] - y, target[0] - x) - p.angle
-        want = math.atan2(math.sin(want), math.cos(want))
-        want = max(-self.task.camera.neck_max, min(self.task.camera.neck_max, want))
-        return (want - self.world.neck) / self.task.physics_dt
+        px, py, pa = self.world.guiding.pose
+        off = self._head_offset        # world.camera_pose(), spelt out
+        x, y = px + off * cos(pa), py + off * sin(pa)
+        want = atan2(target[1] - y, target[0] - x) - pa
+        want = atan2(sin(want), cos(want))
+        most = self._neck_max          # max(-most, min(most, want))
+        want = want if want < most else most
+        want = want if want > -most else -most
+        return (want - self.world.neck) / self._dt
 
     def command(self) -> tuple[float, float, float]:
         """(v, omega, neck rate) for the next physics step."""
-        task, top, i = self.task, self.task.robot.top_speed, self.index
+        if self._searching:
+            return self._search()
+        task, top, i = self.task, self._top, self.index
         p, g = self.world.guiding.pose, self.est.guided
         neck = self._neck_toward(g)
-        if i in SEARCHES:
-            return self._search()
         if i == 6:
             c = self.est.cage
             if c is None:
                 return 0.0, 0.0, neck
-            return (*steer(task, p.angle, math.atan2(p.y - c[1], p.x - c[0]), top), neck)
+            return (*steer(task, p.angle, atan2(p.y - c[1], p.x - c[0]), top), neck)
         if i == 0 or g is None:
             return 0.0, 0.0, neck
         dx, dy = g[0] - p.x, g[1] - p.y
-        toward = math.atan2(dy, dx)
+        toward = atan2(dy, dx)
         if i == 1:
             if math.hypot(dx, dy) <= task.primitives.approach_stop:
                 return 0.0, 0.0, neck
@@ -139,7 +148,7 @@ class Controller:
         tx, ty = -ey * sense, ex * sense                # tangent, counter-clockwise for sense +1
         k = task.primitives.orbit_gain * (self.radius - r)
         vx, vy = top * tx + k * ex, top * ty + k * ey
-        return (*steer(task, p.angle, math.atan2(vy, vx), top), neck)
+        return (*steer(task, p.angle, atan2(vy, vx), top), neck)
 
     def _search(self) -> tuple[float, float, float]:
         if self.found:

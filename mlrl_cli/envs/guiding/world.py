@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from math import atan2, cos, sin
 from typing import NamedTuple
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk_cffi import lib as _cp
 
 from mlrl_cli.envs.guiding import guided as mind
 from mlrl_cli.envs.guiding.config import GuidingTask
@@ -29,6 +31,9 @@ class Pose(NamedTuple):
     x: float
     y: float
     angle: float
+
+
+_new_tuple = tuple.__new__     # Pose(x, y, a) without NamedTuple's Python-level __new__
 
 
 @dataclass(frozen=True)
@@ -73,17 +78,23 @@ def cage_inside(task: GuidingTask, x: float, y: float) -> bool:
 def tracks(task: GuidingTask, v: float, omega: float) -> tuple[float, float]:
     """Clip a command to what two tracks of top_speed can do; turning has priority."""
     r = task.robot
-    w_max = 2 * r.top_speed / r.track_gauge
-    omega = max(-w_max, min(w_max, omega))
-    v_max = r.top_speed - abs(omega) * r.track_gauge / 2
-    return max(-v_max, min(v_max, v)), omega
+    top, gauge = r.top_speed, r.track_gauge
+    w_max = 2 * top / gauge
+    # max(lo, min(hi, x)) spelt out: the same value (min(a, b) is b if b < a else a), at a
+    # third of the builtins' cost on the per-step path
+    omega = omega if omega < w_max else w_max
+    omega = omega if omega > -w_max else -w_max
+    v_max = top - abs(omega) * gauge / 2
+    v = v if v < v_max else v_max
+    return (v if v > -v_max else -v_max), omega
 
 
 def steer(task: GuidingTask, angle: float, heading: float, speed: float) -> tuple[float, float]:
     """Turn toward `heading` while driving at `speed` (negative: backwards), slowing while the
     heading error is large so the robot turns on the spot first."""
-    err = math.atan2(math.sin(heading - angle), math.cos(heading - angle))
-    return tracks(task, speed * max(0.0, math.cos(err)), task.robot.heading_gain * err)
+    err = atan2(sin(heading - angle), cos(heading - angle))
+    c = cos(err)
+    return tracks(task, speed * (c if c > 0.0 else 0.0), task.robot.heading_gain * err)
 
 
 class _Robot:
@@ -105,17 +116,21 @@ class _Robot:
         gear.max_bias = 0.0
         gear.max_force = r.drive_torque
         space.add(self.body, self.shape, self.control, pivot, gear)
+        # the chipmunk bodies, for the C calls pymunk's own properties make (position, angle,
+        # velocity, angular_velocity) without their Python wrappers: same values, read and
+        # written every physics step
+        self._body, self._control = self.body._body, self.control._body
         self.sync()
 
     def sync(self) -> None:
         """Read the pose once after each physics step (the controllers read it many times)."""
-        x, y = self.body.position
-        self.pose = Pose(x, y, self.body.angle)
+        p = _cp.cpBodyGetPosition(self._body)
+        self.pose = _new_tuple(Pose, (p.x, p.y, _cp.cpBodyGetAngle(self._body)))
 
     def drive(self, v: float, omega: float) -> None:
-        a = self.pose.angle
-        self.control.velocity = (v * math.cos(a), v * math.sin(a))
-        self.control.angular_velocity = omega
+        a = self.pose[2]
+        _cp.cpBodySetVelocity(self._control, (v * cos(a), v * sin(a)))
+        _cp.cpBodySetAngularVelocity(self._control, omega)
 
 
 class GuidingWorld:
@@ -141,6 +156,11 @@ class GuidingWorld:
         #                          right's (followed when the IR sensors see nothing)
         self._static_a = np.ascontiguousarray(np.concatenate([arena_faces(task).a, cage_faces(task).a]))
         self._static_b = np.ascontiguousarray(np.concatenate([arena_faces(task).b, cage_faces(task).b]))
+        r, g, cam = task.robot, task.guided, task.camera
+        self._senses_args = (r.length / 2, r.width / 2, g.ir_angle, g.ir_range, g.approach_radius,
+                             self._static_a, self._static_b)
+        self._dt, self._neck_speed, self._neck_max = task.physics_dt, cam.neck_speed, cam.neck_max
+        self._space = self.space._space     # the chipmunk space, stepped directly (see step)
 
     def _add_statics(self) -> None:
         ar = self.task.arena
@@ -172,13 +192,11 @@ class GuidingWorld:
     # -- one physics step ---------------------------------------------------------------------
     def guided_command(self, rng: np.random.Generator) -> tuple[float, float]:
         """The guided robot's (v, omega): Table 4 first, else the force field."""
-        p, q = self.guided.pose, self.guiding.pose
-        r, g = self.task.robot, self.task.guided
-        *ir, near = mind.senses(p.x, p.y, p.angle, q.x, q.y, q.angle, r.length / 2, r.width / 2,
-                                g.ir_angle, g.ir_range, g.approach_radius,
-                                self._static_a, self._static_b)
-        self.ir = tuple(ir)
-        if self.ir[mind.FL] and self.ir[mind.FR]:
+        px, py, pa = self.guided.pose
+        qx, qy, qa = self.guiding.pose
+        fl, fr, rl, rr, near = mind.senses(px, py, pa, qx, qy, qa, *self._senses_args)
+        self.ir = (fl, fr, rl, rr)
+        if fl and fr:
             if self.random_turn == 0.0:
                 self.random_turn = 1.0 if rng.random() < 0.5 else -1.0
         else:
@@ -187,20 +205,25 @@ class GuidingWorld:
         self.fleeing = near
         if cmd is not None:
             return cmd
-        vx, vy = mind.field_velocity(self.task, p.x, p.y, (q.x, q.y) if self.fleeing else None)
+        vx, vy = mind.field_velocity(self.task, px, py, (qx, qy) if near else None)
         speed = math.hypot(vx, vy)
         if speed == 0.0:
             return 0.0, 0.0
-        return steer(self.task, p.angle, math.atan2(vy, vx), speed)
+        return steer(self.task, pa, atan2(vy, vx), speed)
 
     def step(self, v: float, omega: float, neck_rate: float, rng: np.random.Generator) -> None:
         """One physics step; (v, omega) is the guiding robot's command (clipped to its tracks)."""
-        dt, cam = self.task.physics_dt, self.task.camera
         self.guided.drive(*self.guided_command(rng))
         self.guiding.drive(*tracks(self.task, v, omega))
-        rate = max(-cam.neck_speed, min(cam.neck_speed, neck_rate))
-        self.neck = max(-cam.neck_max, min(cam.neck_max, self.neck + rate * dt))
-        self.space.step(dt)
+        speed, most = self._neck_speed, self._neck_max     # clip as max(-a, min(a, x)) does
+        rate = neck_rate if neck_rate < speed else speed
+        rate = rate if rate > -speed else -speed
+        neck = self.neck + rate * self._dt
+        neck = neck if neck < most else most
+        self.neck = neck if neck > -most else -most
+        # Space.step without its wrapper: the world adds no callbacks and removes nothing
+        # during a step, so the wrapper's bookkeeping around this call has nothing to do
+        _cp.cpSpaceStep(self._space, self._dt)
         self.guided.sync()
         self.guiding.sync()
         self.steps += 1
