@@ -1,11 +1,36 @@
-"""Speed of the guiding task's world (issue 5): its real-time factor.
+"""Speed of the guiding task's world (issue 5): its real-time factor, and where the time goes.
 
-Real-time factor = simulated seconds per wall-clock second, on one core, with the camera image
-and the full pre-processing at every decision (the end of every primitive) and the searches'
-quick looks. The guiding robot takes uniformly random primitives, the predictor's training
-regime (paper: 10 hours of simulated time); episodes run to the time limit or success. Each
-repetition simulates --seconds; the figure is the median over --repeats. With --profile it
-prints the hottest functions of one repetition instead.
+Real-time factor (RTF) = simulated seconds per wall-clock second, on one core, with the camera
+image and the full pre-processing at every decision (the end of every primitive) and the
+searches' and tracking's quick looks. The guiding robot takes uniformly random primitives, the
+predictor's training regime (paper: 10 hours of simulated time); episodes run to the time
+limit or success. Each repetition simulates --seconds; a figure is the median over --repeats.
+
+Three regimes: random starts (the target's), starts 0.5 m from the guided robot, and random
+starts with a learner deciding as `run_guiding` does (its LearnerAgent: the MLRL learner of
+configs/guiding/paper.yaml with epsilon = 1, so that its primitives are still uniformly random,
+and a mesh predictor; per decision the observation's bins with the predictor's output, the
+cells, one TD update that also selects the next primitive).
+
+The split is measured on one more run of the learner regime (seed 0, --seconds), with every
+named function wrapped in a time.perf_counter pair; a component's time is exclusive: time
+spent in a wrapped function called from another component's goes to the inner one. The
+components:
+
+    physics             GuidingWorld.step outside the guided robot's command: the robots'
+                        drive and sync, chipmunk's step, the neck (and pymunk's Space.step)
+    IR sensing          guided.senses: the guided robot's IR rays and body gap
+    guided robot rules  the rest of GuidingWorld.guided_command: Table 4, the field, steering
+    camera              CameraModel.render
+    perception          Perception.__call__, .detect and .observation
+    primitives' control Controller.command (with its steering), Controller.look, update_estimates
+    learner             LearnerAgent.begin and .learn (bins, predictor, cells, select, learn)
+    other               the rest: run_primitive's loop, rewards, resets, the episode loop
+
+The wrappers cost time of their own (calibrated on an empty function and printed: the
+instrumented run is that much slower than a clean one); it falls partly to the wrapped
+component, partly to its caller. With --profile it prints the hottest functions of one
+clean repetition (cProfile) instead.
 
     python benchmarks/bench_guiding.py [--repeats 5] [--seconds 3600] [--profile]
 """
@@ -27,36 +52,163 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+import pymunk  # noqa: E402
 
-from mlrl_cli.envs.guiding.env import GuidingEnv  # noqa: E402
-from mlrl_cli.envs.guiding.world import Pose  # noqa: E402
+from mlrl_cli.config import PredictorConfig  # noqa: E402
+from mlrl_cli.core.predictor import MeshPredictor  # noqa: E402
+from mlrl_cli.core.spec import TDLearnerConfig  # noqa: E402
+from mlrl_cli.envs.guiding import env as env_module  # noqa: E402
+from mlrl_cli.envs.guiding import guided  # noqa: E402
+from mlrl_cli.envs.guiding.camera import CameraModel  # noqa: E402
+from mlrl_cli.envs.guiding.env import N_ACTIONS, GuidingEnv  # noqa: E402
+from mlrl_cli.envs.guiding.perception import Perception  # noqa: E402
+from mlrl_cli.envs.guiding.primitives import Controller  # noqa: E402
+from mlrl_cli.envs.guiding.world import GuidingWorld, Pose  # noqa: E402
+from mlrl_cli.experiments import guiding as experiment  # noqa: E402
 
 PAPER_TRAINING = 10 * 3600.0   # s of simulated time the predictor trains for (paper)
+TARGET = 3000.0                # the real-time factor to reach, random starts (issue 5)
+
+# configs/guiding/paper.yaml's MLRL, exploring always: its choices are uniformly random
+# primitives, its cost per decision that of the experiment's learner
+LEARNER = TDLearnerConfig(kind="td", epsilon=1.0, layers=[
+    {"inputs": {"neck": 3, "guided_u": 5, "cage_u": 5}},
+    {"inputs": {"neck": 3, "guided_u": 5, "cage_u": 5, "guided_cos": 3, "guided_sin": 3,
+                "predicted": 3}}])
+PREDICTOR = PredictorConfig()
 
 
-def simulate(seconds: float, seed: int, near: bool = False) -> tuple[float, float, int]:
+def learner_agent(seed: int) -> experiment.LearnerAgent:
+    """The learner of `run_guiding`'s loop (its LearnerAgent): per decision the bins of the
+    observation (with the predictor's output), the cells, one TD update and the next primitive."""
+    n_cells = int(np.prod(list(PREDICTOR.inputs.values())))
+    predictor = MeshPredictor(np.zeros(n_cells), np.zeros(n_cells, dtype=np.int64))
+    policy = np.random.Generator(np.random.PCG64(seed))
+    return experiment.LearnerAgent(LEARNER, policy, predictor, PREDICTOR)
+
+
+def simulate(seconds: float, seed: int, near: bool = False, learns: bool = False):
     """(simulated s, wall s, decisions) of random primitives for about `seconds`; with near,
     each episode starts with the guiding robot 0.5 m from the guided robot, facing it (the
-    costlier regime: IR rays and body gaps then matter every step)."""
+    costlier regime: IR rays and body gaps then matter every step); with learns, a
+    `learner_agent` chooses the primitives."""
     env = GuidingEnv()
     env.action_space.seed(seed)
+    agent = learner_agent(seed) if learns else None
     simulated, decisions = 0.0, 0
     start = time.perf_counter()
     episode = 0
     while simulated < seconds:
-        env.reset(seed=seed * 1000 + episode)
+        obs, _ = env.reset(seed=seed * 1000 + episode)
         if near:
             g = env.world.guided.pose
             a = env.np_random.uniform(-math.pi, math.pi)
-            env.place(g, Pose(g.x + 0.5 * math.cos(a), g.y + 0.5 * math.sin(a), a + math.pi))
+            obs, _ = env.place(g, Pose(g.x + 0.5 * math.cos(a), g.y + 0.5 * math.sin(a), a + math.pi))
         episode += 1
+        action = agent.begin(obs) if learns else env.action_space.sample()
         done = False
         while not done and simulated < seconds:
-            _, _, term, trunc, info = env.step(env.action_space.sample())
+            obs, reward, term, trunc, info = env.step(action)
             simulated += info["dt"]
             decisions += 1
             done = term or trunc
+            action = agent.learn(obs, reward, term, info["dt"]) if learns else env.action_space.sample()
     return simulated, time.perf_counter() - start, decisions
+
+
+# -- the split ----------------------------------------------------------------------------------
+
+COMPONENTS = {
+    "physics": [(GuidingWorld, "step"), (pymunk.Space, "step")],
+    "IR sensing": [(guided, "senses")],
+    "guided robot rules": [(GuidingWorld, "guided_command")],
+    "camera": [(CameraModel, "render")],
+    "perception": [(Perception, "__call__"), (Perception, "detect"), (Perception, "observation")],
+    "primitives' control": [(Controller, "command"), (Controller, "look"),
+                            (env_module, "update_estimates")],
+    "learner": [(experiment.LearnerAgent, "begin"), (experiment.LearnerAgent, "learn")],
+}
+
+
+class Split:
+    """Exclusive wall time per component: each wrapped call charges the time since the last
+    entry or exit to the component running until then."""
+
+    def __init__(self):
+        self.seconds = {name: 0.0 for name in [*COMPONENTS, "other"]}
+        self.running = ["other"]
+        self.calls = 0
+        self.last = time.perf_counter()
+        self._undo = []
+
+    def wrap(self, owner, name: str, component: str) -> None:
+        inner = getattr(owner, name)
+        clock, seconds, running = time.perf_counter, self.seconds, self.running
+
+        def timed(*args, **kwargs):
+            now = clock()
+            seconds[running[-1]] += now - self.last
+            self.last = now
+            running.append(component)
+            self.calls += 1
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                now = clock()
+                seconds[running.pop()] += now - self.last
+                self.last = now
+
+        self._undo.append((owner, name, owner.__dict__[name]))
+        setattr(owner, name, timed)
+
+    def __enter__(self):
+        for component, targets in COMPONENTS.items():
+            for owner, name in targets:
+                self.wrap(owner, name, component)
+        self.last = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc):
+        self.seconds[self.running[-1]] += time.perf_counter() - self.last
+        for owner, name, original in reversed(self._undo):
+            setattr(owner, name, original)
+
+
+def wrapper_cost() -> float:
+    """Seconds one wrapped call adds, measured on an empty function."""
+    class Empty:
+        def f(self):
+            return None
+    e, n = Empty(), 200_000
+    start = time.perf_counter()
+    for _ in range(n):
+        e.f()
+    bare = time.perf_counter() - start
+    split = Split()
+    split.wrap(Empty, "f", "other")
+    start = time.perf_counter()
+    for _ in range(n):
+        e.f()
+    return max(0.0, (time.perf_counter() - start - bare) / n)
+
+
+def print_split(seconds: float) -> None:
+    sim, clean, decisions = simulate(seconds, 0, learns=True)
+    with Split() as split:
+        sim_i, wall, decisions_i = simulate(seconds, 0, learns=True)
+    assert (sim_i, decisions_i) == (sim, decisions)     # the same episodes, wrapped or not
+    cost = wrapper_cost() * split.calls
+    print(f"\nsplit of one run with the learner (seed 0, {sim:,.0f} simulated s, {decisions:,} "
+          f"decisions; exclusive time.perf_counter wall time of the named functions):")
+    print(f"    {'component':<22}{'wall s':>9}{'share':>9}{'us / decision':>16}")
+    total = sum(split.seconds.values())
+    for name, s in split.seconds.items():
+        print(f"    {name:<22}{s:>9.3f}{s / total:>9.1%}{s / decisions * 1e6:>16.0f}")
+    print(f"    {'total':<22}{total:>9.3f}{1:>9.0%}{total / decisions * 1e6:>16.0f}")
+    print(f"    instrumented {wall:.3f} s against {clean:.3f} s clean: {split.calls:,} wrapped calls "
+          f"at about {cost / max(split.calls, 1) * 1e6:.2f} us each ({cost:.3f} s), spread over "
+          f"the components and their callers")
 
 
 def main() -> None:
@@ -68,7 +220,7 @@ def main() -> None:
     cv2.setNumThreads(1)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-    simulate(30.0, 99)     # compile the numba kernels or load their cache
+    simulate(30.0, 99, learns=True)     # compile the numba kernels or load their cache
     if args.profile:
         import cProfile
         import pstats
@@ -76,16 +228,19 @@ def main() -> None:
         pstats.Stats("/tmp/bench_guiding.prof").sort_stats("tottime").print_stats(20)
         return
     print("guiding task, random primitives, camera + perception at every decision, one core")
-    for near, what in ((False, "random starts"), (True, "starts 0.5 m from the guided robot")):
-        runs = [simulate(args.seconds, k, near) for k in range(args.repeats)]
+    for near, learns, what in ((False, False, "random starts"),
+                               (True, False, "starts 0.5 m from the guided robot"),
+                               (False, True, "random starts, the MLRL learner deciding")):
+        runs = [simulate(args.seconds, k, near, learns) for k in range(args.repeats)]
         rtfs = [sim / wall for sim, wall, _ in runs]
         rtf = statistics.median(rtfs)
         per_decision = statistics.median(wall / n for _, wall, n in runs)
+        target = f"; target >= {TARGET:,.0f}" if not (near or learns) else ""
         print(f"{what}: real-time factor {rtf:,.0f} (median of {args.repeats} x "
-              f"{args.seconds:.0f} simulated s; runs {', '.join(f'{r:,.0f}' for r in rtfs)}; "
-              f"target >= 1,000)")
+              f"{args.seconds:.0f} simulated s; runs {', '.join(f'{r:,.0f}' for r in rtfs)}{target})")
         print(f"    {per_decision * 1e6:.0f} us per decision; the paper's 10 h of predictor "
-              f"training: {PAPER_TRAINING / rtf:.1f} s (target < 40 s)")
+              f"training: {PAPER_TRAINING / rtf:.1f} s")
+    print_split(args.seconds)
 
 
 if __name__ == "__main__":
