@@ -119,9 +119,9 @@ class GuidingEnv(gym.Env):
             ctrl.look(blob.u if blob is not None else None)
         search = SEARCHES.get(a)   # the colour a search looks for, None for the other primitives
         every = look_every if search is not None else track_every
-        rng, command, step = self.np_random, ctrl.command, w.step
+        rng, step = self.np_random, ctrl.step
         for k in range(1, n + 1):
-            step(*command(), rng)
+            step(rng)
             if k % every == 0 and k != n:      # at k == n the decision's own look follows
                 cam = w.camera_pose()
                 image = self.camera.render(*cam, w.guided.pose)

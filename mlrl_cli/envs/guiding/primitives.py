@@ -18,9 +18,12 @@ import math
 from dataclasses import dataclass
 from math import atan2, cos, sin
 
+import numpy as np
+from numba import njit
+
 from mlrl_cli.envs.guiding.config import GuidingTask
 from mlrl_cli.envs.guiding.perception import Percept
-from mlrl_cli.envs.guiding.world import GuidingWorld, steer
+from mlrl_cli.envs.guiding.world import GuidingWorld, steer, steer_nb, tracks_nb
 
 NAMES = ("stay", "toward_guided", "clockwise_around_guided", "counter_clockwise_around_guided",
          "away_from_guided", "search_guided", "away_from_cage", "search_cage")
@@ -41,43 +44,52 @@ class Estimates:
     cage_side: float = 1.0
 
 
-def _to_world(task: GuidingTask, cam: tuple[float, float, float], u: float, z: float):
-    """The floor point at depth z on the ray of column u, from camera pose cam = (x, y, yaw)."""
-    f = task.camera.width / 2 / math.tan(task.camera.fov / 2)
-    lat = z * (task.camera.width / 2 - u) / f
+def _to_world(task: GuidingTask, cam: tuple[float, float, float], u: float, z: float, f: float | None = None):
+    """The floor point at depth z on the ray of column u, from camera pose cam = (x, y, yaw);
+    f: the focal length, if the caller has it."""
+    c = task.camera
+    if f is None:
+        f = c.width / 2 / math.tan(c.fov / 2)
+    lat = z * (c.width / 2 - u) / f
     x, y, yaw = cam
-    return x + z * math.cos(yaw) - lat * math.sin(yaw), y + z * math.sin(yaw) + lat * math.cos(yaw)
+    cy, sy = cos(yaw), sin(yaw)
+    return x + z * cy - lat * sy, y + z * sy + lat * cy
 
 
-def _floor_depth(task: GuidingTask, row: float) -> float | None:
-    """Depth [m] of the floor seen at image row `row` (continuous), None above the horizon."""
-    below = row - task.camera.horizon_row
-    return task.camera.width / 2 / math.tan(task.camera.fov / 2) * task.camera.height / below \
-        if below > 0 else None
+def _floor_depth(task: GuidingTask, row: float, f: float | None = None) -> float | None:
+    """Depth [m] of the floor seen at image row `row` (continuous), None above the horizon;
+    f: the focal length, if the caller has it."""
+    c = task.camera
+    below = row - c.horizon_row
+    if not below > 0:
+        return None
+    if f is None:
+        f = c.width / 2 / math.tan(c.fov / 2)
+    return f * c.height / below
 
 
 def update_estimates(task: GuidingTask, est: Estimates, q: Percept, cam, body_angle: float) -> None:
     """Refresh the estimates from a percept taken at camera pose cam = (x, y, yaw)."""
-    H = task.camera.image_height
-    if q.body is not None:
-        leds = [b for b in (q.led_front, q.led_back) if b is not None]
-        depth_h = task.camera.height - task.leds.height
-        f = task.camera.width / 2 / math.tan(task.camera.fov / 2)
-        zs = [f * depth_h / (b.v - task.camera.horizon_row) for b in leds
-              if b.v > task.camera.horizon_row]
+    c = task.camera
+    f = c.width / 2 / math.tan(c.fov / 2)
+    body = q.body
+    if body is not None:
+        horizon, depth_h = c.horizon_row, c.height - task.leds.height
+        zs = [f * depth_h / (b.v - horizon) for b in (q.led_front, q.led_back)
+              if b is not None and b.v > horizon]
         if zs:
             z = sum(zs) / len(zs)
-        elif q.body.v_max < H:
+        elif body.v_max < c.image_height:
             # the lowest row is the nearest face's foot; the centre lies about half a width behind
-            z = _floor_depth(task, q.body.v_max) + task.robot.width / 2
-        else:
-            z = _floor_depth(task, H) + task.robot.width / 2   # runs off the image: nearer than this
-        est.guided = _to_world(task, cam, q.body.u, z)
+            z = _floor_depth(task, body.v_max, f) + task.robot.width / 2
+        else:   # runs off the image: nearer than this
+            z = _floor_depth(task, c.image_height, f) + task.robot.width / 2
+        est.guided = _to_world(task, cam, body.u, z, f)
         est.guided_side = _side(est.guided, cam, body_angle)
     if q.cage is not None and q.cage_bottom is not None:
-        z = _floor_depth(task, q.cage_bottom)
+        z = _floor_depth(task, q.cage_bottom, f)
         if z is not None:
-            est.cage = _to_world(task, cam, q.cage.u, z)
+            est.cage = _to_world(task, cam, q.cage.u, z, f)
             est.cage_side = _side(est.cage, cam, body_angle)
 
 
@@ -86,8 +98,77 @@ def _side(p, cam, body_angle: float) -> float:
     return 1.0 if math.sin(a) >= 0 else -1.0
 
 
+# _plan's constants, in the order of `plan_constants`
+TOP, GAUGE, GAIN, HEAD_OFFSET, NECK_MAX, NECK_SPEED, DT, APPROACH_STOP, ORBIT_GAIN = range(9)
+
+
+def plan_constants(task: GuidingTask) -> np.ndarray:
+    """The numbers `_plan` reads, in its order (one array: fewer arguments per call)."""
+    r, cam, prim = task.robot, task.camera, task.primitives
+    return np.array([r.top_speed, r.track_gauge, r.heading_gain, cam.head_offset, cam.neck_max,
+                     cam.neck_speed, task.physics_dt, prim.approach_stop, prim.orbit_gain])
+
+
+@njit(cache=True)
+def _plan(i, px, py, pa, neck, gx, gy, has_g, r, cx, cy, has_c, radius, sweep, k):
+    """`Controller.command` and the guiding robot's part of `GuidingWorld.step`, compiled:
+    its control body's velocity (vx, vy, omega) and the neck's new angle, from the guiding
+    robot's pose and neck, the estimates (g, c; has_*: known), `r` = math.hypot of g minus
+    the pose (CPython's hypot, which libm's differs from in the last bit), the primitive's
+    starting radius, a search's sweep direction (0 once found) and constants k
+    (`plan_constants`). Every expression is the Python's, in its order."""
+    top, gauge, gain, most, dt = k[TOP], k[GAUGE], k[GAIN], k[NECK_MAX], k[DT]
+    nrate = 0.0
+    if i == 5 or i == 7:                       # _search
+        v, w = 0.0, 0.0
+        if sweep != 0.0:
+            if abs(neck) >= most and neck * sweep > 0:
+                w = sweep * k[NECK_SPEED]      # neck at its stop: the body turns on
+            else:
+                nrate = sweep * k[NECK_SPEED]
+    else:
+        v, w = 0.0, 0.0
+        if has_g:                              # _neck_toward
+            off = k[HEAD_OFFSET]
+            x, y = px + off * np.cos(pa), py + off * np.sin(pa)
+            want = np.arctan2(gy - y, gx - x) - pa
+            want = np.arctan2(np.sin(want), np.cos(want))
+            want = want if want < most else most
+            want = want if want > -most else -most
+            nrate = (want - neck) / dt
+        if i == 6:
+            if has_c:
+                v, w = steer_nb(pa, np.arctan2(py - cy, px - cx), top, top, gauge, gain)
+        elif i != 0 and has_g:
+            dx, dy = gx - px, gy - py
+            toward = np.arctan2(dy, dx)
+            if i == 1:
+                if not r <= k[APPROACH_STOP]:
+                    v, w = steer_nb(pa, toward, top, top, gauge, gain)
+            elif i == 4:
+                v, w = steer_nb(pa, toward, -top, top, gauge, gain)
+            elif r != 0.0:
+                ex, ey = -dx / r, -dy / r
+                sense = -1.0 if i == 2 else 1.0
+                tx, ty = -ey * sense, ex * sense
+                kk = k[ORBIT_GAIN] * (radius - r)
+                vx, vy = top * tx + kk * ex, top * ty + kk * ey
+                v, w = steer_nb(pa, np.arctan2(vy, vx), top, top, gauge, gain)
+    # GuidingWorld.step: the tracks, the drive, the neck
+    v, w = tracks_nb(v, w, top, gauge)
+    speed = k[NECK_SPEED]
+    rate = nrate if nrate < speed else speed
+    rate = rate if rate > -speed else -speed
+    neck = neck + rate * dt
+    neck = neck if neck < most else most
+    neck = neck if neck > -most else -most
+    return v * np.cos(pa), v * np.sin(pa), w, neck
+
+
 class Controller:
-    """Runs primitive `index` on a world, one physics step at a time."""
+    """Runs primitive `index` on a world, one physics step at a time: `step` does one,
+    compiled; `command` is its reference (the command `GuidingWorld.step` takes), held equal
+    to it by the tests."""
 
     def __init__(self, task: GuidingTask, world: GuidingWorld, est: Estimates, index: int):
         self.task, self.world, self.est, self.index = task, world, est, index
@@ -101,6 +182,26 @@ class Controller:
         self._top = task.robot.top_speed
         self._head_offset, self._neck_max = task.camera.head_offset, task.camera.neck_max
         self._dt = task.physics_dt
+        self._k = plan_constants(task)
+        self._orbits = index in (1, 2, 3)     # the primitives that need r (step)
+
+    def step(self, rng) -> None:
+        """One physics step of the primitive: `world.step(*self.command(), rng)`, compiled."""
+        w, est = self.world, self.est
+        px, py, pa = w.guiding.pose
+        g, c = est.guided, est.cage
+        if g is None:
+            gx = gy = r = 0.0
+        else:
+            gx, gy = g
+            r = math.hypot(gx - px, gy - py) if self._orbits else 0.0
+        cx, cy = c if c is not None else (0.0, 0.0)
+        sweep = 0.0
+        if self._searching and not self.found:
+            sweep = self.side if self.side is not None else (
+                est.guided_side if self.index == 5 else est.cage_side)
+        w.step_driven(*_plan(self.index, px, py, pa, w.neck, gx, gy, g is not None, r, cx, cy,
+                             c is not None, self.radius, sweep, self._k), rng)
 
     def _neck_toward(self, target) -> float:
         """Neck rate that turns the camera toward a world point (rate-limited by the world)."""

@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pymunk
+from numba import njit
 from pymunk._chipmunk_cffi import lib as _cp
 
 from mlrl_cli.envs.guiding import guided as mind
@@ -78,10 +79,21 @@ def cage_inside(task: GuidingTask, x: float, y: float) -> bool:
 def tracks(task: GuidingTask, v: float, omega: float) -> tuple[float, float]:
     """Clip a command to what two tracks of top_speed can do; turning has priority."""
     r = task.robot
-    top, gauge = r.top_speed, r.track_gauge
+    return tracks_nb(v, omega, r.top_speed, r.track_gauge)
+
+
+def steer(task: GuidingTask, angle: float, heading: float, speed: float) -> tuple[float, float]:
+    """Turn toward `heading` while driving at `speed` (negative: backwards), slowing while the
+    heading error is large so the robot turns on the spot first."""
+    r = task.robot
+    return steer_nb(angle, heading, speed, r.top_speed, r.track_gauge, r.heading_gain)
+
+
+@njit(cache=True)
+def tracks_nb(v: float, omega: float, top: float, gauge: float) -> tuple[float, float]:
+    """`tracks` of tracks of top speed `top` and gauge `gauge`."""
     w_max = 2 * top / gauge
-    # max(lo, min(hi, x)) spelt out: the same value (min(a, b) is b if b < a else a), at a
-    # third of the builtins' cost on the per-step path
+    # max(lo, min(hi, x)) spelt out: the same value (min(a, b) is b if b < a else a)
     omega = omega if omega < w_max else w_max
     omega = omega if omega > -w_max else -w_max
     v_max = top - abs(omega) * gauge / 2
@@ -89,12 +101,13 @@ def tracks(task: GuidingTask, v: float, omega: float) -> tuple[float, float]:
     return (v if v > -v_max else -v_max), omega
 
 
-def steer(task: GuidingTask, angle: float, heading: float, speed: float) -> tuple[float, float]:
-    """Turn toward `heading` while driving at `speed` (negative: backwards), slowing while the
-    heading error is large so the robot turns on the spot first."""
-    err = atan2(sin(heading - angle), cos(heading - angle))
-    c = cos(err)
-    return tracks(task, speed * (c if c > 0.0 else 0.0), task.robot.heading_gain * err)
+@njit(cache=True)
+def steer_nb(angle: float, heading: float, speed: float, top: float, gauge: float,
+             gain: float) -> tuple[float, float]:
+    """`steer` with the robot's top speed, track gauge and heading gain."""
+    err = np.arctan2(np.sin(heading - angle), np.cos(heading - angle))
+    c = np.cos(err)
+    return tracks_nb(speed * (c if c > 0.0 else 0.0), gain * err, top, gauge)
 
 
 class _Robot:
@@ -118,7 +131,7 @@ class _Robot:
         space.add(self.body, self.shape, self.control, pivot, gear)
         # the chipmunk bodies, for the C calls pymunk's own properties make (position, angle,
         # velocity, angular_velocity) without their Python wrappers: same values, read and
-        # written every physics step
+        # written every physics step (GuidingWorld.step_driven)
         self._body, self._control = self.body._body, self.control._body
         self.sync()
 
@@ -127,10 +140,6 @@ class _Robot:
         p = _cp.cpBodyGetPosition(self._body)
         self.pose = _new_tuple(Pose, (p.x, p.y, _cp.cpBodyGetAngle(self._body)))
 
-    def drive(self, v: float, omega: float) -> None:
-        a = self.pose[2]
-        _cp.cpBodySetVelocity(self._control, (v * cos(a), v * sin(a)))
-        _cp.cpBodySetAngularVelocity(self._control, omega)
 
 
 class GuidingWorld:
@@ -159,6 +168,7 @@ class GuidingWorld:
         r, g, cam = task.robot, task.guided, task.camera
         self._senses_args = (r.length / 2, r.width / 2, g.ir_angle, g.ir_range, g.approach_radius,
                              self._static_a, self._static_b)
+        self._steering = (r.top_speed, r.track_gauge, r.heading_gain)
         self._dt, self._neck_speed, self._neck_max = task.physics_dt, cam.neck_speed, cam.neck_max
         self._space = self.space._space     # the chipmunk space, stepped directly (see step)
 
@@ -209,23 +219,37 @@ class GuidingWorld:
         speed = math.hypot(vx, vy)
         if speed == 0.0:
             return 0.0, 0.0
-        return steer(self.task, pa, atan2(vy, vx), speed)
+        return steer_nb(pa, atan2(vy, vx), speed, *self._steering)
 
     def step(self, v: float, omega: float, neck_rate: float, rng: np.random.Generator) -> None:
         """One physics step; (v, omega) is the guiding robot's command (clipped to its tracks)."""
-        self.guided.drive(*self.guided_command(rng))
-        self.guiding.drive(*tracks(self.task, v, omega))
+        v, omega = tracks(self.task, v, omega)
+        a = self.guiding.pose[2]
         speed, most = self._neck_speed, self._neck_max     # clip as max(-a, min(a, x)) does
         rate = neck_rate if neck_rate < speed else speed
         rate = rate if rate > -speed else -speed
         neck = self.neck + rate * self._dt
         neck = neck if neck < most else most
-        self.neck = neck if neck > -most else -most
+        self.step_driven(v * cos(a), v * sin(a), omega, neck if neck > -most else -most, rng)
+
+    def step_driven(self, vx: float, vy: float, omega: float, neck: float, rng: np.random.Generator) -> None:
+        """`step` with the guiding robot's part done (by `step`, or compiled by
+        `Controller.step`): its control body's velocity (vx, vy, omega) and the neck's new
+        angle. The guided robot decides, both control bodies take their velocities (the tank
+        example's drive), chipmunk steps, the poses are read."""
+        guided, guiding = self.guided, self.guiding
+        v, w = self.guided_command(rng)
+        a = guided.pose[2]
+        _cp.cpBodySetVelocity(guided._control, (v * cos(a), v * sin(a)))
+        _cp.cpBodySetAngularVelocity(guided._control, w)
+        _cp.cpBodySetVelocity(guiding._control, (vx, vy))
+        _cp.cpBodySetAngularVelocity(guiding._control, omega)
+        self.neck = neck
         # Space.step without its wrapper: the world adds no callbacks and removes nothing
         # during a step, so the wrapper's bookkeeping around this call has nothing to do
         _cp.cpSpaceStep(self._space, self._dt)
-        self.guided.sync()
-        self.guiding.sync()
+        guided.sync()
+        guiding.sync()
         self.steps += 1
 
     @property
