@@ -15,7 +15,7 @@ integers, exact in either. Canny and Hough stay OpenCV's.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -27,8 +27,7 @@ OBSERVATION = ("neck", "guided_u", "guided_cos", "guided_sin", "cage_u", "corner
 """The observation's components, in order (spec: 'Observation, 7 numbers')."""
 
 
-@dataclass(frozen=True)
-class Blob:
+class Blob(NamedTuple):
     """What one colour threshold found: weight centre (u, v), area, and horizontal extent
     [u_min, u_max) and lowest row edge v_max, all in continuous image coordinates [px]."""
 
@@ -40,9 +39,9 @@ class Blob:
     v_max: float
 
 
-@dataclass(frozen=True)
-class Percept:
-    """Everything the pre-processing extracted from one image."""
+class Percept(NamedTuple):
+    """Everything the pre-processing extracted from one image (named tuples, these two: a
+    look makes several, and a frozen dataclass costs three times as much to make)."""
 
     body: Blob | None
     led_front: Blob | None
@@ -151,6 +150,9 @@ class Perception:
         self._min_area = {name: p.min_area if name in ("body", "cage") else p.led_min_area
                           for name in COLOURS}
         self._stats = np.empty((len(COLOURS), 7), dtype=np.int64)   # colour_stats' output
+        self._horizon, self._half_width = cam.horizon_row, self.W / 2
+        self._led_drop = cam.height - task.leds.height       # camera above the LEDs [m]
+        self._led_offset = task.leds.offset
         self._no_mask = np.empty((0, 0), dtype=np.uint8)
 
     def mask(self, image: np.ndarray, name: str) -> np.ndarray:
@@ -191,17 +193,15 @@ class Perception:
     def led_position(self, blob: Blob) -> tuple[float, float] | None:
         """An LED's position in the camera frame (depth z, lateral y to the left) [m], from its
         row (the LEDs' height is known) and its column."""
-        cam = self.task.camera
-        below = blob.v - cam.horizon_row
+        below = blob.v - self._horizon
         if below <= 0:
             return None
-        z = self.f * (cam.height - self.task.leds.height) / below
-        return z, z * (self.W / 2 - blob.u) / self.f
+        z = self.f * self._led_drop / below
+        return z, z * (self._half_width - blob.u) / self.f
 
     def _row(self, z: float) -> float:
         """Image row of an LED at depth z."""
-        cam = self.task.camera
-        return cam.horizon_row + self.f * (cam.height - self.task.leds.height) / max(z, 1e-6)
+        return self._horizon + self.f * self._led_drop / (z if z > 1e-6 else 1e-6)   # max(z, 1e-6)
 
     def direction(self, front: Blob | None, back: Blob | None, body: Blob | None) -> float | None:
         """theta, the guided robot's heading relative to the optical axis, counter-clockwise
@@ -217,13 +217,16 @@ class Perception:
             pf, pb = self.led_position(front), self.led_position(back)
             if pf is None or pb is None:
                 return None
-            off, z = self.task.leds.offset, (pf[0] + pb[0]) / 2
-            tf, tb = (self.W / 2 - front.u) / self.f, (self.W / 2 - back.u) / self.f
+            off, z = self._led_offset, (pf[0] + pb[0]) / 2
+            half, f = self._half_width, self.f
+            tf, tb = (half - front.u) / f, (half - back.u) / f
             # LEDs at centre +- off (cos, sin)(theta) and on the rays of their columns:
             # 2 off sin - off (tf + tb) cos = z (tf - tb), with z the centre's depth
             a, b = 2 * off, -off * (tf + tb)
             r, phi = math.hypot(a, b), math.atan2(b, a)
-            base = math.asin(max(-1.0, min(1.0, z * (tf - tb) / r)))
+            s = z * (tf - tb) / r
+            s = s if s < 1.0 else 1.0          # max(-1.0, min(1.0, s))
+            base = math.asin(s if s > -1.0 else -1.0)
             best, best_err = 0.0, math.inf
             for theta in (base - phi, math.pi - base - phi):
                 c = off * math.cos(theta)
@@ -256,9 +259,12 @@ class Perception:
         if lines is None:
             return None, None
         # an edge pixel sits on either side of the mask's boundary: call it the pixel's middle;
-        # a line within a pixel of the guided robot's extent is its outline, not the cage's
-        xs = [float(rho) + 0.5 for rho, _ in lines[:, 0]
-              if body is None or not body.u_min - 1 <= rho + 0.5 <= body.u_max + 1]
+        # a line within a pixel of the guided robot's extent is its outline, not the cage's.
+        # (rho is a whole number of half pixels at a resolution of 1 px, so rho + 0.5 is the
+        # same in float64 as in the lines' float32)
+        xs = [rho + 0.5 for rho in lines[:, 0, 0].tolist()]
+        if body is not None:
+            xs = [x for x in xs if not body.u_min - 1 <= x <= body.u_max + 1]
         if not xs:
             return None, None
         lo, hi = min(xs), max(xs)
