@@ -16,8 +16,10 @@ from mlrl_cli.envs.guiding import guided as mind
 from mlrl_cli.envs.guiding.camera import CameraModel
 from mlrl_cli.envs.guiding.config import GuidingTask
 from mlrl_cli.envs.guiding.geometry import box_corners, box_gap, box_xs_ys, convex_gap, ray_hit
+from mlrl_cli.envs.guiding.env import GuidingEnv
 from mlrl_cli.envs.guiding.perception import COLOURS, Perception, _blob
-from mlrl_cli.envs.guiding.world import GuidingWorld, Pose, tracks
+from mlrl_cli.envs.guiding.primitives import Controller, Estimates
+from mlrl_cli.envs.guiding.world import GuidingWorld, Pose, steer, tracks
 
 TASK = GuidingTask()
 S = TASK.arena.size
@@ -308,3 +310,88 @@ def test_world_step_equals_pymunk_public_api():
             robot.pose = Pose(x, y, robot.body.angle)
         assert (fast.guided.pose, fast.guiding.pose, fast.neck, fast.ir, fast.fleeing) == \
             (slow.guided.pose, slow.guiding.pose, slow.neck, slow.ir, slow.fleeing)
+
+
+def tracks_reference(task, v, omega):
+    r = task.robot
+    w_max = 2 * r.top_speed / r.track_gauge
+    omega = max(-w_max, min(w_max, omega))
+    v_max = r.top_speed - abs(omega) * r.track_gauge / 2
+    return max(-v_max, min(v_max, v)), omega
+
+
+def steer_reference(task, angle, heading, speed):
+    err = math.atan2(math.sin(heading - angle), math.cos(heading - angle))
+    return tracks_reference(task, speed * max(0.0, math.cos(err)), task.robot.heading_gain * err)
+
+
+def test_tracks_and_steer_equal_their_python_forms():
+    rng = np.random.default_rng(7)
+    for v, omega, angle, heading in rng.uniform(-5, 5, (5000, 4)).tolist():
+        assert tracks(TASK, v * 0.1, omega) == tracks_reference(TASK, v * 0.1, omega)
+        assert steer(TASK, angle, heading, v * 0.05) == steer_reference(TASK, angle, heading, v * 0.05)
+    for v, omega in ((0.0, 0.0), (-0.0, 10.0), (0.3, -10.0), (math.inf, 0.0)):
+        assert tracks(TASK, v, omega) == tracks_reference(TASK, v, omega)
+
+
+@pytest.mark.parametrize("index", range(8))
+def test_controller_step_equals_world_step_of_its_command(index):
+    """Controller.step (compiled) against its reference, world.step(*command()), from the
+    same states: random poses and estimates, a search's sweep before and after a look."""
+    rng = np.random.default_rng(index)
+    for trial in range(40):
+        g, q = random_pair(rng, near=trial % 2 == 0)
+        neck = rng.uniform(-1.5, 1.5)
+        est = Estimates(guided=None if trial % 5 == 0 else (g.x + rng.normal(0, 0.05), g.y),
+                        guided_side=rng.choice([-1.0, 1.0]),
+                        cage=None if trial % 3 == 0 else tuple(rng.uniform(1.0, 2.0, 2)),
+                        cage_side=rng.choice([-1.0, 1.0]))
+        fast, slow = GuidingWorld(TASK, g, q, neck), GuidingWorld(TASK, g, q, neck)
+        rng_fast, rng_slow = np.random.default_rng(trial), np.random.default_rng(trial)
+        c_fast, c_slow = Controller(TASK, fast, est, index), Controller(TASK, slow, est, index)
+        for k in range(30):
+            if k == 10:
+                u = rng.uniform(0, TASK.camera.width) if trial % 4 else 64.0
+                c_fast.look(u)
+                c_slow.look(u)
+            c_fast.step(rng_fast)
+            slow.step(*c_slow.command(), rng_slow)
+            assert (fast.guided.pose, fast.guiding.pose, fast.neck, fast.ir, fast.fleeing) == \
+                (slow.guided.pose, slow.guiding.pose, slow.neck, slow.ir, slow.fleeing), (trial, k)
+
+
+def corners_reference(per, cage_mask, body, cage):
+    import cv2
+    p = per.task.perception
+    edges = cv2.Canny(cage_mask, p.canny_low, p.canny_high)
+    lines = cv2.HoughLines(edges, 1, math.pi / 180, p.hough_votes, min_theta=0.0, max_theta=p.hough_max_theta)
+    if lines is None:
+        return None, None
+    xs = [float(rho) + 0.5 for rho, _ in lines[:, 0]
+          if body is None or not body.u_min - 1 <= rho + 0.5 <= body.u_max + 1]
+    if not xs:
+        return None, None
+    lo, hi = min(xs), max(xs)
+    left = lo if cage.u_min > 0 and lo - cage.u_min <= p.corner_margin else None
+    right = hi if cage.u_max < per.W and cage.u_max - hi <= p.corner_margin else None
+    return left, right
+
+
+def test_corners_equal_the_reference():
+    """The cage's corners from Hough lines filtered in float64 equal the float32 filter: the
+    lines' rho is a whole number of half pixels."""
+    env = GuidingEnv()
+    per, seen = env.perception, 0
+    rng = np.random.default_rng(8)
+    for _ in range(300):
+        # looking north at the cage from the south half, the guided robot often in front
+        cam_x, cam_y, yaw = rng.uniform(0.4, S - 0.4), rng.uniform(0.3, 1.8), rng.uniform(0.6, 2.5)
+        d, b = rng.uniform(0.3, 1.2), rng.uniform(-0.6, 0.6)
+        g = Pose(cam_x + d * math.cos(yaw + b), cam_y + d * math.sin(yaw + b), rng.uniform(-math.pi, math.pi))
+        img = env.camera.render(cam_x, cam_y, yaw, g)
+        q, mask = per(img), per.mask(img, "cage")
+        if q.cage is None:
+            continue
+        assert (q.corner_left, q.corner_right) == corners_reference(per, mask, q.body, q.cage)
+        seen += q.corner_left is not None or q.corner_right is not None
+    assert seen > 50
