@@ -17,13 +17,15 @@ named function wrapped in a time.perf_counter pair; a component's time is exclus
 spent in a wrapped function called from another component's goes to the inner one. The
 components:
 
-    physics             GuidingWorld.step outside the guided robot's command: the robots'
-                        drive and sync, chipmunk's step, the neck (and pymunk's Space.step)
+    physics             GuidingWorld.step (or .step_driven) outside the guided robot's
+                        command: the robots' drive and sync, chipmunk's step, the neck (and
+                        pymunk's Space.step)
     IR sensing          guided.senses: the guided robot's IR rays and body gap
     guided robot rules  the rest of GuidingWorld.guided_command: Table 4, the field, steering
     camera              CameraModel.render
     perception          Perception.__call__, .detect and .observation
-    primitives' control Controller.command (with its steering), Controller.look, update_estimates
+    primitives' control Controller.command or .step (the guiding robot's command with its
+                        steering), Controller.look, update_estimates
     learner             LearnerAgent.begin and .learn (bins, predictor, cells, select, learn)
     other               the rest: run_primitive's loop, rewards, resets, the episode loop
 
@@ -119,13 +121,13 @@ def simulate(seconds: float, seed: int, near: bool = False, learns: bool = False
 
 # -- the split ----------------------------------------------------------------------------------
 
-COMPONENTS = {
-    "physics": [(GuidingWorld, "step"), (pymunk.Space, "step")],
+COMPONENTS = {   # functions a version lacks are skipped (the split runs on older code too)
+    "physics": [(GuidingWorld, "step"), (GuidingWorld, "step_driven"), (pymunk.Space, "step")],
     "IR sensing": [(guided, "senses")],
     "guided robot rules": [(GuidingWorld, "guided_command")],
     "camera": [(CameraModel, "render")],
     "perception": [(Perception, "__call__"), (Perception, "detect"), (Perception, "observation")],
-    "primitives' control": [(Controller, "command"), (Controller, "look"),
+    "primitives' control": [(Controller, "command"), (Controller, "step"), (Controller, "look"),
                             (env_module, "update_estimates")],
     "learner": [(experiment.LearnerAgent, "begin"), (experiment.LearnerAgent, "learn")],
 }
@@ -143,6 +145,8 @@ class Split:
         self._undo = []
 
     def wrap(self, owner, name: str, component: str) -> None:
+        if name not in owner.__dict__:
+            return
         inner = getattr(owner, name)
         clock, seconds, running = time.perf_counter, self.seconds, self.running
 
