@@ -63,7 +63,7 @@ from mlrl_cli.core.spec import TDLearnerConfig  # noqa: E402
 from mlrl_cli.envs.guiding import env as env_module  # noqa: E402
 from mlrl_cli.envs.guiding import guided  # noqa: E402
 from mlrl_cli.envs.guiding.camera import CameraModel  # noqa: E402
-from mlrl_cli.envs.guiding.env import N_ACTIONS, GuidingEnv  # noqa: E402
+from mlrl_cli.envs.guiding.env import GuidingEnv  # noqa: E402
 from mlrl_cli.envs.guiding.perception import Perception  # noqa: E402
 from mlrl_cli.envs.guiding.primitives import Controller  # noqa: E402
 from mlrl_cli.envs.guiding.world import GuidingWorld, Pose  # noqa: E402

@@ -110,16 +110,17 @@ def plan_constants(task: GuidingTask) -> np.ndarray:
 
 
 @njit(cache=True)
-def _plan(i, px, py, pa, neck, gx, gy, has_g, r, cx, cy, has_c, radius, sweep, k):
+def _plan(i, searching, px, py, pa, neck, gx, gy, has_g, r, cx, cy, has_c, radius, sweep, k):
     """`Controller.command` and the guiding robot's part of `GuidingWorld.step`, compiled:
-    its control body's velocity (vx, vy, omega) and the neck's new angle, from the guiding
-    robot's pose and neck, the estimates (g, c; has_*: known), `r` = math.hypot of g minus
-    the pose (CPython's hypot, which libm's differs from in the last bit), the primitive's
-    starting radius, a search's sweep direction (0 once found) and constants k
-    (`plan_constants`). Every expression is the Python's, in its order."""
+    its control body's velocity (vx, vy, omega) and the neck's new angle. From primitive i
+    (searching: one of SEARCHES), the guiding robot's pose and neck, the estimates (g, c;
+    has_*: known), r = math.hypot(g - pose) (CPython's hypot: libm's, which compiled code
+    has, differs in the last bit), the primitive's starting radius, a search's sweep
+    direction (0 once found) and the constants k (`plan_constants`). Every expression is the
+    Python's, in its order, so the result is the same to the bit."""
     top, gauge, gain, most, dt = k[TOP], k[GAUGE], k[GAIN], k[NECK_MAX], k[DT]
     nrate = 0.0
-    if i == 5 or i == 7:                       # _search
+    if searching:                              # _search
         v, w = 0.0, 0.0
         if sweep != 0.0:
             if abs(neck) >= most and neck * sweep > 0:
@@ -177,7 +178,7 @@ class Controller:
         p = world.guiding.pose
         g = est.guided
         self.radius = math.hypot(p.x - g[0], p.y - g[1]) if g is not None else 0.0
-        # read once: command() runs every physics step
+        # read once: command() and step() run every physics step
         self._searching = index in SEARCHES
         self._top = task.robot.top_speed
         self._head_offset, self._neck_max = task.camera.head_offset, task.camera.neck_max
@@ -200,8 +201,8 @@ class Controller:
         if self._searching and not self.found:
             sweep = self.side if self.side is not None else (
                 est.guided_side if self.index == 5 else est.cage_side)
-        w.step_driven(*_plan(self.index, px, py, pa, w.neck, gx, gy, g is not None, r, cx, cy,
-                             c is not None, self.radius, sweep, self._k), rng)
+        w.step_driven(*_plan(self.index, self._searching, px, py, pa, w.neck, gx, gy, g is not None,
+                             r, cx, cy, c is not None, self.radius, sweep, self._k), rng)
 
     def _neck_toward(self, target) -> float:
         """Neck rate that turns the camera toward a world point (rate-limited by the world)."""

@@ -91,9 +91,10 @@ def steer(task: GuidingTask, angle: float, heading: float, speed: float) -> tupl
 
 @njit(cache=True)
 def tracks_nb(v: float, omega: float, top: float, gauge: float) -> tuple[float, float]:
-    """`tracks` of tracks of top speed `top` and gauge `gauge`."""
+    """`tracks` for compiled code, of tracks of top speed `top` [m/s] and gauge `gauge` [m]."""
     w_max = 2 * top / gauge
-    # max(lo, min(hi, x)) spelt out: the same value (min(a, b) is b if b < a else a)
+    # max(lo, min(hi, x)) spelt out as Python evaluates it (min(a, b) is b if b < a else a),
+    # NaN and signed zeros included
     omega = omega if omega < w_max else w_max
     omega = omega if omega > -w_max else -w_max
     v_max = top - abs(omega) * gauge / 2
@@ -104,14 +105,15 @@ def tracks_nb(v: float, omega: float, top: float, gauge: float) -> tuple[float, 
 @njit(cache=True)
 def steer_nb(angle: float, heading: float, speed: float, top: float, gauge: float,
              gain: float) -> tuple[float, float]:
-    """`steer` with the robot's top speed, track gauge and heading gain."""
+    """`steer` for compiled code, with the robot's top speed, track gauge and heading gain."""
     err = np.arctan2(np.sin(heading - angle), np.cos(heading - angle))
     c = np.cos(err)
     return tracks_nb(speed * (c if c > 0.0 else 0.0), gain * err, top, gauge)
 
 
 class _Robot:
-    """A box body and its kinematic control body (pymunk's tank example)."""
+    """A box body and its kinematic control body (pymunk's tank example); the world drives
+    the control body (GuidingWorld.step_driven)."""
 
     def __init__(self, task: GuidingTask, space: pymunk.Space, pose: Pose):
         r = task.robot
@@ -139,7 +141,6 @@ class _Robot:
         """Read the pose once after each physics step (the controllers read it many times)."""
         p = _cp.cpBodyGetPosition(self._body)
         self.pose = _new_tuple(Pose, (p.x, p.y, _cp.cpBodyGetAngle(self._body)))
-
 
 
 class GuidingWorld:
@@ -170,7 +171,7 @@ class GuidingWorld:
                              self._static_a, self._static_b)
         self._steering = (r.top_speed, r.track_gauge, r.heading_gain)
         self._dt, self._neck_speed, self._neck_max = task.physics_dt, cam.neck_speed, cam.neck_max
-        self._space = self.space._space     # the chipmunk space, stepped directly (see step)
+        self._space = self.space._space     # the chipmunk space, stepped directly (step_driven)
 
     def _add_statics(self) -> None:
         ar = self.task.arena
