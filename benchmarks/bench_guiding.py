@@ -29,10 +29,10 @@ components:
     learner             LearnerAgent.begin and .learn (bins, predictor, cells, select, learn)
     other               the rest: run_primitive's loop, rewards, resets, the episode loop
 
-The wrappers cost time of their own (calibrated on an empty function and printed: the
-instrumented run is that much slower than a clean one); it falls partly to the wrapped
-component, partly to its caller. With --profile it prints the hottest functions of one
-clean repetition (cProfile) instead.
+The wrappers cost time of their own, partly in the wrapped component, partly in its caller;
+both parts are measured on an empty method (`wrapper_cost`) and taken off per call, and the
+table's total is printed beside the clean run's wall time, which it should come near. With
+--profile it prints the hottest functions of one clean repetition (cProfile) instead.
 
     python benchmarks/bench_guiding.py [--repeats 5] [--seconds 3600] [--profile]
 """
@@ -135,12 +135,14 @@ COMPONENTS = {   # functions a version lacks are skipped (the split runs on olde
 
 class Split:
     """Exclusive wall time per component: each wrapped call charges the time since the last
-    entry or exit to the component running until then."""
+    entry or exit to the component running until then, and counts the call both against
+    the component called (`calls_of`) and the one calling (`calls_from`)."""
 
-    def __init__(self):
-        self.seconds = {name: 0.0 for name in [*COMPONENTS, "other"]}
+    def __init__(self, components=(*COMPONENTS, "other")):
+        self.seconds = {name: 0.0 for name in components}
+        self.calls_of = dict.fromkeys(components, 0)
+        self.calls_from = dict.fromkeys(components, 0)
         self.running = ["other"]
-        self.calls = 0
         self.last = time.perf_counter()
         self._undo = []
 
@@ -149,13 +151,16 @@ class Split:
             return
         inner = getattr(owner, name)
         clock, seconds, running = time.perf_counter, self.seconds, self.running
+        calls_of, calls_from = self.calls_of, self.calls_from
 
         def timed(*args, **kwargs):
             now = clock()
-            seconds[running[-1]] += now - self.last
+            caller = running[-1]
+            seconds[caller] += now - self.last
+            calls_from[caller] += 1
+            calls_of[component] += 1
             self.last = now
             running.append(component)
-            self.calls += 1
             try:
                 return inner(*args, **kwargs)
             finally:
@@ -178,23 +183,39 @@ class Split:
         for owner, name, original in reversed(self._undo):
             setattr(owner, name, original)
 
+    def corrected(self, inside: float, outside: float) -> dict[str, float]:
+        """The seconds less the wrappers' own cost: `inside` per call charged to the called
+        component, `outside` per call to the calling one (`wrapper_cost`)."""
+        return {c: s - self.calls_of[c] * inside - self.calls_from[c] * outside
+                for c, s in self.seconds.items()}
 
-def wrapper_cost() -> float:
-    """Seconds one wrapped call adds, measured on an empty function."""
+
+def wrapper_cost(n: int = 200_000) -> tuple[float, float]:
+    """What a wrapped call adds (median of 5): to the component called (the seconds an empty
+    wrapped method gets) and to the calling one (what a wrapped loop of such calls gets
+    beyond its bare run time)."""
     class Empty:
         def f(self):
             return None
-    e, n = Empty(), 200_000
-    start = time.perf_counter()
-    for _ in range(n):
-        e.f()
-    bare = time.perf_counter() - start
-    split = Split()
-    split.wrap(Empty, "f", "other")
-    start = time.perf_counter()
-    for _ in range(n):
-        e.f()
-    return max(0.0, (time.perf_counter() - start - bare) / n)
+
+        def loop(self, n):
+            for _ in range(n):
+                self.f()
+    inside, outside = [], []
+    for _ in range(5):
+        e = Empty()
+        start = time.perf_counter()
+        e.loop(n)
+        bare = time.perf_counter() - start
+        split = Split(components=("called", "calling", "other"))
+        split.wrap(Empty, "f", "called")
+        split.wrap(Empty, "loop", "calling")
+        split.last = time.perf_counter()
+        e.loop(n)
+        split.__exit__()
+        inside.append(split.seconds["called"] / n)
+        outside.append((split.seconds["calling"] - bare) / n)
+    return statistics.median(inside), statistics.median(outside)
 
 
 def print_split(seconds: float) -> None:
@@ -202,17 +223,20 @@ def print_split(seconds: float) -> None:
     with Split() as split:
         sim_i, wall, decisions_i = simulate(seconds, 0, learns=True)
     assert (sim_i, decisions_i) == (sim, decisions)     # the same episodes, wrapped or not
-    cost = wrapper_cost() * split.calls
+    inside, outside = wrapper_cost()
+    net = split.corrected(inside, outside)
+    calls = sum(split.calls_of.values())
     print(f"\nsplit of one run with the learner (seed 0, {sim:,.0f} simulated s, {decisions:,} "
-          f"decisions; exclusive time.perf_counter wall time of the named functions):")
+          f"decisions): exclusive wall time of the named functions (time.perf_counter at entry "
+          f"and exit), less the wrappers' own cost")
     print(f"    {'component':<22}{'wall s':>9}{'share':>9}{'us / decision':>16}")
-    total = sum(split.seconds.values())
-    for name, s in split.seconds.items():
+    total = sum(net.values())
+    for name, s in net.items():
         print(f"    {name:<22}{s:>9.3f}{s / total:>9.1%}{s / decisions * 1e6:>16.0f}")
     print(f"    {'total':<22}{total:>9.3f}{1:>9.0%}{total / decisions * 1e6:>16.0f}")
-    print(f"    instrumented {wall:.3f} s against {clean:.3f} s clean: {split.calls:,} wrapped calls "
-          f"at about {cost / max(split.calls, 1) * 1e6:.2f} us each ({cost:.3f} s), spread over "
-          f"the components and their callers")
+    print(f"    the same run clean took {clean:.3f} s, instrumented {wall:.3f} s: {calls:,} wrapped "
+          f"calls, each {inside * 1e6:.2f} us to the called component and {outside * 1e6:.2f} us "
+          f"to its caller, taken off above")
 
 
 def main() -> None:
