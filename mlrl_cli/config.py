@@ -266,6 +266,14 @@ def format_validation_error(source: str, err: ValidationError, data=None) -> str
     got = first.get("input")
     shown = "" if first["type"] in ("missing", "extra_forbidden") or isinstance(got, (dict, list)) \
         else f" (got {got!r})"
+    if first["type"] in ("union_tag_invalid", "union_tag_not_found"):
+        # a discriminated union's tag (kind, target): name the field and the values it takes
+        ctx = first.get("ctx", {})
+        tag = str(ctx.get("discriminator", "")).strip("'")
+        loc = f"{loc}.{tag}" if loc else tag
+        msg = (f"unknown value {ctx.get('tag')!r}; expected one of {ctx.get('expected_tags')}"
+               if first["type"] == "union_tag_invalid" else "missing")
+        shown = ""
     if first["type"] == "extra_forbidden":
         msg = "unknown field"
     more = len(err.errors()) - 1
