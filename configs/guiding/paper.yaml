@@ -21,7 +21,7 @@ name: guiding-paper
 task:
   kind: guiding
 seeds: 20
-trials: 300
+trials: 250
 seeds_per_unit: 1
 summary_window: 50
 predictor:
