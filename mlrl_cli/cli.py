@@ -12,7 +12,9 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from mlrl_cli.config import ConfigError, load_experiment, to_yaml
+from mlrl_cli.config import load_experiment
+from mlrl_cli.errors import ConfigError
+from mlrl_cli.schema import to_yaml
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Multi-layered reinforcement learning (MLRL): train, sweep, plot.")
@@ -46,30 +48,11 @@ def user_errors(fn):
 def prepare_out(out: Path, units, kind: str, resolved_yaml: str,
                 extra_files: dict[str, str] | None = None) -> None:
     """Claim a results folder for this plan, or refuse one written by a different plan."""
-    from mlrl_cli.experiments.runner import MANIFEST, plan_hash, write_text_atomic
+    from mlrl_cli.experiments.runner import plan_hash
+    from mlrl_cli.results import claim
 
-    digest = plan_hash(units)
-    manifest = out / MANIFEST
-    if manifest.is_file():
-        try:
-            old = json.loads(manifest.read_text())
-        except (json.JSONDecodeError, OSError):
-            raise ConfigError(f"{manifest}: corrupt manifest; use another --out") from None
-        if old.get("plan") != digest:
-            raise ConfigError(
-                f"{out}: holds results of a different {old.get('kind', 'run')} "
-                f"({old.get('name', '?')}, plan {old.get('plan')}); this one is plan {digest}. "
-                "Use another --out or remove the folder")
-    elif out.exists() and any(out.iterdir()):
-        raise ConfigError(f"{out}: exists and is not an mlrl results folder; use another --out")
-    write_text_atomic(out / "config.yaml", resolved_yaml)
-    for name, text in (extra_files or {}).items():
-        write_text_atomic(out / name, text)
-    if not manifest.is_file():
-        write_text_atomic(manifest, json.dumps({"kind": kind, "plan": digest,
-                                                "name": units[0].point.config.name if units else "",
-                                                "units": len(units)},
-                                               indent=1))
+    claim(out, plan_hash(units), kind, units[0].point.config.name if units else "", len(units),
+          resolved_yaml, extra_files)
 
 
 def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
@@ -116,9 +99,9 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
 def print_summary(out: Path, window: int, n_trials: int, by: list[str], learners,
                   what: str) -> None:
     from mlrl_cli.analysis import fmt_mean_std, rate_summary, window_filter
-    from mlrl_cli.results import read_dataset
+    from mlrl_cli.results import TRIALS, read_dataset
 
-    trials = read_dataset(out, "trials.parquet", columns=by + ["seed", "trial", "success"],
+    trials = read_dataset(out, TRIALS, columns=by + ["seed", "trial", "success"],
                           filters=window_filter(window, n_trials))
     summary = rate_summary(trials, window, by, n_trials)
     order = list(learners)
@@ -168,6 +151,7 @@ def sweep(
     import yaml
 
     from mlrl_cli.experiments.sweep import load_sweep
+    from mlrl_cli.results import SWEEP
 
     spec, base, points = load_sweep(sweep_file, set_ or [])
     out = out or Path("results") / spec.name
@@ -176,7 +160,7 @@ def sweep(
                                  "learners": list(base.learners), "seeds": base.seeds},
                                 sort_keys=False)
     run_plan(points, out, "sweep", resolved, workers, scheduler, list(spec.grid) + ["learner"],
-             extra_files={"sweep.yaml": sweep_yaml})
+             extra_files={SWEEP: sweep_yaml})
 
 
 def _register_commands() -> None:

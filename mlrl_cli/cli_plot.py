@@ -12,7 +12,7 @@ from typing import Optional
 import typer
 from rich.console import Console
 
-from mlrl_cli.config import ConfigError
+from mlrl_cli.errors import ConfigError
 
 console = Console(stderr=True)
 out_console = Console()

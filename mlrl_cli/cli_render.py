@@ -6,7 +6,8 @@ from typing import Optional
 
 import typer
 
-from mlrl_cli.config import ConfigError, apply_overrides, read_yaml, validate
+from mlrl_cli.errors import ConfigError
+from mlrl_cli.schema import apply_overrides, read_yaml, validate
 
 FORMATS = (".gif", ".mp4", ".png")
 

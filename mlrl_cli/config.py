@@ -8,20 +8,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-import yaml
-from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
-from mlrl_cli.core.spec import Strict, TDLearnerConfig
+from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.envs.capture import COMPONENTS as CAPTURE_COMPONENTS
 from mlrl_cli.envs.capture import CaptureTask
 from mlrl_cli.envs.guiding.config import GuidingTask
 from mlrl_cli.envs.guiding.perception import OBSERVATION as GUIDING_OBSERVATION
 from mlrl_cli.envs.guiding.references import OracleReference, RandomReference
-
-
-class ConfigError(Exception):
-    """A user's mistake in a config file or an override; the message is one line."""
-
+from mlrl_cli.schema import Strict, apply_overrides, read_yaml, validate
 
 class ReferenceConfig(Strict):
     """A feedback controller of the capture task (paper, 4.1); not a learner."""
@@ -189,109 +184,6 @@ class ExperimentConfig(Strict):
         return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
 
 
-def read_yaml(path: Path) -> dict[str, Any]:
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such config file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping of config fields at the top level")
-    return data
-
-
-def apply_overrides(data: dict[str, Any], overrides: list[str], source: str) -> dict[str, Any]:
-    """Apply `dotted.key=value` overrides; values are parsed as YAML scalars or lists."""
-    for item in overrides:
-        key, sep, raw = item.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError(f"--set {item!r}: expected dotted.key=value")
-        try:
-            value = yaml.safe_load(raw)
-        except yaml.YAMLError:
-            raise ConfigError(f"--set {item!r}: the value is not valid YAML") from None
-        set_dotted(data, key.strip(), value, f"--set {key.strip()}")
-    return data
-
-
-def set_dotted(data: dict[str, Any], key: str, value: Any, what: str) -> None:
-    parts = key.split(".")
-    node: Any = data
-    for i, part in enumerate(parts[:-1]):
-        if isinstance(node, list):
-            if not (part.isdigit() and int(part) < len(node)):
-                raise ConfigError(f"{what}: {'.'.join(parts[:i])} has no item {part} "
-                                  f"(it has {len(node)})")
-            node = node[int(part)]
-        elif isinstance(node, dict):
-            node = node.setdefault(part, {})
-        else:
-            raise ConfigError(f"{what}: {'.'.join(parts[:i + 1])} is not a mapping")
-    last = parts[-1]
-    if isinstance(node, list) and last.isdigit() and int(last) < len(node):
-        node[int(last)] = value
-    elif isinstance(node, dict):
-        node[last] = value
-    else:
-        raise ConfigError(f"{what}: {'.'.join(parts[:-1])} is not a mapping")
-
-
-def _field_path(loc, data) -> str:
-    """The dotted path of an error location, without the tags pydantic inserts for
-    discriminated unions (learners.x.td.layers -> learners.x.layers)."""
-    parts, node = [], data
-    for p in loc:
-        if isinstance(node, dict) and p not in node and p in (node.get("kind"), node.get("target")):
-            continue  # a union tag, not a field
-        parts.append(str(p))
-        if isinstance(node, dict):
-            node = node.get(p)
-        elif isinstance(node, list) and isinstance(p, int) and p < len(node):
-            node = node[p]
-        else:
-            node = None
-    return ".".join(parts)
-
-
-def format_validation_error(source: str, err: ValidationError, data=None) -> str:
-    """One line: the source, the first failing field, what is wrong (and how many more)."""
-    first = err.errors()[0]
-    loc = _field_path([p for p in first["loc"] if not str(p).startswith("function-")], data)
-    msg = first["msg"].removeprefix("Value error, ")
-    got = first.get("input")
-    shown = "" if first["type"] in ("missing", "extra_forbidden") or isinstance(got, (dict, list)) \
-        else f" (got {got!r})"
-    if first["type"] in ("union_tag_invalid", "union_tag_not_found"):
-        # a discriminated union's tag (kind, target): name the field and the values it takes
-        ctx = first.get("ctx", {})
-        tag = str(ctx.get("discriminator", "")).strip("'")
-        loc = f"{loc}.{tag}" if loc else tag
-        msg = (f"unknown value {ctx.get('tag')!r}; expected one of {ctx.get('expected_tags')}"
-               if first["type"] == "union_tag_invalid" else "missing")
-        shown = ""
-    if first["type"] == "extra_forbidden":
-        msg = "unknown field"
-    more = len(err.errors()) - 1
-    tail = f"; and {more} more error{'s' if more > 1 else ''}" if more else ""
-    return f"{source}: {loc or '(top level)'}: {msg}{shown}{tail}"
-
-
-def validate(model, data: dict[str, Any], source: str):
-    try:
-        return model.model_validate(data)
-    except ValidationError as e:
-        raise ConfigError(format_validation_error(source, e, data)) from None
-
-
 def load_experiment(path: Path, overrides: list[str] = ()) -> ExperimentConfig:
     data = apply_overrides(read_yaml(path), list(overrides), str(path))
     return validate(ExperimentConfig, data, str(path))
-
-
-def to_yaml(cfg: Strict) -> str:
-    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)

@@ -1,21 +1,127 @@
-"""Reading a results folder; every problem with it is one line naming the file."""
+"""The results folder, its one owner: the names of what is in it, the manifest that ties it to
+one plan, atomic writes, and the readers (every problem with a folder is one line naming the file).
+
+    DIR/config.yaml           the resolved config
+    DIR/manifest.json         {"kind": train | sweep, "plan", "name", "units"}: the plan it holds
+    DIR/sweep.yaml            a sweep's name, grid, learners and seeds
+    DIR/trials.parquet/       one part per unit of work, part-<unit>.parquet (written last)
+    DIR/dominance.parquet/    D_1 snapshots, one part per unit (learners with two or more layers)
+    DIR/predictor.json        the guiding predictor's fit
+
+A part is written to a hidden temporary name and renamed, so a part present is a part complete.
+"""
 from __future__ import annotations
 
+import json
+import os
+from contextlib import contextmanager
 from pathlib import Path
 
-import json
-
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
-from mlrl_cli.config import ConfigError
+from mlrl_cli.errors import ConfigError, ResultsError
+
+CONFIG = "config.yaml"
+MANIFEST = "manifest.json"
+SWEEP = "sweep.yaml"
+TRIALS = "trials.parquet"
+DOMINANCE = "dominance.parquet"
+PREDICTOR = "predictor.json"
 
 
-class ResultsError(ConfigError):
-    """A results folder that is missing, incomplete or corrupt."""
+# -- writing ---------------------------------------------------------------------------------------
 
+@contextmanager
+def atomic_path(path: Path):
+    """Yield a hidden temporary path beside `path`; rename it onto `path` when the block ends
+    without error, so `path` is either absent or complete."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_atomic(table: pa.Table, path: Path) -> None:
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def part_path(out: Path, dataset: str, unit: str) -> Path:
+    """Where the unit named `unit` writes its part of `dataset`."""
+    return out / dataset / f"part-{unit}.parquet"
+
+
+def is_complete(out: Path, unit: str) -> bool:
+    # the trials part is written last: its presence means the whole unit is on disk
+    return part_path(out, TRIALS, unit).is_file()
+
+
+def write_parts(out: Path, unit: str, tables: dict[str, pd.DataFrame]) -> None:
+    """A unit's parts, {dataset: table}; the trials part last, so that it marks the unit done."""
+    for dataset in sorted(tables, key=lambda name: name == TRIALS):
+        write_atomic(pa.Table.from_pandas(tables[dataset], preserve_index=False),
+                     part_path(out, dataset, unit))
+
+
+def remove_stale_temporaries(out: Path) -> None:
+    """Temporaries left by a run that was killed (their parts were never renamed)."""
+    for sub in (out, *sorted(p for p in out.glob("*.parquet") if p.is_dir())) if out.is_dir() else ():
+        for tmp in sub.glob(".*.tmp"):
+            tmp.unlink(missing_ok=True)
+
+
+def claim(out: Path, plan: str, run: str, name: str, units: int, resolved_yaml: str,
+          extra_files: dict[str, str] | None = None) -> None:
+    """Claim `out` for the plan whose hash is `plan` (`run`: train or sweep, `name`: the
+    experiment's): write config.yaml, the extra files and, once, the manifest. A folder holding
+    another plan's results, or anything that is not a results folder, is refused."""
+    manifest = out / MANIFEST
+    if manifest.is_file():
+        try:
+            old = json.loads(manifest.read_text())
+        except (json.JSONDecodeError, OSError):
+            raise ConfigError(f"{manifest}: corrupt manifest; use another --out") from None
+        if old.get("plan") != plan:
+            raise ConfigError(
+                f"{out}: holds results of a different {old.get('kind', 'run')} "
+                f"({old.get('name', '?')}, plan {old.get('plan')}); this one is plan {plan}. "
+                "Use another --out or remove the folder")
+    elif out.exists() and any(out.iterdir()):
+        raise ConfigError(f"{out}: exists and is not an mlrl results folder; use another --out")
+    write_text_atomic(out / CONFIG, resolved_yaml)
+    for file, text in (extra_files or {}).items():
+        write_text_atomic(out / file, text)
+    if not manifest.is_file():
+        write_text_atomic(manifest, json.dumps({"kind": run, "plan": plan, "name": name,
+                                                "units": units}, indent=1))
+
+
+def trials_table(learner: str, seeds, success, steps, returns) -> pd.DataFrame:
+    """The per-trial table: one row per (seed, trial), the columns every task writes."""
+    n_runs, n_trials = success.shape
+    return pd.DataFrame({
+        "learner": np.repeat(np.array([learner], dtype=object), n_runs * n_trials),
+        "seed": np.repeat(np.asarray(seeds, dtype=np.int64), n_trials),
+        "trial": np.tile(np.arange(n_trials, dtype=np.int64), n_runs),
+        "success": success.reshape(-1),
+        "steps": steps.reshape(-1).astype(np.int64),
+        "return": returns.reshape(-1).astype(np.float64),
+    })
+
+
+# -- reading ---------------------------------------------------------------------------------------
 
 def read_dataset(folder: Path, name: str, columns: list[str] | None = None,
                  filters=None) -> pd.DataFrame:
@@ -43,8 +149,22 @@ def read_dataset(folder: Path, name: str, columns: list[str] | None = None,
         raise ResultsError(f"{path}: parts do not fit together ({str(e).splitlines()[0]})") from None
 
 
+def require_columns(folder: Path, name: str, columns: list[str]) -> None:
+    """Name the missing column instead of letting the reader call the file corrupt."""
+    parts = sorted((Path(folder) / name).glob("part-*.parquet"))
+    for part in parts:
+        try:
+            have = set(pq.read_schema(part).names)
+        except Exception:  # noqa: BLE001 - read_dataset reports unreadable parts in one line
+            return
+        missing = [c for c in columns if c not in have]
+        if missing:
+            raise ResultsError(f"{part}: missing column{'s' if len(missing) > 1 else ''} "
+                               f"{', '.join(missing)}")
+
+
 def read_config(folder: Path) -> dict:
-    path = Path(folder) / "config.yaml"
+    path = Path(folder) / CONFIG
     if not path.is_file():
         raise ResultsError(f"{path}: missing (is {folder} an mlrl results folder?)")
     try:
@@ -56,9 +176,30 @@ def read_config(folder: Path) -> dict:
     return data
 
 
+def read_grid(folder: Path) -> list[str]:
+    """The swept fields of a sweep folder (the keys of sweep.yaml's `grid`), [] for a train folder."""
+    path = Path(folder) / SWEEP
+    if not path.exists():
+        return []
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError:
+        raise ResultsError(f"{path}: malformed YAML") from None
+    grid = data.get("grid") if isinstance(data, dict) else None
+    if not isinstance(grid, dict) or not grid:
+        raise ResultsError(f"{path}: expected a mapping `grid: {{dotted.field: [values...]}}`")
+    return [str(k) for k in grid]
+
+
+def has_results(folder: Path) -> bool:
+    """A folder with a config and trials in it (however complete)."""
+    folder = Path(folder)
+    return (folder / CONFIG).is_file() and (folder / TRIALS).exists()
+
+
 def read_predictor_fit(folder: Path) -> dict | None:
     """predictor.json (the guiding predictor's fit, written by mlrl train), None if absent."""
-    path = Path(folder) / "predictor.json"
+    path = Path(folder) / PREDICTOR
     if not path.is_file():
         return None
     try:

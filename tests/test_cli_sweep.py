@@ -12,8 +12,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from mlrl_cli.experiments.runner import TRIALS, part_path, plan_units
+from mlrl_cli.experiments.runner import plan_units
 from mlrl_cli.experiments.sweep import load_sweep
+from mlrl_cli.results import TRIALS, part_path
 from tests.test_cli_train import MLRL, ROOT, mlrl, tree_bytes
 
 SWEEP = ROOT / "configs/capture/smoke-sweep.yaml"
@@ -126,7 +127,7 @@ def test_a_failing_unit_is_reported_others_go_on_rerun_retries_it(tmp_path):
     assert mlrl("sweep", SWEEP, "--out", out).returncode == 0
     for sub in ("trials.parquet", "dominance.parquet"):  # the folder stays this sweep's
         shutil.rmtree(out / sub)
-    blocker = part_path(out, TRIALS, victim)
+    blocker = part_path(out, TRIALS, victim.name)
     blocker.mkdir(parents=True)  # a directory where the unit's part must go: its write fails
     (blocker / "x").write_text("in the way")
     res = mlrl("sweep", SWEEP, "--out", out)

@@ -198,7 +198,7 @@ def test_run_primitive_hook_sees_every_physics_step():
 from pathlib import Path  # noqa: E402
 
 from mlrl_cli.cli_render import render  # noqa: E402
-from mlrl_cli.config import ConfigError  # noqa: E402
+from mlrl_cli.errors import ConfigError  # noqa: E402
 
 SMOKE = Path(__file__).resolve().parents[1] / "configs" / "guiding" / "smoke.yaml"
 

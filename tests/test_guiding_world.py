@@ -210,7 +210,7 @@ def test_random_turn_and_replay_are_seeded():
 def test_shipped_configs_validate_and_world_yaml_writes_out_every_field():
     from pathlib import Path
 
-    from mlrl_cli.config import read_yaml, validate
+    from mlrl_cli.schema import read_yaml, validate
 
     root = Path(__file__).resolve().parents[1] / "configs" / "guiding"
     world = read_yaml(root / "world.yaml")

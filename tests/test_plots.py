@@ -21,7 +21,7 @@ from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.draw import draw_results, parse_formats
 from mlrl_cli.plots.load import load_results, mlrl_learner
 from mlrl_cli.plots.summary import dominance_summary, summary, summary_window
-from mlrl_cli.results import ResultsError
+from mlrl_cli.errors import ResultsError
 
 L, N_X, N_Y = 5.0, 4, 20
 TD = {"kind": "td", "target": "sarsa"}

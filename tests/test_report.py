@@ -18,7 +18,7 @@ from mlrl_cli.plots import claims as cl
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.load import load_results
 from mlrl_cli.plots.report import build_report
-from mlrl_cli.results import ResultsError
+from mlrl_cli.errors import ResultsError
 from tests.test_plots import (L, N_X, N_Y, config, dominance_frame, random_success, trials_frame,
                               write_parts, write_results)
 

@@ -18,7 +18,7 @@ from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.guiding import guiding_summary, still_rising
 from mlrl_cli.plots.load import load_results
 from mlrl_cli.plots.report import _redraw, build_report, guiding_results, guiding_section
-from mlrl_cli.results import ResultsError
+from mlrl_cli.errors import ResultsError
 from tests.test_plots import write_parts
 from tests.test_report import contrary, paper_like, report_app, sweep
 

@@ -13,8 +13,9 @@ from rich.console import Console
 from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                            TimeElapsedColumn, TimeRemainingColumn)
 
-from mlrl_cli.config import ConfigError
-from mlrl_cli.experiments.runner import Unit, is_complete, remove_stale_temporaries, run_unit
+from mlrl_cli.errors import ConfigError
+from mlrl_cli.experiments.runner import Unit, run_unit
+from mlrl_cli.results import is_complete, remove_stale_temporaries
 
 
 @dataclass
@@ -121,7 +122,7 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
     """Run the units not yet on disk; `client`, a Dask client, runs them on its cluster."""
     console = console or Console(stderr=True)
     remove_stale_temporaries(out)
-    todo = [u for u in units if not is_complete(out, u)]
+    todo = [u for u in units if not is_complete(out, u.name)]
     outcome = Outcome(total=len(units), skipped=len(units) - len(todo))
     if outcome.skipped:
         console.print(f"[dim]{outcome.skipped} of {len(units)} units already complete, skipped[/]")

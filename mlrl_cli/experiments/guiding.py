@@ -24,7 +24,7 @@ from mlrl_cli.envs.guiding.env import N_ACTIONS, GuidingEnv
 from mlrl_cli.envs.guiding.perception import OBSERVATION
 from mlrl_cli.envs.guiding.references import (SEARCH_GUIDED, TOWARD, Oracle, OracleReference,
                                               RandomReference)
-from mlrl_cli.experiments.runner import atomic_path, write_text_atomic
+from mlrl_cli.results import atomic_path, write_text_atomic
 
 NOT_DETECTED = -1.0
 

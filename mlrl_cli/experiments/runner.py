@@ -9,22 +9,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
-
 from mlrl_cli.config import ExperimentConfig
-
-TRIALS = "trials.parquet"
-DOMINANCE = "dominance.parquet"
-MANIFEST = "manifest.json"
-PREDICTOR = "predictor.json"
+from mlrl_cli.results import DOMINANCE, TRIALS, write_parts
 
 
 @dataclass(frozen=True)
@@ -85,46 +75,7 @@ def plan_hash(units: list[Unit]) -> str:
     return hashlib.sha256("\n".join(sorted(u.name for u in units)).encode()).hexdigest()[:20]
 
 
-def part_path(out: Path, dataset: str, unit: Unit) -> Path:
-    return out / dataset / f"part-{unit.name}.parquet"
-
-
-def is_complete(out: Path, unit: Unit) -> bool:
-    # the trials part is written last: its presence means the whole unit is on disk
-    return part_path(out, TRIALS, unit).is_file()
-
-
-@contextmanager
-def atomic_path(path: Path):
-    """Yield a hidden temporary path beside `path`; rename it onto `path` when the block ends
-    without error, so `path` is either absent or complete."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def write_atomic(table: pa.Table, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd")
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(text)
-
-
-def remove_stale_temporaries(out: Path) -> None:
-    for sub in (out, out / TRIALS, out / DOMINANCE):
-        if sub.is_dir():
-            for tmp in sub.glob(".*.tmp"):
-                tmp.unlink(missing_ok=True)
-
-
-def _with_columns(frame: pd.DataFrame, unit: Unit) -> pd.DataFrame:
+def _with_columns(frame, unit: Unit):
     for key, value in unit.point.columns.items():
         frame[key] = value
     return frame
@@ -135,11 +86,7 @@ def run_unit(unit: Unit, out: str, on_trials=None) -> dict[str, Any]:
     `on_trials(n)` is told as trials complete (progress only)."""
     from mlrl_cli.experiments.tasks import run_task_unit
 
-    out_dir = Path(out)
     trials, dominance = run_task_unit(unit, on_trials)
-    if dominance is not None:
-        write_atomic(pa.Table.from_pandas(_with_columns(dominance, unit), preserve_index=False),
-                     part_path(out_dir, DOMINANCE, unit))
-    write_atomic(pa.Table.from_pandas(_with_columns(trials, unit), preserve_index=False),
-                 part_path(out_dir, TRIALS, unit))
+    tables = {TRIALS: trials} if dominance is None else {DOMINANCE: dominance, TRIALS: trials}
+    write_parts(Path(out), unit.name, {k: _with_columns(t, unit) for k, t in tables.items()})
     return {"unit": unit.name, "trials": unit.n_trials}

@@ -8,9 +8,9 @@ from typing import Any
 
 from pydantic import Field, field_validator
 
-from mlrl_cli.config import (ConfigError, ExperimentConfig, apply_overrides, read_yaml,
-                             set_dotted, validate)
-from mlrl_cli.core.spec import Strict
+from mlrl_cli.config import ExperimentConfig
+from mlrl_cli.errors import ConfigError
+from mlrl_cli.schema import Strict, apply_overrides, read_yaml, set_dotted, validate
 from mlrl_cli.experiments.runner import Point
 
 

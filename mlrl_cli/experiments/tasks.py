@@ -44,7 +44,7 @@ def prepare(points, out, console) -> None:
     import json
 
     from mlrl_cli.experiments.guiding import get_predictor
-    from mlrl_cli.experiments.runner import PREDICTOR, write_text_atomic
+    from mlrl_cli.results import PREDICTOR, write_text_atomic
 
     seen, fits = {}, []
     for point in points:

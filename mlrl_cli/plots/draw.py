@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mlrl_cli.config import ConfigError
+from mlrl_cli.errors import ConfigError
 from mlrl_cli.plots import figures as fg
 from mlrl_cli.plots.load import Point, Results, fmt_value
 from mlrl_cli.plots.summary import summary_window

@@ -10,10 +10,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow.parquet as pq
-import yaml
 
-from mlrl_cli.results import ResultsError, read_config, read_dataset
+from mlrl_cli.errors import ResultsError
+from mlrl_cli.results import (CONFIG, DOMINANCE, TRIALS, read_config, read_dataset, read_grid,
+                              require_columns)
 
 Point = tuple  # the swept values of one sweep point, in the order of `Results.swept`; () if no sweep
 
@@ -77,7 +77,7 @@ class Results:
     def sight_radius(self, point: Point) -> float:
         L = self.value(point, "task.sight_radius")
         if not isinstance(L, (int, float)):
-            raise ResultsError(f"{self.folder / 'config.yaml'}: task.sight_radius: missing or "
+            raise ResultsError(f"{self.folder / CONFIG}: task.sight_radius: missing or "
                                "not a number (the dominance grid needs it)")
         return float(L)
 
@@ -100,35 +100,6 @@ def mlrl_learner(results: Results) -> str | None:
         return "mlrl"
     multi = [n for n in names if len(results.layers(n)) >= 2]
     return multi[0] if multi else None
-
-
-def read_grid(folder: Path) -> list[str]:
-    """The swept fields of a sweep folder (the keys of sweep.yaml's `grid`), [] for a train folder."""
-    path = Path(folder) / "sweep.yaml"
-    if not path.exists():
-        return []
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError:
-        raise ResultsError(f"{path}: malformed YAML") from None
-    grid = data.get("grid") if isinstance(data, dict) else None
-    if not isinstance(grid, dict) or not grid:
-        raise ResultsError(f"{path}: expected a mapping `grid: {{dotted.field: [values...]}}`")
-    return [str(k) for k in grid]
-
-
-def _require_columns(folder: Path, name: str, columns: list[str]) -> None:
-    """Name the missing column instead of letting the reader call the file corrupt."""
-    parts = sorted((Path(folder) / name).glob("part-*.parquet"))
-    for part in parts:
-        try:
-            have = set(pq.read_schema(part).names)
-        except Exception:  # noqa: BLE001 - read_dataset reports unreadable parts in one line
-            return
-        missing = [c for c in columns if c not in have]
-        if missing:
-            raise ResultsError(f"{part}: missing column{'s' if len(missing) > 1 else ''} "
-                               f"{', '.join(missing)}")
 
 
 def _pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int,
@@ -157,15 +128,15 @@ def load_results(folder: Path) -> Results:
     config = read_config(folder)
     for key in ("task", "learners"):
         if not isinstance(config.get(key, {}), dict):
-            raise ResultsError(f"{folder / 'config.yaml'}: {key}: expected a mapping")
+            raise ResultsError(f"{folder / CONFIG}: {key}: expected a mapping")
     swept = read_grid(folder)
     keys = ["learner"] + swept
     columns = keys + ["seed", "trial", "success"]
-    _require_columns(folder, "trials.parquet", columns)
-    trials = read_dataset(folder, "trials.parquet", columns=columns)
+    require_columns(folder, TRIALS, columns)
+    trials = read_dataset(folder, TRIALS, columns=columns)
     if trials.empty:
         raise ResultsError(f"{folder / 'trials.parquet'}: no trials in it")
-    path = folder / "trials.parquet"
+    path = folder / TRIALS
     seed, trial, success = (_column(path, trials, c, t) for c, t in
                             (("seed", np.int64), ("trial", np.int64), ("success", bool)))
     groups = trials.groupby(keys, sort=True, observed=True).indices
@@ -196,9 +167,9 @@ def trial_values(res: Results, column: str) -> dict[Point, dict[str, np.ndarray]
     folder = res.folder
     keys = ["learner"] + res.swept
     columns = keys + ["seed", "trial", column]
-    _require_columns(folder, "trials.parquet", columns)
-    df = read_dataset(folder, "trials.parquet", columns=columns)
-    path = folder / "trials.parquet"
+    require_columns(folder, TRIALS, columns)
+    df = read_dataset(folder, TRIALS, columns=columns)
+    path = folder / TRIALS
     seed, trial, values = (_column(path, df, c, t) for c, t in
                            (("seed", np.int64), ("trial", np.int64), (column, float)))
     out: dict[Point, dict[str, np.ndarray]] = {}
@@ -234,19 +205,19 @@ def _check_budget(res: Results, point: Point, what: str, n_seeds: int, n_trials:
     trials = res.value(point, "trials")
     if isinstance(trials, int) and n_trials != trials:
         raise ResultsError(f"{res.folder / 'trials.parquet'}: {what}: {n_trials:,} trials per "
-                           f"seed, but {res.folder / 'config.yaml'} says trials: {trials:,}")
+                           f"seed, but {res.folder / CONFIG} says trials: {trials:,}")
 
 
 def _load_dominance(res: Results) -> None:
     folder = res.folder
-    path = folder / "dominance.parquet"
+    path = folder / DOMINANCE
     if not path.exists():
         res.dominance_note = f"{path} is missing: no dominance figure"
         return
     keys = ["learner"] + res.swept
     columns = keys + ["seed", "trial", "i_x", "i_y", "d1"]
-    _require_columns(folder, "dominance.parquet", columns)
-    dom = read_dataset(folder, "dominance.parquet", columns=columns)
+    require_columns(folder, DOMINANCE, columns)
+    dom = read_dataset(folder, DOMINANCE, columns=columns)
     if dom.empty:
         res.dominance_note = f"{path} holds no rows: no dominance figure"
         return
@@ -255,7 +226,7 @@ def _load_dominance(res: Results) -> None:
         learner, point = str(key[0]), tuple(_plain(v) for v in key[1:])
         inputs = (res.layers(learner) or [{}])[0].get("inputs", {})
         if not isinstance(inputs, dict) or not all(isinstance(inputs.get(c), int) for c in "xy"):
-            res.dominance_note = (f"{res.folder / 'config.yaml'}: learner {learner}'s first layer "
+            res.dominance_note = (f"{res.folder / CONFIG}: learner {learner}'s first layer "
                                   "has no (x, y) grid: no dominance figure")
             continue
         n_x, n_y = int(inputs["x"]), int(inputs["y"])

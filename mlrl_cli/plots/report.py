@@ -18,7 +18,8 @@ from mlrl_cli.plots.load import Results, fmt_value, load_results, mlrl_learner
 from mlrl_cli.plots.summary import (definitions, display_rows, dominance_definitions,
                                     dominance_rows, dominance_summary, markdown_table, summary,
                                     summary_window)
-from mlrl_cli.results import ResultsError
+from mlrl_cli.errors import ResultsError
+from mlrl_cli.results import has_results
 
 # What produces each results folder the report needs.
 PRODUCERS = {
@@ -33,7 +34,7 @@ REPORT_COMMAND = "mlrl report"
 
 def require(folder: Path, key: str) -> Results:
     folder = Path(folder)
-    if not (folder / "config.yaml").is_file() or not (folder / "trials.parquet").exists():
+    if not has_results(folder):
         raise ResultsError(f"{folder}: no results there; produce them with `{PRODUCERS[key]}`"
                            + (f" (or pass --{key} FOLDER)"))
     res = load_results(folder)
@@ -52,7 +53,7 @@ def guiding_results(folder: Path | None) -> tuple[Results | None, str]:
     folder = Path(folder)
     if not folder.is_dir():
         return None, f"No guiding results in `{folder}`: {make}."
-    if not (folder / "config.yaml").is_file() or not (folder / "trials.parquet").exists():
+    if not has_results(folder):
         return None, (f"`{folder}` holds no guiding trials yet (a run in progress, or not "
                       f"started): {make}.")
     res = load_results(folder)
