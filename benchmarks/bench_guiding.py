@@ -60,14 +60,14 @@ import pymunk  # noqa: E402
 from mlrl_cli.config import PredictorConfig  # noqa: E402
 from mlrl_cli.core.predictor import MeshPredictor  # noqa: E402
 from mlrl_cli.core.spec import TDLearnerConfig  # noqa: E402
-from mlrl_cli.envs.guiding import env as env_module  # noqa: E402
-from mlrl_cli.envs.guiding import guided  # noqa: E402
-from mlrl_cli.envs.guiding.camera import CameraModel  # noqa: E402
-from mlrl_cli.envs.guiding.env import GuidingEnv  # noqa: E402
-from mlrl_cli.envs.guiding.perception import Perception  # noqa: E402
-from mlrl_cli.envs.guiding.primitives import Controller  # noqa: E402
-from mlrl_cli.envs.guiding.world import GuidingWorld, Pose  # noqa: E402
-from mlrl_cli.experiments import guiding as experiment  # noqa: E402
+from mlrl_cli.tasks.guiding import env as env_module  # noqa: E402
+from mlrl_cli.tasks.guiding import guided  # noqa: E402
+from mlrl_cli.tasks.guiding.camera import CameraModel  # noqa: E402
+from mlrl_cli.tasks.guiding.env import GuidingEnv  # noqa: E402
+from mlrl_cli.tasks.guiding.perception import Perception  # noqa: E402
+from mlrl_cli.tasks.guiding.primitives import Controller  # noqa: E402
+from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose  # noqa: E402
+from mlrl_cli.tasks.guiding import run as experiment  # noqa: E402
 
 PAPER_TRAINING = 10 * 3600.0   # s of simulated time the predictor trains for (paper)
 TARGET = 3000.0                # the real-time factor to reach, random starts (issue 5)

@@ -16,8 +16,8 @@ def _policy(name: str, env):
     """A policy by name: 'random' (uniform primitives, seeded with the episode), 'oracle' (the
     reference that herds by the true poses) or one primitive's name or index (A0 ... A7),
     taken at every decision."""
-    from mlrl_cli.envs.guiding.primitives import NAMES
-    from mlrl_cli.envs.guiding.references import Oracle, OracleReference
+    from mlrl_cli.tasks.guiding.primitives import NAMES
+    from mlrl_cli.tasks.guiding.references import Oracle, OracleReference
 
     if name == "random":
         return lambda obs, info: env.action_space.sample()
@@ -41,7 +41,7 @@ def render(
     max_time: Optional[float] = typer.Option(None, "--max-time", help="Stop after this much simulated time [s] (default: the whole episode)."),
 ) -> None:
     """Animate one episode of the guiding task: the arena from above beside the camera image."""
-    from mlrl_cli.envs.guiding.config import GuidingTask
+    from mlrl_cli.tasks.guiding.config import GuidingTask
 
     out = Path(out)
     if out.suffix.lower() not in FORMATS:
@@ -60,8 +60,8 @@ def render(
                           f"{data['task'].get('kind')!r}")
     task = validate(GuidingTask, data["task"], f"{config}: task")
 
-    from mlrl_cli.envs.guiding.env import GuidingEnv
-    from mlrl_cli.envs.guiding.render import Animation, record_episode, write_animation
+    from mlrl_cli.tasks.guiding.env import GuidingEnv
+    from mlrl_cli.tasks.guiding.render import Animation, record_episode, write_animation
 
     env = GuidingEnv(task)
     act = _policy(policy, env)

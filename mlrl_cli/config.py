@@ -11,11 +11,11 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import Field, field_validator, model_validator
 
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.envs.capture import COMPONENTS as CAPTURE_COMPONENTS
-from mlrl_cli.envs.capture import CaptureTask
-from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.perception import OBSERVATION as GUIDING_OBSERVATION
-from mlrl_cli.envs.guiding.references import OracleReference, RandomReference
+from mlrl_cli.tasks.capture.env import COMPONENTS as CAPTURE_COMPONENTS
+from mlrl_cli.tasks.capture.env import CaptureTask
+from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.perception import OBSERVATION as GUIDING_OBSERVATION
+from mlrl_cli.tasks.guiding.references import OracleReference, RandomReference
 from mlrl_cli.schema import Strict, apply_overrides, read_yaml, validate
 
 class ReferenceConfig(Strict):

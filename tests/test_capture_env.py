@@ -6,7 +6,7 @@ import numpy as np
 from gymnasium.utils.env_checker import check_env
 
 import mlrl_cli  # noqa: F401  (registers mlrl/Capture-v0)
-from mlrl_cli.envs import capture
+from mlrl_cli.tasks.capture import env as capture
 
 
 def test_registered_env_passes_check_env():

@@ -6,7 +6,7 @@ import pytest
 
 from mlrl_cli import config
 from mlrl_cli.core import spec
-from mlrl_cli.envs.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.config import GuidingTask
 from mlrl_cli.experiments.sweep import SweepConfig
 
 ROOTS = (config.ExperimentConfig, SweepConfig, config.ReferenceConfig, spec.TDLearnerConfig,

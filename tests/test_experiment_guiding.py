@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
-from mlrl_cli.experiments import guiding
+from mlrl_cli.tasks.guiding import run as guiding
 from tests.test_cli_train import ROOT, mlrl, tree_bytes
 
 
@@ -120,7 +120,7 @@ def test_smoke_config_end_to_end_and_same_bytes(tmp_path):
 
 def test_predictor_artefact_is_reused_when_it_matches_and_retrained_when_not(tmp_path, monkeypatch):
     from mlrl_cli.config import PredictorConfig
-    from mlrl_cli.envs.guiding.config import GuidingTask
+    from mlrl_cli.tasks.guiding.config import GuidingTask
 
     calls = []
     real = guiding.train_predictor

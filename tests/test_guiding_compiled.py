@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from numba import njit
 
-from mlrl_cli.envs.guiding import guided as mind
-from mlrl_cli.envs.guiding.camera import CameraModel
-from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.geometry import box_corners, box_gap, box_xs_ys, convex_gap, ray_hit
-from mlrl_cli.envs.guiding.env import GuidingEnv
-from mlrl_cli.envs.guiding.perception import COLOURS, Perception, _blob
-from mlrl_cli.envs.guiding.primitives import Controller, Estimates
-from mlrl_cli.envs.guiding.world import GuidingWorld, Pose, steer, tracks
+from mlrl_cli.tasks.guiding import guided as mind
+from mlrl_cli.tasks.guiding.camera import CameraModel
+from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.geometry import box_corners, box_gap, box_xs_ys, convex_gap, ray_hit
+from mlrl_cli.tasks.guiding.env import GuidingEnv
+from mlrl_cli.tasks.guiding.perception import COLOURS, Perception, _blob
+from mlrl_cli.tasks.guiding.primitives import Controller, Estimates
+from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose, steer, tracks
 
 TASK = GuidingTask()
 S = TASK.arena.size

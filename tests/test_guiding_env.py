@@ -10,12 +10,12 @@ import pytest
 from gymnasium.envs.registration import register, registry
 from gymnasium.utils.env_checker import check_env
 
-from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.env import GuidingEnv
-from mlrl_cli.envs.guiding.world import Pose, cage_outline
+from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.env import GuidingEnv
+from mlrl_cli.tasks.guiding.world import Pose, cage_outline
 
 if "mlrl/Guiding-v0" not in registry:
-    register(id="mlrl/Guiding-v0", entry_point="mlrl_cli.envs.guiding.env:GuidingEnv")
+    register(id="mlrl/Guiding-v0", entry_point="mlrl_cli.tasks.guiding.env:GuidingEnv")
 
 CX, CY = GuidingTask().centre
 

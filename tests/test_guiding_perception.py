@@ -10,11 +10,11 @@ import math
 import numpy as np
 import pytest
 
-from mlrl_cli.envs.guiding.camera import BODY, CAGE, LED_BACK, LED_FRONT, CameraModel
-from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.geometry import wrap
-from mlrl_cli.envs.guiding.perception import Perception
-from mlrl_cli.envs.guiding.world import Pose, cage_outline
+from mlrl_cli.tasks.guiding.camera import BODY, CAGE, LED_BACK, LED_FRONT, CameraModel
+from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.geometry import wrap
+from mlrl_cli.tasks.guiding.perception import Perception
+from mlrl_cli.tasks.guiding.world import Pose, cage_outline
 
 TASK = GuidingTask()
 CAM = CameraModel(TASK)
@@ -172,7 +172,7 @@ def test_one_led_hidden_behind_the_other_gives_along_the_view(heading, expected)
 
 
 def test_a_lone_led_counts_only_in_the_middle_of_the_body():
-    from mlrl_cli.envs.guiding.perception import Blob
+    from mlrl_cli.tasks.guiding.perception import Blob
 
     body = Blob(u=60.0, v=20.0, area=40, u_min=55, u_max=65, v_max=24)
     led = lambda u: Blob(u=u, v=16.0, area=2, u_min=u - 1, u_max=u + 1, v_max=17)  # noqa: E731
@@ -199,7 +199,7 @@ def test_close_behind_the_guided_robot_its_near_led_is_below_the_image():
 def test_primitives_locate_the_guided_robot_from_the_image_alone():
     """The world estimate the primitives steer by (from the LEDs' rows and the weight
     centre's column) is within 12 cm of the truth from 0.3 to 1.5 m away."""
-    from mlrl_cli.envs.guiding.primitives import Estimates, update_estimates
+    from mlrl_cli.tasks.guiding.primitives import Estimates, update_estimates
 
     rng = np.random.default_rng(1)
     for _ in range(100):

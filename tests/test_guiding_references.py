@@ -9,12 +9,12 @@ import pytest
 
 from mlrl_cli.config import PredictorConfig
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
-from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.env import GuidingEnv
-from mlrl_cli.envs.guiding.references import (AWAY, CLOCKWISE, COUNTER_CLOCKWISE, SEARCH_GUIDED,
+from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.env import GuidingEnv
+from mlrl_cli.tasks.guiding.references import (AWAY, CLOCKWISE, COUNTER_CLOCKWISE, SEARCH_GUIDED,
                                               TOWARD, Oracle, OracleReference, RandomReference)
-from mlrl_cli.envs.guiding.world import Pose
-from mlrl_cli.experiments import guiding
+from mlrl_cli.tasks.guiding.world import Pose
+from mlrl_cli.tasks.guiding import run as guiding
 
 TASK = GuidingTask(time_limit=20.0)
 ORACLE = OracleReference(kind="reference", target="oracle")

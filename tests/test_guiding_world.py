@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from mlrl_cli.envs.guiding import guided as mind
-from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.world import GuidingWorld, Pose, cage_outline
+from mlrl_cli.tasks.guiding import guided as mind
+from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose, cage_outline
 
 TASK = GuidingTask()
 S = TASK.arena.size

@@ -30,7 +30,7 @@ class Outcome:
 def _warm_up(units: list[Unit]) -> None:
     """Compile (or load from cache) the kernels once, before workers fork from this process."""
     if any(u.point.config.engine == "numba" for u in units):
-        from mlrl_cli.experiments.warmup import warm_up
+        from mlrl_cli.tasks.capture.warmup import warm_up
 
         warm_up()
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from mlrl_cli.experiments.capture import CaptureResult, run_capture
+from mlrl_cli.tasks.capture.run import CaptureResult, run_capture
 
 
 def trials_frame(learner: str, seeds, success, steps, returns) -> pd.DataFrame:
@@ -43,7 +43,7 @@ def prepare(points, out, console) -> None:
     out/predictor.json (one point: its fit; several: {"points": [{"columns", "fit"}, ...]})."""
     import json
 
-    from mlrl_cli.experiments.guiding import get_predictor
+    from mlrl_cli.tasks.guiding.run import get_predictor
     from mlrl_cli.results import PREDICTOR, write_text_atomic
 
     seen, fits = {}, []
@@ -74,7 +74,7 @@ def prepare(points, out, console) -> None:
 def run_task_unit(unit, on_trials=None):
     cfg = unit.point.config
     if cfg.task.kind == "guiding":
-        from mlrl_cli.experiments.guiding import get_predictor, run_guiding
+        from mlrl_cli.tasks.guiding.run import get_predictor, run_guiding
 
         trained = get_predictor(cfg.task, cfg.predictor) if cfg.predictor else None
         result = run_guiding(cfg.task, cfg.learners[unit.learner], list(unit.seeds), cfg.trials,

@@ -16,8 +16,8 @@ from mlrl_cli.core.dominance import dominance
 from mlrl_cli.core.kernels import layer_tables
 from mlrl_cli.core.learner import MLRL
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.envs import capture as env
-from mlrl_cli.experiments.streams import Draws, draw_block, run_generators
+from mlrl_cli.tasks.capture import env
+from mlrl_cli.tasks.capture.streams import Draws, draw_block, run_generators
 
 BLOCK_TRIALS = 1000
 """Trials drawn and stepped at once; results do not depend on it (streams are per kind)."""
@@ -152,7 +152,7 @@ def _outcome_arrays(shape):
 
 
 def _run_td_numba(learner: MLRL, compiled, draws: Draws):
-    from mlrl_cli.experiments.capture_kernel import run_td_block
+    from mlrl_cli.tasks.capture.kernel import run_td_block
 
     out = _outcome_arrays(draws.sign_u.shape)
     run_td_block(learner.q, *compiled, learner.bias, learner.epsilon, learner.gamma,
@@ -161,7 +161,7 @@ def _run_td_numba(learner: MLRL, compiled, draws: Draws):
 
 
 def _run_reference_numba(task, reference: str, draws: Draws):
-    from mlrl_cli.experiments.capture_kernel import run_reference_block
+    from mlrl_cli.tasks.capture.kernel import run_reference_block
 
     out = _outcome_arrays(draws.sign_u.shape)
     run_reference_block(_task_vector(task), reference == "position_plus_mean_step",

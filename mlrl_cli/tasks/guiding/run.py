@@ -19,10 +19,10 @@ from mlrl_cli.config import PREDICTED, PredictorConfig
 from mlrl_cli.core.learner import Layer, SingleMLRL
 from mlrl_cli.core.predictor import MeshPredictor
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.env import N_ACTIONS, GuidingEnv
-from mlrl_cli.envs.guiding.perception import OBSERVATION
-from mlrl_cli.envs.guiding.references import (SEARCH_GUIDED, TOWARD, Oracle, OracleReference,
+from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.env import N_ACTIONS, GuidingEnv
+from mlrl_cli.tasks.guiding.perception import OBSERVATION
+from mlrl_cli.tasks.guiding.references import (SEARCH_GUIDED, TOWARD, Oracle, OracleReference,
                                               RandomReference)
 from mlrl_cli.results import atomic_path, write_text_atomic
 

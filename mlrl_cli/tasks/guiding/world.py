@@ -21,9 +21,9 @@ import pymunk
 from numba import njit
 from pymunk._chipmunk_cffi import lib as _cp
 
-from mlrl_cli.envs.guiding import guided as mind
-from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.geometry import box_corners, convex_gap
+from mlrl_cli.tasks.guiding import guided as mind
+from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.geometry import box_corners, convex_gap
 
 
 class Pose(NamedTuple):

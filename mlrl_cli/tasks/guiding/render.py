@@ -18,12 +18,12 @@ import numpy as np
 from pydantic import Field
 
 from mlrl_cli.core.spec import Strict
-from mlrl_cli.envs.guiding import guided as mind
-from mlrl_cli.envs.guiding.env import GuidingEnv
-from mlrl_cli.envs.guiding.perception import OBSERVATION
-from mlrl_cli.envs.guiding.primitives import NAMES
-from mlrl_cli.envs.guiding.geometry import ray_segment_t
-from mlrl_cli.envs.guiding.world import cage_outline
+from mlrl_cli.tasks.guiding import guided as mind
+from mlrl_cli.tasks.guiding.env import GuidingEnv
+from mlrl_cli.tasks.guiding.perception import OBSERVATION
+from mlrl_cli.tasks.guiding.primitives import NAMES
+from mlrl_cli.tasks.guiding.geometry import ray_segment_t
+from mlrl_cli.tasks.guiding.world import cage_outline
 
 INK, PAPER = (30, 30, 35), (246, 244, 238)
 FIELD, FLEE = (170, 170, 190), (235, 150, 60)

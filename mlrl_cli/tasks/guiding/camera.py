@@ -16,11 +16,11 @@ import math
 
 import numpy as np
 
-from mlrl_cli.envs.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.config import GuidingTask
 from numba import njit
 
-from mlrl_cli.envs.guiding.geometry import ray_hit_from
-from mlrl_cli.envs.guiding.world import Pose, arena_faces, cage_faces
+from mlrl_cli.tasks.guiding.geometry import ray_hit_from
+from mlrl_cli.tasks.guiding.world import Pose, arena_faces, cage_faces
 
 # Labels of the ground-truth label image (`render(..., labels=True)`), for tests and drawing.
 BACKGROUND, WALL, CAGE, BODY, LED_FRONT, LED_BACK = range(6)

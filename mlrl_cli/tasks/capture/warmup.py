@@ -4,8 +4,8 @@ from __future__ import annotations
 
 def warm_up() -> None:
     from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
-    from mlrl_cli.envs.capture import CaptureTask
-    from mlrl_cli.experiments.capture import run_capture
+    from mlrl_cli.tasks.capture.env import CaptureTask
+    from mlrl_cli.tasks.capture.run import run_capture
     from mlrl_cli.config import ReferenceConfig
 
     task = CaptureTask(steps_per_trial=2)

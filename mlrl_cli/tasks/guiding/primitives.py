@@ -21,9 +21,9 @@ from math import atan2, cos, sin
 import numpy as np
 from numba import njit
 
-from mlrl_cli.envs.guiding.config import GuidingTask
-from mlrl_cli.envs.guiding.perception import Percept
-from mlrl_cli.envs.guiding.world import GuidingWorld, steer, steer_nb, tracks_nb
+from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.perception import Percept
+from mlrl_cli.tasks.guiding.world import GuidingWorld, steer, steer_nb, tracks_nb
 
 NAMES = ("stay", "toward_guided", "clockwise_around_guided", "counter_clockwise_around_guided",
          "away_from_guided", "search_guided", "away_from_cage", "search_cage")

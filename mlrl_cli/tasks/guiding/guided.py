@@ -9,10 +9,10 @@ import math
 
 import numpy as np
 
-from mlrl_cli.envs.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.config import GuidingTask
 from numba import njit
 
-from mlrl_cli.envs.guiding.geometry import box_corners, box_gap, box_xs_ys, ray_hit
+from mlrl_cli.tasks.guiding.geometry import box_corners, box_gap, box_xs_ys, ray_hit
 
 # Which sensor sits where: the order of `ir_rays` and of the booleans `senses` returns.
 FL, FR, RL, RR = range(4)

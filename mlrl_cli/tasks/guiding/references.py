@@ -36,7 +36,7 @@ from typing import Literal
 from pydantic import Field
 
 from mlrl_cli.core.spec import Strict
-from mlrl_cli.envs.guiding.geometry import wrap
+from mlrl_cli.tasks.guiding.geometry import wrap
 
 STAY, TOWARD, CLOCKWISE, COUNTER_CLOCKWISE, AWAY, SEARCH_GUIDED = range(6)
 

@@ -1,1 +1,0 @@
-"""Tasks: the capture task and the guiding task."""

@@ -1,0 +1,1 @@
+"""Task kinds, one folder each (the registry comes next)."""

@@ -1,0 +1,1 @@
+"""The capture task (paper, 3.1)."""
