@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig  # noqa: E402
-from mlrl_cli.tasks.capture.env import CaptureTask  # noqa: E402
+from mlrl_cli.tasks.capture.config import CaptureTask  # noqa: E402
 from mlrl_cli.tasks.capture.run import run_capture  # noqa: E402
 from mlrl_cli.tasks.capture.streams import draw_block, run_generators  # noqa: E402
 from tests.plain_capture import PlainLearner, run_trial  # noqa: E402

@@ -57,12 +57,12 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 import pymunk  # noqa: E402
 
-from mlrl_cli.config import PredictorConfig  # noqa: E402
 from mlrl_cli.core.predictor import MeshPredictor  # noqa: E402
 from mlrl_cli.core.spec import TDLearnerConfig  # noqa: E402
 from mlrl_cli.tasks.guiding import env as env_module  # noqa: E402
 from mlrl_cli.tasks.guiding import guided  # noqa: E402
 from mlrl_cli.tasks.guiding.camera import CameraModel  # noqa: E402
+from mlrl_cli.tasks.guiding.config import PredictorConfig  # noqa: E402
 from mlrl_cli.tasks.guiding.env import GuidingEnv  # noqa: E402
 from mlrl_cli.tasks.guiding.perception import Perception  # noqa: E402
 from mlrl_cli.tasks.guiding.primitives import Controller  # noqa: E402

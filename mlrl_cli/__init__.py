@@ -1,9 +1,11 @@
-"""mlrl: multi-layered reinforcement learning. Importing it registers the Gymnasium envs."""
+"""mlrl: multi-layered reinforcement learning. Importing it registers the task kinds' Gymnasium
+envs (`mlrl/Capture-v0`, `mlrl/Guiding-v0`; see mlrl_cli.tasks)."""
 from gymnasium.envs.registration import register, registry
+
+from mlrl_cli.tasks import gym_envs
 
 __version__ = "0.1.0"
 
-if "mlrl/Capture-v0" not in registry:
-    register(id="mlrl/Capture-v0", entry_point="mlrl_cli.tasks.capture.env:CaptureEnv")
-if "mlrl/Guiding-v0" not in registry:
-    register(id="mlrl/Guiding-v0", entry_point="mlrl_cli.tasks.guiding.env:GuidingEnv")
+for _id, _entry_point in gym_envs().items():
+    if _id not in registry:
+        register(id=_id, entry_point=_entry_point)

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import functools
-import json
 import os
 import sys
 from pathlib import Path
@@ -68,9 +67,11 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
     client = connect(scheduler) if scheduler else None  # before anything is written
     try:
         prepare_out(out, units, kind, resolved_yaml, extra_files)
-        from mlrl_cli.experiments.tasks import prepare
+        from mlrl_cli import tasks
+        from mlrl_cli.experiments.runner import by_kind
 
-        prepare(points, out, console)
+        for kind, of_kind in by_kind(points).items():
+            tasks.get(kind).prepare(of_kind, out, console)
         outcome = execute(units, out, workers=workers, client=client, console=console)
     finally:
         if client is not None:
@@ -91,8 +92,10 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
         console.print("rerun the same command to retry only the failed units")
         raise typer.Exit(1)
     cfg = points[0].config
+    from mlrl_cli import tasks
+
     print_summary(out, min(cfg.summary_window, cfg.trials), cfg.trials, by, cfg.learners,
-                  "capture rate" if cfg.task.kind == "capture" else "success rate")
+                  tasks.get(cfg.task.kind).rate)
     console.print(f"results in [bold]{out}[/]")
 
 

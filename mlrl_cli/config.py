@@ -1,88 +1,107 @@
-"""Experiment configs: YAML files validated by pydantic, with `--set dotted.key=value` overrides.
-
-Every error a user can cause surfaces as `ConfigError`, whose message is one line naming the
-file and the field; the CLI prints it and exits with code 2.
+"""Experiment and sweep configs: YAML files validated by pydantic, with `--set dotted.key=value`
+overrides (mlrl_cli.schema). The task, the references and the sections a task kind owns are the
+kind's models, found through the registry by the config's `task.kind`; every error a user can
+cause is a one-line `ConfigError` naming the file and the field.
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal, get_args
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import (BeforeValidator, Field, SerializeAsAny, ValidationInfo, field_validator,
+                      model_validator)
+from pydantic_core import PydanticCustomError, PydanticKnownError
 
+from mlrl_cli import tasks
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.tasks.capture.env import COMPONENTS as CAPTURE_COMPONENTS
-from mlrl_cli.tasks.capture.env import CaptureTask
-from mlrl_cli.tasks.guiding.config import GuidingTask
-from mlrl_cli.tasks.guiding.perception import OBSERVATION as GUIDING_OBSERVATION
-from mlrl_cli.tasks.guiding.references import OracleReference, RandomReference
 from mlrl_cli.schema import Strict, apply_overrides, read_yaml, validate
+from mlrl_cli.tasks.kind import TaskConfig
 
-class ReferenceConfig(Strict):
-    """A feedback controller of the capture task (paper, 4.1); not a learner."""
-
-    kind: Literal["reference"] = Field(description="'reference': a fixed controller.")
-    target: Literal["position", "position_plus_mean_step"] = Field(
-        description="'position': Reference 1, aims at y_t. 'position_plus_mean_step': "
-        "Reference 2, aims at y_t + s_t u, being told the sign of u (paper, 4.1)."
-    )
+LEARNER_KINDS = ("td", "reference")
+SECTIONS = ("predictor",)
+"""The top-level fields that belong to a task kind (`TaskKind.sections`)."""
 
 
-Reference = Annotated[Union[ReferenceConfig, OracleReference, RandomReference],
-                      Field(discriminator="target")]
-"""A reference (kind: reference), told apart by its target: the capture task's Reference 1 and
-2, the guiding task's oracle and random."""
-REFERENCE_TASK = {ReferenceConfig: "capture", OracleReference: "guiding", RandomReference: "guiding"}
-Learner = Annotated[Union[TDLearnerConfig, Reference], Field(discriminator="kind")]
-Task = Annotated[Union[CaptureTask, GuidingTask], Field(discriminator="kind")]
-PREDICTED = "predicted"
-"""The guiding learners' extra component: the mesh predictor's output (paper, 3.2)."""
-TASK_COMPONENTS = {"capture": CAPTURE_COMPONENTS, "guiding": GUIDING_OBSERVATION + (PREDICTED,)}
+def _tag_missing(tag: str) -> PydanticCustomError:
+    return PydanticCustomError("union_tag_not_found", "Unable to extract tag using discriminator "
+                               "{discriminator}", {"discriminator": f"'{tag}'"})
 
 
-class PredictorConfig(Strict):
-    """The guiding task's mesh predictor of the guided robot's velocity (paper, 3.2): trained on
-    the guided robot's velocity across the camera's line of sight over each primitive, as the
-    guiding robot measures it (camera estimates and odometry), paired with the observation that
-    ends the primitive."""
+def _tag_unknown(tag: str, value, expected) -> PydanticCustomError:
+    return PydanticCustomError(
+        "union_tag_invalid", "Input tag {tag} found using {discriminator} does not match any of "
+        "the expected tags: {expected_tags}",
+        {"discriminator": f"'{tag}'", "tag": str(value),
+         "expected_tags": ", ".join(f"'{e}'" for e in expected)})
 
-    inputs: dict[str, Annotated[int, Field(ge=1)]] = Field(
-        {"guided_u": 6, "guided_cos": 5, "guided_sin": 5, "cage_u": 4},
-        min_length=1,
-        description="The mesh: observation components and their bins (image quantities: one "
-        "bin of the count is 'not detected'). Default guided_u 6, guided_cos 5, guided_sin 5, "
-        "cage_u 4 (choice: where the robot is in view, which way it faces, and where the cage "
-        "is, which tells the half of the field).")
-    training_time: float = Field(
-        36000.0, gt=0,
-        description="Simulated time of random primitives to train on [s]. Default 36,000 "
-        "(paper: 10 hours).")
-    training_primitives: list[Annotated[int, Field(ge=0, le=7)]] = Field(
-        [0, 1, 2, 3, 4], min_length=1,
-        description="The primitives drawn uniformly at random during training (indices into "
-        "Table 3). Default A0-A4 (paper: the guiding robot moves randomly 'around the guided "
-        "robot'; choice: the primitives that move relative to it).")
-    stay_within: float = Field(
-        0.6, gt=0,
-        description="During training the guiding robot closes in (A1) whenever its estimate of "
-        "the guided robot is farther than this, centre to centre, and searches (A5) whenever "
-        "the last image did not show it; otherwise it takes a random training primitive [m]. "
-        "Default 0.6 (choice: just beyond where the guided robot flees at the default reach, "
-        "about 0.49 m centre to centre, so the training stays 'around the guided robot' "
-        "(paper), where its motion answers the guiding robot's).")
-    holdout: float = Field(
-        0.2, gt=0, lt=1,
-        description="Share of the training samples (the last ones) held out to report the fit "
-        "(unitless). Default 0.2 (choice).")
-    seed: int = Field(0, ge=0, description="Seed of the training run. Default 0 (choice).")
-    output_range: float = Field(
-        0.2, gt=0,
-        description="The 'predicted' component is binned uniformly over [-output_range, "
-        "output_range] [m/s]. Default 0.2, the top speed (choice).")
-    cache_dir: str = Field(
-        "results/.artefacts",
-        description="Where trained predictors are kept, named by a hash of the world config, "
-        "the mesh and the seed. Default results/.artefacts (choice).")
+
+def _mapping(value) -> dict:
+    if not isinstance(value, dict):
+        raise PydanticKnownError("model_attributes_type")
+    return value
+
+
+def _task(value):
+    """`task:` as its kind's model, the kind named by `kind`."""
+    if isinstance(value, TaskConfig):
+        return value
+    value = _mapping(value)
+    if "kind" not in value:
+        raise _tag_missing("kind")
+    if value["kind"] not in tasks.names():
+        raise _tag_unknown("kind", value["kind"], tasks.names())
+    return tasks.get(value["kind"]).config_model.model_validate(value)
+
+
+def _kinds(info: ValidationInfo) -> list:
+    """The config's own kind first, then the others: a reference or a section of another kind
+    is read as that kind's (and refused by the cross-checks, which can then say so)."""
+    task = info.data.get("task")
+    own = [tasks.get(task.kind)] if task is not None else []
+    return own + [k for k in tasks.all_kinds() if k not in own]
+
+
+def _target(model) -> tuple[str, ...]:
+    return get_args(model.model_fields["target"].annotation)
+
+
+def _learner(value, info: ValidationInfo):
+    """A learner: `kind: td` (mlrl_cli.core.spec), or `kind: reference`, a task kind's
+    reference model chosen by its `target`."""
+    if isinstance(value, Strict):
+        return value
+    value = _mapping(value)
+    if "kind" not in value:
+        raise _tag_missing("kind")
+    if value["kind"] not in LEARNER_KINDS:
+        raise _tag_unknown("kind", value["kind"], LEARNER_KINDS)
+    if value["kind"] == "td":
+        return TDLearnerConfig.model_validate(value)
+    if "target" not in value:
+        raise _tag_missing("target")
+    kinds = _kinds(info)
+    for kind in kinds:
+        for model in kind.references:
+            if value["target"] in _target(model):
+                return model.model_validate(value)
+    everyone = [t for kind in tasks.all_kinds() for model in kind.references for t in _target(model)]
+    raise _tag_unknown("target", value["target"], everyone)
+
+
+def _section(value, info: ValidationInfo):
+    """A top-level section (`predictor:`) as the model of the kind that owns it."""
+    if value is None or isinstance(value, Strict):
+        return value
+    for kind in _kinds(info):
+        if info.field_name in kind.sections:
+            return kind.sections[info.field_name].model_validate(value)
+    raise PydanticCustomError("section", "no task kind has this section")
+
+
+def owner(model: type) -> str:
+    """The kind whose reference or section `model` is."""
+    return next(k.name for k in tasks.all_kinds()
+                if model in k.references or model in k.sections.values())
 
 
 class ExperimentConfig(Strict):
@@ -92,8 +111,9 @@ class ExperimentConfig(Strict):
         min_length=1, pattern=r"^[A-Za-z0-9_.-]+$",
         description="Experiment name; results go to results/<name>/ by default (choice)."
     )
-    task: Task = Field(description="The task and its parameters.")
-    learners: dict[str, Learner] = Field(
+    task: Annotated[SerializeAsAny[TaskConfig], BeforeValidator(_task)] = Field(
+        description="The task and its parameters: the model of the task kind named by `kind`.")
+    learners: dict[str, Annotated[SerializeAsAny[Strict], BeforeValidator(_learner)]] = Field(
         min_length=1,
         description="Learners by name (sarsa1, sarsa2, mlrl, reference1, reference2 in the "
         "shipped configs); each runs on every seed.",
@@ -119,10 +139,10 @@ class ExperimentConfig(Strict):
         description="Seeds run together as one unit of work; changes speed and resumption "
         "granularity, never results. Default 10 (choice).",
     )
-    predictor: PredictorConfig | None = Field(
+    predictor: Annotated[SerializeAsAny[Strict] | None, BeforeValidator(_section)] = Field(
         None,
         description="Guiding task only: the mesh predictor whose binned output is the "
-        "'predicted' component. Default none (needed when a layer sees 'predicted').")
+        "'predicted' component. Default none (choice: needed when a layer sees 'predicted').")
     engine: Literal["numba", "numpy"] = Field(
         "numba",
         description="'numba': the compiled loop; 'numpy': the reference implementation it is "
@@ -146,7 +166,8 @@ class ExperimentConfig(Strict):
 
     @model_validator(mode="after")
     def _cross_checks(self):
-        known = TASK_COMPONENTS[self.task.kind]
+        kind = tasks.get(self.task.kind)
+        known = kind.components(self)
         for name, learner in self.learners.items():
             if isinstance(learner, TDLearnerConfig):
                 for k, layer in enumerate(learner.layers):
@@ -154,34 +175,54 @@ class ExperimentConfig(Strict):
                         if c not in known:
                             raise ValueError(
                                 f"learners.{name}.layers.{k}.inputs: unknown component {c!r} "
-                                f"(the {self.task.kind} task has {', '.join(known)})"
+                                f"(the {kind.name} task has {', '.join(known)})"
                             )
-            elif REFERENCE_TASK[type(learner)] != self.task.kind:
+            elif type(learner) not in kind.references:
                 raise ValueError(f"learners.{name}: target {learner.target!r} is a reference of "
-                                 f"the {REFERENCE_TASK[type(learner)]} task, not of the "
-                                 f"{self.task.kind} task")
-        uses_prediction = any(
-            PREDICTED in layer.inputs for learner in self.learners.values()
-            if isinstance(learner, TDLearnerConfig) for layer in learner.layers)
-        if uses_prediction and self.predictor is None:
-            raise ValueError("predictor: a layer sees 'predicted', so a predictor section is needed")
-        if self.predictor is not None:
-            if self.task.kind != "guiding":
-                raise ValueError("predictor: only the guiding task has a predictor")
-            for c in self.predictor.inputs:
-                if c not in GUIDING_OBSERVATION:
-                    raise ValueError(f"predictor.inputs: unknown component {c!r} (the guiding "
-                                     f"observation has {', '.join(GUIDING_OBSERVATION)})")
-        if self.task.kind == "guiding":
-            return self
-        for s in self.dominance_snapshots:
-            if not 1 <= s <= self.trials:
-                raise ValueError(f"dominance_snapshots: {s} is not within 1 ... trials ({self.trials})")
+                                 f"the {owner(type(learner))} task, not of the {kind.name} task")
+        for name, section in self.sections().items():
+            if type(section) is not kind.sections.get(name):
+                raise ValueError(f"{name}: only the {owner(type(section))} task has a {name}")
+        kind.check(self)
         return self
+
+    def sections(self) -> dict[str, Strict]:
+        """The task kind's sections this config sets, by field name."""
+        return {name: getattr(self, name) for name in SECTIONS if getattr(self, name) is not None}
 
     @property
     def seed_list(self) -> list[int]:
         return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
+
+
+class SweepConfig(Strict):
+    """A grid of experiment configs: every combination of the grid's values is one point."""
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$",
+                      description="Sweep name; results go to results/<name>/ by default (choice).")
+    base: str | dict[str, Any] = Field(
+        description="The base experiment config: a path (relative to this file) or the config "
+        "itself inline.")
+    grid: dict[str, list[Any]] = Field(
+        min_length=1,
+        description="Dotted config fields and the values each takes, e.g. "
+        "{task.agent_var: [0.01, 0.0225]}; the sweep runs their product.")
+    learners: list[str] | None = Field(
+        None, description="Names of the base's learners to run; default all of them.")
+    seeds: int | list[int] | None = Field(
+        None, description="Overrides the base's seeds (N means 0 ... N-1); default the base's.")
+
+    @field_validator("grid")
+    @classmethod
+    def _grid(cls, grid):
+        for key, values in grid.items():
+            if not values:
+                raise ValueError(f"{key}: needs at least one value")
+            if key in ("seeds", "name") or key.startswith("learners"):
+                raise ValueError(f"{key}: set seeds and learners with their own sweep fields")
+            if len(set(map(repr, values))) != len(values):
+                raise ValueError(f"{key}: values must be distinct")
+        return grid
 
 
 def load_experiment(path: Path, overrides: list[str] = ()) -> ExperimentConfig:

@@ -4,11 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mlrl_cli.config import ReferenceConfig
 from mlrl_cli.core.dominance import dominance
 from mlrl_cli.core.learner import layers_from_config
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
-from mlrl_cli.tasks.capture.env import CaptureTask
+from mlrl_cli.tasks.capture.config import CaptureTask, ReferenceConfig
 from mlrl_cli.tasks.capture import run as capture
 from mlrl_cli.tasks.capture.streams import draw_block, run_generators
 from tests.plain_capture import PlainLearner, run_trial

@@ -4,13 +4,12 @@ from __future__ import annotations
 import pydantic
 import pytest
 
-from mlrl_cli import config
+from mlrl_cli import config, tasks
 from mlrl_cli.core import spec
-from mlrl_cli.tasks.guiding.config import GuidingTask
-from mlrl_cli.experiments.sweep import SweepConfig
 
-ROOTS = (config.ExperimentConfig, SweepConfig, config.ReferenceConfig, spec.TDLearnerConfig,
-         spec.LayerSpec, config.PredictorConfig, GuidingTask)
+# the experiment's and the learner's models, and every task kind's (its task, references, sections)
+ROOTS = (config.ExperimentConfig, config.SweepConfig, spec.TDLearnerConfig, spec.LayerSpec,
+         *(m for k in tasks.all_kinds() for m in (k.config_model, *k.references, *k.sections.values())))
 
 
 def _leaf_fields():

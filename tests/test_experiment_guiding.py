@@ -8,7 +8,9 @@ import pandas as pd
 import pytest
 
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
+from mlrl_cli.tasks.guiding import predictor
 from mlrl_cli.tasks.guiding import run as guiding
+from mlrl_cli.tasks.guiding.binning import Binning
 from tests.test_cli_train import ROOT, mlrl, tree_bytes
 
 
@@ -48,10 +50,10 @@ def _by_hand(gamma, alpha, n_trials, use_dt=True):
 
     nxt_u = {0.1: 0.6, 0.6: 0.9, 0.9: 0.9}
     for _ in range(n_trials):
-        cell = guiding.bin_index("guided_u", 0.1, 3, 1.0)
+        cell = Binning(1.0).index("guided_u", 0.1, 3)
         a = choose(cell, policy.random(2))
         for u_obs, dt, r, term in ScriptedEnv.script:
-            nxt = guiding.bin_index("guided_u", nxt_u[u_obs], 3, 1.0)
+            nxt = Binning(1.0).index("guided_u", nxt_u[u_obs], 3)
             a2 = choose(nxt, policy.random(2))
             target = r if term else r + gamma ** (dt if use_dt else 1.0) * q[nxt, a2]
             q[cell, a] += alpha * (target - q[cell, a])
@@ -96,7 +98,7 @@ def _final_tables(monkeypatch, cfg, n_trials):
     ("predicted", -0.5, 3, 0), ("predicted", 0.0, 3, 1), ("predicted", 0.15, 3, 2),
 ])
 def test_bins(component, value, n, expected):
-    assert guiding.bin_index(component, value, n, 0.2) == expected
+    assert Binning(0.2).index(component, value, n) == expected
 
 
 def test_smoke_config_end_to_end_and_same_bytes(tmp_path):
@@ -119,26 +121,25 @@ def test_smoke_config_end_to_end_and_same_bytes(tmp_path):
 
 
 def test_predictor_artefact_is_reused_when_it_matches_and_retrained_when_not(tmp_path, monkeypatch):
-    from mlrl_cli.config import PredictorConfig
-    from mlrl_cli.tasks.guiding.config import GuidingTask
+    from mlrl_cli.tasks.guiding.config import GuidingTask, PredictorConfig
 
     calls = []
-    real = guiding.train_predictor
+    real = predictor.train_predictor
 
     def counting(task, cfg, on_time=None):
         calls.append(task.time_limit)
         return real(task, cfg, on_time)
 
-    monkeypatch.setattr(guiding, "train_predictor", counting)
+    monkeypatch.setattr(predictor, "train_predictor", counting)
     cfg = PredictorConfig(training_time=120.0, cache_dir=str(tmp_path))
-    first = guiding.get_predictor(GuidingTask(), cfg)
-    again = guiding.get_predictor(GuidingTask(), cfg)
+    first = predictor.get_predictor(GuidingTask(), cfg)
+    again = predictor.get_predictor(GuidingTask(), cfg)
     assert len(calls) == 1 and again.path == first.path
     np.testing.assert_array_equal(again.predictor.mean, first.predictor.mean)
     np.testing.assert_equal(again.explained_variance, first.explained_variance)  # nan == nan here
     assert again.samples == first.samples > 0
-    other = guiding.get_predictor(GuidingTask(time_limit=100.0), cfg)  # another world
-    reseeded = guiding.get_predictor(GuidingTask(), cfg.model_copy(update={"seed": 1}))
+    other = predictor.get_predictor(GuidingTask(time_limit=100.0), cfg)  # another world
+    reseeded = predictor.get_predictor(GuidingTask(), cfg.model_copy(update={"seed": 1}))
     assert len(calls) == 3 and len({first.path, other.path, reseeded.path}) == 3
     assert not list(tmp_path.glob(".*.tmp*"))
 

@@ -7,14 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from mlrl_cli.config import PredictorConfig
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
-from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding import predictor
+from mlrl_cli.tasks.guiding import run as guiding
+from mlrl_cli.tasks.guiding.config import (GuidingTask, OracleReference, PredictorConfig,
+                                           RandomReference)
 from mlrl_cli.tasks.guiding.env import GuidingEnv
 from mlrl_cli.tasks.guiding.references import (AWAY, CLOCKWISE, COUNTER_CLOCKWISE, SEARCH_GUIDED,
-                                              TOWARD, Oracle, OracleReference, RandomReference)
+                                              TOWARD, Oracle)
 from mlrl_cli.tasks.guiding.world import Pose
-from mlrl_cli.tasks.guiding import run as guiding
 
 TASK = GuidingTask(time_limit=20.0)
 ORACLE = OracleReference(kind="reference", target="oracle")
@@ -100,9 +101,9 @@ def test_random_reference_is_uniform_and_seeded():
 
 def test_lateral_velocity_is_across_the_line_of_sight():
     north = math.pi / 2           # image right is east
-    assert guiding.lateral_velocity((0, 0), (0.2, 0), north, 1.0) == pytest.approx(0.2)
-    assert guiding.lateral_velocity((0, 0), (0, 0.3), north, 2.0) == pytest.approx(0.0)
-    assert guiding.lateral_velocity((1, 1), (1, 0.6), 0.0, 2.0) == pytest.approx(0.2)  # east: right is south
+    assert predictor.lateral_velocity((0, 0), (0.2, 0), north, 1.0) == pytest.approx(0.2)
+    assert predictor.lateral_velocity((0, 0), (0, 0.3), north, 2.0) == pytest.approx(0.0)
+    assert predictor.lateral_velocity((1, 1), (1, 0.6), 0.0, 2.0) == pytest.approx(0.2)  # east: right is south
 
 
 @pytest.mark.parametrize("start,heading,low,high", [
@@ -122,8 +123,8 @@ def test_predictor_target_measures_the_guided_robots_motion_from_the_camera(star
     _, _, _, _, info = env.step(0)
     g1 = env.world.guided.pose
     yaw = env.world.camera_pose()[2]
-    measured = guiding.lateral_velocity(before, env.estimates.guided, yaw, info["dt"])
-    truth = guiding.lateral_velocity((g0.x, g0.y), (g1.x, g1.y), yaw, info["dt"])
+    measured = predictor.lateral_velocity(before, env.estimates.guided, yaw, info["dt"])
+    truth = predictor.lateral_velocity((g0.x, g0.y), (g1.x, g1.y), yaw, info["dt"])
     assert low <= truth <= high                               # the scene does what it says
     assert measured == pytest.approx(truth, abs=0.03)
 
@@ -132,9 +133,9 @@ def test_training_stays_around_the_guided_robot():
     cfg = PredictorConfig(training_primitives=[2, 3])
     rng = np.random.default_rng(0)
     near = _placed(Pose(CX, CY, 0.0), _facing(CX, CY - 0.5, (CX, CY)))
-    assert {guiding.training_action(near, cfg, rng) for _ in range(50)} == {2, 3}
+    assert {predictor.training_action(near, cfg, rng) for _ in range(50)} == {2, 3}
     far = _placed(Pose(CX, CY, 0.0), _facing(CX, CY - 1.2, (CX, CY)))
-    assert guiding.training_action(far, cfg, rng) == TOWARD
+    assert predictor.training_action(far, cfg, rng) == TOWARD
     away = _placed(Pose(CX, CY, 0.0), Pose(CX, CY - 0.6, -math.pi / 2))  # looks away
     assert away.percept.body is None
-    assert guiding.training_action(away, cfg, rng) == SEARCH_GUIDED
+    assert predictor.training_action(away, cfg, rng) == SEARCH_GUIDED

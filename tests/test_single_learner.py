@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mlrl_cli.core.learner import MLRL, SingleMLRL
+from mlrl_cli.core.learner import MLRL, SingleMLRL, components
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
 
 
@@ -26,7 +26,7 @@ def test_single_run_learner_equals_the_batched_learner_bit_for_bit(target):
         return {"a": int(rng.integers(3)), "b": int(rng.integers(2)), "c": int(rng.integers(4))}
 
     def as_batch(bins):
-        return {(name, n): np.array([bins[name]]) for name, n in cfg.components.items()}
+        return {(name, n): np.array([bins[name]]) for name, n in components(batch.layers).items()}
 
     bins = draw_bins()
     u = rng.random(2)

@@ -5,7 +5,7 @@ import itertools
 
 import numpy as np
 
-from mlrl_cli.core.learner import Layer
+from mlrl_cli.core.learner import Layer, components as layer_components
 
 
 def dominance(q: np.ndarray, layers: list[Layer], bias: float) -> np.ndarray:
@@ -15,9 +15,7 @@ def dominance(q: np.ndarray, layers: list[Layer], bias: float) -> np.ndarray:
     [argmax_a Q(o, a) = argmax_a Q_1(phi_1(o), a)], greedy ties toward the lowest action so a
     snapshot is deterministic. `q` is the learner's table [run, cell, action].
     """
-    components: dict[str, int] = {}
-    for layer in layers:
-        components.update(zip(layer.components, layer.bins))
+    components = layer_components(layers)
     names = list(components)
     grid = np.array(list(itertools.product(*(range(n) for n in components.values()))))
     bin_index = {(name, components[name]): grid[:, i] for i, name in enumerate(names)}

@@ -56,6 +56,15 @@ class Layer:
         return cell
 
 
+def components(layers: list[Layer]) -> dict[str, int]:
+    """Every component any layer sees, with its bins, in order of first appearance (a
+    component has one binning per learner: TDLearnerConfig checks it)."""
+    out: dict[str, int] = {}
+    for layer in layers:
+        out.update(zip(layer.components, layer.bins))
+    return out
+
+
 def layers_from_config(cfg: TDLearnerConfig) -> list[Layer]:
     return [
         Layer(tuple(spec.inputs), tuple(spec.inputs.values()), spec.weight, spec.step_size)

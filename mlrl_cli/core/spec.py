@@ -76,11 +76,3 @@ class TDLearnerConfig(Strict):
                         f"{seen[name]} bins; a component has one binning per learner"
                     )
         return self
-
-    @property
-    def components(self) -> dict[str, int]:
-        """Every component any layer sees, with its bins, in order of first appearance."""
-        out: dict[str, int] = {}
-        for layer in self.layers:
-            out.update(layer.inputs)
-        return out

@@ -14,7 +14,8 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                            TimeElapsedColumn, TimeRemainingColumn)
 
 from mlrl_cli.errors import ConfigError
-from mlrl_cli.experiments.runner import Unit, run_unit
+from mlrl_cli import tasks
+from mlrl_cli.experiments.runner import Unit, by_kind, run_unit
 from mlrl_cli.results import is_complete, remove_stale_temporaries
 
 
@@ -28,11 +29,9 @@ class Outcome:
 
 
 def _warm_up(units: list[Unit]) -> None:
-    """Compile (or load from cache) the kernels once, before workers fork from this process."""
-    if any(u.point.config.engine == "numba" for u in units):
-        from mlrl_cli.tasks.capture.warmup import warm_up
-
-        warm_up()
+    """Each task kind compiles (or loads from cache) its kernels once, before workers fork."""
+    for kind, of_kind in by_kind(units).items():
+        tasks.get(kind).warm_up([u.point.config for u in of_kind])
 
 
 def _last_line(exc: BaseException) -> str:

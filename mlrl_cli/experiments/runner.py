@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mlrl_cli import tasks
 from mlrl_cli.config import ExperimentConfig
-from mlrl_cli.results import DOMINANCE, TRIALS, write_parts
+from mlrl_cli.results import write_parts
 
 
 @dataclass(frozen=True)
@@ -42,7 +43,7 @@ class Unit:
             "trials": cfg.trials,
             "dominance_snapshots": sorted(cfg.dominance_snapshots),
             "columns": self.point.columns,
-            **({"predictor": cfg.predictor.model_dump(mode="json")} if cfg.predictor else {}),
+            **{name: section.model_dump(mode="json") for name, section in cfg.sections().items()},
         }
 
     @property
@@ -71,6 +72,15 @@ def plan_units(points: list[Point]) -> list[Unit]:
     return units
 
 
+def by_kind(configs: list) -> dict[str, list]:
+    """Configs (or points, units: anything with a config) grouped by their task kind, in order."""
+    out: dict[str, list] = {}
+    for item in configs:
+        cfg = getattr(getattr(item, "point", item), "config", item)
+        out.setdefault(cfg.task.kind, []).append(item)
+    return out
+
+
 def plan_hash(units: list[Unit]) -> str:
     return hashlib.sha256("\n".join(sorted(u.name for u in units)).encode()).hexdigest()[:20]
 
@@ -84,9 +94,7 @@ def _with_columns(frame, unit: Unit):
 def run_unit(unit: Unit, out: str, on_trials=None) -> dict[str, Any]:
     """Run one unit in this process and write its parts; returns a small summary.
     `on_trials(n)` is told as trials complete (progress only)."""
-    from mlrl_cli.experiments.tasks import run_task_unit
-
-    trials, dominance = run_task_unit(unit, on_trials)
-    tables = {TRIALS: trials} if dominance is None else {DOMINANCE: dominance, TRIALS: trials}
+    cfg = unit.point.config
+    tables = tasks.get(cfg.task.kind).run_unit(cfg, unit.learner, list(unit.seeds), on_trials)
     write_parts(Path(out), unit.name, {k: _with_columns(t, unit) for k, t in tables.items()})
     return {"unit": unit.name, "trials": unit.n_trials}

@@ -1,47 +1,14 @@
-"""Sweep configs: a base experiment, a grid over dotted fields (their product), learners, seeds."""
+"""Sweeps: a base experiment, a grid over dotted fields (their product), learners, seeds."""
 from __future__ import annotations
 
 import copy
 import itertools
 from pathlib import Path
-from typing import Any
 
-from pydantic import Field, field_validator
-
-from mlrl_cli.config import ExperimentConfig
+from mlrl_cli.config import ExperimentConfig, SweepConfig
 from mlrl_cli.errors import ConfigError
-from mlrl_cli.schema import Strict, apply_overrides, read_yaml, set_dotted, validate
+from mlrl_cli.schema import apply_overrides, read_yaml, set_dotted, validate
 from mlrl_cli.experiments.runner import Point
-
-
-class SweepConfig(Strict):
-    """A grid of experiment configs: every combination of the grid's values is one point."""
-
-    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$",
-                      description="Sweep name; results go to results/<name>/ by default (choice).")
-    base: str | dict[str, Any] = Field(
-        description="The base experiment config: a path (relative to this file) or the config "
-        "itself inline.")
-    grid: dict[str, list[Any]] = Field(
-        min_length=1,
-        description="Dotted config fields and the values each takes, e.g. "
-        "{task.agent_var: [0.01, 0.0225]}; the sweep runs their product.")
-    learners: list[str] | None = Field(
-        None, description="Names of the base's learners to run; default all of them.")
-    seeds: int | list[int] | None = Field(
-        None, description="Overrides the base's seeds (N means 0 ... N-1); default the base's.")
-
-    @field_validator("grid")
-    @classmethod
-    def _grid(cls, grid):
-        for key, values in grid.items():
-            if not values:
-                raise ValueError(f"{key}: needs at least one value")
-            if key in ("seeds", "name") or key.startswith("learners"):
-                raise ValueError(f"{key}: set seeds and learners with their own sweep fields")
-            if len(set(map(repr, values))) != len(values):
-                raise ValueError(f"{key}: values must be distinct")
-        return grid
 
 
 def load_sweep(path: Path, overrides: list[str]) -> tuple[SweepConfig, ExperimentConfig, list[Point]]:

@@ -1,1 +1,47 @@
-"""Task kinds, one folder each (the registry comes next)."""
+"""Task kinds, one folder each, and the registry that maps a kind's name to it.
+
+Adding a kind is a folder `tasks/<kind>/` whose package defines `KIND`, an instance of
+`mlrl_cli.tasks.kind.TaskKind`, and one line in `KINDS` below. Nothing outside `tasks/` names a
+kind: config, experiments, analysis and the CLI reach one through `get(name)`, with the name
+read from a config (`task.kind`), and never compare a kind to a task's name.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import import_module
+
+from mlrl_cli.tasks.kind import TaskKind
+
+
+@dataclass(frozen=True)
+class Entry:
+    package: str
+    """The kind's package, imported on first use; it defines KIND."""
+    envs: dict[str, str] = field(default_factory=dict)
+    """Gymnasium ids and entry points of its envs, registered by `import mlrl_cli`."""
+
+
+KINDS: dict[str, Entry] = {
+    "capture": Entry("mlrl_cli.tasks.capture", {"mlrl/Capture-v0": "mlrl_cli.tasks.capture.env:CaptureEnv"}),
+    "guiding": Entry("mlrl_cli.tasks.guiding", {"mlrl/Guiding-v0": "mlrl_cli.tasks.guiding.env:GuidingEnv"}),
+}
+
+
+def names() -> tuple[str, ...]:
+    """The registered kinds, in registry order."""
+    return tuple(KINDS)
+
+
+def get(name: str) -> TaskKind:
+    """The kind of this name (KeyError if none is registered)."""
+    return import_module(KINDS[name].package).KIND
+
+
+def all_kinds() -> list[TaskKind]:
+    """Every kind, in registry order (imports them all: for error messages and the report)."""
+    return [get(name) for name in KINDS]
+
+
+def gym_envs() -> dict[str, str]:
+    """Every kind's Gymnasium envs, {id: entry point}."""
+    return {env_id: entry for kind in KINDS.values() for env_id, entry in kind.envs.items()}

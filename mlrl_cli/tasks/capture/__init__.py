@@ -1,1 +1,56 @@
-"""The capture task (paper, 3.1)."""
+"""The capture task (paper, 3.1; ../shared/spec/capture-task.md): a robot moving sideways to meet
+an agent that approaches it with a noisy, alternating step.
+
+    config     CaptureTask, ReferenceConfig (References 1 and 2), the components' names
+    env        reset / step of a batch of runs, References 1 and 2, CaptureEnv (mlrl/Capture-v0)
+    binning    the spec's bins of x, y and ydot
+    streams    each run's random streams
+    run        one learner on a block of seeds: the numpy reference or the compiled loop
+    kernel     that compiled loop (numba), the numpy reference's bit-for-bit twin
+    warmup     compiling it once before workers fork
+    dominance  D_1 in the results: read back, by region of the half disc of sight
+    figures    Figs. 5, 6 and 7
+    claims     the paper's claims on the capture task, judged from the results
+    report     its part of the reproduction report
+
+`KIND` is what the registry hands out; its methods import the heavy parts when called.
+"""
+from __future__ import annotations
+
+from mlrl_cli.tasks.capture.config import COMPONENTS, FIELD_LABELS, RATE, CaptureTask, ReferenceConfig
+from mlrl_cli.tasks.kind import TaskKind
+
+
+class Capture(TaskKind):
+    name = "capture"
+    config_model = CaptureTask
+    references = (ReferenceConfig,)
+    rate = RATE
+    field_labels = FIELD_LABELS
+
+    def components(self, config) -> tuple[str, ...]:
+        return COMPONENTS
+
+    def binning(self, config):
+        from mlrl_cli.tasks.capture.binning import Binning
+
+        return Binning(config.task)
+
+    def check(self, config) -> None:
+        for s in config.dominance_snapshots:
+            if not 1 <= s <= config.trials:
+                raise ValueError(f"dominance_snapshots: {s} is not within 1 ... trials ({config.trials})")
+
+    def warm_up(self, configs) -> None:
+        if any(c.engine == "numba" for c in configs):
+            from mlrl_cli.tasks.capture.warmup import warm_up
+
+            warm_up()
+
+    def run_unit(self, config, learner, seeds, on_trials=None):
+        from mlrl_cli.tasks.capture.run import run_unit
+
+        return run_unit(config, learner, seeds, on_trials)
+
+
+KIND = Capture()

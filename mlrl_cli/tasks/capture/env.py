@@ -8,56 +8,14 @@ so a batch of runs steps as one and every run keeps its own random stream (the c
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Literal
 
 import gymnasium as gym
 import numpy as np
-from pydantic import Field
 
-from mlrl_cli.core.spec import Strict
-
-COMPONENTS = ("x", "y", "ydot")
-"""Observation components, in the order of the observation vector o = (x, y, ydot)."""
+from mlrl_cli.tasks.capture.config import CaptureTask
 
 N_ACTIONS = 3
 """Actions 0: left (d = -robot_step), 1: stay (d = 0), 2: right (d = +robot_step)."""
-
-
-class CaptureTask(Strict):
-    """Parameters of the capture task; defaults from the spec."""
-
-    kind: Literal["capture"] = Field("capture", description="Task name.")
-    sight_radius: float = Field(
-        5.0, gt=0, description="L, radius of the half disc of sight [length units]. Default 5.0 "
-        "(choice: 100 bins over [-L, L] are then one capture radius wide)."
-    )
-    steps_per_trial: int = Field(
-        10, ge=1, description="T, steps per trial [steps]; the approach speed is L / T. "
-        "Default 10 (choice)."
-    )
-    capture_radius: float = Field(
-        0.1, ge=0, description="R, the trial succeeds if |y_T| <= R [length units]. Default 0.1 (paper)."
-    )
-    robot_step: float = Field(
-        0.2, ge=0, description="Delta, the robot's sideways displacement per move [length units]. "
-        "Default 0.2 (paper)."
-    )
-    agent_mean_step: float = Field(
-        0.2, ge=0, description="u, magnitude of the agent's mean step, whose sign flips every step "
-        "[length units per step]. Default 0.2 (paper)."
-    )
-    agent_var: float = Field(
-        0.15, ge=0, description="sigma^2, variance of the agent's step [length units^2]. "
-        "Default 0.15 (paper, read literally; sigma = 0.15 is agent_var 0.0225)."
-    )
-    ydot_max: float = Field(
-        1.0, gt=0, description="With more than 2 bins, ydot is binned uniformly over "
-        "[-ydot_max, ydot_max] [length units per step]. Default 1.0 (choice)."
-    )
-
-    @property
-    def agent_std(self) -> float:
-        return float(np.sqrt(self.agent_var))
 
 
 @dataclass(frozen=True)
@@ -102,23 +60,6 @@ def step(task: CaptureTask, state: CaptureState, action: np.ndarray, z: np.ndarr
     reward = np.where(left, -1.0, np.where(at_end, np.where(captured, 1.0, -1.0), 0.0))
     new = replace(state, t=t, x=x, y=y, ydot=ydot, sign=-state.sign)
     return new, reward, left | at_end
-
-
-def bin_index(task: CaptureTask, component: str, value: np.ndarray, n_bins: int) -> np.ndarray:
-    """The spec's discretisation of one observation component into n_bins bins."""
-    L = task.sight_radius
-    if component == "x":
-        raw = np.floor(value / L * n_bins)
-    elif component == "y":
-        raw = np.floor((value + L) / (2 * L) * n_bins)
-    elif component == "ydot":
-        if n_bins == 2:
-            return (value >= 0).astype(np.int64)
-        m = task.ydot_max
-        raw = np.floor((value + m) / (2 * m) * n_bins)
-    else:
-        raise KeyError(component)
-    return np.clip(raw, 0, n_bins - 1).astype(np.int64)
 
 
 def reference_action(task: CaptureTask, state: CaptureState, target: str) -> np.ndarray:

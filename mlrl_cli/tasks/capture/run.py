@@ -1,9 +1,9 @@
 """The capture experiment (paper, 3.1): one learner over a set of seeds, trial by trial.
 
-`run_capture` is the unit of work the runner schedules. It draws each run's random numbers
-block by block (`streams`), steps them with the compiled loop (`capture_kernel`, engine
+`run_unit` is the capture task's runner of a unit of work: `run_capture` draws each run's
+random numbers block by block (`streams`), steps them with the compiled loop (`kernel`, engine
 "numba") or the numpy reference (`run_block_numpy`, engine "numpy"), and takes dominance
-snapshots after the configured trials.
+snapshots after the configured trials; `run_unit` turns the result into its tables.
 """
 from __future__ import annotations
 
@@ -11,12 +11,17 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+import pandas as pd
 
 from mlrl_cli.core.dominance import dominance
 from mlrl_cli.core.kernels import layer_tables
-from mlrl_cli.core.learner import MLRL
+from mlrl_cli.core.learner import MLRL, components
 from mlrl_cli.core.spec import TDLearnerConfig
+from mlrl_cli.results import DOMINANCE, TRIALS, trials_table
 from mlrl_cli.tasks.capture import env
+from mlrl_cli.tasks.capture.binning import Binning
+from mlrl_cli.tasks.capture.config import COMPONENTS, CaptureTask
+from mlrl_cli.tasks.capture.kernel import run_reference_block, run_td_block
 from mlrl_cli.tasks.capture.streams import Draws, draw_block, run_generators
 
 BLOCK_TRIALS = 1000
@@ -36,20 +41,21 @@ class CaptureResult:
     q: np.ndarray | None = None  # the learner's final tables [run, cell, action]
 
 
-def _task_vector(task: env.CaptureTask) -> np.ndarray:
+def _task_vector(task: CaptureTask) -> np.ndarray:
     return np.array([task.sight_radius, task.steps_per_trial, task.capture_radius, task.robot_step,
                      task.agent_mean_step, task.agent_std, task.ydot_max], dtype=np.float64)
 
 
-def run_block_numpy(task: env.CaptureTask, learner: MLRL | None, reference: str | None,
+def run_block_numpy(task: CaptureTask, learner: MLRL | None, reference: str | None,
                     draws: Draws):
     """The numpy reference: all runs step together, one Python iteration per step."""
     n_runs, n_trials = draws.sign_u.shape
     success, steps, returns = _outcome_arrays((n_runs, n_trials))
-    features = learner_features(learner) if learner else []
+    features = list(components(learner.layers).items()) if learner else []
+    binning = Binning(task)
 
     def bins(state):
-        return {(c, n): env.bin_index(task, c, getattr(state, c), n) for c, n in features}
+        return {(c, n): binning.index(c, getattr(state, c), n) for c, n in features}
 
     for k in range(n_trials):
         state = env.reset(task, draws.sign_u[:, k], draws.noise[:, k, 0])
@@ -80,23 +86,13 @@ def run_block_numpy(task: env.CaptureTask, learner: MLRL | None, reference: str 
     return success, steps, returns
 
 
-def learner_features(learner) -> list[tuple[str, int]]:
-    """The distinct (component, bins) pairs the learner's layers see, in first-seen order."""
-    out: list[tuple[str, int]] = []
-    for layer in learner.layers:
-        for pair in zip(layer.components, layer.bins):
-            if pair not in out:
-                out.append(pair)
-    return out
-
-
 def _block_edges(n_trials: int, snapshots: list[int]) -> list[int]:
     edges = set(range(0, n_trials, BLOCK_TRIALS)) | {n_trials} | {s for s in snapshots if s <= n_trials}
     return sorted(edges)
 
 
 def run_capture(
-    task: env.CaptureTask,
+    task: CaptureTask,
     learner_cfg,
     seeds: list[int],
     n_trials: int,
@@ -135,8 +131,8 @@ def run_capture(
 
 
 def _compiled_arguments(task, learner: MLRL):
-    features = learner_features(learner)
-    codes = {name: i for i, name in enumerate(env.COMPONENTS)}
+    features = list(components(learner.layers).items())
+    codes = {name: i for i, name in enumerate(COMPONENTS)}
     feat_comp = np.array([codes[c] for c, _ in features], dtype=np.int64)
     feat_bins = np.array([n for _, n in features], dtype=np.int64)
     layer_feature, layer_stride, layer_ncomp, offsets = layer_tables(learner.layers, features)
@@ -152,8 +148,6 @@ def _outcome_arrays(shape):
 
 
 def _run_td_numba(learner: MLRL, compiled, draws: Draws):
-    from mlrl_cli.tasks.capture.kernel import run_td_block
-
     out = _outcome_arrays(draws.sign_u.shape)
     run_td_block(learner.q, *compiled, learner.bias, learner.epsilon, learner.gamma,
                  learner.target == "q_learning", draws.sign_u, draws.noise, draws.policy, *out)
@@ -161,9 +155,37 @@ def _run_td_numba(learner: MLRL, compiled, draws: Draws):
 
 
 def _run_reference_numba(task, reference: str, draws: Draws):
-    from mlrl_cli.tasks.capture.kernel import run_reference_block
-
     out = _outcome_arrays(draws.sign_u.shape)
     run_reference_block(_task_vector(task), reference == "position_plus_mean_step",
                         draws.sign_u, draws.noise, *out)
     return out
+
+
+def dominance_table(learner: str, result: CaptureResult) -> pd.DataFrame | None:
+    """D_1 snapshots, one row per (seed, snapshot trial, first-layer cell)."""
+    if not result.dominance:
+        return None
+    rows = []
+    for trial, d1 in sorted(result.dominance.items()):
+        shape = d1.shape[1:]
+        idx = np.indices(shape).reshape(len(shape), -1)
+        for r, seed in enumerate(result.seeds):
+            frame = {"learner": learner, "seed": np.int64(seed), "trial": np.int64(trial)}
+            for name, col in zip(result.first_layer, idx):
+                frame[f"i_{name}"] = col.astype(np.int64)
+            frame["d1"] = d1[r].reshape(-1).astype(np.float64)
+            rows.append(pd.DataFrame(frame))
+    return pd.concat(rows, ignore_index=True)
+
+
+def run_unit(config, learner: str, seeds: list[int], on_trials=None) -> dict[str, pd.DataFrame]:
+    """One unit of an experiment config: its trials and, for learners of two or more layers,
+    their dominance snapshots."""
+    result = run_capture(config.task, config.learners[learner], list(seeds), config.trials,
+                         config.dominance_snapshots, config.engine, on_trials)
+    tables = {TRIALS: trials_table(learner, result.seeds, result.success, result.steps,
+                                   result.returns)}
+    dom = dominance_table(learner, result)
+    if dom is not None:
+        tables[DOMINANCE] = dom
+    return tables

@@ -1,13 +1,12 @@
 """Compile the numba kernels on tiny inputs (or load them from numba's on-disk cache)."""
 from __future__ import annotations
 
+from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
+from mlrl_cli.tasks.capture.config import CaptureTask, ReferenceConfig
+from mlrl_cli.tasks.capture.run import run_capture
+
 
 def warm_up() -> None:
-    from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
-    from mlrl_cli.tasks.capture.env import CaptureTask
-    from mlrl_cli.tasks.capture.run import run_capture
-    from mlrl_cli.config import ReferenceConfig
-
     task = CaptureTask(steps_per_trial=2)
     two = TDLearnerConfig(kind="td", layers=[LayerSpec(inputs={"x": 2}), LayerSpec(inputs={"x": 2, "ydot": 2})])
     for target in ("sarsa", "q_learning"):

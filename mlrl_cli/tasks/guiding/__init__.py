@@ -1,7 +1,8 @@
 """The guiding task (paper, 3.2; ../shared/spec/guiding-task.md) on pymunk, a ray-cast camera
 and OpenCV.
 
-    config      GuidingTask: every number, with unit, default and source (paper or choice)
+    config      GuidingTask: every number, with unit, default and source (paper or choice);
+                the references' models, the predictor's section, the animation's settings
     world       pymunk arena, cage and two tracked robots (tank-example drive, bounded force)
     guided      the guided robot's mind: IR avoidance (Table 4) over the force field (Fig. 4)
     camera      the guiding robot's 128 x 32 RGB image, one ray per column
@@ -10,6 +11,14 @@ and OpenCV.
     env         GuidingEnv, `mlrl/Guiding-v0`: one step = one primitive, info["dt"] = its duration
     references  the oracle (true state) and random policies that bound the learners
     render      the animation behind `mlrl render`
+    binning     the components' bins (learners' layers, the predictor's mesh)
+    predictor   the mesh predictor's training, its artefact and predictor.json
+    run         learners and references on a block of seeds (the runner of a unit)
+    figures     Fig. 8
+    claims      the paper's claim on the guiding task (4.2), judged from the results
+    report      its part of the reproduction report
+
+`KIND` is what the registry hands out; its methods import the heavy parts when called.
 
 Where the paper is silent, these are the choices (each also in its field's description):
 
@@ -46,3 +55,55 @@ Where the paper is silent, these are the choices (each also in its field's descr
   extents; success needs the guided robot's centre in the cage and its image extent inside
   the cage's.
 """
+from __future__ import annotations
+
+from mlrl_cli.core.spec import TDLearnerConfig
+from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, RATE, GuidingTask,
+                                           OracleReference, PredictorConfig, RandomReference)
+from mlrl_cli.tasks.kind import TaskKind
+
+
+class Guiding(TaskKind):
+    name = "guiding"
+    config_model = GuidingTask
+    references = (OracleReference, RandomReference)
+    sections = {"predictor": PredictorConfig}
+    rate = RATE
+    can_render = True
+
+    def components(self, config) -> tuple[str, ...]:
+        return OBSERVATION + (PREDICTED,)
+
+    def binning(self, config):
+        from mlrl_cli.tasks.guiding.binning import Binning
+
+        return Binning(config.predictor.output_range if config.predictor else 1.0)
+
+    def check(self, config) -> None:
+        uses_prediction = any(PREDICTED in layer.inputs for learner in config.learners.values()
+                              if isinstance(learner, TDLearnerConfig) for layer in learner.layers)
+        if uses_prediction and config.predictor is None:
+            raise ValueError("predictor: a layer sees 'predicted', so a predictor section is needed")
+        if config.predictor is not None:
+            for c in config.predictor.inputs:
+                if c not in OBSERVATION:
+                    raise ValueError(f"predictor.inputs: unknown component {c!r} (the guiding "
+                                     f"observation has {', '.join(OBSERVATION)})")
+
+    def warm_up(self, configs) -> None:
+        from mlrl_cli.tasks.guiding.run import warm_up
+
+        warm_up(configs[0].task)
+
+    def prepare(self, points, out, console) -> None:
+        from mlrl_cli.tasks.guiding.predictor import prepare
+
+        prepare(points, out, console)
+
+    def run_unit(self, config, learner, seeds, on_trials=None):
+        from mlrl_cli.tasks.guiding.run import run_unit
+
+        return run_unit(config, learner, seeds, on_trials)
+
+
+KIND = Guiding()

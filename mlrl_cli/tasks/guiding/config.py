@@ -1,4 +1,7 @@
-"""Parameters of the guiding task (`GuidingTask`), as ../shared/spec/guiding-task.md states them.
+"""What a user writes about the guiding task: its parameters (`GuidingTask`, as
+../shared/spec/guiding-task.md states them), its references (the oracle and random), the mesh
+predictor (the config's `predictor:` section) and the animation of `mlrl render`; and the names
+it gives the observation's components.
 
 Every number the world, the camera, the perception, the primitives and the rewards use is a
 field here, with its unit, its default and whether the default comes from the paper or is our
@@ -11,7 +14,15 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from mlrl_cli.core.spec import Strict
+from mlrl_cli.schema import Strict
+from mlrl_cli.tasks.kind import TaskConfig
+
+OBSERVATION = ("neck", "guided_u", "guided_cos", "guided_sin", "cage_u", "corner_left", "corner_right")
+"""The observation's components, in order (spec: 'Observation, 7 numbers')."""
+PREDICTED = "predicted"
+"""The learners' extra component: the mesh predictor's output (paper, 3.2)."""
+RATE = "success rate"
+"""The mean success of trials (paper, Fig. 8)."""
 
 Channel = Annotated[int, Field(ge=0, le=255)]
 RGB = tuple[Channel, Channel, Channel]
@@ -263,7 +274,7 @@ class Start(Strict):
         0.5, ge=0, description="The robots' centres start at least this far apart [m]. Default 0.5 (choice).")
 
 
-class GuidingTask(Strict):
+class GuidingTask(TaskConfig):
     """The guiding task of the paper (3.2): the world, its camera and perception, primitives, rewards."""
 
     kind: Literal["guiding"] = Field("guiding", description="Task name.")
@@ -319,3 +330,107 @@ class GuidingTask(Strict):
     def centre(self) -> tuple[float, float]:
         """c, the field centre: the arena's centre (paper)."""
         return (self.arena.size / 2, self.arena.size / 2)
+
+
+class OracleReference(Strict):
+    """The guiding task's oracle: herding by the simulator's true state (choices, calibrated
+    on the oracle's own success rate only)."""
+
+    kind: Literal["reference"] = Field(description="'reference': a fixed controller.")
+    target: Literal["oracle"] = Field(
+        description="'oracle': herds by the true poses (guiding task); the upper bound of what "
+        "the primitives allow.")
+    align_tolerance: float = Field(
+        0.4, gt=0, le=math.pi, description="Push only when the guiding robot stands within "
+        "this angle of psi* around the guided robot [rad]. Default 0.4 (choice).")
+    turn_back: float = Field(
+        1.6, gt=0, le=math.pi, description="Within the flee distance and off psi* by more than "
+        "this, back off (A4) instead of going around [rad]. Default 1.6 (choice: about 90 deg, "
+        "where a push would send the guided robot away from the cage).")
+    near_margin: float = Field(
+        0.05, description="'Within the flee distance' means within the flee distance plus this "
+        "[m]. Default 0.05 (choice).")
+    far_margin: float = Field(
+        0.3, gt=0, description="Close in (A1) when farther than the flee distance plus this "
+        "[m]. Default 0.3 (choice: the orbits stay small enough to clear walls and cage).")
+    estimate_tolerance: float = Field(
+        0.15, gt=0, description="The camera's estimate of the guided robot counts as good within "
+        "this distance of its true position [m]. Default 0.15 (choice).")
+    search_patience: int = Field(
+        4, ge=1, description="After this many searches (A5) in a row without a good estimate, "
+        "move toward the old estimate (A1) instead [decisions]. Default 4 (choice).")
+    side_offset: float = Field(
+        0.1, ge=0, description="The point aimed at: the cage's inner centre, shifted this far "
+        "toward the guided robot's half of the field [m]. Default 0.1 (choice).")
+
+
+class RandomReference(Strict):
+    """Uniformly random primitives, one draw of the run's policy stream per decision."""
+
+    kind: Literal["reference"] = Field(description="'reference': a fixed controller.")
+    target: Literal["random"] = Field(
+        description="'random': uniformly random primitives (guiding task); the floor.")
+
+
+class PredictorConfig(Strict):
+    """The guiding task's mesh predictor of the guided robot's velocity (paper, 3.2): trained on
+    the guided robot's velocity across the camera's line of sight over each primitive, as the
+    guiding robot measures it (camera estimates and odometry), paired with the observation that
+    ends the primitive."""
+
+    inputs: dict[str, Annotated[int, Field(ge=1)]] = Field(
+        {"guided_u": 6, "guided_cos": 5, "guided_sin": 5, "cage_u": 4},
+        min_length=1,
+        description="The mesh: observation components and their bins (image quantities: one "
+        "bin of the count is 'not detected'). Default guided_u 6, guided_cos 5, guided_sin 5, "
+        "cage_u 4 (choice: where the robot is in view, which way it faces, and where the cage "
+        "is, which tells the half of the field).")
+    training_time: float = Field(
+        36000.0, gt=0,
+        description="Simulated time of random primitives to train on [s]. Default 36,000 "
+        "(paper: 10 hours).")
+    training_primitives: list[Annotated[int, Field(ge=0, le=7)]] = Field(
+        [0, 1, 2, 3, 4], min_length=1,
+        description="The primitives drawn uniformly at random during training (indices into "
+        "Table 3). Default A0-A4 (paper: the guiding robot moves randomly 'around the guided "
+        "robot'; choice: the primitives that move relative to it).")
+    stay_within: float = Field(
+        0.6, gt=0,
+        description="During training the guiding robot closes in (A1) whenever its estimate of "
+        "the guided robot is farther than this, centre to centre, and searches (A5) whenever "
+        "the last image did not show it; otherwise it takes a random training primitive [m]. "
+        "Default 0.6 (choice: just beyond where the guided robot flees at the default reach, "
+        "about 0.49 m centre to centre, so the training stays 'around the guided robot' "
+        "(paper), where its motion answers the guiding robot's).")
+    holdout: float = Field(
+        0.2, gt=0, lt=1,
+        description="Share of the training samples (the last ones) held out to report the fit "
+        "(unitless). Default 0.2 (choice).")
+    seed: int = Field(0, ge=0, description="Seed of the training run. Default 0 (choice).")
+    output_range: float = Field(
+        0.2, gt=0,
+        description="The 'predicted' component is binned uniformly over [-output_range, "
+        "output_range] [m/s]. Default 0.2, the top speed (choice).")
+    cache_dir: str = Field(
+        "results/.artefacts",
+        description="Where trained predictors are kept, named by a hash of the world config, "
+        "the mesh and the seed. Default results/.artefacts (choice).")
+
+
+class Animation(Strict):
+    """How an episode becomes a film (all choices)."""
+
+    top_px: int = Field(520, ge=100, description="Side of the top view [px]. Default 520 (choice).")
+    camera_scale: int = Field(
+        4, ge=1, description="Camera image magnification (nearest pixel). Default 4 (choice).")
+    frame_every: int = Field(
+        2, ge=1, description="One frame every this many physics steps. Default 2 (choice: 10 "
+        "frames per simulated second).")
+    fps: float = Field(
+        20.0, gt=0, description="Playback rate [frames/s]; with the defaults the film runs at 2x "
+        "real time. Default 20 (choice).")
+    trail: int = Field(
+        150, ge=0, description="Frames of each robot's path drawn behind it. Default 150 (choice: "
+        "15 simulated s).")
+    field_grid: int = Field(
+        11, ge=2, description="Field arrows per side of the arena. Default 11 (choice).")

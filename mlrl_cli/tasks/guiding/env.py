@@ -20,9 +20,10 @@ import gymnasium as gym
 import numpy as np
 
 from mlrl_cli.tasks.guiding.camera import CameraModel
-from mlrl_cli.tasks.guiding.config import GuidingTask
-from mlrl_cli.tasks.guiding.perception import OBSERVATION, Percept, Perception
+from mlrl_cli.tasks.guiding.config import OBSERVATION, GuidingTask
+from mlrl_cli.tasks.guiding.perception import Percept, Perception
 from mlrl_cli.tasks.guiding.primitives import NAMES, SEARCHES, Controller, Estimates, update_estimates
+from mlrl_cli.tasks.guiding.render import frame
 from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose, cage_inside, cage_outline
 
 N_ACTIONS = len(NAMES)
@@ -151,6 +152,5 @@ class GuidingEnv(gym.Env):
 
     def render(self):
         if self.render_mode == "rgb_array":
-            from mlrl_cli.tasks.guiding.render import frame
             return frame(self)
         return None

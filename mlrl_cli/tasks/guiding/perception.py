@@ -21,10 +21,7 @@ import cv2
 import numpy as np
 from numba import njit
 
-from mlrl_cli.tasks.guiding.config import GuidingTask
-
-OBSERVATION = ("neck", "guided_u", "guided_cos", "guided_sin", "cage_u", "corner_left", "corner_right")
-"""The observation's components, in order (spec: 'Observation, 7 numbers')."""
+from mlrl_cli.tasks.guiding.config import OBSERVATION, GuidingTask
 
 
 class Blob(NamedTuple):

@@ -31,54 +31,10 @@ cross the line x = c_x where the flee turn changes sign.
 from __future__ import annotations
 
 import math
-from typing import Literal
-
-from pydantic import Field
-
-from mlrl_cli.core.spec import Strict
+from mlrl_cli.tasks.guiding.config import OracleReference
 from mlrl_cli.tasks.guiding.geometry import wrap
 
 STAY, TOWARD, CLOCKWISE, COUNTER_CLOCKWISE, AWAY, SEARCH_GUIDED = range(6)
-
-
-class OracleReference(Strict):
-    """The guiding task's oracle: herding by the simulator's true state (choices, calibrated
-    on the oracle's own success rate only)."""
-
-    kind: Literal["reference"] = Field(description="'reference': a fixed controller.")
-    target: Literal["oracle"] = Field(
-        description="'oracle': herds by the true poses (guiding task); the upper bound of what "
-        "the primitives allow.")
-    align_tolerance: float = Field(
-        0.4, gt=0, le=math.pi, description="Push only when the guiding robot stands within "
-        "this angle of psi* around the guided robot [rad]. Default 0.4 (choice).")
-    turn_back: float = Field(
-        1.6, gt=0, le=math.pi, description="Within the flee distance and off psi* by more than "
-        "this, back off (A4) instead of going around [rad]. Default 1.6 (choice: about 90 deg, "
-        "where a push would send the guided robot away from the cage).")
-    near_margin: float = Field(
-        0.05, description="'Within the flee distance' means within the flee distance plus this "
-        "[m]. Default 0.05 (choice).")
-    far_margin: float = Field(
-        0.3, gt=0, description="Close in (A1) when farther than the flee distance plus this "
-        "[m]. Default 0.3 (choice: the orbits stay small enough to clear walls and cage).")
-    estimate_tolerance: float = Field(
-        0.15, gt=0, description="The camera's estimate of the guided robot counts as good within "
-        "this distance of its true position [m]. Default 0.15 (choice).")
-    search_patience: int = Field(
-        4, ge=1, description="After this many searches (A5) in a row without a good estimate, "
-        "move toward the old estimate (A1) instead [decisions]. Default 4 (choice).")
-    side_offset: float = Field(
-        0.1, ge=0, description="The point aimed at: the cage's inner centre, shifted this far "
-        "toward the guided robot's half of the field [m]. Default 0.1 (choice).")
-
-
-class RandomReference(Strict):
-    """Uniformly random primitives, one draw of the run's policy stream per decision."""
-
-    kind: Literal["reference"] = Field(description="'reference': a fixed controller.")
-    target: Literal["random"] = Field(
-        description="'random': uniformly random primitives (guiding task); the floor.")
 
 
 class Oracle:

@@ -5,7 +5,8 @@ now (arrows), the guided robot (white, red front LED, blue back LED) with its IR
 they see something) and its flee zone (approach_radius), the guiding robot (black, tracks, the camera's
 field of view) and, as a cross, where the guiding robot believes the guided robot is. Right:
 the camera image scaled up, with what the pre-processing found drawn on it, and the 7-number
-observation. Frames are RGB arrays; `write_animation` writes GIF (Pillow) or MP4 (OpenCV).
+observation. Frames are RGB arrays of a GuidingEnv (`env`) as it is now; `write_animation`
+writes GIF (Pillow) or MP4 (OpenCV).
 """
 from __future__ import annotations
 
@@ -15,12 +16,8 @@ from typing import Callable
 
 import cv2
 import numpy as np
-from pydantic import Field
-
-from mlrl_cli.core.spec import Strict
 from mlrl_cli.tasks.guiding import guided as mind
-from mlrl_cli.tasks.guiding.env import GuidingEnv
-from mlrl_cli.tasks.guiding.perception import OBSERVATION
+from mlrl_cli.tasks.guiding.config import OBSERVATION, Animation
 from mlrl_cli.tasks.guiding.primitives import NAMES
 from mlrl_cli.tasks.guiding.geometry import ray_segment_t
 from mlrl_cli.tasks.guiding.world import cage_outline
@@ -31,26 +28,7 @@ CAGE_TOP, WALL_TOP = (40, 160, 70), (120, 120, 120)
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 
 
-class Animation(Strict):
-    """How an episode becomes a film (all choices)."""
-
-    top_px: int = Field(520, ge=100, description="Side of the top view [px]. Default 520 (choice).")
-    camera_scale: int = Field(
-        4, ge=1, description="Camera image magnification (nearest pixel). Default 4 (choice).")
-    frame_every: int = Field(
-        2, ge=1, description="One frame every this many physics steps. Default 2 (choice: 10 "
-        "frames per simulated second).")
-    fps: float = Field(
-        20.0, gt=0, description="Playback rate [frames/s]; with the defaults the film runs at 2x "
-        "real time. Default 20 (choice).")
-    trail: int = Field(
-        150, ge=0, description="Frames of each robot's path drawn behind it. Default 150 (choice: "
-        "15 simulated s).")
-    field_grid: int = Field(
-        11, ge=2, description="Field arrows per side of the arena. Default 11 (choice).")
-
-
-def _top_view(env: GuidingEnv, size: int, grid: int, trails=None) -> np.ndarray:
+def _top_view(env, size: int, grid: int, trails=None) -> np.ndarray:
     task, w = env.task, env.world
     s = task.arena.size
     margin = 14
@@ -144,7 +122,7 @@ def _robot(img, px, task, pose, body, edge):
     cv2.line(img, px(pose.x, pose.y), px(pose.x + 0.8 * hl * c, pose.y + 0.8 * hl * s), edge, 1, cv2.LINE_AA)
 
 
-def _camera_view(env: GuidingEnv, image: np.ndarray, q, k: int) -> np.ndarray:
+def _camera_view(env, image: np.ndarray, q, k: int) -> np.ndarray:
     W, H = env.task.camera.width, env.task.camera.image_height
     img = cv2.resize(image, (W * k, H * k), interpolation=cv2.INTER_NEAREST)
     yellow, magenta, green = (255, 220, 0), (255, 0, 255), (0, 255, 120)
@@ -169,7 +147,7 @@ def _camera_view(env: GuidingEnv, image: np.ndarray, q, k: int) -> np.ndarray:
     return img
 
 
-def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = None,
+def frame(env, anim: Animation | None = None, action: int | None = None,
           trails=None, note: str = "", banner: str = "") -> np.ndarray:
     """One RGB frame of the env's current state: top view beside the annotated camera;
     `trails` are the recent paths [(x, y), ...] of the guided and the guiding robot, `note` a
@@ -216,7 +194,7 @@ def frame(env: GuidingEnv, anim: Animation | None = None, action: int | None = N
     return canvas
 
 
-def record_episode(env: GuidingEnv, policy: Callable[[np.ndarray, dict], int], seed: int,
+def record_episode(env, policy: Callable[[np.ndarray, dict], int], seed: int,
                    anim: Animation | None = None, max_time: float | None = None):
     """Frames of one episode (until it ends or max_time simulated seconds have passed) and
     the last step's info."""

@@ -1,164 +1,29 @@
-"""The guiding experiment (paper, 3.2 and 4.2): the mesh predictor, then learners on the
-guiding robot's observation, one primitive per decision, discounted by gamma ** dt (eq. 14).
+"""The guiding experiment (paper, 4.2): learners on the guiding robot's observation, one
+primitive per decision, discounted by gamma ** dt (eq. 14), beside the references.
 
 Each run owns its streams, spawned from `SeedSequence(seed)`: the environment's (its pymunk
 world, start poses and the guided robot's random turns, via `reset(seed=...)` once) and the
-learner's (two uniforms per decision). The learner is the same `MLRL` as the capture task's.
+learner's (two uniforms per decision). The learner is the capture task's, decided one run at a
+time through `SingleMLRL`, the batched learner's scalar twin.
 """
 from __future__ import annotations
 
-import hashlib
-import json
-import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
-from mlrl_cli.config import PREDICTED, PredictorConfig
-from mlrl_cli.core.learner import Layer, SingleMLRL
+from mlrl_cli.core.learner import SingleMLRL, components
 from mlrl_cli.core.predictor import MeshPredictor
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.results import TRIALS, trials_table
+from mlrl_cli.tasks.guiding.binning import Binning
+from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, GuidingTask, OracleReference,
+                                           PredictorConfig, RandomReference)
 from mlrl_cli.tasks.guiding.env import N_ACTIONS, GuidingEnv
-from mlrl_cli.tasks.guiding.perception import OBSERVATION
-from mlrl_cli.tasks.guiding.references import (SEARCH_GUIDED, TOWARD, Oracle, OracleReference,
-                                              RandomReference)
-from mlrl_cli.results import atomic_path, write_text_atomic
+from mlrl_cli.tasks.guiding.predictor import get_predictor
+from mlrl_cli.tasks.guiding.references import Oracle
 
-NOT_DETECTED = -1.0
-
-
-def bin_index(component: str, value: float, n_bins: int, output_range: float) -> int:
-    """A guiding component's bin (choice). neck: uniform over [-1, 1]. predicted: uniform over
-    [-output_range, output_range]. Image quantities: bin 0 is 'not detected' (-1), the other
-    n_bins - 1 bins split [0, 1] uniformly (one bin only: everything is bin 0)."""
-    if component == "neck":
-        raw = math.floor((value + 1) / 2 * n_bins)
-        return min(max(raw, 0), n_bins - 1)
-    if component == PREDICTED:
-        raw = math.floor((value + output_range) / (2 * output_range) * n_bins)
-        return min(max(raw, 0), n_bins - 1)
-    if n_bins == 1:
-        return 0
-    if value == NOT_DETECTED:
-        return 0
-    raw = math.floor(value * (n_bins - 1))
-    return 1 + min(max(raw, 0), n_bins - 2)
-
-
-def mesh_cell(inputs: dict[str, int], obs: np.ndarray, output_range: float) -> int:
-    """The predictor's mesh cell of an observation: its inputs' bins, row-major (as a Layer)."""
-    layer = Layer(tuple(inputs), tuple(inputs.values()), 1.0, 1.0)
-    cell = 0
-    for (c, n), stride in zip(inputs.items(), layer.strides):
-        cell += bin_index(c, float(obs[OBSERVATION.index(c)]), n, output_range) * stride
-    return cell
-
-
-# -- the predictor -------------------------------------------------------------------------------
-
-def lateral_velocity(before: tuple[float, float], after: tuple[float, float], camera_yaw: float,
-                     dt: float) -> float:
-    """The velocity [m/s] across the line of sight of a camera looking along camera_yaw,
-    positive toward the image's right, of a point that moved from `before` to `after` (world
-    coordinates [m]) in dt seconds."""
-    dx, dy = after[0] - before[0], after[1] - before[1]
-    # image right is the camera's yaw turned clockwise by 90 degrees
-    return (dx * math.sin(camera_yaw) - dy * math.cos(camera_yaw)) / dt
-
-
-def training_action(env: GuidingEnv, cfg: PredictorConfig, rng: np.random.Generator) -> int:
-    """The training behaviour (paper: random primitives 'around the guided robot'), on what the
-    guiding robot itself knows: search (A5) when the last image did not show the guided robot,
-    close in (A1) when its estimate is farther than cfg.stay_within, else a uniformly random
-    primitive of cfg.training_primitives. One draw of rng per decision, whichever is taken."""
-    pick = cfg.training_primitives[int(rng.integers(len(cfg.training_primitives)))]
-    est, me = env.estimates.guided, env.world.guiding.pose
-    if env.percept.body is None or est is None:
-        return SEARCH_GUIDED
-    if math.hypot(est[0] - me.x, est[1] - me.y) > cfg.stay_within:
-        return TOWARD
-    return pick
-
-
-def train_predictor(task: GuidingTask, cfg: PredictorConfig, on_time=None):
-    """cfg.training_time simulated seconds of the training behaviour; returns (n_cells, cells,
-    targets). A sample pairs the observation at the end of a primitive with the guided robot's
-    velocity over that primitive as the guiding robot measures it: the change of its camera
-    estimate of the guided robot's position (depth and bearing from the image, carried in the
-    world frame by odometry) over the primitive, across the line of sight of the closing image.
-    Only primitives that began and ended with the guided robot in view give a sample."""
-    env = GuidingEnv(task)
-    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([cfg.seed, 1])))
-    obs, _ = env.reset(seed=int(np.random.SeedSequence([cfg.seed, 0]).generate_state(1)[0]))
-    cells, targets, elapsed = [], [], 0.0
-    n_cells = int(np.prod(list(cfg.inputs.values())))
-    while elapsed < cfg.training_time:
-        seen = env.percept.body is not None
-        before = env.estimates.guided
-        obs, _, terminated, truncated, info = env.step(training_action(env, cfg, rng))
-        if seen and env.percept.body is not None:
-            cells.append(mesh_cell(cfg.inputs, obs, cfg.output_range))
-            targets.append(lateral_velocity(before, env.estimates.guided,
-                                            env.world.camera_pose()[2], info["dt"]))
-        elapsed += info["dt"]
-        if on_time:
-            on_time(info["dt"])
-        if terminated or truncated:
-            obs, _ = env.reset()
-    return n_cells, np.array(cells, dtype=np.int64), np.array(targets, dtype=np.float64)
-
-
-def predictor_key(task: GuidingTask, cfg: PredictorConfig) -> str:
-    blob = json.dumps({"task": task.model_dump(mode="json"),
-                       **cfg.model_dump(mode="json", exclude={"cache_dir", "output_range"})},
-                      sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()[:20]
-
-
-@dataclass(frozen=True)
-class TrainedPredictor:
-    predictor: MeshPredictor
-    explained_variance: float
-    samples: int
-    path: Path
-
-    def fit(self, cfg: PredictorConfig) -> dict:
-        """What `predictor.json` says of the fit: the held-out share of variance explained
-        (a fraction), the samples, the cells visited, the training time and the artefact."""
-        return {"explained_variance": self.explained_variance, "samples": self.samples,
-                "cells": int(self.predictor.count.size),
-                "cells_visited": int((self.predictor.count > 0).sum()),
-                "holdout": cfg.holdout, "training_time": cfg.training_time,
-                "target": "the guided robot's velocity across the camera's line of sight over "
-                          "the primitive that ended at the observation, measured from the camera "
-                          "and odometry [m/s]",
-                "artefact": self.path.name}
-
-
-def get_predictor(task: GuidingTask, cfg: PredictorConfig, on_time=None) -> TrainedPredictor:
-    """The trained predictor for this world and mesh: loaded if its artefact exists, else
-    trained, evaluated on held-out samples (the last cfg.holdout of them), and saved atomically."""
-    path = Path(cfg.cache_dir) / f"predictor-{predictor_key(task, cfg)}.npz"
-    meta = path.with_suffix(".json")
-    if path.is_file() and meta.is_file():
-        info = json.loads(meta.read_text())
-        return TrainedPredictor(MeshPredictor.load(path), info["explained_variance"],
-                                info["samples"], path)
-    n_cells, cells, targets = train_predictor(task, cfg, on_time)
-    split = int(len(cells) * (1 - cfg.holdout))
-    fitted = MeshPredictor.fit(n_cells, cells[:split], targets[:split])
-    r2 = fitted.explained_variance(cells[split:], targets[split:])
-    predictor = MeshPredictor.fit(n_cells, cells, targets)  # frozen on all the data
-    with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        predictor.save(f)  # a file object: np.savez would add .npz to a name
-    write_text_atomic(meta, json.dumps({"explained_variance": r2, "samples": int(len(cells)),
-                                        "training_time": cfg.training_time}))
-    return TrainedPredictor(predictor, r2, int(len(cells)), path)
-
-
-# -- the learners ---------------------------------------------------------------------------------
 
 @dataclass
 class GuidingResult:
@@ -177,16 +42,16 @@ class LearnerAgent:
                  predictor: MeshPredictor | None, pcfg: PredictorConfig | None):
         self.learner = SingleMLRL.from_config(cfg, N_ACTIONS)
         self.policy, self.predictor, self.pcfg = policy, predictor, pcfg
-        self.output_range = pcfg.output_range if pcfg else 1.0
+        self.binning = Binning(pcfg.output_range if pcfg else 1.0)
         self.components = [(c, n, OBSERVATION.index(c) if c != PREDICTED else None)
-                           for c, n in cfg.components.items()]
+                           for c, n in components(self.learner.layers).items()]
 
     def _cells(self, obs: np.ndarray) -> list[int]:
         bins = {}
         for c, n, i in self.components:
             value = float(obs[i]) if i is not None else float(self.predictor.mean[
-                mesh_cell(self.pcfg.inputs, obs, self.pcfg.output_range)])
-            bins[c] = bin_index(c, value, n, self.output_range)
+                self.binning.mesh_cell(self.pcfg.inputs, obs)])
+            bins[c] = self.binning.index(c, value, n)
         return self.learner.cells(bins)
 
     def _draws(self) -> tuple[float, float]:
@@ -264,3 +129,21 @@ def run_guiding(task: GuidingTask, learner_cfg, seeds: list[int], n_trials: int,
             if on_trials:
                 on_trials(1)
     return GuidingResult(list(seeds), success, steps, returns, duration)
+
+
+def run_unit(config, learner: str, seeds: list[int], on_trials=None) -> dict[str, pd.DataFrame]:
+    """One unit of an experiment config: its trials, with each trial's simulated duration."""
+    trained = get_predictor(config.task, config.predictor) if config.predictor else None
+    result = run_guiding(config.task, config.learners[learner], list(seeds), config.trials,
+                         trained.predictor if trained else None, config.predictor, on_trials)
+    trials = trials_table(learner, result.seeds, result.success, result.steps, result.returns)
+    trials["duration"] = result.duration.reshape(-1)
+    return {TRIALS: trials}
+
+
+def warm_up(task: GuidingTask) -> None:
+    """Compile (or load from numba's cache) the world's kernels: one step of each primitive."""
+    env = GuidingEnv(task)
+    env.reset(seed=0)
+    for action in range(N_ACTIONS):
+        env.step(action)

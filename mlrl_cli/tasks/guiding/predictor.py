@@ -1,0 +1,149 @@
+"""The guiding task's mesh predictor (paper, 3.2): trained while the guiding robot moves
+randomly around the guided robot, on the velocity the guiding robot measures itself; cached as an
+artefact named by a hash of the world, the mesh and the seed; trained (or loaded) once before a
+plan's units run, its fit written to the results folder's predictor.json."""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rich.progress import Progress
+
+from mlrl_cli.core.predictor import MeshPredictor
+from mlrl_cli.results import PREDICTOR, atomic_path, write_text_atomic
+from mlrl_cli.tasks.guiding.binning import Binning
+from mlrl_cli.tasks.guiding.config import GuidingTask, PredictorConfig
+from mlrl_cli.tasks.guiding.env import GuidingEnv
+from mlrl_cli.tasks.guiding.references import SEARCH_GUIDED, TOWARD
+
+
+def lateral_velocity(before: tuple[float, float], after: tuple[float, float], camera_yaw: float,
+                     dt: float) -> float:
+    """The velocity [m/s] across the line of sight of a camera looking along camera_yaw,
+    positive toward the image's right, of a point that moved from `before` to `after` (world
+    coordinates [m]) in dt seconds."""
+    dx, dy = after[0] - before[0], after[1] - before[1]
+    # image right is the camera's yaw turned clockwise by 90 degrees
+    return (dx * math.sin(camera_yaw) - dy * math.cos(camera_yaw)) / dt
+
+
+def training_action(env: GuidingEnv, cfg: PredictorConfig, rng: np.random.Generator) -> int:
+    """The training behaviour (paper: random primitives 'around the guided robot'), on what the
+    guiding robot itself knows: search (A5) when the last image did not show the guided robot,
+    close in (A1) when its estimate is farther than cfg.stay_within, else a uniformly random
+    primitive of cfg.training_primitives. One draw of rng per decision, whichever is taken."""
+    pick = cfg.training_primitives[int(rng.integers(len(cfg.training_primitives)))]
+    est, me = env.estimates.guided, env.world.guiding.pose
+    if env.percept.body is None or est is None:
+        return SEARCH_GUIDED
+    if math.hypot(est[0] - me.x, est[1] - me.y) > cfg.stay_within:
+        return TOWARD
+    return pick
+
+
+def train_predictor(task: GuidingTask, cfg: PredictorConfig, on_time=None):
+    """cfg.training_time simulated seconds of the training behaviour; returns (n_cells, cells,
+    targets). A sample pairs the observation at the end of a primitive with the guided robot's
+    velocity over that primitive as the guiding robot measures it: the change of its camera
+    estimate of the guided robot's position (depth and bearing from the image, carried in the
+    world frame by odometry) over the primitive, across the line of sight of the closing image.
+    Only primitives that began and ended with the guided robot in view give a sample."""
+    env = GuidingEnv(task)
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([cfg.seed, 1])))
+    obs, _ = env.reset(seed=int(np.random.SeedSequence([cfg.seed, 0]).generate_state(1)[0]))
+    cells, targets, elapsed = [], [], 0.0
+    n_cells = int(np.prod(list(cfg.inputs.values())))
+    binning = Binning(cfg.output_range)
+    while elapsed < cfg.training_time:
+        seen = env.percept.body is not None
+        before = env.estimates.guided
+        obs, _, terminated, truncated, info = env.step(training_action(env, cfg, rng))
+        if seen and env.percept.body is not None:
+            cells.append(binning.mesh_cell(cfg.inputs, obs))
+            targets.append(lateral_velocity(before, env.estimates.guided,
+                                            env.world.camera_pose()[2], info["dt"]))
+        elapsed += info["dt"]
+        if on_time:
+            on_time(info["dt"])
+        if terminated or truncated:
+            obs, _ = env.reset()
+    return n_cells, np.array(cells, dtype=np.int64), np.array(targets, dtype=np.float64)
+
+
+def predictor_key(task: GuidingTask, cfg: PredictorConfig) -> str:
+    blob = json.dumps({"task": task.model_dump(mode="json"),
+                       **cfg.model_dump(mode="json", exclude={"cache_dir", "output_range"})},
+                      sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+@dataclass(frozen=True)
+class TrainedPredictor:
+    predictor: MeshPredictor
+    explained_variance: float
+    samples: int
+    path: Path
+
+    def fit(self, cfg: PredictorConfig) -> dict:
+        """What `predictor.json` says of the fit: the held-out share of variance explained
+        (a fraction), the samples, the cells visited, the training time and the artefact."""
+        return {"explained_variance": self.explained_variance, "samples": self.samples,
+                "cells": int(self.predictor.count.size),
+                "cells_visited": int((self.predictor.count > 0).sum()),
+                "holdout": cfg.holdout, "training_time": cfg.training_time,
+                "target": "the guided robot's velocity across the camera's line of sight over "
+                          "the primitive that ended at the observation, measured from the camera "
+                          "and odometry [m/s]",
+                "artefact": self.path.name}
+
+
+def get_predictor(task: GuidingTask, cfg: PredictorConfig, on_time=None) -> TrainedPredictor:
+    """The trained predictor for this world and mesh: loaded if its artefact exists, else
+    trained, evaluated on held-out samples (the last cfg.holdout of them), and saved atomically."""
+    path = Path(cfg.cache_dir) / f"predictor-{predictor_key(task, cfg)}.npz"
+    meta = path.with_suffix(".json")
+    if path.is_file() and meta.is_file():
+        info = json.loads(meta.read_text())
+        return TrainedPredictor(MeshPredictor.load(path), info["explained_variance"],
+                                info["samples"], path)
+    n_cells, cells, targets = train_predictor(task, cfg, on_time)
+    split = int(len(cells) * (1 - cfg.holdout))
+    fitted = MeshPredictor.fit(n_cells, cells[:split], targets[:split])
+    r2 = fitted.explained_variance(cells[split:], targets[split:])
+    predictor = MeshPredictor.fit(n_cells, cells, targets)  # frozen on all the data
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        predictor.save(f)  # a file object: np.savez would add .npz to a name
+    write_text_atomic(meta, json.dumps({"explained_variance": r2, "samples": int(len(cells)),
+                                        "training_time": cfg.training_time}))
+    return TrainedPredictor(predictor, r2, int(len(cells)), path)
+
+
+def prepare(points, out: Path, console) -> None:
+    """The predictors of a plan's points (trained, or loaded from their artefact), done once in
+    this process before the units run; their fit reported and written to out/predictor.json
+    (one point: its fit; several: {"points": [{"columns", "fit"}, ...]})."""
+    seen, fits = {}, []
+    for point in points:
+        cfg = point.config
+        if cfg.predictor is None:
+            continue
+        key = (cfg.task.model_dump_json(), cfg.predictor.model_dump_json())
+        if key in seen:
+            fits.append({"columns": point.columns, "fit": seen[key]})
+            continue
+        with Progress(console=console, transient=True) as progress:
+            bar = progress.add_task("training the predictor [simulated s]",
+                                    total=cfg.predictor.training_time)
+            trained = get_predictor(cfg.task, cfg.predictor,
+                                    on_time=lambda dt: progress.advance(bar, dt))
+        console.print(f"predictor {trained.path.name}: {trained.samples:,} samples, explains "
+                      f"{trained.explained_variance:.1%} of the held-out velocity variance")
+        seen[key] = trained.fit(cfg.predictor)
+        fits.append({"columns": point.columns, "fit": seen[key]})
+    if fits:
+        body = fits[0]["fit"] if len(points) == 1 else {"points": fits}
+        write_text_atomic(out / PREDICTOR, json.dumps(body, indent=1) + "\n")

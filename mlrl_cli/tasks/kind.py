@@ -1,0 +1,127 @@
+"""What a task kind provides to the rest of mlrl: the interface every `tasks/<kind>/` implements.
+
+A kind's package defines a subclass of `TaskKind` and one instance of it, `KIND`; the registry
+(`mlrl_cli.tasks`) maps the kind's name to that package and imports it on first use. Naming a
+kind costs only its config models: its envs, compiled kernels, figures and report are imported
+by the methods that need them, so `mlrl train` never loads matplotlib and `mlrl plot` never
+loads pymunk.
+
+Who calls what:
+
+    config       config_model, references, sections, components, check
+    experiments  warm_up, prepare, run_unit
+    analysis     rate, results, figures, figure_stems, figure_notes, field_labels,
+                 summary_extras, report_inputs, report_judging, load_report, report
+    cli          rate, render (optional: `can_render`)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from pydantic import Field
+
+from mlrl_cli.schema import Strict
+
+
+class TaskConfig(Strict):
+    """Base of a kind's task model (the config's `task:`): `kind` is the kind's name."""
+
+    kind: str = Field(description="Task name.")
+
+
+@dataclass(frozen=True)
+class ReportInput:
+    """A results folder the reproduction report reads: `mlrl report --<option> FOLDER`."""
+
+    option: str          # the option's name, and the key of its folder
+    producer: str        # the command that writes those results
+    required: bool = True
+
+
+@dataclass
+class SummaryExtra:
+    """A table a kind adds to `mlrl plot`'s statistics (the capture task: D_1 by region)."""
+
+    csv: str                                  # file name in the figures folder
+    table: Any                                # the pandas DataFrame written to it
+    markdown: list[str] = field(default_factory=list)   # its section of summary.md
+    console: Any = None                       # a rich Table printed by `mlrl plot`, or None
+
+
+class TaskKind:
+    """A task kind as config, experiments, analysis and CLI see it (see the module docstring)."""
+
+    name: str
+    """The registry's key and the task model's `kind`."""
+    config_model: type[TaskConfig]
+    """The model of `task:`."""
+    references: tuple[type[Strict], ...] = ()
+    """Its reference policies' models: `kind: reference` learners, told apart by `target`."""
+    sections: dict[str, type[Strict]] = {}
+    """Top-level config sections it owns, by field name (the guiding task: `predictor`)."""
+    rate: str = "success rate"
+    """What the mean success of trials is called in tables and figures."""
+    field_labels: dict[str, tuple[str, str]] = {}
+    """Swept task fields as figures name them: dotted field -> (short name, axis label)."""
+    figure_stems: tuple[str, ...] = ()
+    """Glob patterns of the figure files `figures` writes (the report clears stale ones)."""
+    report_inputs: tuple[ReportInput, ...] = ()
+    """The results folders its part of the reproduction report reads, in order."""
+    report_judging: str = ""
+    """Its sentences in the report's 'how a claim is judged'."""
+    can_render: bool = False
+    """Whether `mlrl render` animates an episode of it."""
+
+    # -- the config (mlrl_cli.config) -------------------------------------------------------------
+    def components(self, config) -> tuple[str, ...]:
+        """The observation components a learner's layer may see."""
+        raise NotImplementedError
+
+    def check(self, config) -> None:
+        """Cross-checks of a whole experiment config that only this kind knows; ValueError."""
+
+    # -- running (mlrl_cli.experiments) ------------------------------------------------------------
+    def warm_up(self, configs: list) -> None:
+        """Compile (or load from cache) its kernels once, before workers fork from this process."""
+
+    def prepare(self, points: list, out: Path, console) -> None:
+        """Work its units share, done once in this process before they run (a predictor)."""
+
+    def run_unit(self, config, learner: str, seeds: list[int],
+                 on_trials: Callable[[int], None] | None = None) -> dict[str, Any]:
+        """One learner on some seeds: {dataset name: pandas DataFrame}, `trials.parquet` (the
+        results module's TRIALS) among them; `on_trials(n)` is told as trials complete."""
+        raise NotImplementedError
+
+    # -- reading results (mlrl_cli.analysis) -------------------------------------------------------
+    def results(self, res):
+        """The results of a folder, with what this kind reads beyond the trials; default `res`."""
+        return res
+
+    def figures(self, res, point: tuple, tail: str, out: Path, formats: tuple[str, ...]) -> dict:
+        """Its figures of one sweep point, {stem: figure}; `tail` ends every stem."""
+        return {}
+
+    def figure_notes(self, res) -> list[str]:
+        """Why a figure it would draw is missing from these results."""
+        return []
+
+    def summary_extras(self, res) -> list[SummaryExtra]:
+        """Tables beyond the rate table of `mlrl plot`."""
+        return []
+
+    def load_report(self, folders: dict[str, Path | None]) -> Any:
+        """Read and check its report inputs (ResultsError before anything is drawn)."""
+        return None
+
+    def report(self, loaded, fig_root: Path, md_dir: Path, console=None
+               ) -> tuple[list[str], list[str]]:
+        """Its part of the reproduction report: (lines under 'The claims at a glance', sections)."""
+        return [], []
+
+    # -- the CLI -----------------------------------------------------------------------------------
+    def render(self, config, seed: int, policy: str, out: Path, max_time: float | None) -> str:
+        """Animate one episode into `out`; returns the line `mlrl render` prints."""
+        raise NotImplementedError
