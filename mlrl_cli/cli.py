@@ -1,4 +1,6 @@
-"""The `mlrl` command line: train, sweep, plot."""
+"""The `mlrl` command line: train, sweep, plot, report, render. It parses, calls and prints; the
+work is done below it (experiments, analysis, the task kinds). `python -m mlrl_cli` runs it too.
+"""
 from __future__ import annotations
 
 import functools
@@ -11,15 +13,14 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from mlrl_cli.config import load_experiment
+from mlrl_cli.cli_plot import plot, report
+from mlrl_cli.cli_render import render
 from mlrl_cli.errors import ConfigError
-from mlrl_cli.schema import to_yaml
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Multi-layered reinforcement learning (MLRL): train, sweep, plot.")
 console = Console(stderr=True)
 out_console = Console()
-
 
 
 @app.callback()
@@ -44,38 +45,48 @@ def user_errors(fn):
     return wrapper
 
 
-def prepare_out(out: Path, units, kind: str, resolved_yaml: str,
-                extra_files: dict[str, str] | None = None) -> None:
-    """Claim a results folder for this plan, or refuse one written by a different plan."""
-    from mlrl_cli.experiments.runner import plan_hash
-    from mlrl_cli.results import claim
+def train(
+    config: Path = typer.Argument(..., help="Experiment config (YAML)."),
+    out: Optional[Path] = typer.Option(None, help="Results folder [default: results/<name>]."),
+    set_: Optional[list[str]] = SetOption,
+    workers: int = typer.Option(2, help="Local worker processes."),
+):
+    """Run every learner of one config on every seed; write parquet results."""
+    from mlrl_cli.config import load_experiment
+    from mlrl_cli.experiments.runner import Point
+    from mlrl_cli.schema import to_yaml
 
-    claim(out, plan_hash(units), kind, units[0].point.config.name if units else "", len(units),
-          resolved_yaml, extra_files)
+    cfg = load_experiment(config, set_ or [])
+    out = out or Path("results") / cfg.name
+    _run([Point(cfg)], out, "train", to_yaml(cfg), workers, None, ["learner"])
 
 
-def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
-             scheduler: Optional[str], by: list[str],
-             extra_files: dict[str, str] | None = None) -> None:
-    """The one path of train and sweep: plan units, run what is missing, summarise."""
-    from mlrl_cli.experiments.execute import connect, execute
-    from mlrl_cli.experiments.runner import plan_units
+def sweep(
+    sweep_file: Path = typer.Argument(..., metavar="SWEEP", help="Sweep config (YAML)."),
+    out: Optional[Path] = typer.Option(None, help="Results folder [default: results/<name>]."),
+    workers: int = typer.Option(2, help="Local worker processes."),
+    scheduler: Optional[str] = typer.Option(
+        None, help="Address of a Dask scheduler (tcp://host:port) to run the units on instead."),
+    set_: Optional[list[str]] = SetOption,
+):
+    """Run a grid of configs x learners x seeds, in parallel and resumable."""
+    from mlrl_cli.experiments.sweep import load_sweep, sweep_yaml
+    from mlrl_cli.results import SWEEP
+    from mlrl_cli.schema import to_yaml
 
-    if workers < 1:
-        raise ConfigError(f"--workers: must be >= 1, got {workers}")
-    units = plan_units(points)
-    client = connect(scheduler) if scheduler else None  # before anything is written
-    try:
-        prepare_out(out, units, kind, resolved_yaml, extra_files)
-        from mlrl_cli import tasks
-        from mlrl_cli.experiments.runner import by_kind
+    spec, base, points = load_sweep(sweep_file, set_ or [])
+    out = out or Path("results") / spec.name
+    _run(points, out, "sweep", to_yaml(base), workers, scheduler, list(spec.grid) + ["learner"],
+         extra_files={SWEEP: sweep_yaml(spec, base)})
 
-        for kind, of_kind in by_kind(points).items():
-            tasks.get(kind).prepare(of_kind, out, console)
-        outcome = execute(units, out, workers=workers, client=client, console=console)
-    finally:
-        if client is not None:
-            client.close()
+
+def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
+         scheduler: Optional[str], by: list[str], extra_files: dict[str, str] | None = None):
+    """Run the plan, then print what became of it: interrupted, failed units, or the summary."""
+    from mlrl_cli import tasks
+    from mlrl_cli.experiments.plan import run_plan
+
+    outcome = run_plan(points, out, run, resolved_yaml, workers, scheduler, console, extra_files)
     if outcome.interrupted:
         console.print(f"[yellow]interrupted[/]: {outcome.done} units finished in this run are kept; "
                       "rerun the same command to resume")
@@ -92,8 +103,6 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
         console.print("rerun the same command to retry only the failed units")
         raise typer.Exit(1)
     cfg = points[0].config
-    from mlrl_cli import tasks
-
     print_summary(out, min(cfg.summary_window, cfg.trials), cfg.trials, by, cfg.learners,
                   tasks.get(cfg.task.kind).rate)
     console.print(f"results in [bold]{out}[/]")
@@ -101,12 +110,9 @@ def run_plan(points, out: Path, kind: str, resolved_yaml: str, workers: int,
 
 def print_summary(out: Path, window: int, n_trials: int, by: list[str], learners,
                   what: str) -> None:
-    from mlrl_cli.analysis import fmt_mean_std, rate_summary, window_filter
-    from mlrl_cli.results import TRIALS, read_dataset
+    from mlrl_cli.analysis.rates import fmt_mean_std, train_summary
 
-    trials = read_dataset(out, TRIALS, columns=by + ["seed", "trial", "success"],
-                          filters=window_filter(window, n_trials))
-    summary = rate_summary(trials, window, by, n_trials)
+    summary = train_summary(out, window, n_trials, by)
     order = list(learners)
     summary = summary.sort_values(
         by, key=lambda col: col.astype(str).map(order.index) if col.name == "learner" else col,
@@ -124,58 +130,10 @@ def print_summary(out: Path, window: int, n_trials: int, by: list[str], learners
     out_console.print(table)
 
 
-@app.command()
-@user_errors
-def train(
-    config: Path = typer.Argument(..., help="Experiment config (YAML)."),
-    out: Optional[Path] = typer.Option(None, help="Results folder [default: results/<name>]."),
-    set_: Optional[list[str]] = SetOption,
-    workers: int = typer.Option(2, help="Local worker processes."),
-):
-    """Run every learner of one config on every seed; write parquet results."""
-    from mlrl_cli.experiments.runner import Point
-
-    cfg = load_experiment(config, set_ or [])
-    out = out or Path("results") / cfg.name
-    run_plan([Point(cfg)], out, "train", to_yaml(cfg), workers, None, ["learner"])
-
-
-@app.command()
-@user_errors
-def sweep(
-    sweep_file: Path = typer.Argument(..., metavar="SWEEP", help="Sweep config (YAML)."),
-    out: Optional[Path] = typer.Option(None, help="Results folder [default: results/<name>]."),
-    workers: int = typer.Option(2, help="Local worker processes."),
-    scheduler: Optional[str] = typer.Option(
-        None, help="Address of a Dask scheduler (tcp://host:port) to run the units on instead."),
-    set_: Optional[list[str]] = SetOption,
-):
-    """Run a grid of configs x learners x seeds, in parallel and resumable."""
-    import yaml
-
-    from mlrl_cli.experiments.sweep import load_sweep
-    from mlrl_cli.results import SWEEP
-
-    spec, base, points = load_sweep(sweep_file, set_ or [])
-    out = out or Path("results") / spec.name
-    resolved = to_yaml(base)
-    sweep_yaml = yaml.safe_dump({"name": spec.name, "grid": spec.grid,
-                                 "learners": list(base.learners), "seeds": base.seeds},
-                                sort_keys=False)
-    run_plan(points, out, "sweep", resolved, workers, scheduler, list(spec.grid) + ["learner"],
-             extra_files={SWEEP: sweep_yaml})
-
-
-def _register_commands() -> None:
-    """Commands written in their own modules, wrapped so user errors exit with code 2."""
-    from mlrl_cli.cli_plot import plot, report
-    from mlrl_cli.cli_render import render
-
-    for fn in (plot, report, render):
-        app.command(name=fn.__name__)(user_errors(fn))
-
-
-_register_commands()
+COMMANDS = (train, sweep, plot, report, render)
+"""Every command, registered the one way: by its function's name, user errors exit with code 2."""
+for _command in COMMANDS:
+    app.command(name=_command.__name__)(user_errors(_command))
 
 
 def main():  # pragma: no cover - console entry for `python -m mlrl_cli`

@@ -33,25 +33,27 @@ def plot(
     format: str = typer.Option("png", "--format", help="Comma-separated formats: png, pdf, svg."),
 ):
     """Draw the figures (Figs. 5-8, sweep) and the statistics table of a results folder."""
-    from mlrl_cli.plots.draw import draw_results, parse_formats
-    from mlrl_cli.plots.load import load_results, mlrl_learner
-    from mlrl_cli.plots.summary import (display_rows, dominance_rows, dominance_summary,
-                                        rich_table, summary, summary_window, write_summary)
+    from mlrl_cli import tasks
+    from mlrl_cli.analysis.draw import draw_results, parse_formats
+    from mlrl_cli.analysis.load import load_results
+    from mlrl_cli.plots.load import mlrl_learner
+    from mlrl_cli.plots.tables import display_rows, rich_table, summary, summary_window, write_summary
 
     formats = parse_formats(format)
     res = load_results(results)
+    kind = tasks.get(res.kind)
     out = out or Path(results) / "figures"
-    df, dom = summary(res), dominance_summary(res)
+    df, extras = summary(res), kind.summary_extras(res)
     title = f"{res.config.get('name', Path(results).name)}: {res.kind} task"
     with writable(out):
         drawn = draw_results(res, out, formats)
-        files = write_summary(res, df, dom, out, title)
+        files = write_summary(res, df, extras, out, title, kind.rate)
     head, rows = display_rows(df, res.swept, mlrl_learner(res), summary_window(res))
     out_console.print(rich_table(head, rows, f"{title}: mean over seeds [95% bootstrap CI]",
                                  len(res.swept) + 1))
-    if not dom.empty:
-        h, r = dominance_rows(dom[dom["region"] == "sight"], res.swept)
-        out_console.print(rich_table(h, r, "mean D₁ over the half disc of sight", len(res.swept) + 3))
+    for extra in extras:
+        if extra.console is not None:
+            out_console.print(extra.console)
     for note in res.notes + drawn.notes:
         console.print(f"[yellow]note[/]: {note}", highlight=False, soft_wrap=True)
     console.print(f"{len(drawn.paths)} figure files and {len(files)} tables in [bold]{out}[/]",
@@ -72,8 +74,9 @@ def report(
                              help="The report; its figures go to figures/ beside it."),
 ):
     """Build the reproduction report (figures, tables, the paper's claims checked) from results."""
-    from mlrl_cli.plots.report import build_report
+    from mlrl_cli.analysis.report import build_report
 
+    folders = dict(paper=paper, sigma015=sigma015, sweep=sweep, guiding=guiding)
     with writable(out):
-        path = build_report(paper, sigma015, sweep, out, console, guiding=guiding)
+        path = build_report(folders, out, console)
     console.print(f"report in [bold]{path}[/]", highlight=False, soft_wrap=True)

@@ -16,11 +16,16 @@ from typer.testing import CliRunner
 
 from mlrl_cli.cli import user_errors
 from mlrl_cli.cli_plot import plot
+from mlrl_cli.analysis.draw import draw_results, parse_formats
+from mlrl_cli.analysis.load import load_results
 from mlrl_cli.plots import figures as fg
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.draw import draw_results, parse_formats
-from mlrl_cli.plots.load import load_results, mlrl_learner
-from mlrl_cli.plots.summary import dominance_summary, summary, summary_window
+from mlrl_cli.plots.load import mlrl_learner
+from mlrl_cli.plots.tables import summary, summary_window
+from mlrl_cli.tasks.capture import figures as capture_fig
+from mlrl_cli.tasks.capture.config import FIELD_LABELS
+from mlrl_cli.tasks.capture.dominance import cell_centres, dominance_regions, dominance_summary
+from mlrl_cli.tasks.guiding import figures as guiding_fig
 from mlrl_cli.errors import ResultsError
 
 L, N_X, N_Y = 5.0, 4, 20
@@ -176,8 +181,8 @@ def test_summary_on_synthetic_results_with_known_answers(tmp_path):
 
 
 def test_dominance_regions_partition_the_half_disc():
-    regions = st.dominance_regions(L, N_X, N_Y)
-    x, y = st.cell_centres(L, N_X, N_Y)
+    regions = dominance_regions(L, N_X, N_Y)
+    x, y = cell_centres(L, N_X, N_Y)
     inside = x ** 2 + y ** 2 <= L ** 2
     np.testing.assert_array_equal(regions["sight"], inside)
     parts = [regions[k] for k in ("near robot", "edge of sight", "middle")]
@@ -195,7 +200,7 @@ def test_dominance_regions_partition_the_half_disc():
 def test_capture_rate_figure_plots_the_moving_averages(tmp_path):
     success = random_success()
     res = load_results(write_results(tmp_path / "r", success, d1=random_d1()))
-    drawn = fg.capture_rate_moving_average(res, (), 200, tmp_path / "f" / "fig6")
+    drawn = capture_fig.capture_rate_moving_average(res, (), 200, tmp_path / "f" / "fig6")
     assert drawn.paths == [tmp_path / "f" / "fig6.png"] and drawn.paths[0].stat().st_size > 10_000
     assert set(drawn.lines) == {"sarsa1", "sarsa2", "mlrl"}
     for name, (x, y) in drawn.lines.items():
@@ -212,7 +217,7 @@ def test_capture_rate_figure_plots_the_moving_averages(tmp_path):
 def test_a_window_longer_than_the_run_is_shortened_to_the_run(tmp_path):
     success = random_success(trials=600)
     res = load_results(write_results(tmp_path / "r", success))
-    drawn = fg.capture_rate_moving_average(res, (), 2000, tmp_path / "fig5", ("png", "svg"))
+    drawn = capture_fig.capture_rate_moving_average(res, (), 2000, tmp_path / "fig5", ("png", "svg"))
     assert drawn.window == 600 and [p.suffix for p in drawn.paths] == [".png", ".svg"]
     x, y = drawn.lines["mlrl"]
     np.testing.assert_allclose(y, [success["mlrl"].mean()])
@@ -221,8 +226,8 @@ def test_a_window_longer_than_the_run_is_shortened_to_the_run(tmp_path):
 def test_dominance_image_shape_values_and_mask(tmp_path):
     d1 = random_d1()
     res = load_results(write_results(tmp_path / "r", random_success(), d1=d1))
-    drawn = fg.first_layer_dominance(res, (), "mlrl", tmp_path / "dom")
-    inside = st.dominance_regions(L, N_X, N_Y)["sight"]
+    drawn = capture_fig.first_layer_dominance(res, (), "mlrl", tmp_path / "dom")
+    inside = dominance_regions(L, N_X, N_Y)["sight"]
     assert set(drawn.images) == {100, 600}
     for snap, image in drawn.images.items():
         assert image.shape == (N_X, N_Y)
@@ -250,7 +255,7 @@ def test_sweep_figure_plots_the_late_rate_per_swept_value(tmp_path):
     write_parts(folder / "trials.parquet", pd.concat(frames, ignore_index=True), 3)
     res = load_results(folder)
     assert res.swept == ["task.agent_var"] and set(res.success) == {(0.01,), (0.15,)}
-    drawn = fg.late_capture_rate_sweep(res, "task.agent_var", 100, tmp_path / "sweep_fig")
+    drawn = fg.late_rate_sweep(res, "task.agent_var", 100, tmp_path / "sweep_fig", rate="capture rate", labels=FIELD_LABELS)
     for name, (x, y) in drawn.lines.items():
         np.testing.assert_allclose(x, [0.01, 0.15])
         np.testing.assert_allclose(y, late[name])
@@ -275,7 +280,7 @@ def test_guiding_results_get_the_success_rate_figure(tmp_path):
     cfg = config(kind="guiding", learners=learners, window=2000)      # longer than the runs
     res_long = load_results(write_results(tmp_path / "g2", success, cfg))
     assert summary_window(res_long) == 600
-    assert fg.guiding_success_rate(res_long, (), 2000, tmp_path / "f8").window == 600
+    assert guiding_fig.guiding_success_rate(res_long, (), 2000, tmp_path / "f8").window == 600
     x, y = drawn.figures["success_rate"].lines["mlrl"]
     np.testing.assert_allclose(y, independent_moving_average(success["mlrl"], 50).mean(axis=0))
 
@@ -285,7 +290,7 @@ def test_dominance_summary_averages_cells_then_seeds(tmp_path):
     res = load_results(write_results(tmp_path / "r", random_success(), d1=d1))
     dom = dominance_summary(res)
     row = dom[(dom.snapshot == 600) & (dom.region == "sight")].iloc[0]
-    inside = st.dominance_regions(L, N_X, N_Y)["sight"]
+    inside = dominance_regions(L, N_X, N_Y)["sight"]
     assert row.d1 == pytest.approx(d1[600][:, inside].mean())
     assert row.cells == inside.sum() and row.seeds == 6 and row.d1_lo <= row.d1 <= row.d1_hi
 
@@ -429,7 +434,7 @@ def test_a_two_field_sweep_pools_the_other_field_and_places_text_values(tmp_path
     write_parts(folder / "trials.parquet", pd.concat(frames, ignore_index=True))
     res = load_results(folder)
     assert len(res.success) == 4
-    drawn = fg.late_capture_rate_sweep(res, "learners.mlrl.target", 100, tmp_path / "f")
+    drawn = fg.late_rate_sweep(res, "learners.mlrl.target", 100, tmp_path / "f", rate="capture rate", labels=FIELD_LABELS)
     x, y = drawn.lines["mlrl"]
     np.testing.assert_array_equal(x, [0.0, 1.0])               # "q_learning", "sarsa"
     np.testing.assert_allclose(y, [np.concatenate(late["q_learning"]).mean(),
@@ -480,7 +485,8 @@ def test_the_plot_layer_does_not_import_the_experiment_runner():
     import subprocess
     import sys
 
-    code = ("import sys, mlrl_cli.cli_plot, mlrl_cli.plots.draw, mlrl_cli.plots.report; "
+    code = ("import sys, mlrl_cli.cli_plot, mlrl_cli.analysis.draw, mlrl_cli.analysis.report, "
+            "mlrl_cli.tasks.capture.report, mlrl_cli.tasks.guiding.report; "
             "print([m for m in sys.modules if m.startswith('mlrl_cli.experiments')])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

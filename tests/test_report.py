@@ -12,13 +12,13 @@ import typer
 import yaml
 from typer.testing import CliRunner
 
+from mlrl_cli.analysis.load import load_results
+from mlrl_cli.analysis.report import build_report
 from mlrl_cli.cli import user_errors
 from mlrl_cli.cli_plot import report
-from mlrl_cli.plots import claims as cl
-from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.load import load_results
-from mlrl_cli.plots.report import build_report
 from mlrl_cli.errors import ResultsError
+from mlrl_cli.tasks.capture import claims as cl
+from mlrl_cli.tasks.capture.dominance import dominance_regions
 from tests.test_plots import (L, N_X, N_Y, config, dominance_frame, random_success, trials_frame,
                               write_parts, write_results)
 
@@ -27,7 +27,7 @@ SEEDS, TRIALS = 8, 600
 
 def region_d1(values: dict[str, float], seed: int = 0) -> np.ndarray:
     """D_1 [seed, n_x, n_y] set per region (stats.dominance_regions), with a little seed noise."""
-    regions = st.dominance_regions(L, N_X, N_Y)
+    regions = dominance_regions(L, N_X, N_Y)
     rng = np.random.default_rng(seed)
     out = np.ones((SEEDS, N_X, N_Y))
     for name, v in values.items():
@@ -120,7 +120,7 @@ def test_dominance_claims_follow_the_regions(tmp_path):
     # the edges were never left at D_1 = 1
     assert v == [cl.SUPPORTED, cl.NOT_SUPPORTED, cl.SUPPORTED, cl.UNTESTABLE, cl.NOT_SUPPORTED]
     assert cl.untouched_fraction(EDGES_UNTOUCHED[600],
-                                 st.dominance_regions(L, N_X, N_Y)["edge of sight"]) == 1.0
+                                 dominance_regions(L, N_X, N_Y)["edge of sight"]) == 1.0
 
 
 def test_no_dominance_makes_the_dominance_claims_untestable(tmp_path):
@@ -147,7 +147,7 @@ def test_report_is_built_with_figures_tables_and_verdicts(tmp_path):
     stale = tmp_path / "docs" / "figures" / "capture-sigma-sweep" / "dominance_mlrl__old.png"
     stale.parent.mkdir(parents=True)
     stale.write_bytes(b"")
-    out = build_report(paper, s015, sw, tmp_path / "docs" / "reproduction.md")
+    out = build_report(dict(paper=paper, sigma015=s015, sweep=sw), tmp_path / "docs" / "reproduction.md")
     assert not stale.exists()
     md = out.read_text()
     links = re.findall(r"\]\((figures/[^)]+)\)", md)
@@ -195,8 +195,8 @@ def test_a_missing_results_folder_names_its_command_exit_2(tmp_path, missing, co
 
 def test_a_train_folder_given_as_the_sweep_is_refused(tmp_path):
     with pytest.raises(ResultsError, match="not a sweep"):
-        build_report(paper_like(tmp_path / "p"), contrary(tmp_path / "c"),
-                     paper_like(tmp_path / "p2"), tmp_path / "r.md")
+        build_report(dict(paper=paper_like(tmp_path / "p"), sigma015=contrary(tmp_path / "c"),
+                          sweep=paper_like(tmp_path / "p2")), tmp_path / "r.md")
 
 
 def test_mlrl_report_through_the_real_app_missing_folder(tmp_path):

@@ -12,12 +12,13 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from mlrl_cli.plots import claims as cl
-from mlrl_cli.plots import figures as fg
+from mlrl_cli.analysis.load import load_results
+from mlrl_cli.analysis.report import build_report, redraw
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.guiding import guiding_summary, still_rising
-from mlrl_cli.plots.load import load_results
-from mlrl_cli.plots.report import _redraw, build_report, guiding_results, guiding_section
+from mlrl_cli.tasks.guiding import claims as cl
+from mlrl_cli.tasks.guiding import figures as fg
+from mlrl_cli.tasks.guiding.report import (guiding_results, guiding_section, guiding_summary,
+                                           still_rising)
 from mlrl_cli.errors import ResultsError
 from tests.test_plots import write_parts
 from tests.test_report import contrary, paper_like, report_app, sweep
@@ -108,7 +109,7 @@ def test_no_successes_at_all_is_not_testable_and_said_plainly(tmp_path):
     folder, _ = write_guiding(tmp_path / "z", {n: zero.copy() for n in LEARNERS})
     assert judged(folder) == {k: cl.UNTESTABLE for k in CLAIMS}
     res, _ = guiding_results(folder)
-    md, _ = guiding_section(res, "", tmp_path / "figs", tmp_path)
+    md, _ = guiding_section(res, "", redraw(res, tmp_path / "figs"), tmp_path)
     text = "\n".join(md)
     assert "No learner succeeded in any trial" in text
     assert "MLRL never succeeded: 0 of 2,000 trials." in text
@@ -129,7 +130,7 @@ def test_a_handful_of_successes_is_not_testable_though_the_bootstrap_excludes_ze
     assert {k: x.verdict for k, x in v.items()} == {k: cl.UNTESTABLE for k in CLAIMS}
     assert ("MLRL 5 of 500 trials, SARSA1 0 of 500: fewer than 10 together"
             in v[("sarsa1", "last")].evidence)
-    md, _ = guiding_section(res, "", tmp_path / "figs", tmp_path)
+    md, _ = guiding_section(res, "", redraw(res, tmp_path / "figs"), tmp_path)
     assert "Success is rare: 5 of 6,000 trials (0.1%)" in "\n".join(md)
 
 
@@ -157,7 +158,7 @@ def test_statistics_table_matches_independent_numbers(tmp_path):
 def test_fig8_plots_the_moving_average_mean_over_seeds_with_a_std_band(tmp_path):
     success = rates({"sarsa1": 0.1, "sarsa2": 0.2, "mlrl": 0.3}, seed=5)
     folder, _ = write_guiding(tmp_path / "f", success)
-    drawn = _redraw(load_results(folder), tmp_path / "figs")
+    drawn = redraw(load_results(folder), tmp_path / "figs")
     fig8 = drawn.figures["success_rate"]
     assert fig8.window == WINDOW and fig8.caption.startswith("Fig. 8. Success rate, 50-trial")
     for name, arr in success.items():
@@ -197,8 +198,8 @@ def section(md: str, heading: str) -> str:
 def test_the_section_appears_with_the_results_and_is_one_sentence_without(tmp_path,
                                                                            capture_folders):
     guiding, _ = write_guiding(tmp_path / "g", rates({"sarsa1": 0.1, "sarsa2": 0.15, "mlrl": 0.4}))
-    with_it = build_report(*capture_folders, tmp_path / "a" / "reproduction.md",
-                           guiding=guiding).read_text()
+    with_it = build_report(dict(zip(("paper", "sigma015", "sweep"), capture_folders), guiding=guiding),
+                           tmp_path / "a" / "reproduction.md").read_text()
     body = section(with_it, "The guiding task (paper 4.2, Fig. 8)")
     links = re.findall(r"\]\((figures/[^)]+)\)", body)
     assert links == ["figures/guiding-paper/success_rate.png"]
@@ -252,7 +253,7 @@ def test_references_and_the_predictors_fit_are_stated(tmp_path):
         '{"explained_variance": 0.392, "samples": 26528, "cells": 600, "cells_visited": 167, '
         '"holdout": 0.2, "target": "the measured velocity [m/s]"}')
     res = load_results(guiding)
-    md, _ = guiding_section(res, "", tmp_path / "fig", tmp_path)
+    md, _ = guiding_section(res, "", redraw(res, tmp_path / "fig"), tmp_path)
     body = "\n".join(md)
     assert "Trained on 26,528 samples, 167 of its 600 cells visited, it explains 39.2% of the " \
            "variance of the last 20% of the samples" in body
@@ -286,7 +287,7 @@ def test_a_learner_still_rising_at_the_end_is_named(tmp_path):
     folder, _ = write_guiding(tmp_path / "up", success)
     res, _ = guiding_results(folder)
     assert still_rising(res) == ["sarsa1"]
-    md, _ = guiding_section(res, "", tmp_path / "figs", tmp_path)
+    md, _ = guiding_section(res, "", redraw(res, tmp_path / "figs"), tmp_path)
     text = "\n".join(md)
     assert "SARSA1 was still rising at the end, so a longer run could change them." in text
     assert text.count(": still rising") == 1

@@ -5,6 +5,8 @@ import copy
 import itertools
 from pathlib import Path
 
+import yaml
+
 from mlrl_cli.config import ExperimentConfig, SweepConfig
 from mlrl_cli.errors import ConfigError
 from mlrl_cli.schema import apply_overrides, read_yaml, set_dotted, validate
@@ -47,3 +49,9 @@ def load_sweep(path: Path, overrides: list[str]) -> tuple[SweepConfig, Experimen
         cfg = validate(ExperimentConfig, data, f"{path}: grid point {where}")
         points.append(Point(cfg, dict(zip(keys, values))))
     return sweep, base, points
+
+
+def sweep_yaml(sweep: SweepConfig, base: ExperimentConfig) -> str:
+    """sweep.yaml of a sweep's results folder: its name, grid, learners and seeds."""
+    return yaml.safe_dump({"name": sweep.name, "grid": sweep.grid,
+                           "learners": list(base.learners), "seeds": base.seeds}, sort_keys=False)

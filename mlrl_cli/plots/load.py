@@ -1,7 +1,7 @@
-"""A results folder as arrays: {learner: success[seed, trial]} per sweep point, D_1 per snapshot.
+"""A results folder as arrays: {learner: success[seed, trial]} per sweep point.
 
-Reads only the parquet results and config.yaml (and sweep.yaml for a sweep) through
-mlrl_cli.results; every problem is a one-line ResultsError naming the file.
+Reads only the trials, config.yaml and (for a sweep) sweep.yaml through mlrl_cli.results, the
+folder's owner; every problem is a one-line ResultsError naming the file. Knows no task kind.
 """
 from __future__ import annotations
 
@@ -12,21 +12,9 @@ from typing import Any
 import numpy as np
 
 from mlrl_cli.errors import ResultsError
-from mlrl_cli.results import (CONFIG, DOMINANCE, TRIALS, read_config, read_dataset, read_grid,
-                              require_columns)
+from mlrl_cli.results import CONFIG, TRIALS, read_config, read_dataset, read_grid, require_columns
 
-Point = tuple  # the swept values of one sweep point, in the order of `Results.swept`; () if no sweep
-
-
-@dataclass
-class Dominance:
-    """D_1 (eq. 15) of one multi-layer learner's first layer, on its (x, y) grid."""
-
-    n_x: int
-    n_y: int
-    snapshots: list[int]                 # trials completed at each snapshot
-    d1: dict[int, np.ndarray]            # snapshot -> [seed, n_x, n_y], NaN where not recorded
-    seeds: np.ndarray
+PointKey = tuple  # the swept values of one sweep point, in the order of `Results.swept`; () if no sweep
 
 
 @dataclass
@@ -34,10 +22,8 @@ class Results:
     folder: Path
     config: dict[str, Any]
     swept: list[str]                                       # dotted fields of the sweep grid
-    success: dict[Point, dict[str, np.ndarray]]            # point -> learner -> bool [seed, trial]
-    seeds: dict[Point, dict[str, np.ndarray]]              # point -> learner -> seed ids
-    dominance: dict[Point, dict[str, Dominance]] = field(default_factory=dict)
-    dominance_note: str = ""                               # why there is no dominance, if so
+    success: dict[PointKey, dict[str, np.ndarray]]         # point -> learner -> bool [seed, trial]
+    seeds: dict[PointKey, dict[str, np.ndarray]]           # point -> learner -> seed ids
     notes: list[str] = field(default_factory=list)         # e.g. fewer seeds than configured
 
     @property
@@ -46,7 +32,8 @@ class Results:
 
     @property
     def kind(self) -> str:
-        return str(self.task.get("kind", "capture"))
+        """The task kind (config.yaml's task.kind), '' if it names none."""
+        return str(self.task.get("kind", ""))
 
     def _learner(self, name: str) -> dict:
         spec = self.config.get("learners", {}).get(name, {})
@@ -69,19 +56,12 @@ class Results:
         return [layer for layer in layers if isinstance(layer, dict)] if isinstance(layers, list) \
             else []
 
-    def budget(self, point: Point) -> tuple[int, int]:
+    def budget(self, point: PointKey) -> tuple[int, int]:
         """(seeds, trials) of the largest learner at a point: what was run there."""
         runs = self.success[point].values()
         return max(a.shape[0] for a in runs), max(a.shape[1] for a in runs)
 
-    def sight_radius(self, point: Point) -> float:
-        L = self.value(point, "task.sight_radius")
-        if not isinstance(L, (int, float)):
-            raise ResultsError(f"{self.folder / CONFIG}: task.sight_radius: missing or "
-                               "not a number (the dominance grid needs it)")
-        return float(L)
-
-    def value(self, point: Point, dotted: str, default: Any = None) -> Any:
+    def value(self, point: PointKey, dotted: str, default: Any = None) -> Any:
         """A task/config value at a sweep point: the swept value if swept, else the config's."""
         if dotted in self.swept:
             return point[self.swept.index(dotted)]
@@ -102,7 +82,7 @@ def mlrl_learner(results: Results) -> str | None:
     return multi[0] if multi else None
 
 
-def _pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int,
+def pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int,
            values: np.ndarray, fill) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rows (seed, index, value) -> (array [seed, index], seed ids, counts [seed, index]).
 
@@ -121,7 +101,9 @@ def _pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index:
     return out.reshape(len(uniq), n_index), uniq, counts.reshape(len(uniq), n_index)
 
 
-def load_results(folder: Path) -> Results:
+def read_results(folder: Path) -> Results:
+    """A folder's trials as {point: {learner: success [seed, trial]}}; what a task kind reads
+    beyond them is its own (TaskKind.results, mlrl_cli.analysis.load)."""
     folder = Path(folder)
     if not folder.is_dir():
         raise ResultsError(f"{folder}: no such results folder")
@@ -137,17 +119,17 @@ def load_results(folder: Path) -> Results:
     if trials.empty:
         raise ResultsError(f"{folder / 'trials.parquet'}: no trials in it")
     path = folder / TRIALS
-    seed, trial, success = (_column(path, trials, c, t) for c, t in
+    seed, trial, success = (column_array(path, trials, c, t) for c, t in
                             (("seed", np.int64), ("trial", np.int64), ("success", bool)))
     groups = trials.groupby(keys, sort=True, observed=True).indices
     del trials          # the arrays above are all that is needed from here: halve the memory
     res = Results(folder, config, swept, {}, {})
     for key, idx in groups.items():
         key = key if isinstance(key, tuple) else (key,)
-        learner, point = str(key[0]), tuple(_plain(v) for v in key[1:])
+        learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
         n_trials = int(trial[idx].max()) + 1
         what = f"learner {learner}" + "".join(f", {k} = {v}" for k, v in zip(swept, point))
-        arr, uniq, counts = _pivot(path, what, seed[idx], trial[idx], n_trials, success[idx], False)
+        arr, uniq, counts = pivot(path, what, seed[idx], trial[idx], n_trials, success[idx], False)
         holes = np.flatnonzero(counts.sum(axis=1) < n_trials)
         if len(holes):
             s = int(uniq[holes[0]])
@@ -157,11 +139,10 @@ def load_results(folder: Path) -> Results:
         res.success.setdefault(point, {})[learner] = arr
         res.seeds.setdefault(point, {})[learner] = uniq
         _check_budget(res, point, what, len(uniq), n_trials)
-    _load_dominance(res)
     return res
 
 
-def trial_values(res: Results, column: str) -> dict[Point, dict[str, np.ndarray]]:
+def trial_values(res: Results, column: str) -> dict[PointKey, dict[str, np.ndarray]]:
     """Another per-trial column of trials.parquet (e.g. the guiding task's duration [s]) as
     {point: {learner: float [seed, trial]}}, seeds in the order of `res.seeds`."""
     folder = res.folder
@@ -170,20 +151,20 @@ def trial_values(res: Results, column: str) -> dict[Point, dict[str, np.ndarray]
     require_columns(folder, TRIALS, columns)
     df = read_dataset(folder, TRIALS, columns=columns)
     path = folder / TRIALS
-    seed, trial, values = (_column(path, df, c, t) for c, t in
+    seed, trial, values = (column_array(path, df, c, t) for c, t in
                            (("seed", np.int64), ("trial", np.int64), (column, float)))
-    out: dict[Point, dict[str, np.ndarray]] = {}
+    out: dict[PointKey, dict[str, np.ndarray]] = {}
     for key, idx in df.groupby(keys, sort=True, observed=True).indices.items():
         key = key if isinstance(key, tuple) else (key,)
-        learner, point = str(key[0]), tuple(_plain(v) for v in key[1:])
+        learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
         n_trials = res.success[point][learner].shape[1]
-        arr, _, _ = _pivot(path, f"learner {learner}, {column}", seed[idx], trial[idx], n_trials,
+        arr, _, _ = pivot(path, f"learner {learner}, {column}", seed[idx], trial[idx], n_trials,
                            values[idx], np.nan)
         out.setdefault(point, {})[learner] = arr
     return out
 
 
-def _column(path: Path, df, name: str, dtype) -> np.ndarray:
+def column_array(path: Path, df, name: str, dtype) -> np.ndarray:
     """A column as a numpy array of `dtype`; nulls would silently become False or 0."""
     try:
         if df[name].isna().any():
@@ -194,7 +175,7 @@ def _column(path: Path, df, name: str, dtype) -> np.ndarray:
                            "values") from None
 
 
-def _check_budget(res: Results, point: Point, what: str, n_seeds: int, n_trials: int) -> None:
+def _check_budget(res: Results, point: PointKey, what: str, n_seeds: int, n_trials: int) -> None:
     """Fewer seeds than configured: an unfinished run, worth a note (its figures still draw);
     a different number of trials than configured: results that do not belong to config.yaml."""
     seeds = res.value(point, "seeds")
@@ -208,55 +189,11 @@ def _check_budget(res: Results, point: Point, what: str, n_seeds: int, n_trials:
                            f"seed, but {res.folder / CONFIG} says trials: {trials:,}")
 
 
-def _load_dominance(res: Results) -> None:
-    folder = res.folder
-    path = folder / DOMINANCE
-    if not path.exists():
-        res.dominance_note = f"{path} is missing: no dominance figure"
-        return
-    keys = ["learner"] + res.swept
-    columns = keys + ["seed", "trial", "i_x", "i_y", "d1"]
-    require_columns(folder, DOMINANCE, columns)
-    dom = read_dataset(folder, DOMINANCE, columns=columns)
-    if dom.empty:
-        res.dominance_note = f"{path} holds no rows: no dominance figure"
-        return
-    for key, idx in dom.groupby(keys, sort=True, observed=True).indices.items():
-        key = key if isinstance(key, tuple) else (key,)
-        learner, point = str(key[0]), tuple(_plain(v) for v in key[1:])
-        inputs = (res.layers(learner) or [{}])[0].get("inputs", {})
-        if not isinstance(inputs, dict) or not all(isinstance(inputs.get(c), int) for c in "xy"):
-            res.dominance_note = (f"{res.folder / CONFIG}: learner {learner}'s first layer "
-                                  "has no (x, y) grid: no dominance figure")
-            continue
-        n_x, n_y = int(inputs["x"]), int(inputs["y"])
-        part = dom.iloc[idx]
-        d1 = {}
-        snaps = sorted(int(t) for t in part["trial"].unique())
-        seeds = np.unique(part["seed"].to_numpy(np.int64))
-        for snap in snaps:
-            rows = part[part["trial"].to_numpy() == snap]
-            i_x, i_y = (_column(path, rows, c, np.int64) for c in ("i_x", "i_y"))
-            what = f"learner {learner}, snapshot {snap}"
-            if i_x.min() < 0 or i_x.max() >= n_x or i_y.min() < 0 or i_y.max() >= n_y:
-                raise ResultsError(f"{path}: {what}: cell indices outside the {n_x} x {n_y} grid "
-                                   "of the first layer in config.yaml")
-            values = _column(path, rows, "d1", float)
-            if not np.all((values >= 0) & (values <= 1)):   # NaN fails too
-                raise ResultsError(f"{path}: {what}: d1 outside [0, 1]")
-            arr, uniq, _ = _pivot(path, what, rows["seed"].to_numpy(np.int64), i_x * n_y + i_y,
-                                  n_x * n_y, values, np.nan)
-            full = np.full((len(seeds), n_x * n_y), np.nan)
-            full[np.searchsorted(seeds, uniq)] = arr
-            d1[snap] = full.reshape(len(seeds), n_x, n_y)
-        res.dominance.setdefault(point, {})[learner] = Dominance(n_x, n_y, snaps, d1, seeds)
-
-
 def fmt_value(v) -> str:
     """A swept value as text: 0.0225, not 0.022500000000000003."""
     return f"{v:g}" if isinstance(v, float) else str(v)
 
 
-def _plain(v):
+def plain(v):
     """numpy scalars to Python ones, so points print and compare plainly."""
     return v.item() if hasattr(v, "item") else v

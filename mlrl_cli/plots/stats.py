@@ -132,50 +132,16 @@ def estimate(samples: tuple[np.ndarray, ...], statistic: Callable,
     return (point, *bootstrap_ci(samples, statistic, settings))
 
 
-# --- dominance of the first layer (eq. 15) ---------------------------------------------------
-
-def cell_centres(sight_radius: float, n_x: int, n_y: int) -> tuple[np.ndarray, np.ndarray]:
-    """Centres (x [n_x, n_y], y [n_x, n_y]) of the first layer's cells: x bins over [0, L],
-    y bins over [-L, L] (spec, Discretisation)."""
-    L = float(sight_radius)
-    x = (np.arange(n_x) + 0.5) * L / n_x
-    y = -L + (np.arange(n_y) + 0.5) * 2 * L / n_y
-    return np.meshgrid(x, y, indexing="ij")
-
-
-# The outer fifth of the sight's half-width at each x counts as its edge (choice): there the
-# agent is one or two steps from leaving the sight sideways, as in the paper's Fig. 7.
-EDGE_FRACTION = 0.2
+def end_change(scores: np.ndarray, window: int,
+               settings: BootstrapSettings = BOOTSTRAP) -> tuple[float, float, float] | None:
+    """Whether a learner was still improving at the end: per seed, the rate over the last
+    `window` trials minus the rate over the `window` before them -> (mean, low, high) over
+    seeds; None when the run is shorter than two windows."""
+    if scores.shape[1] < 2 * window:
+        return None
+    late = window_rate(scores, window, "last")
+    return estimate((late - scores[:, -2 * window:-window].mean(axis=1),), mean, settings)
 
 
-def dominance_regions(sight_radius: float, n_x: int, n_y: int,
-                      edge_fraction: float = EDGE_FRACTION) -> dict[str, np.ndarray]:
-    """Boolean masks [n_x, n_y] over the cells whose centre (x, y) is inside the half disc.
-
-    With r = sqrt(x² + y²) the centre's distance from the robot, h = L / n_x (one x bin) and
-    w(x) = sqrt(L² − x²) the half-width of the sight at the centre's x:
-    - 'sight': r <= L, every cell of the figure;
-    - 'near robot': r <= h, the agent at most one x bin away (its last steps before capture);
-    - 'edge of sight': not near the robot and |y| >= (1 − edge_fraction)·w(x), the outer part
-      of the sight on the left and the right at each distance;
-    - 'middle': the rest of the sight.
-    """
-    x, y = cell_centres(sight_radius, n_x, n_y)
-    L = float(sight_radius)
-    r = np.hypot(x, y)
-    inside = r <= L
-    near = inside & (r <= L / n_x)
-    half_width = np.sqrt(np.maximum(L * L - x * x, 0.0))
-    edge = inside & ~near & (np.abs(y) >= (1 - edge_fraction) * half_width)
-    return {"sight": inside, "near robot": near, "edge of sight": edge,
-            "middle": inside & ~near & ~edge}
-
-
-def region_mean(d1: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Per seed: D_1 averaged over the cells of `mask` -> [seed] (the spec's summary number when
-    mask is the half disc; averaging these over seeds gives the figure's number)."""
-    cells = d1[:, mask]
-    counts = np.sum(np.isfinite(cells), axis=1)
-    sums = np.nansum(cells, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+TREND = {1: "still rising", 0: "flat within noise", -1: "falling"}
+"""An end_change's interval_sign in words."""

@@ -11,7 +11,7 @@ Who calls what:
     config       config_model, references, sections, components, check
     experiments  warm_up, prepare, run_unit
     analysis     rate, results, figures, figure_stems, figure_notes, field_labels,
-                 summary_extras, report_inputs, report_judging, load_report, report
+                 summary_extras, report_inputs, load_report, report
     cli          rate, render (optional: `can_render`)
 """
 from __future__ import annotations
@@ -38,6 +38,15 @@ class ReportInput:
     option: str          # the option's name, and the key of its folder
     producer: str        # the command that writes those results
     required: bool = True
+
+
+@dataclass
+class ReportPart:
+    """A kind's part of the reproduction report."""
+
+    judging: str                  # its sentences in 'how a claim is judged'
+    glance: list[str]             # its lines under 'The claims at a glance'
+    sections: list[str]           # its sections
 
 
 @dataclass
@@ -69,8 +78,6 @@ class TaskKind:
     """Glob patterns of the figure files `figures` writes (the report clears stale ones)."""
     report_inputs: tuple[ReportInput, ...] = ()
     """The results folders its part of the reproduction report reads, in order."""
-    report_judging: str = ""
-    """Its sentences in the report's 'how a claim is judged'."""
     can_render: bool = False
     """Whether `mlrl render` animates an episode of it."""
 
@@ -116,10 +123,12 @@ class TaskKind:
         """Read and check its report inputs (ResultsError before anything is drawn)."""
         return None
 
-    def report(self, loaded, fig_root: Path, md_dir: Path, console=None
-               ) -> tuple[list[str], list[str]]:
-        """Its part of the reproduction report: (lines under 'The claims at a glance', sections)."""
-        return [], []
+    def report(self, loaded, fig_root: Path, md_dir: Path, draw: Callable,
+               console=None) -> ReportPart | None:
+        """Its part of the reproduction report, from what `load_report` read; its figures go
+        to fig_root/<experiment name>/, drawn by `draw(res, folder)` (which returns the drawn
+        figures, {stem: figure} in `.figures`, and `.notes`)."""
+        return None
 
     # -- the CLI -----------------------------------------------------------------------------------
     def render(self, config, seed: int, policy: str, out: Path, max_time: float | None) -> str:

@@ -17,7 +17,8 @@ an agent that approaches it with a noisy, alternating step.
 """
 from __future__ import annotations
 
-from mlrl_cli.tasks.capture.config import COMPONENTS, FIELD_LABELS, RATE, CaptureTask, ReferenceConfig
+from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, RATE, REPORT_INPUTS, CaptureTask,
+                                           ReferenceConfig)
 from mlrl_cli.tasks.kind import TaskKind
 
 
@@ -27,6 +28,8 @@ class Capture(TaskKind):
     references = (ReferenceConfig,)
     rate = RATE
     field_labels = FIELD_LABELS
+    figure_stems = ("capture_rate_ma*", "dominance_*")
+    report_inputs = REPORT_INPUTS
 
     def components(self, config) -> tuple[str, ...]:
         return COMPONENTS
@@ -51,6 +54,36 @@ class Capture(TaskKind):
         from mlrl_cli.tasks.capture.run import run_unit
 
         return run_unit(config, learner, seeds, on_trials)
+
+    def results(self, res):
+        from mlrl_cli.tasks.capture.dominance import CaptureResults
+
+        return CaptureResults.read(res)
+
+    def figures(self, res, point, tail, out, formats):
+        from mlrl_cli.tasks.capture.figures import draw
+
+        return draw(res, point, tail, out, formats)
+
+    def figure_notes(self, res):
+        from mlrl_cli.tasks.capture.figures import notes
+
+        return notes(res)
+
+    def summary_extras(self, res):
+        from mlrl_cli.tasks.capture.dominance import summary_extras
+
+        return summary_extras(res)
+
+    def load_report(self, folders):
+        from mlrl_cli.tasks.capture.report import load
+
+        return load(folders)
+
+    def report(self, loaded, fig_root, md_dir, draw, console=None):
+        from mlrl_cli.tasks.capture.report import report
+
+        return report(loaded, fig_root, md_dir, draw, console)
 
 
 KIND = Capture()

@@ -8,7 +8,7 @@ import numpy as np
 from pydantic import Field
 
 from mlrl_cli.schema import Strict
-from mlrl_cli.tasks.kind import TaskConfig
+from mlrl_cli.tasks.kind import ReportInput, TaskConfig
 
 COMPONENTS = ("x", "y", "ydot")
 """Observation components, in the order of the observation vector o = (x, y, ydot)."""
@@ -22,6 +22,11 @@ FIELD_LABELS = {"task.agent_var": ("σ²", "σ², variance of the agent's step [
                 "task.robot_step": ("task.robot_step", "Δ, robot step [length]"),
                 "task.sight_radius": ("task.sight_radius", "L, sight radius [length]")}
 """Swept fields as the figures name them: (short name, axis label)."""
+
+REPORT_INPUTS = (ReportInput("paper", "mlrl train configs/capture/paper.yaml"),
+                 ReportInput("sigma015", "mlrl train configs/capture/sigma015.yaml"),
+                 ReportInput("sweep", "mlrl sweep configs/capture/sigma-sweep.yaml"))
+"""The results the reproduction report reads (`mlrl report --paper ... --sweep ...`)."""
 
 
 class CaptureTask(TaskConfig):

@@ -58,8 +58,9 @@ Where the paper is silent, these are the choices (each also in its field's descr
 from __future__ import annotations
 
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, RATE, GuidingTask,
-                                           OracleReference, PredictorConfig, RandomReference)
+from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, RATE, REPORT_INPUTS,
+                                           GuidingTask, OracleReference, PredictorConfig,
+                                           RandomReference)
 from mlrl_cli.tasks.kind import TaskKind
 
 
@@ -69,7 +70,8 @@ class Guiding(TaskKind):
     references = (OracleReference, RandomReference)
     sections = {"predictor": PredictorConfig}
     rate = RATE
-    can_render = True
+    figure_stems = ("success_rate*",)
+    report_inputs = REPORT_INPUTS
 
     def components(self, config) -> tuple[str, ...]:
         return OBSERVATION + (PREDICTED,)
@@ -104,6 +106,26 @@ class Guiding(TaskKind):
         from mlrl_cli.tasks.guiding.run import run_unit
 
         return run_unit(config, learner, seeds, on_trials)
+
+    def figures(self, res, point, tail, out, formats):
+        from mlrl_cli.tasks.guiding.figures import draw
+
+        return draw(res, point, tail, out, formats)
+
+    def figure_notes(self, res):
+        from mlrl_cli.tasks.guiding.figures import notes
+
+        return notes(res)
+
+    def load_report(self, folders):
+        from mlrl_cli.tasks.guiding.report import guiding_results
+
+        return guiding_results(folders.get(REPORT_INPUTS[0].option))
+
+    def report(self, loaded, fig_root, md_dir, draw, console=None):
+        from mlrl_cli.tasks.guiding.report import report
+
+        return report(loaded, fig_root, md_dir, draw, console)
 
 
 KIND = Guiding()

@@ -15,7 +15,7 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 
 from mlrl_cli.schema import Strict
-from mlrl_cli.tasks.kind import TaskConfig
+from mlrl_cli.tasks.kind import ReportInput, TaskConfig
 
 OBSERVATION = ("neck", "guided_u", "guided_cos", "guided_sin", "cage_u", "corner_left", "corner_right")
 """The observation's components, in order (spec: 'Observation, 7 numbers')."""
@@ -23,6 +23,8 @@ PREDICTED = "predicted"
 """The learners' extra component: the mesh predictor's output (paper, 3.2)."""
 RATE = "success rate"
 """The mean success of trials (paper, Fig. 8)."""
+REPORT_INPUTS = (ReportInput("guiding", "mlrl train configs/guiding/paper.yaml", required=False),)
+"""The results the reproduction report reads (`mlrl report --guiding ...`), if present."""
 
 Channel = Annotated[int, Field(ge=0, le=255)]
 RGB = tuple[Channel, Channel, Channel]

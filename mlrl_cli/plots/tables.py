@@ -1,24 +1,29 @@
-"""The statistics table of `mlrl plot`: per learner (and sweep point), early and late capture
-rate, area under the learning curve, each with a bootstrap CI over seeds, and the probability
-that MLRL beats each learner; plus the dominance of the first layer by region."""
+"""The statistics table of `mlrl plot`: per learner (and sweep point), the early and late rate,
+the area under the learning curve, each with a bootstrap CI over seeds, and the probability
+that MLRL beats each learner; the number formats and the markdown and rich tables they go into.
+A task kind adds its own tables (TaskKind.summary_extras) and names its rate."""
 from __future__ import annotations
 
+import os
+import re
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from rich.table import Table
 
+from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.load import Results, fmt_value, mlrl_learner
+from mlrl_cli.results import has_results
 
 STATS = ("first", "last", "auc")
 
 
-def definitions(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> list[str]:
+def definitions(res: Results, rate: str, settings: st.BootstrapSettings = st.BOOTSTRAP) -> list[str]:
+    """What the table's columns are; `rate` is what the kind calls its rate (TaskKind.rate)."""
     window = summary_window(res)
     mlrl = mlrl_learner(res)
-    rate = "capture rate" if res.kind == "capture" else "success rate"
     out = [
         f"- first, last: the {rate} of a seed (its mean success) over its first / last "
         f"{window:,} trials, then the mean over seeds.",
@@ -77,12 +82,6 @@ def summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.D
     return pd.concat(frames, ignore_index=True)
 
 
-def regions_of(res: Results, point, learner: str) -> dict[str, np.ndarray]:
-    """stats.dominance_regions on the grid of a learner's first layer at a point."""
-    dom = res.dominance[point][learner]
-    return st.dominance_regions(res.sight_radius(point), dom.n_x, dom.n_y)
-
-
 def late_rates_at(res: Results, dotted: str, value, learner: str, window: int) -> np.ndarray:
     """Per seed, the rate over the last `window` trials at every sweep point where the swept
     field `dotted` has `value`, pooled over the other swept fields -> [seeds x points]."""
@@ -90,26 +89,6 @@ def late_rates_at(res: Results, dotted: str, value, learner: str, window: int) -
     rates = [st.window_rate(runs[learner], window, "last")
              for p, runs in res.success.items() if p[k] == value and learner in runs]
     return np.concatenate(rates) if rates else np.array([])
-
-
-def dominance_summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
-    """Mean D_1 per region (stats.dominance_regions), per learner, snapshot and sweep point:
-    averaged over the region's cells per seed, then over seeds, with a bootstrap CI."""
-    rows = []
-    for point, by_learner in res.dominance.items():
-        for learner, dom in by_learner.items():
-            regions = regions_of(res, point, learner)
-            for snap in dom.snapshots:
-                for region, mask in regions.items():
-                    per_seed = st.region_mean(dom.d1[snap], mask)
-                    per_seed = per_seed[np.isfinite(per_seed)]
-                    if not len(per_seed):
-                        continue
-                    d, lo, hi = st.estimate((per_seed,), st.mean, settings)
-                    rows.append({**dict(zip(res.swept, point)), "learner": learner,
-                                 "snapshot": snap, "region": region, "cells": int(mask.sum()),
-                                 "seeds": len(per_seed), "d1": d, "d1_lo": lo, "d1_hi": hi})
-    return pd.DataFrame(rows)
 
 
 def fmt_num(value: float, digits: int = 3) -> str:
@@ -148,15 +127,6 @@ def markdown_table(head: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def dominance_rows(dom: pd.DataFrame, swept: list[str]) -> tuple[list[str], list[list[str]]]:
-    head = swept + ["learner", "after trials", "region", "cells", "seeds", "mean D₁"]
-    rows = [[fmt_value(r[k]) for k in swept]
-            + [r["learner"], f"{r['snapshot']:,}", r["region"], str(r["cells"]), str(r["seeds"]),
-               fmt_ci(r["d1"], r["d1_lo"], r["d1_hi"])]
-            for r in dom.to_dict("records")]
-    return head, rows
-
-
 def rich_table(head: list[str], rows: list[list[str]], title: str, left: int) -> Table:
     """The first `left` columns are names (left-aligned), the rest numbers."""
     table = Table(title=title)
@@ -167,10 +137,10 @@ def rich_table(head: list[str], rows: list[list[str]], title: str, left: int) ->
     return table
 
 
-def write_summary(res: Results, df: pd.DataFrame, dom: pd.DataFrame, out: Path,
-                  title: str, settings: st.BootstrapSettings = st.BOOTSTRAP) -> list[Path]:
-    """summary.csv (every number), summary.md (the table with its definitions) and, when there
-    is dominance, dominance.csv, in `out`."""
+def write_summary(res: Results, df: pd.DataFrame, extras: list, out: Path, title: str,
+                  rate: str, settings: st.BootstrapSettings = st.BOOTSTRAP) -> list[Path]:
+    """summary.csv (every number), summary.md (the table with its definitions) and each of a
+    kind's extra tables (TaskKind.summary_extras: a csv and a section of summary.md), in `out`."""
     out.mkdir(parents=True, exist_ok=True)
     window = summary_window(res)
     mlrl = mlrl_learner(res)
@@ -178,25 +148,46 @@ def write_summary(res: Results, df: pd.DataFrame, dom: pd.DataFrame, out: Path,
     df.to_csv(paths[0], index=False)
     head, rows = display_rows(df, res.swept, mlrl, window)
     text = [f"# {title}", "", f"Results: `{res.folder}`", "", markdown_table(head, rows), "",
-            *definitions(res, settings), ""]
-    if not dom.empty:
-        paths.append(out / "dominance.csv")
-        dom.to_csv(paths[-1], index=False)
-        h, r = dominance_rows(dom, res.swept)
-        text += ["## Dominance of the first layer (eq. 15)", "", markdown_table(h, r), "",
-                 *dominance_definitions(res), ""]
+            *definitions(res, rate, settings), ""]
+    for extra in extras:
+        paths.append(out / extra.csv)
+        extra.table.to_csv(paths[-1], index=False)
+        text += extra.markdown
     paths[1].write_text("\n".join(text))
     return paths
 
 
-def dominance_definitions(res: Results) -> list[str]:
-    return [
-        "- D₁ per cell: the fraction of ẏ bins in which the whole system's greedy action equals "
-        "the first layer's (eq. 15); a cell never updated has D₁ = 1.",
-        "- mean D₁: averaged over the region's cells (cell centres inside the half disc of sight) "
-        "per seed, then over seeds, with a bootstrap interval over seeds.",
-        "- regions, with (x, y) a cell's centre, r = √(x² + y²), h = L / n_x (one x bin) and "
-        "w(x) = √(L² − x²) the half-width of the sight at that x: sight r ≤ L; near robot r ≤ h; "
-        f"edge of sight: not near the robot and |y| ≥ {1 - st.EDGE_FRACTION:g}·w(x) (left and "
-        "right sides); middle: the rest of the sight.",
-    ]
+# -- the markdown of the reproduction report ----------------------------------------------------
+
+REPORT_COMMAND = "mlrl report"
+
+def rel(path: Path, start: Path) -> str:
+    return Path(os.path.relpath(path, start)).as_posix()
+
+
+def fig_number(caption: str) -> str:
+    """'Fig. 5' from 'Fig. 5. Capture rate, ...'; '' for a figure the paper does not have."""
+    m = re.match(r"Fig\. \d+", caption)
+    return m.group(0) if m else ""
+
+
+def figures_md(drawn, md_dir: Path, stems: list[str] | None = None) -> list[str]:
+    """Markdown images of drawn figures ({stem: figure with .paths and .caption})."""
+    lines = []
+    for stem, f in drawn.figures.items():
+        if stems is not None and stem not in stems:
+            continue
+        png = next(p for p in f.paths if p.suffix == ".png")
+        lines += [f"![{f.caption or stem}]({rel(png, md_dir)})", ""]
+    return lines
+
+
+def require(folder: Path, producer: str, option: str) -> Path:
+    """A results folder the report needs, or a one-line error naming what produces it."""
+    folder = Path(folder)
+    if not has_results(folder):
+        raise ResultsError(f"{folder}: no results there; produce them with `{producer}`"
+                           + (f" (or pass --{option} FOLDER)"))
+    return folder
+
+

@@ -1,15 +1,30 @@
-"""The guiding task's part of the report (paper 3.2, 4.2, Fig. 8): what was run, the statistics
-table per learner and plain statements of how often the robot succeeded."""
+"""The guiding task's part of the reproduction report (paper 3.2, 4.2, Fig. 8): what was run,
+Fig. 8, the statistics table per learner, plain statements of how often the robot succeeded,
+and the paper's claim judged."""
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.figures import display_name
-from mlrl_cli.plots.load import Results, mlrl_learner, trial_values
-from mlrl_cli.plots.summary import fmt_ci, learner_summary, summary_window
-from mlrl_cli.results import read_predictor_fit
+from mlrl_cli.plots.load import Results, mlrl_learner, read_results, trial_values
+from mlrl_cli.plots.tables import (REPORT_COMMAND, definitions, figures_md, fmt_ci,
+                                   learner_summary, markdown_table, summary_window)
+from mlrl_cli.plots.verdicts import verdict_table
+from mlrl_cli.results import has_results, read_predictor_fit
+from mlrl_cli.tasks.guiding import claims as cl
+from mlrl_cli.tasks.guiding.config import RATE, REPORT_INPUTS
+from mlrl_cli.tasks.kind import ReportPart
+
+PRODUCER = REPORT_INPUTS[0].producer
+GUIDING_HEADING = "The guiding task (paper 4.2, Fig. 8)"
+JUDGING = ("In the guiding task, where successes can be rare, a comparison with fewer than "
+           f"{cl.MIN_SUCCESSES} successes in the compared trials of both learners together is "
+           "not testable: a bootstrap over a handful of seeds is too narrow for so few events.")
 
 # Learning parameters as the paper writes them, by their config field.
 PARAMETERS = {"step_size": "α", "epsilon": "ε", "gamma": "γ", "bias": "b"}
@@ -159,27 +174,18 @@ def _trend(scores: np.ndarray, window: int) -> str:
     word = {1: "a rise", -1: "a fall", 0: "within noise"}[st.interval_sign(d[1], d[2])]
     text = (f"its rate went from {first.mean():.3f} over the first {window:,} trials to "
             f"{last.mean():.3f} over the last {window:,}, {word} (change per seed {fmt_ci(*d)})")
-    e = _end_change(scores, window)
+    e = st.end_change(scores, window)
     if e is not None:
-        end = {1: "still rising", -1: "falling", 0: "flat within noise"}[
-            st.interval_sign(e[1], e[2])]
+        end = st.TREND[st.interval_sign(e[1], e[2])]
         text += f"; against the {window:,} trials before the last, {fmt_ci(*e)}: {end}"
     return text
-
-
-def _end_change(scores: np.ndarray, window: int) -> tuple[float, float, float] | None:
-    """The last window's rate minus the window's before it, per seed: (mean, low, high)."""
-    if scores.shape[1] < 2 * window:
-        return None
-    late = st.window_rate(scores, window, "last")
-    return st.estimate((late - scores[:, -2 * window:-window].mean(axis=1),), st.mean)
 
 
 def still_rising(res: Results) -> list[str]:
     """The learners whose last window is shown above the window before it."""
     window = summary_window(res)
     return [n for n in res.learner_names()
-            if (e := _end_change(res.success[()][n], window)) is not None
+            if (e := st.end_change(res.success[()][n], window)) is not None
             and st.interval_sign(e[1], e[2]) > 0]
 
 
@@ -218,3 +224,96 @@ def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
                    "a difference of a few successes is noise, and each comparison below says "
                    "how many successes it rests on.")
     return out
+
+
+def guiding_results(folder: Path | None) -> tuple[Results | None, str]:
+    """The guiding results, or None and the one sentence that says what produces them: the
+    report is whole without them (the capture folders, by contrast, are required)."""
+    make = f"`{PRODUCER}` produces them (then rerun `{REPORT_COMMAND}`)"
+    if folder is None:
+        return None, f"No guiding results were given (--guiding FOLDER); {make}."
+    folder = Path(folder)
+    if not folder.is_dir():
+        return None, f"No guiding results in `{folder}`: {make}."
+    if not has_results(folder):
+        return None, (f"`{folder}` holds no guiding trials yet (a run in progress, or not "
+                      f"started): {make}.")
+    res = read_results(folder)
+    if res.kind != "guiding" or res.swept:
+        raise ResultsError(f"{folder}: not the results of one guiding experiment (task.kind "
+                           f"{res.kind!r}{', a sweep' if res.swept else ''}); produce them with "
+                           f"`{PRODUCER}` (or pass --guiding FOLDER)")
+    return res, ""
+
+
+def guiding_section(res: Results | None, why: str, drawn, md_dir: Path
+                    ) -> tuple[list[str], dict[tuple[str, str], cl.Verdict]]:
+    """Fig. 8, the statistics per learner and the 4.2 claim; one sentence if not run. `drawn`:
+    the figures of `res`."""
+    md = [f"## {GUIDING_HEADING}", ""]
+    if res is None:
+        return md + [why, ""], {}
+    mlrl = mlrl_learner(res)
+    df = guiding_summary(res)
+    window = summary_window(res)
+    verdicts = cl.guiding_claims(res, mlrl)
+    head, rows = guiding_rows(df, window, mlrl)
+    md += [guiding_setup(res), "", *guiding_observations(res, df), "",
+           *figures_md(drawn, md_dir, ["success_rate"]),
+           *[f"*{n}*" for n in res.notes], "", "### Statistics", "", markdown_table(head, rows),
+           "", *definitions(res, RATE), *guiding_definitions(res), "",
+           f"### The paper's claim: {cl.GUIDING_CLAIM}", "",
+           verdict_table(list(verdicts.values())), "", *_guiding_conclusion(res, verdicts), ""]
+    return md, verdicts
+
+
+def _guiding_conclusion(res: Results, verdicts: dict[tuple[str, str], cl.Verdict]
+                        ) -> list[str]:
+    """The claim as a whole, per SARSA: it holds only where every comparison is supported."""
+    found = {v.verdict for v in verdicts.values()}
+    if found == {cl.UNTESTABLE}:
+        return ["There are too few successes to compare the learners: these results can neither "
+                "support nor contradict the claim."]
+    parts = []
+    for other in dict.fromkeys(o for o, _ in verdicts):
+        by = {}
+        for (o, m), v in verdicts.items():
+            if o == other:
+                by.setdefault(v.verdict, []).append(
+                    f"over the last {summary_window(res):,} trials" if m == "last"
+                    else "over all trials")
+        parts.append(f"against {display_name(other)} it is "
+                     + " and ".join(f"{k} {' and '.join(ms)}" for k, ms in by.items()))
+    whole = ("holds on these results" if found == {cl.SUPPORTED} else
+             "does not hold on these results: a SARSA is shown above MLRL"
+             if cl.CONTRADICTED in found else "is not shown on these results")
+    seeds, trials = res.budget(())
+    rising = [display_name(n) for n in still_rising(res)]
+    budget = (f"These verdicts are for {seeds} seeds × {trials:,} trials (the paper's text gives "
+              "no number of trials or seeds for Fig. 8)"
+              + (f"; {' and '.join(rising)} {'was' if len(rising) == 1 else 'were'} still rising "
+                 "at the end, so a longer run could change them." if rising else "."))
+    return [f"In all, the claim {whole}; " + "; ".join(parts) + ".", "", budget]
+
+
+def _guiding_glance(res: Results | None, verdicts: dict[tuple[str, str], cl.Verdict]
+                    ) -> list[str]:
+    if res is None:
+        return []
+    others = list(dict.fromkeys(o for o, _ in verdicts))
+    rows = [[cl.guiding_measure(res, m)] + [verdicts[(o, m)].verdict for o in others]
+            for m in cl.GUIDING_MEASURES]
+    return [f"The guiding task (`{res.folder}`): {cl.GUIDING_CLAIM}", "",
+            markdown_table(["measure"] + [f"vs {display_name(o)}" for o in others], rows), ""]
+
+
+def report(loaded: tuple[Results | None, str], fig_root: Path, md_dir: Path, draw,
+           console=None) -> ReportPart:
+    res, why = loaded
+    drawn = None
+    if res is not None:
+        if console:
+            console.print(f"report: {res.folder}", highlight=False)
+        drawn = draw(res, fig_root / str(res.config.get("name", "guiding")))
+    md, verdicts = guiding_section(res, why, drawn, md_dir)
+    return ReportPart(JUDGING, _guiding_glance(res, verdicts), md)

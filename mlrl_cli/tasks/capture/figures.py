@@ -1,0 +1,129 @@
+"""The capture task's figures: Figs. 5 and 6 (the capture rate's learning curves) and Fig. 7
+(the first layer's dominance over the half disc of sight), one function per figure; `draw` gives
+a sweep point's figures to `mlrl plot`."""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Wedge
+
+from mlrl_cli.plots.figures import STYLE, Curves, display_name, first_line, learning_curves, run_title, save
+from mlrl_cli.plots.load import PointKey
+from mlrl_cli.tasks.capture.config import FIELD_LABELS, RATE
+from mlrl_cli.tasks.capture.dominance import (EDGE_FRACTION, CaptureResults, region_mean,
+                                              regions_of)
+
+# The paper's moving-average windows [trials]: Fig. 5 (2,000) and Fig. 6 (200).
+PAPER_WINDOWS = (2000, 200)
+
+
+def title(res: CaptureResults, point: PointKey) -> str:
+    """What was run: task, σ², seeds, trials (and the sweep point's other fields)."""
+    var = res.value(point, "task.agent_var")
+    parts = [f"σ² = {float(var):g} (σ = {np.sqrt(float(var)):.3g})"] if var is not None else []
+    return run_title(res, point, parts, shown=("task.agent_var",), labels=FIELD_LABELS)
+
+
+def capture_rate_moving_average(res: CaptureResults, point: PointKey, window: int, out_base: Path,
+                                formats: tuple[str, ...] = ("png",)) -> Curves:
+    """Figs. 5 and 6: the capture rate (mean success over seeds) as a `window`-trial moving
+    average per learner, ±1 std over seeds as a band, references as dotted levels."""
+    fig = {2000: "Fig. 5. ", 200: "Fig. 6. "}.get(window, "")
+    return learning_curves(res, point, window, out_base, formats, RATE, fig, title(res, point))
+
+
+@dataclass
+class DominanceImage:
+    paths: list[Path]
+    images: dict[int, np.ma.MaskedArray]     # snapshot -> D_1 [n_x, n_y] as drawn, masked outside
+    means: dict[int, float]                  # snapshot -> mean over cells inside, then seeds
+    caption: str = ""
+
+
+def first_layer_dominance(res: CaptureResults, point: PointKey, learner: str, out_base: Path,
+                          formats: tuple[str, ...] = ("png",)) -> DominanceImage:
+    """Fig. 7: D_1 (eq. 15) over the half disc of sight, robot O at the bottom centre, one panel
+    per snapshot, averaged over seeds; blue = D_1 high (first layer decides), red = low."""
+    dom = res.dominance[point][learner]
+    L = res.sight_radius(point)
+    inside = regions_of(res, point, learner)["sight"]
+    y_edges = np.linspace(-L, L, dom.n_y + 1)
+    x_edges = np.linspace(0, L, dom.n_x + 1)
+    images, means = {}, {}
+    n = len(dom.snapshots)
+    with matplotlib.rc_context(STYLE | {"axes.grid": False}):
+        fig = Figure(figsize=(3.6 * n + 0.4, 2.9), layout="constrained")
+        axes = fig.subplots(1, n, squeeze=False)[0]
+        for k, (ax, snap) in enumerate(zip(axes, dom.snapshots)):
+            d1 = dom.d1[snap]
+            with warnings.catch_warnings():   # a cell no seed recorded stays NaN, then masked
+                warnings.simplefilter("ignore", RuntimeWarning)
+                image = np.nanmean(d1, axis=0)
+            image = np.ma.masked_where(~inside | ~np.isfinite(image), image)
+            mesh = ax.pcolormesh(y_edges, x_edges, image, cmap="RdBu", vmin=0.0, vmax=1.0,
+                                 shading="flat")
+            ax.add_patch(Wedge((0, 0), L, 0, 180, fill=False, edgecolor="0.3", linewidth=0.8))
+            ax.plot([0], [0], marker="^", markersize=7, color="black", clip_on=False,
+                    zorder=5)
+            _draw_region_bounds(ax, L, dom.n_x)
+            ax.set_aspect("equal")
+            ax.set_xlim(-L * 1.02, L * 1.02)
+            ax.set_ylim(0, L * 1.02)
+            ax.spines[["top", "right"]].set_visible(False)
+            ax.set_xlabel("y, horizontal offset of the agent [length]")
+            if k == 0:
+                ax.set_ylabel("x, forward distance [length]")
+            per_seed = region_mean(d1, inside)
+            means[snap] = float(np.nanmean(per_seed)) if np.isfinite(per_seed).any() else np.nan
+            stage = "early" if k == 0 and n > 1 else "late" if k == n - 1 and n > 1 else ""
+            ax.set_title(f"after {snap:,} trials{f' ({stage})' if stage else ''}\n"
+                         f"mean D₁ over the half disc = {means[snap]:.3f}")
+            images[snap] = np.ma.MaskedArray(np.asarray(mesh.get_array()).reshape(image.shape),
+                                             mask=np.ma.getmaskarray(mesh.get_array())
+                                             .reshape(image.shape))
+        cbar = fig.colorbar(mesh, ax=list(axes), location="right", shrink=0.9, aspect=18, pad=0.02)
+        cbar.set_label("D₁, dominance of the first layer\n(blue: high, red: low)")
+        seeds = len(dom.seeds)
+        fig.suptitle(f"Fig. 7. Dominance of {display_name(learner)}'s first layer (x, y), mean "
+                     f"over {seeds} seeds\n{title(res, point)}\n▲: the robot O; dashed: bounds "
+                     "of the regions 'near robot' and 'edge of sight' of the summary",
+                     fontsize=9.5)
+        paths = save(fig, out_base, formats)
+    return DominanceImage(paths, images, means, first_line(fig.get_suptitle()))
+
+
+def _draw_region_bounds(ax, L: float, n_x: int) -> None:
+    """The bounds of dominance_regions: the arc r = L / n_x and |y| = (1 - f)·w(x)."""
+    t = np.linspace(0, np.pi, 90)
+    h = L / n_x
+    x = np.linspace(0, L, 200)
+    w = (1 - EDGE_FRACTION) * np.sqrt(L * L - x * x)
+    keep = np.hypot(x, w) > h
+    curves = [(h * np.cos(t), h * np.sin(t))] + [(sign * w[keep], x[keep]) for sign in (-1, 1)]
+    for cx, cy in curves:   # a white halo keeps the dashes visible on dark and light cells
+        ax.plot(cx, cy, color="white", linewidth=1.6, alpha=0.8)
+        ax.plot(cx, cy, color="black", linestyle=(0, (3, 2)), linewidth=0.8)
+
+
+def draw(res: CaptureResults, point: PointKey, tail: str, out: Path,
+         formats: tuple[str, ...]) -> dict:
+    """A sweep point's figures: Figs. 5 and 6, and Fig. 7 of each multi-layer learner."""
+    figures = {}
+    for window in PAPER_WINDOWS:
+        stem = f"capture_rate_ma{window}{tail}"
+        figures[stem] = capture_rate_moving_average(res, point, window, out / stem, formats)
+    for learner in res.dominance.get(point, {}):
+        stem = f"dominance_{learner}{tail}"
+        figures[stem] = first_layer_dominance(res, point, learner, out / stem, formats)
+    return figures
+
+
+def notes(res: CaptureResults) -> list[str]:
+    if res.dominance:
+        return []
+    return [res.dominance_note or "no learner with >= 2 layers: no dominance figure"]

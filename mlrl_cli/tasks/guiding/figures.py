@@ -1,0 +1,34 @@
+"""The guiding task's figure: Fig. 8, the success rate's learning curves; `draw` gives it to
+`mlrl plot`."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from mlrl_cli.plots.figures import Curves, display_name, learning_curves, run_title
+from mlrl_cli.plots.load import PointKey, Results
+from mlrl_cli.plots.tables import summary_window
+from mlrl_cli.tasks.guiding.config import RATE
+
+
+def guiding_success_rate(res: Results, point: PointKey, window: int, out_base: Path,
+                         formats: tuple[str, ...] = ("png",)) -> Curves:
+    """Fig. 8: the success rate of the guiding task over trials, moving average, mean over
+    seeds with ±1 std as a band; the legend counts each learner's successes, since they may be
+    few."""
+    runs = res.success[point]
+
+    def label(name: str) -> str:
+        k = int(runs[name].sum())
+        return f"{display_name(name)} ({k:,} success{'' if k == 1 else 'es'})"
+    return learning_curves(res, point, window, out_base, formats, RATE, "Fig. 8. ",
+                           run_title(res, point), label)
+
+
+def draw(res: Results, point: PointKey, tail: str, out: Path, formats: tuple[str, ...]) -> dict:
+    stem = f"success_rate{tail}"
+    return {stem: guiding_success_rate(res, point, summary_window(res), out / stem, formats)}
+
+
+def notes(res: Results) -> list[str]:
+    return [f"{res.kind} task: the dominance figure (half disc of sight) is drawn for the "
+            "capture task only"]
