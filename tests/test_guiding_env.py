@@ -222,12 +222,12 @@ def test_render_writes_a_gif_and_an_mp4(tmp_path):
 
 @pytest.mark.parametrize("args,needle", [
     (dict(config=Path("nope.yaml")), "nope.yaml"),
-    (dict(overrides=["task.robot.mass=-1"]), "task: robot.mass"),
+    (dict(overrides=["task.robot.mass=-1"]), "task.robot.mass"),   # loaded as mlrl train loads it
     (dict(overrides=["task.robot.wings=2"]), "robot.wings: unknown field"),
     (dict(policy="clever"), "--policy"),
     (dict(out=Path("episode.avi")), "episode.avi"),
     (dict(out=Path("/no/such/folder/e.gif")), "/no/such/folder"),
-    (dict(overrides=["task=3"]), "task: missing"),
+    (dict(overrides=["task=3"]), "task: Input should be a valid dictionary"),
 ])
 def test_render_user_errors_are_one_line_config_errors(args, needle, tmp_path):
     kw = dict(config=SMOKE, seed=0, policy="random", out=tmp_path / "e.gif", overrides=None, max_time=1.0)

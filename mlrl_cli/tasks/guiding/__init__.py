@@ -10,7 +10,8 @@ and OpenCV.
     primitives  A0 ... A7 (Table 3) as closed-loop controllers
     env         GuidingEnv, `mlrl/Guiding-v0`: one step = one primitive, info["dt"] = its duration
     references  the oracle (true state) and random policies that bound the learners
-    render      the animation behind `mlrl render`
+    render      frames of an episode: the arena from above beside the camera
+    animate     `mlrl render`: an episode of a named policy, written as a film
     binning     the components' bins (learners' layers, the predictor's mesh)
     predictor   the mesh predictor's training, its artefact and predictor.json
     run         learners and references on a block of seeds (the runner of a unit)
@@ -72,6 +73,7 @@ class Guiding(TaskKind):
     rate = RATE
     figure_stems = ("success_rate*",)
     report_inputs = REPORT_INPUTS
+    can_render = True
 
     def components(self, config) -> tuple[str, ...]:
         return OBSERVATION + (PREDICTED,)
@@ -126,6 +128,11 @@ class Guiding(TaskKind):
         from mlrl_cli.tasks.guiding.report import report
 
         return report(loaded, fig_root, md_dir, draw, console)
+
+    def render(self, config, seed, policy, out, max_time):
+        from mlrl_cli.tasks.guiding.animate import animate
+
+        return animate(config.task, seed, policy, out, max_time)
 
 
 KIND = Guiding()
