@@ -26,11 +26,6 @@ from mlrl_cli.tasks.guiding.world import Pose, arena_faces, cage_faces
 BACKGROUND, WALL, CAGE, BODY, LED_FRONT, LED_BACK = range(6)
 
 
-def focal_length(task: GuidingTask) -> float:
-    """f [px]: half the image width over tan(fov / 2)."""
-    return task.camera.width / 2 / math.tan(task.camera.fov / 2)
-
-
 def _shade(ambient: float, light: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """Lambert shading of faces with unit normals [S, 2] (toward their visible side)."""
     return ambient + (1 - ambient) * np.clip(normals @ light, 0.0, 1.0)
@@ -174,7 +169,7 @@ class CameraModel:
         self.task = task
         cam, pal = task.camera, task.palette
         self.W, self.H = cam.width, cam.image_height
-        self.f = focal_length(task)
+        self.f = cam.focal_length
         self.tan = (self.W / 2 - (np.arange(self.W) + 0.5)) / self.f      # left of the axis > 0
         self.light = np.array([math.cos(cam.light_angle), math.sin(cam.light_angle)])
         walls, cage = arena_faces(task), cage_faces(task)

@@ -112,6 +112,11 @@ class Camera(Strict):
     light_angle: float = Field(
         -2.2, description="Direction the light comes from, in the top view [rad]. Default -2.2 (choice).")
 
+    @property
+    def focal_length(self) -> float:
+        """f [px]: half the image width over tan(fov / 2) (a pinhole with square pixels)."""
+        return self.width / 2 / math.tan(self.fov / 2)
+
 
 class Palette(Strict):
     """Colours of the rendered scene (RGB, 0-255), all choices."""
@@ -179,7 +184,7 @@ class Guided(Strict):
         0.03, ge=0, description="Within this distance of c the robot stops [m]. Default 0.03 (choice).")
 
 
-class Perception(Strict):
+class PerceptionConfig(Strict):
     """Colour thresholds and the Hough transform of the pre-processing (paper, Table 2)."""
 
     body_lo: RGB = Field(
@@ -296,7 +301,7 @@ class GuidingTask(TaskConfig):
     palette: Palette = Field(default_factory=Palette, description="Scene colours.")
     leds: Leds = Field(default_factory=Leds, description="The guided robot's LEDs.")
     guided: Guided = Field(default_factory=Guided, description="The guided robot's behaviour.")
-    perception: Perception = Field(default_factory=Perception, description="Pre-processing.")
+    perception: PerceptionConfig = Field(default_factory=PerceptionConfig, description="Pre-processing.")
     primitives: Primitives = Field(default_factory=Primitives, description="Action primitives.")
     rewards: Rewards = Field(default_factory=Rewards, description="Rewards.")
     start: Start = Field(default_factory=Start, description="Initial poses.")

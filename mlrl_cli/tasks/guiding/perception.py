@@ -138,7 +138,7 @@ class Perception:
         self.task = task
         p, cam = task.perception, task.camera
         self.W, self.H = cam.width, cam.image_height
-        self.f = cam.width / 2 / math.tan(cam.fov / 2)
+        self.f = cam.focal_length
         self._ranges = {name: (np.array(getattr(p, name + "_lo"), np.uint8),
                                np.array(getattr(p, name + "_hi"), np.uint8))
                         for name in COLOURS}

@@ -49,7 +49,7 @@ def _to_world(task: GuidingTask, cam: tuple[float, float, float], u: float, z: f
     f: the focal length, if the caller has it."""
     c = task.camera
     if f is None:
-        f = c.width / 2 / math.tan(c.fov / 2)
+        f = c.focal_length
     lat = z * (c.width / 2 - u) / f
     x, y, yaw = cam
     cy, sy = cos(yaw), sin(yaw)
@@ -64,14 +64,14 @@ def _floor_depth(task: GuidingTask, row: float, f: float | None = None) -> float
     if not below > 0:
         return None
     if f is None:
-        f = c.width / 2 / math.tan(c.fov / 2)
+        f = c.focal_length
     return f * c.height / below
 
 
 def update_estimates(task: GuidingTask, est: Estimates, q: Percept, cam, body_angle: float) -> None:
     """Refresh the estimates from a percept taken at camera pose cam = (x, y, yaw)."""
     c = task.camera
-    f = c.width / 2 / math.tan(c.fov / 2)
+    f = c.focal_length
     body = q.body
     if body is not None:
         horizon, depth_h = c.horizon_row, c.height - task.leds.height
