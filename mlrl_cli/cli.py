@@ -13,6 +13,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from mlrl_cli import tasks
 from mlrl_cli.cli_plot import plot, report
 from mlrl_cli.cli_render import render
 from mlrl_cli.errors import ConfigError
@@ -83,7 +84,6 @@ def sweep(
 def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
          scheduler: Optional[str], by: list[str], extra_files: dict[str, str] | None = None):
     """Run the plan, then print what became of it: interrupted, failed units, or the summary."""
-    from mlrl_cli import tasks
     from mlrl_cli.experiments.plan import run_plan
 
     outcome = run_plan(points, out, run, resolved_yaml, workers, scheduler, console, extra_files)

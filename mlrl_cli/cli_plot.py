@@ -12,6 +12,7 @@ from typing import Optional
 import typer
 from rich.console import Console
 
+from mlrl_cli import tasks
 from mlrl_cli.errors import ConfigError
 
 console = Console(stderr=True)
@@ -33,7 +34,6 @@ def plot(
     format: str = typer.Option("png", "--format", help="Comma-separated formats: png, pdf, svg."),
 ):
     """Draw the figures (Figs. 5-8, sweep) and the statistics table of a results folder."""
-    from mlrl_cli import tasks
     from mlrl_cli.analysis.draw import draw_results, parse_formats
     from mlrl_cli.analysis.load import load_results
     from mlrl_cli.plots.load import mlrl_learner

@@ -1,6 +1,8 @@
-"""The analysis and figure layer: reads results folders, never runs an experiment.
+"""The figure kit: what every task kind's figures, tables and claims are made of. Knows no task
+kind; reads results folders (through mlrl_cli.results), never runs an experiment.
 
-load (folder -> arrays) -> stats (small functions over {learner: scores[seed, ...]}) ->
-figures (one function per figure) / summary (tables) -> draw (`mlrl plot`) and
-claims + report (`mlrl report`).
+load (a folder's trials -> arrays) -> stats (small functions over {learner: scores[seed, ...]})
+-> figures (style, learning curves, the sweep figure) / tables (statistics, formats, markdown)
+/ verdicts (judging a claim). A kind's own figures, claims and report part are in
+tasks/<kind>/; mlrl_cli.analysis puts them together for `mlrl plot` and `mlrl report`.
 """

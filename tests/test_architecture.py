@@ -1,0 +1,188 @@
+"""The layout holds: imports point one way, with no cycle (imports inside functions counted too);
+no module outside mlrl_cli/tasks/ names a task kind; each kind is complete and cheap to name."""
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mlrl_cli import tasks
+from mlrl_cli.tasks.kind import TaskConfig, TaskKind
+
+PACKAGE = Path(__file__).resolve().parents[1] / "mlrl_cli"
+
+# Layers, lowest first: a module imports its own group or a group of a lower rank; groups of
+# one rank (core and the plot kit; experiments and analysis) do not import each other.
+GROUPS = {
+    "foundations": (0, ("mlrl_cli.errors", "mlrl_cli.schema", "mlrl_cli.results")),
+    "core": (1, ("mlrl_cli.core",)),
+    "plot kit": (1, ("mlrl_cli.plots",)),
+    "tasks": (2, ("mlrl_cli.tasks",)),
+    "config": (3, ("mlrl_cli.config",)),
+    "experiments": (4, ("mlrl_cli.experiments",)),
+    "analysis": (4, ("mlrl_cli.analysis",)),
+    "cli": (5, ("mlrl_cli.cli", "mlrl_cli.cli_plot", "mlrl_cli.cli_render", "mlrl_cli.__main__",
+                "mlrl_cli")),
+}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        out[name] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _group(module: str) -> str:
+    """The group of the longest prefix that names the module (the package root last)."""
+    best = max(((g, p) for g, (_, prefixes) in GROUPS.items() for p in prefixes
+                if module == p or module.startswith(p + ".")), key=lambda gp: len(gp[1]))
+    return best[0]
+
+
+def _imports(module: str) -> set[str]:
+    """The mlrl_cli modules `module` imports, anywhere in it (functions included)."""
+    path = MODULES[module]
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(package.split(".")[:len(package.split(".")) - node.level + 1]
+                                + ([base] if base else []))
+            # `from package import submodule` imports the submodule
+            names = [f"{base}.{a.name}" if f"{base}.{a.name}" in MODULES else base
+                     for a in node.names]
+        else:
+            continue
+        found |= {n for n in names if n.split(".")[0] == "mlrl_cli"}
+    return {_known(n) for n in found} - {module}
+
+
+def _known(name: str) -> str:
+    while name not in MODULES:
+        name = name.rpartition(".")[0]
+    return name
+
+
+GRAPH = {m: _imports(m) for m in MODULES}
+
+
+def test_imports_point_one_way():
+    wrong = []
+    for module, targets in GRAPH.items():
+        group = _group(module)
+        rank = GROUPS[group][0]
+        for target in targets:
+            other = _group(target)
+            if other != group and GROUPS[other][0] >= rank:
+                wrong.append(f"{module} ({group}) imports {target} ({other})")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_a_task_kind_imports_no_other_kind():
+    wrong = []
+    for module, targets in GRAPH.items():
+        parts = module.split(".")
+        if parts[:2] != ["mlrl_cli", "tasks"] or len(parts) < 3 or parts[2] not in tasks.names():
+            continue
+        for target in targets:
+            t = target.split(".")
+            if t[:2] == ["mlrl_cli", "tasks"] and len(t) > 2 and t[2] in tasks.names() \
+                    and t[2] != parts[2]:
+                wrong.append(f"{module} imports {target}")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_the_import_graph_has_no_cycle():
+    """Depth first over every import, module-level or inside a function."""
+    state: dict[str, int] = {}          # 1: on the path, 2: done
+    path: list[str] = []
+
+    def visit(m: str):
+        state[m] = 1
+        path.append(m)
+        for t in sorted(GRAPH[m]):
+            if state.get(t) == 1:
+                cycle = path[path.index(t):] + [t]
+                pytest.fail("import cycle: " + " -> ".join(cycle))
+            if t not in state:
+                visit(t)
+        path.pop()
+        state[m] = 2
+
+    for m in sorted(GRAPH):
+        if m not in state:
+            visit(m)
+
+
+def _docstrings(tree: ast.AST) -> set[int]:
+    ids = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                ids.add(id(body[0].value))
+    return ids
+
+
+def test_no_module_outside_tasks_names_a_task_kind():
+    """Outside mlrl_cli/tasks/, a kind is reached through the registry with the name a config
+    gives; a string equal to a kind's name (to compare a kind with, or to look one up by) is a
+    task's knowledge leaking out of its folder."""
+    kinds = set(tasks.names())
+    found = []
+    for module, path in MODULES.items():
+        if module == "mlrl_cli.tasks" or module.startswith("mlrl_cli.tasks."):
+            continue
+        tree = ast.parse(path.read_text())
+        skip = _docstrings(tree)
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and node.value in kinds and id(node) not in skip:
+                found.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}: {node.value!r}")
+    assert not found, "\n".join(found)
+
+
+def test_the_check_finds_a_comparison_with_a_kind(tmp_path):
+    """The check above can tell: a comparison outside tasks/ is caught."""
+    tree = ast.parse('if cfg.task.kind == "guiding":\n    pass\n')
+    hits = [n for n in ast.walk(tree) if isinstance(n, ast.Constant) and n.value in tasks.names()]
+    assert len(hits) == 1
+
+
+@pytest.mark.parametrize("name", tasks.names())
+def test_every_registered_kind_is_complete(name):
+    kind = tasks.get(name)
+    assert isinstance(kind, TaskKind) and kind.name == name
+    assert issubclass(kind.config_model, TaskConfig)
+    assert kind.config_model.model_fields["kind"].default == name
+    for model in kind.references:
+        assert model.model_fields["kind"].annotation.__args__ == ("reference",)
+        assert model.model_fields["target"].annotation.__args__
+    for method in ("components", "run_unit"):
+        assert getattr(type(kind), method) is not getattr(TaskKind, method), f"{name}.{method}"
+    assert kind.components(None)
+
+
+def test_naming_a_kind_and_loading_configs_import_no_heavy_module():
+    """The registry is lazy: validating configs of every kind loads their config models only,
+    not the envs, compiled kernels or figures."""
+    root = PACKAGE.parent
+    code = ("import sys; from mlrl_cli.config import load_experiment; "
+            f"[load_experiment('{root}/configs/' + c) for c in "
+            "('capture/smoke.yaml', 'guiding/smoke.yaml')]; "
+            "print([m for m in ('numba', 'pymunk', 'cv2', 'matplotlib', 'scipy') "
+            "if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
