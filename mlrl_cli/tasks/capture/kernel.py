@@ -1,7 +1,8 @@
 """The capture task and a learner fused into one compiled loop (numba), one run at a time.
 
 Bit-for-bit twin of `mlrl_cli.tasks.capture.run.run_block_numpy` (tested): the environment's
-arithmetic follows `mlrl_cli.tasks.capture.env`, the learner's `mlrl_cli.core.kernels`.
+arithmetic follows `mlrl_cli.tasks.capture.env` and `.binning`, the learner's
+`mlrl_cli.core.kernels`.
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from numba import njit
 
 from mlrl_cli.core.kernels import layer_cells, max_value, q_values, select_action, td_update
 
-X, Y, YDOT = 0, 1, 2  # component codes, the order of mlrl_cli.tasks.capture.env.COMPONENTS
+X, Y, YDOT = 0, 1, 2  # component codes, the order of mlrl_cli.tasks.capture.config.COMPONENTS
 
 
 @njit(cache=True, inline="always")
