@@ -37,7 +37,8 @@ def plot(
     from mlrl_cli.analysis.draw import draw_results, parse_formats
     from mlrl_cli.analysis.load import load_results
     from mlrl_cli.plots.load import mlrl_learner
-    from mlrl_cli.plots.tables import display_rows, rich_table, summary, summary_window, write_summary
+    from mlrl_cli.plots.tables import (display_rows, rich_table, summary, summary_window,
+                                       write_summary)
 
     formats = parse_formats(format)
     res = load_results(results)

@@ -53,12 +53,14 @@ def _task(value):
     return tasks.get(value["kind"]).config_model.model_validate(value)
 
 
-def _kinds(info: ValidationInfo) -> list:
-    """The config's own kind first, then the others: a reference or a section of another kind
-    is read as that kind's (and refused by the cross-checks, which can then say so)."""
+def _kinds(info: ValidationInfo):
+    """The config's own kind first, then (imported only if asked for) the others: a reference
+    or a section of another kind is read as that kind's, and refused by the cross-checks, which
+    can then say whose it is."""
     task = info.data.get("task")
-    own = [tasks.get(task.kind)] if task is not None else []
-    return own + [k for k in tasks.all_kinds() if k not in own]
+    if task is not None:
+        yield tasks.get(task.kind)
+    yield from (tasks.get(name) for name in tasks.names() if task is None or name != task.kind)
 
 
 def _target(model) -> tuple[str, ...]:
@@ -79,12 +81,12 @@ def _learner(value, info: ValidationInfo):
         return TDLearnerConfig.model_validate(value)
     if "target" not in value:
         raise _tag_missing("target")
-    kinds = _kinds(info)
-    for kind in kinds:
+    for kind in _kinds(info):
         for model in kind.references:
             if value["target"] in _target(model):
                 return model.model_validate(value)
-    everyone = [t for kind in tasks.all_kinds() for model in kind.references for t in _target(model)]
+    everyone = [t for kind in tasks.all_kinds() for model in kind.references
+                for t in _target(model)]
     raise _tag_unknown("target", value["target"], everyone)
 
 

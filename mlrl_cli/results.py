@@ -77,7 +77,9 @@ def write_parts(out: Path, unit: str, tables: dict[str, pd.DataFrame]) -> None:
 
 def remove_stale_temporaries(out: Path) -> None:
     """Temporaries left by a run that was killed (their parts were never renamed)."""
-    for sub in (out, *sorted(p for p in out.glob("*.parquet") if p.is_dir())) if out.is_dir() else ():
+    if not out.is_dir():
+        return
+    for sub in (out, *sorted(p for p in out.glob("*.parquet") if p.is_dir())):
         for tmp in sub.glob(".*.tmp"):
             tmp.unlink(missing_ok=True)
 

@@ -176,13 +176,14 @@ def test_every_registered_kind_is_complete(name):
 
 
 def test_naming_a_kind_and_loading_configs_import_no_heavy_module():
-    """The registry is lazy: validating configs of every kind loads their config models only,
-    not the envs, compiled kernels or figures."""
+    """The registry is lazy: a config loads its own kind's config models only, not another
+    kind, nor the envs, compiled kernels or figures of any."""
     root = PACKAGE.parent
     code = ("import sys; from mlrl_cli.config import load_experiment; "
-            f"[load_experiment('{root}/configs/' + c) for c in "
-            "('capture/smoke.yaml', 'guiding/smoke.yaml')]; "
+            f"load_experiment('{root}/configs/capture/smoke.yaml'); "
+            "print('mlrl_cli.tasks.guiding' in sys.modules); "
+            f"load_experiment('{root}/configs/guiding/smoke.yaml'); "
             "print([m for m in ('numba', 'pymunk', 'cv2', 'matplotlib', 'scipy') "
             "if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    assert out.stdout.split() == ["False", "[]"]

@@ -9,7 +9,8 @@ from mlrl_cli.core import spec
 
 # the experiment's and the learner's models, and every task kind's (its task, references, sections)
 ROOTS = (config.ExperimentConfig, config.SweepConfig, spec.TDLearnerConfig, spec.LayerSpec,
-         *(m for k in tasks.all_kinds() for m in (k.config_model, *k.references, *k.sections.values())))
+         *(m for k in tasks.all_kinds()
+           for m in (k.config_model, *k.references, *k.sections.values())))
 
 
 def _leaf_fields():

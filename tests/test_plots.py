@@ -255,7 +255,8 @@ def test_sweep_figure_plots_the_late_rate_per_swept_value(tmp_path):
     write_parts(folder / "trials.parquet", pd.concat(frames, ignore_index=True), 3)
     res = load_results(folder)
     assert res.swept == ["task.agent_var"] and set(res.success) == {(0.01,), (0.15,)}
-    drawn = fg.late_rate_sweep(res, "task.agent_var", 100, tmp_path / "sweep_fig", rate="capture rate", labels=FIELD_LABELS)
+    drawn = fg.late_rate_sweep(res, "task.agent_var", 100, tmp_path / "sweep_fig",
+                               rate="capture rate", labels=FIELD_LABELS)
     for name, (x, y) in drawn.lines.items():
         np.testing.assert_allclose(x, [0.01, 0.15])
         np.testing.assert_allclose(y, late[name])
@@ -434,7 +435,8 @@ def test_a_two_field_sweep_pools_the_other_field_and_places_text_values(tmp_path
     write_parts(folder / "trials.parquet", pd.concat(frames, ignore_index=True))
     res = load_results(folder)
     assert len(res.success) == 4
-    drawn = fg.late_rate_sweep(res, "learners.mlrl.target", 100, tmp_path / "f", rate="capture rate", labels=FIELD_LABELS)
+    drawn = fg.late_rate_sweep(res, "learners.mlrl.target", 100, tmp_path / "f",
+                               rate="capture rate", labels=FIELD_LABELS)
     x, y = drawn.lines["mlrl"]
     np.testing.assert_array_equal(x, [0.0, 1.0])               # "q_learning", "sarsa"
     np.testing.assert_allclose(y, [np.concatenate(late["q_learning"]).mean(),

@@ -147,7 +147,8 @@ def test_report_is_built_with_figures_tables_and_verdicts(tmp_path):
     stale = tmp_path / "docs" / "figures" / "capture-sigma-sweep" / "dominance_mlrl__old.png"
     stale.parent.mkdir(parents=True)
     stale.write_bytes(b"")
-    out = build_report(dict(paper=paper, sigma015=s015, sweep=sw), tmp_path / "docs" / "reproduction.md")
+    out = build_report(dict(paper=paper, sigma015=s015, sweep=sw),
+                       tmp_path / "docs" / "reproduction.md")
     assert not stale.exists()
     md = out.read_text()
     links = re.findall(r"\]\((figures/[^)]+)\)", md)

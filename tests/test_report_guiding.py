@@ -198,8 +198,8 @@ def section(md: str, heading: str) -> str:
 def test_the_section_appears_with_the_results_and_is_one_sentence_without(tmp_path,
                                                                            capture_folders):
     guiding, _ = write_guiding(tmp_path / "g", rates({"sarsa1": 0.1, "sarsa2": 0.15, "mlrl": 0.4}))
-    with_it = build_report(dict(zip(("paper", "sigma015", "sweep"), capture_folders), guiding=guiding),
-                           tmp_path / "a" / "reproduction.md").read_text()
+    folders = dict(zip(("paper", "sigma015", "sweep"), capture_folders), guiding=guiding)
+    with_it = build_report(folders, tmp_path / "a" / "reproduction.md").read_text()
     body = section(with_it, "The guiding task (paper 4.2, Fig. 8)")
     links = re.findall(r"\]\((figures/[^)]+)\)", body)
     assert links == ["figures/guiding-paper/success_rate.png"]

@@ -32,7 +32,8 @@ def parse_formats(text: str) -> tuple[str, ...]:
 
 def figure_stems() -> tuple[str, ...]:
     """Glob patterns of every figure `draw_results` writes, for every kind."""
-    return tuple(s for kind in tasks.all_kinds() for s in kind.figure_stems) + (f"{fg.SWEEP_STEM}*",)
+    stems = tuple(s for kind in tasks.all_kinds() for s in kind.figure_stems)
+    return stems + (f"{fg.SWEEP_STEM}*",)
 
 
 def draw_results(res: Results, out: Path, formats: tuple[str, ...]) -> Drawn:

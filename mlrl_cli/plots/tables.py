@@ -20,7 +20,8 @@ from mlrl_cli.results import has_results
 STATS = ("first", "last", "auc")
 
 
-def definitions(res: Results, rate: str, settings: st.BootstrapSettings = st.BOOTSTRAP) -> list[str]:
+def definitions(res: Results, rate: str,
+                settings: st.BootstrapSettings = st.BOOTSTRAP) -> list[str]:
     """What the table's columns are; `rate` is what the kind calls its rate (TaskKind.rate)."""
     window = summary_window(res)
     mlrl = mlrl_learner(res)

@@ -21,9 +21,9 @@ class Entry:
     """Gymnasium ids and entry points of its envs, registered by `import mlrl_cli`."""
 
 
-KINDS: dict[str, Entry] = {
-    "capture": Entry("mlrl_cli.tasks.capture", {"mlrl/Capture-v0": "mlrl_cli.tasks.capture.env:CaptureEnv"}),
-    "guiding": Entry("mlrl_cli.tasks.guiding", {"mlrl/Guiding-v0": "mlrl_cli.tasks.guiding.env:GuidingEnv"}),
+KINDS: dict[str, Entry] = {   # one line per kind
+    "capture": Entry("mlrl_cli.tasks.capture", {"mlrl/Capture-v0": "mlrl_cli.tasks.capture.env:CaptureEnv"}),  # noqa: E501
+    "guiding": Entry("mlrl_cli.tasks.guiding", {"mlrl/Guiding-v0": "mlrl_cli.tasks.guiding.env:GuidingEnv"}),  # noqa: E501
 }
 
 

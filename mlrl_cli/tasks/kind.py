@@ -8,7 +8,7 @@ loads pymunk.
 
 Who calls what:
 
-    config       config_model, references, sections, components, check
+    config       config_model, references, sections, components, check (binning: its runner's)
     experiments  warm_up, prepare, run_unit
     analysis     rate, results, figures, figure_stems, figure_notes, field_labels,
                  summary_extras, report_inputs, load_report, report
@@ -84,6 +84,11 @@ class TaskKind:
     # -- the config (mlrl_cli.config) -------------------------------------------------------------
     def components(self, config) -> tuple[str, ...]:
         """The observation components a learner's layer may see."""
+        raise NotImplementedError
+
+    def binning(self, config):
+        """How the components map to bins for its learners' layers: an object whose
+        `index(component, value, n_bins)` is a component's bin (the kind's runner uses it)."""
         raise NotImplementedError
 
     def check(self, config) -> None:

@@ -17,8 +17,8 @@ an agent that approaches it with a noisy, alternating step.
 """
 from __future__ import annotations
 
-from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, RATE, REPORT_INPUTS, CaptureTask,
-                                           ReferenceConfig)
+from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, RATE, REPORT_INPUTS,
+                                           CaptureTask, ReferenceConfig)
 from mlrl_cli.tasks.kind import TaskKind
 
 

@@ -19,7 +19,8 @@ DOMINATES = 0.5
 UNTOUCHED_MAX = 0.5
 
 
-def bounded_by(res: CaptureResults, point: PointKey, learner: str, reference: str, claim: str) -> Verdict:
+def bounded_by(res: CaptureResults, point: PointKey, learner: str, reference: str,
+               claim: str) -> Verdict:
     """Does `learner`'s late capture rate stay at or below the reference's rate? Contradicted
     only if it is shown above; otherwise supported, with how close it comes."""
     runs = res.success[point]
@@ -33,7 +34,8 @@ def bounded_by(res: CaptureResults, point: PointKey, learner: str, reference: st
     x, curve, _ = st.learning_curve(runs[learner], window)
     L, R = display_name(learner), display_name(reference)
     verdict = CONTRADICTED if sign(d[1], d[2]) > 0 else SUPPORTED
-    evidence = (f"{L} last {window:,} trials {fmt_ci(*estimate((late,)))} vs {R} {fmt_ci(*estimate((ref,)))}"
+    evidence = (f"{L} last {window:,} trials {fmt_ci(*estimate((late,)))} vs {R} "
+                f"{fmt_ci(*estimate((ref,)))}"
                 f" (all trials); difference {fmt_ci(*d)}; the highest point of {L}'s "
                 f"{window:,}-trial mean curve is {curve.max():.3f} (after "
                 f"{int(x[curve.argmax()]):,} trials), {curve.max() / ref.mean():.0%} of {R}")
@@ -42,7 +44,8 @@ def bounded_by(res: CaptureResults, point: PointKey, learner: str, reference: st
     return Verdict(claim, verdict, evidence)
 
 
-def _region_per_seed(res: CaptureResults, point: PointKey, learner: str, snap: int) -> dict[str, np.ndarray]:
+def _region_per_seed(res: CaptureResults, point: PointKey, learner: str,
+                     snap: int) -> dict[str, np.ndarray]:
     d1 = res.dominance[point][learner].d1[snap]
     return {name: region_mean(d1, mask) for name, mask in regions_of(res, point, learner).items()}
 

@@ -12,7 +12,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Wedge
 
-from mlrl_cli.plots.figures import STYLE, Curves, display_name, first_line, learning_curves, run_title, save
+from mlrl_cli.plots.figures import (STYLE, Curves, display_name, first_line, learning_curves,
+                                    run_title, save)
 from mlrl_cli.plots.load import PointKey
 from mlrl_cli.tasks.capture.config import FIELD_LABELS, RATE
 from mlrl_cli.tasks.capture.dominance import (EDGE_FRACTION, CaptureResults, region_mean,

@@ -96,14 +96,16 @@ def sweep_section(res: CaptureResults, drawn, md_dir: Path
         per_point.append(f"- {point_label(res, point, FIELD_LABELS)}: {', '.join(links)}")
     md += ["Learning curves and dominance at each point:", "", *per_point, ""]
     head, rows = display_rows(df, res.swept, mlrl, window)
-    md += ["### Statistics at each point", "", markdown_table(head, rows), "", *definitions(res, RATE), ""]
+    md += ["### Statistics at each point", "", markdown_table(head, rows), "",
+           *definitions(res, RATE), ""]
     by_claim: dict[str, list[tuple[str, Verdict]]] = {}   # claim -> [(point label, verdict)]
     rows = []
     for point in res.success:
         verdicts = capture_claims(res, point, mlrl) + dominance_claims(res, point, mlrl)
         for v in verdicts:
             by_claim.setdefault(v.claim, []).append((_values(res, point), v))
-            rows.append([point_label(res, point, FIELD_LABELS), v.claim, f"**{v.verdict}**", v.evidence])
+            rows.append([point_label(res, point, FIELD_LABELS), v.claim, f"**{v.verdict}**",
+                         v.evidence])
     difficulty = difficulty_claim(res)
     md += ["### How hard the task is against σ²", "", verdict_table(difficulty), "",
            "### The paper's claims at each point", "",
