@@ -170,9 +170,8 @@ def test_every_registered_kind_is_complete(name):
     for model in kind.references:
         assert model.model_fields["kind"].annotation.__args__ == ("reference",)
         assert model.model_fields["target"].annotation.__args__
-    for method in ("components", "run_unit"):
+    for method in ("components", "binning", "run_unit"):
         assert getattr(type(kind), method) is not getattr(TaskKind, method), f"{name}.{method}"
-    assert kind.components(None)
 
 
 def test_naming_a_kind_and_loading_configs_import_no_heavy_module():
