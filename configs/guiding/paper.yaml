@@ -17,11 +17,17 @@
 # - the cage's corners in neither: each would multiply layer 2's cells by 3 (6,075 cells x 8
 #   actions), beyond what the trial budget visits;
 # - SARSA1 is layer 1 alone, SARSA2 layer 2 alone, MLRL both (Q = Q1 + Q2 + b).
+#
+# Budget: 20 seeds x 400 trials of up to 300 simulated seconds for each of the five. At 250
+# trials the report's trend test found MLRL's last 50 trials above the 50 before by +0.034
+# [-0.004, 0.078]: flat within noise, but only just; 400 leaves it room to settle. About an hour
+# on 2 cores of the machine it was run on (41 minutes for 250 trials), where the guiding world
+# simulates about 1,650 s per wall second and core with a learner deciding.
 name: guiding-paper
 task:
   kind: guiding
 seeds: 20
-trials: 250
+trials: 400
 seeds_per_unit: 1
 summary_window: 50
 predictor:
