@@ -197,7 +197,10 @@ def section(md: str, heading: str) -> str:
 
 def test_the_section_appears_with_the_results_and_is_one_sentence_without(tmp_path,
                                                                            capture_folders):
-    guiding, _ = write_guiding(tmp_path / "g", rates({"sarsa1": 0.1, "sarsa2": 0.15, "mlrl": 0.4}))
+    # Constant rates; the trend test is a 95% interval, so about 1 in 40 constant runs shows a
+    # rise by chance (seed 0's MLRL does): seed 1 is one whose draws show none, checked once.
+    guiding, _ = write_guiding(tmp_path / "g", rates({"sarsa1": 0.1, "sarsa2": 0.15, "mlrl": 0.4},
+                                                     seed=1))
     folders = dict(zip(("paper", "sigma015", "sweep"), capture_folders), guiding=guiding)
     with_it = build_report(folders, tmp_path / "a" / "reproduction.md").read_text()
     body = section(with_it, "The guiding task (paper 4.2, Fig. 8)")
@@ -297,3 +300,21 @@ def test_an_interval_bound_a_rounding_error_from_zero_is_zero():
     assert st.interval_sign(2e-18, 0.06) == 0 and st.interval_sign(1e-3, 0.06) == 1
     assert st.interval_sign(-0.06, -1e-17) == 0 and st.interval_sign(-0.06, -1e-3) == -1
     assert st.interval_sign(float("nan"), 1.0) == 0
+
+
+def test_the_end_trend_is_the_slope_over_the_last_half_per_window():
+    """A known ramp: seed k's scores rise by exactly 0.01 per trial in the last half, so the
+    slope per 50-trial window is 0.5 in every seed (exact up to rounding; the bootstrap interval
+    of a constant is that constant); a run flat at 0.3 has slope 0 exactly; shorter than two
+    windows, no trend."""
+    trials, window = 400, 50
+    ramp = np.tile(np.r_[np.zeros(trials // 2), np.arange(trials // 2) * 0.01], (6, 1))
+    span, (m, lo, hi) = st.end_trend(ramp, window)
+    assert span == 200
+    assert m == pytest.approx(0.5, abs=1e-12) and lo == pytest.approx(0.5, abs=1e-9)
+    assert st.interval_sign(lo, hi) == 1
+    flat = np.full((6, trials), 0.3)
+    assert st.end_trend(flat, window)[1][0] == pytest.approx(0.0, abs=1e-12)
+    # two windows at least: a 150-trial run with 50-trial windows spans 100 trials
+    assert st.end_trend(ramp[:, :150], window)[0] == 100
+    assert st.end_trend(ramp[:, :99], window) is None

@@ -132,16 +132,23 @@ def estimate(samples: tuple[np.ndarray, ...], statistic: Callable,
     return (point, *bootstrap_ci(samples, statistic, settings))
 
 
-def end_change(scores: np.ndarray, window: int,
-               settings: BootstrapSettings = BOOTSTRAP) -> tuple[float, float, float] | None:
-    """Whether a learner was still improving at the end: per seed, the rate over the last
-    `window` trials minus the rate over the `window` before them -> (mean, low, high) over
-    seeds; None when the run is shorter than two windows."""
-    if scores.shape[1] < 2 * window:
+def end_trend(scores: np.ndarray, window: int,
+              settings: BootstrapSettings = BOOTSTRAP) -> tuple[int, tuple[float, float, float]] | None:
+    """Whether a learner was still improving at the end: per seed, the least-squares slope of its
+    scores against the trial over the last half of the run (at least two windows), as a change
+    per `window` trials -> (trials the slope spans, (mean, low, high) over seeds); None when the
+    run is shorter than two windows. A slope over every trial of the span, not two window means
+    against each other: a rise of a few hundredths per window is seen where two windows' means
+    differ by less than their noise."""
+    n = scores.shape[1]
+    if n < 2 * window:
         return None
-    late = window_rate(scores, window, "last")
-    return estimate((late - scores[:, -2 * window:-window].mean(axis=1),), mean, settings)
+    span = max(2 * window, n // 2)
+    x = np.arange(span, dtype=float)
+    x -= x.mean()
+    slopes = scores[:, -span:].astype(float) @ x / (x @ x) * window
+    return span, estimate((slopes,), mean, settings)
 
 
 TREND = {1: "still rising", 0: "flat within noise", -1: "falling"}
-"""An end_change's interval_sign in words."""
+"""An end_trend's interval_sign in words."""

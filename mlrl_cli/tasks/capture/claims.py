@@ -174,9 +174,10 @@ def observations(res: CaptureResults, point: PointKey) -> list[str]:
         parts = [f"{display_name(name)} ends at {late.mean():.3f} over the last {window:,} trials"]
         parts += [f"{late.mean() / level[r]:.0%} of {display_name(r)}" for r in refs if level[r] > 0]
         text = ", ".join(parts)
-        d = st.end_change(scores, window)
-        if d is not None:
-            text += (f"; against the {window:,} trials before, its rate changed by {fmt_ci(*d)}: "
-                     f"{st.TREND[sign(d[1], d[2])]}")
+        trend = st.end_trend(scores, window)
+        if trend is not None:
+            span, d = trend
+            text += (f"; over the last {span:,} trials its rate changed by {fmt_ci(*d)} per "
+                     f"{window:,} trials: {st.TREND[sign(d[1], d[2])]}")
         out.append(f"- {text}.")
     return out

@@ -63,14 +63,16 @@ def guiding_setup(res: Results) -> str:
     """What was run, from config.yaml: budget, time limit, learners and the predictor."""
     seeds, trials = res.budget(())
     names = res.learner_names()
+    refs = [n for n in names if n in res.references()]
+    learners = [n for n in names if n not in refs]
     limit = res.task.get("time_limit")
     limit_text = (f"; a trial ends at success or after {float(limit):g} s of simulated time"
                   if isinstance(limit, (int, float)) else "")
     text = (f"Results `{res.folder}` (config `{res.config.get('name')}`): {seeds} seeds × "
             f"{trials:,} trials per learner{limit_text}. Learners (inputs and their bins; image "
             "quantities have one bin for 'not detected'): "
-            + "; ".join(_layers(res, n) for n in names)
-            + f"; {_parameters(res, names)} (γ per second, eq. 14).")
+            + "; ".join(_layers(res, n) for n in learners)
+            + f"; {_parameters(res, learners)} (γ per second, eq. 14).")
     pred = res.config.get("predictor")
     if isinstance(pred, dict) and isinstance(pred.get("inputs"), dict):
         t = pred.get("training_time")
@@ -79,10 +81,13 @@ def guiding_setup(res: Results) -> str:
         prims = pred.get("training_primitives")
         if isinstance(prims, list) and prims:
             trained += " " + ", ".join(f"A{p}" for p in prims)
+        near = pred.get("stay_within")
+        if isinstance(near, (int, float)):
+            trained += (f", the guiding robot closing in (A1) whenever its estimate of the guided robot is farther "
+                        f"than {float(near):g} m and searching (A5) whenever it is not seen")
         text += (f" The predictor of the guided robot's velocity ('predicted'): a mesh over "
                  f"{_mesh(pred['inputs'])}{trained}.")
         text += " " + predictor_fit_text(res)
-    refs = [n for n in names if n in res.references()]
     if refs:
         what = {"oracle": "herds by the simulator's true poses, which no learner sees: the upper "
                           "bound of what the primitives allow, as far as a hand-made controller "
@@ -174,19 +179,21 @@ def _trend(scores: np.ndarray, window: int) -> str:
     word = {1: "a rise", -1: "a fall", 0: "within noise"}[st.interval_sign(d[1], d[2])]
     text = (f"its rate went from {first.mean():.3f} over the first {window:,} trials to "
             f"{last.mean():.3f} over the last {window:,}, {word} (change per seed {fmt_ci(*d)})")
-    e = st.end_change(scores, window)
-    if e is not None:
-        end = st.TREND[st.interval_sign(e[1], e[2])]
-        text += f"; against the {window:,} trials before the last, {fmt_ci(*e)}: {end}"
+    trend = st.end_trend(scores, window)
+    if trend is not None:
+        span, e = trend
+        text += (f"; over the last {span:,} trials it changed by {fmt_ci(*e)} per {window:,} "
+                 f"trials: {st.TREND[st.interval_sign(e[1], e[2])]}")
     return text
 
 
 def still_rising(res: Results) -> list[str]:
-    """The learners whose last window is shown above the window before it."""
+    """The learners whose rate is shown rising over the last half of the run."""
     window = summary_window(res)
-    return [n for n in res.learner_names()
-            if (e := st.end_change(res.success[()][n], window)) is not None
-            and st.interval_sign(e[1], e[2]) > 0]
+    refs = set(res.references())
+    return [n for n in res.learner_names() if n not in refs
+            if (t := st.end_trend(res.success[()][n], window)) is not None
+            and st.interval_sign(t[1][1], t[1][2]) > 0]
 
 
 def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
