@@ -1,0 +1,278 @@
+"""The capture task's optimal policies, by dynamic programming: how far any learner is from the
+best possible, which the paper's feedback controllers (References 1 and 2) cannot tell.
+
+- `optimal_full`: the best policy when the agent's sign s_t is known (the state is (t, y, s)).
+- `optimal_belief`: the Bayes-optimal policy on what the robot observes (y_t and ydot_t). Since
+  s alternates, s_t is known up to s_0, and the belief over it is one number: the log-odds
+  lambda_t = log P(s_t = +1 | o_0..o_t) / P(s_t = -1 | o_0..o_t). From ydot_0 ~ N(-s_0 u, sigma^2),
+  lambda_0 = -2 u ydot_0 / sigma^2; after ydot_{t+1} ~ N(s_t u, sigma^2) the posterior on s_t adds
+  2 u ydot_{t+1} / sigma^2, and s_{t+1} = -s_t flips its sign:
+  lambda_{t+1} = -(lambda_t + 2 u ydot_{t+1} / sigma^2). (y carries nothing more: it is the sum of
+  the observed ydots and the robot's own steps.) The state is (t, y, lambda).
+
+Both maximise the capture probability (a trial's return is +1 or -1, so also the expected return)
+over (step, y[, lambda]) on grids:
+- y on multiples of h, |y| <= L, with h dividing the robot's step, so that y + z - d lands on the
+  grid for z on the same multiples; the agent's step z is taken cell by cell (the probability of
+  [z - h/2, z + h/2], exact from the normal CDF), which makes the value piecewise constant in y;
+- the last step exactly: P(|y + z - d| <= R) from the normal CDF;
+- lambda on a uniform grid over [-lambda_max, lambda_max] (P(s = +1) between sigmoid of the
+  ends), the value linear between grid points; seeing the agent's step in a cell moves it by
+  that cell's evidence (`evidence`), the exact Bayes update of the grid problem.
+The grids' error is measured, not assumed: `solve` at h and h / 2 (and the lambda step halved)
+gives the rate's change (`convergence`); the defaults keep it below 0.001.
+
+A policy is a table [step, y cell, lambda cell] of actions; acting looks up the nearest cells of
+the observed y and of the belief computed from the observed ydots, so it is a policy on the
+observation like any learner's (`optimal_full` is told s_t, as Reference 2 is).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numba import njit
+from scipy.special import ndtr
+
+from mlrl_cli.tasks.capture.config import CaptureTask
+from mlrl_cli.tasks.capture.kernel import _step
+
+TARGETS = ("optimal_full", "optimal_belief")
+GRID_STEP = 0.01
+"""The default y step: halving it changes the rate by at most 0.0002 over the sweep's sigma^2."""
+BELIEF_STEP = 0.2
+"""The default lambda step (log-odds)."""
+BELIEF_MAX = 12.0
+"""The default lambda range, +/-: P(s = +1) within 6e-6 of 0 and 1 at its ends."""
+
+
+@dataclass(frozen=True)
+class Solution:
+    """A solved policy: actions [step, y cell (y = (i - n) h), lambda cell], and the DP's own
+    capture rate from the start (the value of the grid problem)."""
+
+    target: str
+    h: float
+    lam: np.ndarray        # the lambda grid (full information: [-1, 1], s = -1 and s = +1)
+    policy: np.ndarray     # int64 [T, 2 n + 1, len(lam)]
+    rate: float
+
+    @property
+    def n(self) -> int:
+        return (self.policy.shape[1] - 1) // 2
+
+
+@dataclass(frozen=True)
+class Model:
+    """The grid problem the DP solves: every quantity in grid units of y (h)."""
+
+    steps: int                 # T
+    n: int                     # y = i h for |i| <= n
+    robot: int                 # the robot's step in cells (d = (a - 1) robot)
+    sight: np.ndarray          # int64 [T + 1]: |i| <= sight[t] is inside the sight at step t
+    offsets: np.ndarray        # int64 [K]: the agent's step z = offsets[k] h
+    w_plus: np.ndarray         # [K] P(z = offsets[k] h | s = +1)
+    w_minus: np.ndarray        # [K] ... | s = -1
+    last: np.ndarray           # [2 n + 1, 2, 3]: P(captured | y_{T-1} = i h, s (0: -1, 1: +1), a)
+    lam: np.ndarray            # [n_lam] belief grid
+    p_plus: np.ndarray         # [n_lam] P(s_t = +1) at each grid point
+    next_cell: np.ndarray      # int64 [n_lam, K]: lambda_{t+1} lies in [lam[c], lam[c + 1]]
+    next_frac: np.ndarray      # [n_lam, K]: ... at this fraction of the way
+
+
+def grid_model(task: CaptureTask, h: float, informed: bool, lam_max: float = 12.0,
+               lam_step: float = 0.2, tail: float = 6.0) -> Model:
+    """The grid problem of `task` at y step h (which must divide the robot's step)."""
+    L, T, R = task.sight_radius, task.steps_per_trial, task.capture_radius
+    u, sigma = task.agent_mean_step, task.agent_std
+    robot = task.robot_step / h
+    if abs(robot - round(robot)) > 1e-9 or round(robot) < 1:
+        raise ValueError(f"grid step {h} must divide the robot's step {task.robot_step}")
+    n = int(math.floor(L / h + 1e-9))
+    x = L * (1 - np.arange(T + 1) / T)
+    sight = np.floor(np.sqrt(np.maximum(L * L - x * x, 0.0)) / h + 1e-9).astype(np.int64)
+    K = int(math.ceil((u + tail * sigma) / h))
+    offsets = np.arange(-K, K + 1, dtype=np.int64)
+    lo, hi = (offsets - 0.5) * h, (offsets + 0.5) * h
+    w_plus = ndtr((hi - u) / sigma) - ndtr((lo - u) / sigma)
+    w_minus = ndtr((hi + u) / sigma) - ndtr((lo + u) / sigma)
+    y = np.arange(-n, n + 1) * h
+    last = np.empty((2 * n + 1, 2, 3))
+    for s, sign in enumerate((-1.0, 1.0)):
+        for a in range(3):
+            m = y - (a - 1) * task.robot_step + sign * u
+            last[:, s, a] = ndtr((R - m) / sigma) - ndtr((-R - m) / sigma)
+    if informed:
+        lam = np.array([-1.0, 1.0])
+        p_plus = np.array([0.0, 1.0])
+        next_cell = np.repeat(np.array([[0], [0]], dtype=np.int64), len(offsets), axis=1)
+        next_frac = np.repeat(np.array([[1.0], [0.0]]), len(offsets), axis=1)  # s flips
+    else:
+        n_lam = int(round(2 * lam_max / lam_step)) + 1
+        lam = np.linspace(-lam_max, lam_max, n_lam)
+        p_plus = 1.0 / (1.0 + np.exp(-lam))
+        nxt = -(lam[:, None] + evidence(w_plus, w_minus)[None, :])
+        next_cell, next_frac = _cells(lam, nxt)
+    return Model(T, n, int(round(robot)), sight, offsets, w_plus, w_minus, last, lam, p_plus,
+                 next_cell, next_frac)
+
+
+def evidence(w_plus: np.ndarray, w_minus: np.ndarray) -> np.ndarray:
+    """What seeing the agent's step in each cell adds to the log-odds of s = +1: the log ratio of
+    the cell's probabilities, the exact Bayes update of the grid problem (2 u z / sigma^2, the
+    real problem's, at the cell's centre as h -> 0). Cells one side can never give (0 chance)
+    are capped at +/-50: the belief's grid clips them anyway."""
+    with np.errstate(divide="ignore"):
+        return np.clip(np.log(w_plus) - np.log(w_minus), -50.0, 50.0)
+
+
+def _cells(grid: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Linear interpolation on a uniform grid, values clipped to its ends."""
+    step = grid[1] - grid[0]
+    pos = np.clip((values - grid[0]) / step, 0.0, len(grid) - 1)
+    cell = np.minimum(np.floor(pos).astype(np.int64), len(grid) - 2)
+    return cell, pos - cell
+
+
+@njit(cache=True)
+def _backward(steps, n, robot, sight, offsets, w_plus, w_minus, last, p_plus, next_cell,
+              next_frac, policy, value):
+    """Backward induction; fills policy [T, 2n+1, n_lam] and value [T, 2n+1, n_lam] (the
+    capture probability from each state under the best policy)."""
+    n_lam, K = p_plus.shape[0], offsets.shape[0]
+    t = steps - 1
+    for i in range(-sight[t], sight[t] + 1):
+        for l in range(n_lam):
+            best, best_a = -1.0, 0
+            for a in range(3):
+                q = p_plus[l] * last[i + n, 1, a] + (1.0 - p_plus[l]) * last[i + n, 0, a]
+                if q > best:
+                    best, best_a = q, a
+            value[t, i + n, l] = best
+            policy[t, i + n, l] = best_a
+    for t in range(steps - 2, -1, -1):
+        lim = sight[t + 1]
+        for i in range(-sight[t], sight[t] + 1):
+            for l in range(n_lam):
+                best, best_a = -1.0, 0
+                for a in range(3):
+                    q = 0.0
+                    shift = i - (a - 1) * robot
+                    for k in range(K):
+                        j = shift + offsets[k]
+                        if j < -lim or j > lim:
+                            continue
+                        w = p_plus[l] * w_plus[k] + (1.0 - p_plus[l]) * w_minus[k]
+                        c, f = next_cell[l, k], next_frac[l, k]
+                        v = value[t + 1, j + n, c]
+                        if f > 0.0:
+                            v = v * (1.0 - f) + value[t + 1, j + n, c + 1] * f
+                        q += w * v
+                    if q > best:
+                        best, best_a = q, a
+                value[t, i + n, l] = best
+                policy[t, i + n, l] = best_a
+
+
+def solve_model(model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """(policy, value), both [T, 2n+1, n_lam]."""
+    shape = (model.steps, 2 * model.n + 1, len(model.lam))
+    policy = np.zeros(shape, dtype=np.int64)
+    value = np.zeros(shape)
+    _backward(model.steps, model.n, model.robot, model.sight, model.offsets, model.w_plus,
+              model.w_minus, model.last, model.p_plus, model.next_cell, model.next_frac,
+              policy, value)
+    return policy, value
+
+
+def start_rate(model: Model, value: np.ndarray, informed: bool) -> float:
+    """The capture rate from the start (y_0 = 0, s_0 = +/-1 with chance 1/2)."""
+    v0 = value[0, model.n]
+    if informed:
+        return float(0.5 * (v0[0] + v0[1]))
+    # ydot_0 ~ N(-s_0 u, sigma^2), cell by cell: its cell's evidence, with the sign turned
+    cell, frac = _cells(model.lam, -evidence(model.w_plus, model.w_minus))
+    v = v0[cell] * (1 - frac) + v0[np.minimum(cell + 1, len(model.lam) - 1)] * frac
+    return float(0.5 * (model.w_minus @ v + model.w_plus @ v))   # s_0 = +1: ydot_0 ~ N(-u)
+
+
+def solve(task: CaptureTask, target: str, h: float, lam_step: float = 0.2,
+          lam_max: float = 12.0) -> Solution:
+    if target not in TARGETS:
+        raise ValueError(f"unknown optimal target {target!r}; one of {', '.join(TARGETS)}")
+    informed = target == "optimal_full"
+    model = grid_model(task, h, informed, lam_max, lam_step)
+    policy, value = solve_model(model)
+    return Solution(target, h, model.lam, policy, start_rate(model, value, informed))
+
+
+@lru_cache(maxsize=8)
+def _solved(task_json: str, target: str, h: float, lam_step: float, lam_max: float) -> Solution:
+    return solve(CaptureTask.model_validate_json(task_json), target, h, lam_step, lam_max)
+
+
+def solved(task: CaptureTask, target: str, h: float, lam_step: float,
+           lam_max: float) -> Solution:
+    """`solve`, once per process for the same task and grids (every unit of a run asks)."""
+    return _solved(task.model_dump_json(), target, h, lam_step, lam_max)
+
+
+def convergence(task: CaptureTask, target: str, h: float, lam_step: float = 0.2,
+                lam_max: float = 12.0) -> tuple[float, float]:
+    """The DP's rate at the given grids and with both steps halved."""
+    coarse = solve(task, target, h, lam_step, lam_max).rate
+    fine = solve(task, target, h / 2, lam_step / 2, lam_max).rate
+    return coarse, fine
+
+
+# -- acting -----------------------------------------------------------------------------------
+
+def belief_update(lam: float, ydot: float, u: float, sigma: float) -> float:
+    """lambda_{t+1} from lambda_t and the observed ydot_{t+1} (module docstring)."""
+    return -(lam + 2.0 * u * ydot / (sigma * sigma))
+
+
+@njit(cache=True)
+def _action(policy, t, y, lam, h, n, lam_lo, lam_step, n_lam):
+    i = int(math.floor(y / h + 0.5))
+    i = -n if i < -n else (n if i > n else i)
+    c = int(math.floor((lam - lam_lo) / lam_step + 0.5))
+    c = 0 if c < 0 else (n_lam - 1 if c > n_lam - 1 else c)
+    return policy[t, i + n, c]
+
+
+@njit(cache=True)
+def run_optimal_block(task, policy, h, lam_lo, lam_step, informed, sign_u, noise, success,
+                      steps, returns):
+    """An optimal policy on a block of trials, the draws as every learner's (`_step`)."""
+    T, u, sigma = int(task[1]), task[4], task[5]
+    n = (policy.shape[1] - 1) // 2
+    n_lam = policy.shape[2]
+    for r in range(sign_u.shape[0]):
+        for k in range(sign_u.shape[1]):
+            sign = 1.0 if sign_u[r, k] < 0.5 else -1.0
+            y, total = 0.0, 0.0
+            ydot = -sign * u + sigma * noise[r, k, 0]
+            lam = -2.0 * u * ydot / (sigma * sigma)
+            for t in range(T):
+                belief = sign if informed else lam
+                a = _action(policy, t, y, belief, h, n, lam_lo, lam_step, n_lam)
+                x, y, ydot, sign, reward, done = _step(task, t, y, sign, a, noise[r, k, t + 1])
+                lam = -(lam + 2.0 * u * ydot / (sigma * sigma))
+                total += reward
+                if done:
+                    success[r, k] = reward == 1.0
+                    steps[r, k] = t + 1
+                    returns[r, k] = total
+                    break
+
+
+def optimal_action(solution: Solution, t: int, y: np.ndarray, belief: np.ndarray) -> np.ndarray:
+    """The numpy twin of `_action` for a batch of runs: belief is s_t (optimal_full) or lambda_t."""
+    n, lam = solution.n, solution.lam
+    step = lam[1] - lam[0]
+    i = np.clip(np.floor(y / solution.h + 0.5).astype(np.int64), -n, n)
+    c = np.clip(np.floor((belief - lam[0]) / step + 0.5).astype(np.int64), 0, len(lam) - 1)
+    return solution.policy[t, i + n, c]
