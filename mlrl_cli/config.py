@@ -129,7 +129,14 @@ class ExperimentConfig(Strict):
     dominance_snapshots: list[int] = Field(
         [2000, 20000],
         description="Take D_1 (eq. 15) after these many trials [trials]. Default 2,000 and "
-        "20,000 (spec: early and late).",
+        "20,000 (spec: early and late); the paper configs take a log grid from 50 trials on, "
+        "for D_1 against trials.",
+    )
+    dominance_maps: list[int] = Field(
+        [2000, 20000],
+        description="The snapshots Fig. 7 draws as maps, and the early and late of the "
+        "dominance claims [trials]; each one of dominance_snapshots (those that are not are "
+        "left out). Default 2,000 and 20,000 (spec: early and late).",
     )
     summary_window: int = Field(
         2000, ge=1,

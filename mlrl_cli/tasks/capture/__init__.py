@@ -28,7 +28,7 @@ class Capture(TaskKind):
     references = (ReferenceConfig,)
     rate = RATE
     field_labels = FIELD_LABELS
-    figure_stems = ("capture_rate_ma*", "dominance_*")
+    figure_stems = ("capture_rate_ma*", "dominance_*", "d1_trials_*")
     report_inputs = REPORT_INPUTS
 
     def components(self, config) -> tuple[str, ...]:

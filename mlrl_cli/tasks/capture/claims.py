@@ -10,7 +10,8 @@ from mlrl_cli.plots.load import PointKey
 from mlrl_cli.plots.tables import fmt_ci, late_rates_at, summary_window
 from mlrl_cli.plots.verdicts import (CONTRADICTED, NOT_SUPPORTED, SUPPORTED, UNTESTABLE, Verdict,
                                      estimate, higher_rate, judge, sign)
-from mlrl_cli.tasks.capture.dominance import CaptureResults, region_mean, regions_of
+from mlrl_cli.tasks.capture.dominance import (CaptureResults, region_curves, region_mean,
+                                              regions_of)
 # D_1 above this means the first layer picks the system's action in most ẏ bins: it dominates.
 DOMINATES = 0.5
 # A cell at D_1 = 1 in every seed cannot be told from a cell never updated (spec: D_1 = 1 there).
@@ -50,10 +51,14 @@ def _region_per_seed(res: CaptureResults, point: PointKey, learner: str,
     return {name: region_mean(d1, mask) for name, mask in regions_of(res, point, learner).items()}
 
 
-def untouched_fraction(d1: np.ndarray, mask: np.ndarray) -> float:
-    """The fraction of the mask's cells at D_1 = 1 in every seed (d1: [seed, n_x, n_y])."""
+def untouched_fraction(d1: np.ndarray, mask: np.ndarray, known: bool = False) -> float:
+    """The fraction of the mask's cells never updated in any seed (d1: [seed, n_x, n_y], NaN
+    where never updated, when the results tell: `known`); from results that do not tell, the
+    cells at D_1 = 1 in every seed, as a cell never updated would be."""
     cells = d1[:, mask]
-    return float(np.mean(np.all(cells == 1.0, axis=0))) if cells.size else float("nan")
+    if not cells.size:
+        return float("nan")
+    return float(np.mean(np.all(~np.isfinite(cells) if known else cells == 1.0, axis=0)))
 
 
 def dominance_claims(res: CaptureResults, point: PointKey, learner: str | None) -> list[Verdict]:
@@ -63,12 +68,12 @@ def dominance_claims(res: CaptureResults, point: PointKey, learner: str | None) 
               "The first layer's dominance falls from the early to the late snapshot",
               "Late, the first layer gives way near the robot (D₁ near the robot < middle)",
               "Late, the first layer gives way at the edges of sight (D₁ at the edges < middle)",
-              "Step by step: near the robot, D₁ falls from the early to the late snapshot (5.1)"]
+              STEP_BY_STEP]
     if learner is None or learner not in res.dominance.get(point, {}):
         why = res.dominance_note or "no multi-layer learner's dominance in the results"
         return [Verdict(c, UNTESTABLE, why) for c in claims]
     dom = res.dominance[point][learner]
-    early, late = dom.snapshots[0], dom.snapshots[-1]
+    early, late = dom.maps[0], dom.maps[-1]
     if early == late:
         return [Verdict(c, UNTESTABLE, "only one dominance snapshot") for c in claims]
     e, l = _region_per_seed(res, point, learner, early), _region_per_seed(res, point, learner, late)
@@ -77,7 +82,7 @@ def dominance_claims(res: CaptureResults, point: PointKey, learner: str | None) 
     sight = estimate((e["sight"][np.isfinite(e["sight"])],))
     out.append(Verdict(claims[0], judge(sight[1] - DOMINATES, sight[2] - DOMINATES),
                        f"mean D₁ over the half disc after {early:,} trials: {fmt_ci(*sight)}; "
-                       f"{untouched_fraction(dom.d1[early], masks['sight']):.0%} of its cells "
+                       f"{untouched_fraction(dom.d1[early], masks['sight'], dom.known):.0%} of its cells "
                        "are at D₁ = 1 in every seed (as a cell never updated would be)"))
 
     def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float]:
@@ -90,7 +95,7 @@ def dominance_claims(res: CaptureResults, point: PointKey, learner: str | None) 
         f"{fmt_ci(*estimate((l['sight'],)))} after {late:,}; early − late per seed {fmt_ci(*fall)}"))
     for claim, region in ((claims[2], "near robot"), (claims[3], "edge of sight")):
         d = paired(l["middle"], l[region])
-        untouched = untouched_fraction(dom.d1[late], masks[region])
+        untouched = untouched_fraction(dom.d1[late], masks[region], dom.known)
         verdict = judge(d[1], d[2])
         if not untouched <= UNTOUCHED_MAX:
             verdict = UNTESTABLE
@@ -102,12 +107,74 @@ def dominance_claims(res: CaptureResults, point: PointKey, learner: str | None) 
             f"D₁ = 1 in every seed" + (f", more than {UNTOUCHED_MAX:.0%}: they may never have "
                                        "been updated, so the region cannot be judged"
                                        if verdict == UNTESTABLE else "")))
-    step = paired(e["near robot"], l["near robot"])
-    out.append(Verdict(claims[4], judge(step[1], step[2]),
-                       f"near robot: {fmt_ci(*estimate((e['near robot'],)))} after {early:,} trials, "
-                       f"{fmt_ci(*estimate((l['near robot'],)))} after {late:,}; early − late per seed "
-                       f"{fmt_ci(*step)}"))
+    out.append(step_by_step(res, point, learner))
     return out
+
+
+STEP_BY_STEP = ("Step by step: near the robot the first layer gives way first, and further, than "
+                "in the middle of the sight (5.1; D₁ against trials)")
+
+
+def half_fall_trials(curves: np.ndarray, trials: np.ndarray) -> np.ndarray:
+    """When a D_1 curve has made half its fall from the first snapshot to the last: curves
+    [snapshot, ...] -> trials [...], linear in log(trials) between the two snapshots around
+    the crossing. A curve that does not fall counts as crossing at the last snapshot."""
+    first, last = curves[0], curves[-1]
+    target = first - (first - last) / 2
+    below = curves <= target                       # the last snapshot is always below
+    below[-1] = True
+    j = np.argmax(below, axis=0)                   # the first snapshot at or below half way
+    logt = np.log(trials.astype(float))
+    prev = np.maximum(j - 1, 0)
+    c_prev = np.take_along_axis(curves, prev[None], 0)[0]
+    c_j = np.take_along_axis(curves, j[None], 0)[0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(c_prev > c_j, (c_prev - target) / (c_prev - c_j), 1.0)
+    at = np.where(j == 0, logt[0], logt[prev] + np.clip(frac, 0, 1) * (logt[j] - logt[prev]))
+    return np.exp(np.where(first > last, at, logt[-1]))
+
+
+def step_by_step(res: CaptureResults, point: PointKey, learner: str) -> Verdict:
+    """Judged on D_1 against trials, by a test fixed before any result was looked at: near the
+    robot the first layer's dominance (mean D_1 over the region's updated cells) (a) falls
+    further than in the middle, from the first snapshot to the last (per seed, paired; interval
+    above 0), and (b) first: the mean curve over seeds makes half its fall in fewer trials than
+    the middle's (log10 of the middle's trials over the near region's; interval above 0, seeds
+    resampled in pairs). Supported if both hold, contradicted if either is shown the other way."""
+    dom = res.dominance[point][learner]
+    trials = np.asarray(dom.snapshots)
+    if len(trials) < 3:
+        return Verdict(STEP_BY_STEP, UNTESTABLE, f"{len(trials)} dominance snapshots: a curve "
+                       "needs at least 3 (dominance_snapshots on a log grid)")
+    curves = region_curves(res, point, learner)
+    near, middle = curves["near robot"], curves["middle"]
+    ok = np.all(np.isfinite(near) & np.isfinite(middle), axis=1)
+    if ok.sum() < 2:
+        return Verdict(STEP_BY_STEP, UNTESTABLE, "fewer than 2 seeds with D₁ near the robot "
+                       "and in the middle at every snapshot (cells never updated are left out)")
+    near, middle = near[ok], middle[ok]
+    further = estimate(((near[:, 0] - near[:, -1]) - (middle[:, 0] - middle[:, -1]),))
+    both = np.concatenate([near.T, middle.T])            # [2 x snapshot, seed]: paired seeds
+    S = len(trials)
+
+    def earlier(x, axis=-1):
+        m = np.mean(x, axis=axis)                         # [2 S, ...]
+        return np.log10(half_fall_trials(m[S:], trials) / half_fall_trials(m[:S], trials))
+
+    point_est = float(earlier(both))
+    lo, hi = st.bootstrap_ci((both,), earlier)
+    first = (point_est, lo, hi)
+    signs = (sign(further[1], further[2]), sign(first[1], first[2]))
+    verdict = (SUPPORTED if signs == (1, 1) else CONTRADICTED if -1 in signs else NOT_SUPPORTED)
+    t_near = float(half_fall_trials(near.mean(axis=0)[:, None], trials)[0])
+    t_mid = float(half_fall_trials(middle.mean(axis=0)[:, None], trials)[0])
+    m_near, m_mid = near.mean(axis=0), middle.mean(axis=0)
+    return Verdict(STEP_BY_STEP, verdict,
+        f"mean D₁ over {ok.sum()} seeds, from {trials[0]:,} to {trials[-1]:,} trials: near robot "
+        f"{m_near[0]:.3f} → {m_near[-1]:.3f}, middle {m_mid[0]:.3f} → {m_mid[-1]:.3f}; (a) fall "
+        f"near minus fall in the middle per seed {fmt_ci(*further)}; (b) half of the fall after "
+        f"{t_near:,.0f} trials near the robot, {t_mid:,.0f} in the middle: log₁₀ of their "
+        f"ratio {fmt_ci(*first)}")
 
 
 def capture_claims(res: CaptureResults, point: PointKey, mlrl: str | None) -> list[Verdict]:

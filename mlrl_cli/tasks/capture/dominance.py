@@ -16,6 +16,9 @@ from mlrl_cli.results import CONFIG, DOMINANCE, read_dataset, require_columns
 from mlrl_cli.tasks.kind import SummaryExtra
 
 
+UPDATED = "updated"
+"""dominance.parquet's column: whether any value of the cell was ever moved from 0."""
+
 DOMINANCE_CSV = "dominance.csv"
 """The table by region in a figures folder (beside summary.csv)."""
 
@@ -28,7 +31,9 @@ class Dominance:
     n_y: int
     snapshots: list[int]                 # trials completed at each snapshot
     d1: dict[int, np.ndarray]            # snapshot -> [seed, n_x, n_y], NaN where not recorded
-    seeds: np.ndarray
+    seeds: np.ndarray                    # or never updated, when the results say (`known`)
+    maps: list[int] = field(default_factory=list)   # the snapshots Fig. 7 draws
+    known: bool = False                  # whether the results tell cells never updated apart
 
 
 @dataclass
@@ -62,7 +67,8 @@ def _load(res: CaptureResults) -> None:
     keys = ["learner"] + res.swept
     columns = keys + ["seed", "trial", "i_x", "i_y", "d1"]
     require_columns(folder, DOMINANCE, columns)
-    dom = read_dataset(folder, DOMINANCE, columns=columns)
+    dom = read_dataset(folder, DOMINANCE)
+    known = UPDATED in dom.columns          # results before it was recorded: D_1 only
     if dom.empty:
         res.dominance_note = f"{path} holds no rows: no dominance figure"
         return
@@ -89,12 +95,22 @@ def _load(res: CaptureResults) -> None:
             values = column_array(path, rows, "d1", float)
             if not np.all((values >= 0) & (values <= 1)):   # NaN fails too
                 raise ResultsError(f"{path}: {what}: d1 outside [0, 1]")
+            if known:    # a cell never updated is D_1 = 1 by the spec's rule: not a decision
+                values = np.where(column_array(path, rows, UPDATED, bool), values, np.nan)
             arr, uniq, _ = pivot(path, what, rows["seed"].to_numpy(np.int64), i_x * n_y + i_y,
                                   n_x * n_y, values, np.nan)
             full = np.full((len(seeds), n_x * n_y), np.nan)
             full[np.searchsorted(seeds, uniq)] = arr
             d1[snap] = full.reshape(len(seeds), n_x, n_y)
-        res.dominance.setdefault(point, {})[learner] = Dominance(n_x, n_y, snaps, d1, seeds)
+        maps = [t for t in _maps(res, point) if t in snaps] or sorted({snaps[0], snaps[-1]})
+        res.dominance.setdefault(point, {})[learner] = Dominance(n_x, n_y, snaps, d1, seeds,
+                                                                 maps, known)
+
+
+def _maps(res: CaptureResults, point: PointKey) -> list[int]:
+    """The snapshots config.yaml names for Fig. 7 (dominance_maps)."""
+    maps = res.value(point, "dominance_maps")
+    return [int(t) for t in maps] if isinstance(maps, list) else []
 
 
 def cell_centres(sight_radius: float, n_x: int, n_y: int) -> tuple[np.ndarray, np.ndarray]:
@@ -148,6 +164,14 @@ def regions_of(res: CaptureResults, point, learner: str) -> dict[str, np.ndarray
     """dominance_regions on the grid of a learner's first layer at a point."""
     dom = res.dominance[point][learner]
     return dominance_regions(res.sight_radius(point), dom.n_x, dom.n_y)
+
+
+def region_curves(res: CaptureResults, point, learner: str) -> dict[str, np.ndarray]:
+    """Per region: D_1 averaged over its cells per seed at every snapshot -> [seed, snapshot]
+    (NaN where a seed has no cell of the region recorded, or updated)."""
+    dom = res.dominance[point][learner]
+    return {name: np.stack([region_mean(dom.d1[t], mask) for t in dom.snapshots], axis=1)
+            for name, mask in regions_of(res, point, learner).items()}
 
 
 def dominance_summary(res: CaptureResults,

@@ -16,8 +16,14 @@ from mlrl_cli.plots.figures import (STYLE, Curves, display_name, first_line, lea
                                     run_title, save)
 from mlrl_cli.plots.load import PointKey
 from mlrl_cli.tasks.capture.config import FIELD_LABELS, RATE
-from mlrl_cli.tasks.capture.dominance import (EDGE_FRACTION, CaptureResults, region_mean,
-                                              regions_of)
+from mlrl_cli.plots import stats as st
+from mlrl_cli.tasks.capture.dominance import (EDGE_FRACTION, CaptureResults, region_curves,
+                                              region_mean, regions_of)
+
+D1_TRIALS_STEM = "d1_trials_"
+"""The stem of "D_1 against trials" (then the learner, then the point's tail)."""
+NEVER_COLOUR = "0.8"
+"""Fig. 7's cells no seed ever updated (when the results tell them apart)."""
 
 # The paper's moving-average windows [trials]: Fig. 5 (2,000) and Fig. 6 (200).
 PAPER_WINDOWS = (2000, 200)
@@ -56,18 +62,23 @@ def first_layer_dominance(res: CaptureResults, point: PointKey, learner: str, ou
     y_edges = np.linspace(-L, L, dom.n_y + 1)
     x_edges = np.linspace(0, L, dom.n_x + 1)
     images, means = {}, {}
-    n = len(dom.snapshots)
+    n = len(dom.maps)
     with matplotlib.rc_context(STYLE | {"axes.grid": False}):
         fig = Figure(figsize=(3.6 * n + 0.4, 2.9), layout="constrained")
         axes = fig.subplots(1, n, squeeze=False)[0]
-        for k, (ax, snap) in enumerate(zip(axes, dom.snapshots)):
+        for k, (ax, snap) in enumerate(zip(axes, dom.maps)):
             d1 = dom.d1[snap]
-            with warnings.catch_warnings():   # a cell no seed recorded stays NaN, then masked
+            with warnings.catch_warnings():   # a cell no seed recorded (or updated) stays NaN
                 warnings.simplefilter("ignore", RuntimeWarning)
                 image = np.nanmean(d1, axis=0)
+            never = inside & ~np.isfinite(image)
             image = np.ma.masked_where(~inside | ~np.isfinite(image), image)
             mesh = ax.pcolormesh(y_edges, x_edges, image, cmap="RdBu", vmin=0.0, vmax=1.0,
                                  shading="flat")
+            if never.any():
+                ax.pcolormesh(y_edges, x_edges, np.ma.masked_where(~never, never.astype(float)),
+                              cmap=matplotlib.colors.ListedColormap([NEVER_COLOUR]),
+                              shading="flat")
             ax.add_patch(Wedge((0, 0), L, 0, 180, fill=False, edgecolor="0.3", linewidth=0.8))
             ax.plot([0], [0], marker="^", markersize=7, color="black", clip_on=False,
                     zorder=5)
@@ -92,10 +103,60 @@ def first_layer_dominance(res: CaptureResults, point: PointKey, learner: str, ou
         seeds = len(dom.seeds)
         fig.suptitle(f"Fig. 7. Dominance of {display_name(learner)}'s first layer (x, y), mean "
                      f"over {seeds} seeds\n{title(res, point)}\n▲: the robot O; dashed: bounds "
-                     "of the regions 'near robot' and 'edge of sight' of the summary",
+                     "of the regions 'near robot' and 'edge of sight' of the summary"
+                     + ("; grey: never updated in any seed" if dom.known else ""),
                      fontsize=9.5)
         paths = save(fig, out_base, formats)
     return DominanceImage(paths, images, means, first_line(fig.get_suptitle()))
+
+
+@dataclass
+class RegionCurves:
+    """What "D_1 against trials" shows: per region, the mean over seeds and its band."""
+
+    paths: list[Path]
+    trials: np.ndarray
+    means: dict[str, np.ndarray]                        # region -> [snapshot]
+    bands: dict[str, tuple[np.ndarray, np.ndarray]]     # region -> (low, high) [snapshot]
+    caption: str = ""
+
+
+REGION_STYLE = {"near robot": ("#d62728", "-"), "middle": ("#1f77b4", "-"),
+                "edge of sight": ("#ff7f0e", "--"), "sight": ("0.3", ":")}
+
+
+def dominance_against_trials(res: CaptureResults, point: PointKey, learner: str,
+                             out_base: Path, formats: tuple[str, ...] = ("png",)) -> RegionCurves:
+    """Mean D_1 per region (near robot, middle, edge of sight, the whole sight) against trials,
+    log x axis: averaged over the region's cells per seed (cells never updated left out, when
+    the results tell), then over seeds, with a 95% bootstrap band over seeds."""
+    dom = res.dominance[point][learner]
+    trials = np.asarray(dom.snapshots)
+    curves = region_curves(res, point, learner)
+    means, bands = {}, {}
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(6.4, 4.0), layout="constrained")
+        ax = fig.subplots()
+        for region, (colour, dash) in REGION_STYLE.items():
+            est = [st.estimate((c[np.isfinite(c)],)) if np.isfinite(c).sum() >= 2
+                   else (np.nan,) * 3 for c in curves[region].T]
+            m, lo, hi = (np.array(v) for v in zip(*est))
+            means[region], bands[region] = m, (lo, hi)
+            ax.plot(trials, m, color=colour, linestyle=dash, marker="o", markersize=3,
+                    label=f"{region} ({int(regions_of(res, point, learner)[region].sum())} cells)")
+            ax.fill_between(trials, lo, hi, color=colour, alpha=0.15, linewidth=0)
+        ax.set_xscale("log")
+        ax.set_xlabel("trials completed")
+        ax.set_ylabel("mean D₁, dominance of the first layer")
+        ax.set_ylim(min(0.5, np.nanmin([np.nanmin(b[0]) for b in bands.values()]) - 0.02), 1.01)
+        ax.legend(loc="lower left", fontsize=8)
+        left_out = "cells never updated left out" if dom.known else \
+            "cells never updated count as D₁ = 1 (these results do not tell them apart)"
+        fig.suptitle(f"D₁ against trials: {display_name(learner)}'s first layer by region, mean "
+                     f"over {len(dom.seeds)} seeds, 95% bootstrap band\n{title(res, point)}; "
+                     f"{left_out}", fontsize=9.5)
+        paths = save(fig, out_base, formats)
+    return RegionCurves(paths, trials, means, bands, first_line(fig.get_suptitle()))
 
 
 def _draw_region_bounds(ax, L: float, n_x: int) -> None:
@@ -121,6 +182,9 @@ def draw(res: CaptureResults, point: PointKey, tail: str, out: Path,
     for learner in res.dominance.get(point, {}):
         stem = f"dominance_{learner}{tail}"
         figures[stem] = first_layer_dominance(res, point, learner, out / stem, formats)
+        if len(res.dominance[point][learner].snapshots) >= 3:
+            stem = f"{D1_TRIALS_STEM}{learner}{tail}"
+            figures[stem] = dominance_against_trials(res, point, learner, out / stem, formats)
     return figures
 
 
