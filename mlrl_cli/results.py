@@ -7,6 +7,7 @@ one plan, atomic writes, and the readers (every problem with a folder is one lin
     DIR/trials.parquet/       one part per unit of work, part-<unit>.parquet (written last)
     DIR/dominance.parquet/    D_1 snapshots, one part per unit (learners with two or more layers)
     DIR/predictor.json        the guiding predictor's fit
+    DIR/.lock                 held (an OS lock) by the one run writing the folder; says its process
 
 A part is written to a hidden temporary name and renamed, so a part present is a part complete.
 """
@@ -14,6 +15,8 @@ from __future__ import annotations
 
 import json
 import os
+import socket
+import sys
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -31,6 +34,60 @@ SWEEP = "sweep.yaml"
 TRIALS = "trials.parquet"
 DOMINANCE = "dominance.parquet"
 PREDICTOR = "predictor.json"
+LOCK = ".lock"
+
+if sys.platform == "win32":  # pragma: no cover - the same lock through the C runtime
+    import msvcrt
+
+    def _try_lock(fd: int) -> bool:
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+            return True
+        except OSError:
+            return False
+else:
+    import fcntl
+
+    def _try_lock(fd: int) -> bool:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return True
+        except BlockingIOError:
+            return False
+
+
+# -- holding ---------------------------------------------------------------------------------------
+
+@contextmanager
+def hold(out: Path):
+    """Hold the results folder `out` (made if absent) for this process while the block runs.
+
+    The hold is an OS lock on `out/.lock`, so it ends when the process does, however it ends: a
+    killed run never blocks the next. Forked workers share it. A folder already held is refused
+    in one line naming the process that holds it, before anything else is written there.
+    """
+    out = Path(out)
+    path = out / LOCK
+    if out.is_dir() and not path.exists() and not (out / MANIFEST).exists() \
+            and any(out.iterdir()):
+        raise ConfigError(f"{out}: exists and is not an mlrl results folder; use another --out")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as e:
+        raise ConfigError(f"{out}: cannot write there ({e.strerror or e})") from None
+    try:
+        if not _try_lock(fd):
+            holder = os.pread(fd, 200, 0).decode(errors="replace").split()
+            who = (f"process {holder[0]} on {holder[1]}" if len(holder) >= 2
+                   else "another process")
+            raise ConfigError(f"{out}: in use by another mlrl run ({who}); wait for it to end "
+                              "or use another --out")
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()} {socket.gethostname()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)  # releases the lock; the file stays (removing it would race a newcomer)
 
 
 # -- writing ---------------------------------------------------------------------------------------
@@ -100,7 +157,7 @@ def claim(out: Path, plan: str, run: str, name: str, units: int, resolved_yaml: 
                 f"{out}: holds results of a different {old.get('kind', 'run')} "
                 f"({old.get('name', '?')}, plan {old.get('plan')}); this one is plan {plan}. "
                 "Use another --out or remove the folder")
-    elif out.exists() and any(out.iterdir()):
+    elif out.exists() and any(p.name != LOCK for p in out.iterdir()):
         raise ConfigError(f"{out}: exists and is not an mlrl results folder; use another --out")
     write_text_atomic(out / CONFIG, resolved_yaml)
     for file, text in (extra_files or {}).items():

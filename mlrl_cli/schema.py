@@ -87,27 +87,30 @@ def _field_path(loc, data) -> str:
     return ".".join(parts)
 
 
-def format_validation_error(source: str, err: ValidationError, data=None) -> str:
-    """One line: the source, the first failing field, what is wrong (and how many more)."""
-    first = err.errors()[0]
-    loc = _field_path([p for p in first["loc"] if not str(p).startswith("function-")], data)
-    msg = first["msg"].removeprefix("Value error, ")
-    got = first.get("input")
-    shown = "" if first["type"] in ("missing", "extra_forbidden") or isinstance(got, (dict, list)) \
+def _describe(error: dict, data) -> str:
+    """One validation error as `field: what is wrong (got value)`."""
+    loc = _field_path([p for p in error["loc"] if not str(p).startswith("function-")], data)
+    msg = error["msg"].removeprefix("Value error, ")
+    got = error.get("input")
+    shown = "" if error["type"] in ("missing", "extra_forbidden") or isinstance(got, (dict, list)) \
         else f" (got {got!r})"
-    if first["type"] in ("union_tag_invalid", "union_tag_not_found"):
+    if error["type"] in ("union_tag_invalid", "union_tag_not_found"):
         # a discriminated union's tag (kind, target): name the field and the values it takes
-        ctx = first.get("ctx", {})
+        ctx = error.get("ctx", {})
         tag = str(ctx.get("discriminator", "")).strip("'")
         loc = f"{loc}.{tag}" if loc else tag
         msg = (f"unknown value {ctx.get('tag')!r}; expected one of {ctx.get('expected_tags')}"
-               if first["type"] == "union_tag_invalid" else "missing")
+               if error["type"] == "union_tag_invalid" else "missing")
         shown = ""
-    if first["type"] == "extra_forbidden":
+    if error["type"] == "extra_forbidden":
         msg = "unknown field"
-    more = len(err.errors()) - 1
-    tail = f"; and {more} more error{'s' if more > 1 else ''}" if more else ""
-    return f"{source}: {loc or '(top level)'}: {msg}{shown}{tail}"
+    return f"{loc or '(top level)'}: {msg}{shown}"
+
+
+def format_validation_error(source: str, err: ValidationError, data=None) -> str:
+    """One line: the source, then every failing field and what is wrong with it, `; `-separated."""
+    described = dict.fromkeys(_describe(e, data) for e in err.errors())  # once each, in order
+    return f"{source}: {'; '.join(described)}"
 
 
 def validate(model, data: dict[str, Any], source: str):

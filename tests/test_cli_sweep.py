@@ -14,8 +14,9 @@ import pytest
 
 from mlrl_cli.experiments.runner import plan_units
 from mlrl_cli.experiments.sweep import load_sweep
-from mlrl_cli.results import TRIALS, part_path
+from mlrl_cli.results import LOCK, TRIALS, part_path
 from tests.test_cli_train import MLRL, ROOT, mlrl, tree_bytes
+from tests.test_results_lock import holder
 
 SWEEP = ROOT / "configs/capture/smoke-sweep.yaml"
 # the numpy engine makes each unit slow enough (~0.3 s) to be killed in the middle of a sweep;
@@ -113,6 +114,17 @@ def test_workers_1_2_and_a_dask_cluster_write_the_same_bytes(tmp_path):
         res = mlrl("sweep", SWEEP, "--out", tmp_path / "dask", "--scheduler",
                    cluster.scheduler_address, timeout=600)
         assert res.returncode == 0, res.stderr
+        # a sweep on Dask holds its folder as a local run does
+        held = tmp_path / "held"
+        proc = holder(held)
+        try:
+            res = mlrl("sweep", SWEEP, "--out", held, "--scheduler", cluster.scheduler_address)
+            assert res.returncode == 2 and f"in use by another mlrl run (process {proc.pid}" \
+                in res.stderr, res.stderr
+            assert [p.name for p in held.iterdir()] == [LOCK]
+        finally:
+            proc.kill()
+            proc.wait()
     one = tree_bytes(outs[1])
     assert len(one) == 20 + 4  # 20 trial parts; dominance parts for mlrl only (2 points x 2 blocks)
     assert tree_bytes(outs[2]) == one

@@ -1,5 +1,5 @@
-"""The one path of `mlrl train` and `mlrl sweep`: plan the units of a list of points, claim the
-results folder for the plan, let each task kind prepare what its units share, and run the units
+"""The one path of `mlrl train` and `mlrl sweep`: plan the units of a list of points, hold the
+results folder (one run at a time) and claim it for the plan, let each task kind prepare what its units share, and run the units
 not yet on disk."""
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from mlrl_cli import tasks
 from mlrl_cli.errors import ConfigError
 from mlrl_cli.experiments.execute import Outcome, connect, execute
 from mlrl_cli.experiments.runner import Point, by_kind, plan_hash, plan_units
-from mlrl_cli.results import claim
+from mlrl_cli.results import claim, hold
 
 
 def run_plan(points: list[Point], out: Path, run: str, resolved_yaml: str, workers: int,
@@ -24,11 +24,12 @@ def run_plan(points: list[Point], out: Path, run: str, resolved_yaml: str, worke
     units = plan_units(points)
     client = connect(scheduler) if scheduler else None  # before anything is written
     try:
-        claim(out, plan_hash(units), run, units[0].point.config.name if units else "", len(units),
-              resolved_yaml, extra_files)
-        for kind, of_kind in by_kind(points).items():
-            tasks.get(kind).prepare(of_kind, out, console)
-        return execute(units, out, workers=workers, client=client, console=console)
+        with hold(out):  # one run at a time: a second one is refused before it writes anything
+            claim(out, plan_hash(units), run, units[0].point.config.name if units else "",
+                  len(units), resolved_yaml, extra_files)
+            for kind, of_kind in by_kind(points).items():
+                tasks.get(kind).prepare(of_kind, out, console)
+            return execute(units, out, workers=workers, client=client, console=console)
     finally:
         if client is not None:
             client.close()

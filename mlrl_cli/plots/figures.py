@@ -151,7 +151,7 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
         ax.set_xlim(0, n_trials)
         ax.xaxis.set_major_locator(MaxNLocator(nbins=8, integer=True))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))
-        ax.set_xlabel("trial (trials completed) [trials]")
+        ax.set_xlabel("trials completed")
         ax.set_ylabel(f"{quantity} [fraction of trials]")
         low, high = ax.get_ylim()
         # a rate; the band may reach past it. A little room below 0 and above 1 keeps a line
