@@ -104,15 +104,15 @@ def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
         raise typer.Exit(1)
     cfg = points[0].config
     print_summary(out, min(cfg.summary_window, cfg.trials), cfg.trials, by, cfg.learners,
-                  tasks.get(cfg.task.kind).rate)
+                  tasks.get(cfg.task.kind).rate, outcome)
     console.print(f"results in [bold]{out}[/]")
 
 
 def print_summary(out: Path, window: int, n_trials: int, by: list[str], learners,
-                  what: str) -> None:
+                  what: str, outcome) -> None:
     from mlrl_cli.analysis.rates import fmt_mean_std, train_summary
 
-    summary = train_summary(out, window, n_trials, by)
+    summary = train_summary(out, window, n_trials, by, outcome.rates, outcome.skipped_units)
     order = list(learners)
     summary = summary.sort_values(
         by, key=lambda col: col.astype(str).map(order.index) if col.name == "learner" else col,

@@ -125,11 +125,40 @@ def is_complete(out: Path, unit: str) -> bool:
     return part_path(out, TRIALS, unit).is_file()
 
 
-def write_parts(out: Path, unit: str, tables: dict[str, pd.DataFrame]) -> None:
+Columns = dict  # a table as plain columns: {name: numpy array of its rows, or one value for all}
+
+
+def arrow_table(table: pd.DataFrame | Columns) -> pa.Table:
+    """A part's table in Arrow, from a pandas DataFrame or from plain columns.
+
+    Plain columns get the schema (pandas metadata included) that pandas would give the same
+    columns, taken from a one-row template: a part has the same bytes whichever way it was
+    built, and building it directly costs a fraction of going through pandas.
+    """
+    if isinstance(table, pd.DataFrame):
+        return pa.Table.from_pandas(table, preserve_index=False)
+    n_rows = next(len(v) for v in table.values() if np.ndim(v) == 1)
+    template = pd.DataFrame({k: v[:1] if np.ndim(v) == 1 else [v] for k, v in table.items()})
+    schema = pa.Table.from_pandas(template, preserve_index=False).schema
+    arrays = [pa.array(v, type=f.type) if np.ndim(v) == 1
+              else pa.repeat(pa.scalar(v, type=f.type), n_rows)
+              for f, v in zip(schema, table.values())]
+    return pa.Table.from_arrays(arrays, schema=schema)
+
+
+def with_columns(table: pd.DataFrame | Columns, values: dict) -> pd.DataFrame | Columns:
+    """`table` with a column per item of `values` holding that value in every row."""
+    if isinstance(table, pd.DataFrame):
+        for key, value in values.items():
+            table[key] = value
+        return table
+    return {**table, **values}
+
+
+def write_parts(out: Path, unit: str, tables: dict[str, pd.DataFrame | Columns]) -> None:
     """A unit's parts, {dataset: table}; the trials part last, so that it marks the unit done."""
     for dataset in sorted(tables, key=lambda name: name == TRIALS):
-        write_atomic(pa.Table.from_pandas(tables[dataset], preserve_index=False),
-                     part_path(out, dataset, unit))
+        write_atomic(arrow_table(tables[dataset]), part_path(out, dataset, unit))
 
 
 def remove_stale_temporaries(out: Path) -> None:
@@ -167,28 +196,40 @@ def claim(out: Path, plan: str, run: str, name: str, units: int, resolved_yaml: 
                                                 "units": units}, indent=1))
 
 
-def trials_table(learner: str, seeds, success, steps, returns) -> pd.DataFrame:
-    """The per-trial table: one row per (seed, trial), the columns every task writes."""
+def trial_columns(learner: str, seeds, success, steps, returns) -> Columns:
+    """The per-trial table as plain columns: one row per (seed, trial), the columns every task
+    writes, from outcomes [run, trial]."""
     n_runs, n_trials = success.shape
-    return pd.DataFrame({
-        "learner": np.repeat(np.array([learner], dtype=object), n_runs * n_trials),
+    return {
+        "learner": learner,
         "seed": np.repeat(np.asarray(seeds, dtype=np.int64), n_trials),
         "trial": np.tile(np.arange(n_trials, dtype=np.int64), n_runs),
         "success": success.reshape(-1),
         "steps": steps.reshape(-1).astype(np.int64),
         "return": returns.reshape(-1).astype(np.float64),
-    })
+    }
+
+
+def trials_table(learner: str, seeds, success, steps, returns) -> pd.DataFrame:
+    """The per-trial table (trial_columns) as a DataFrame, for a task that adds its own columns."""
+    columns = trial_columns(learner, seeds, success, steps, returns)
+    n_rows = len(columns["seed"])
+    columns["learner"] = np.repeat(np.array([learner], dtype=object), n_rows)
+    return pd.DataFrame(columns)
 
 
 # -- reading ---------------------------------------------------------------------------------------
 
 def read_dataset(folder: Path, name: str, columns: list[str] | None = None,
-                 filters=None) -> pd.DataFrame:
-    """A results dataset as one table; `filters` (pyarrow's DNF form) drop rows while reading."""
+                 filters=None, units: list[str] | None = None) -> pd.DataFrame:
+    """A results dataset as one table; `filters` (pyarrow's DNF form) drop rows while reading;
+    `units` names the units whose parts to read (None: all)."""
     path = Path(folder) / name
     if not path.exists():
         raise ResultsError(f"{path}: missing (is {folder} an mlrl results folder?)")
     parts = sorted(path.glob("part-*.parquet")) if path.is_dir() else [path]
+    if units is not None:
+        parts = [p for p in parts if p.stem.removeprefix("part-") in set(units)]
     if not parts:
         raise ResultsError(f"{path}: no result parts in it")
     tables = []

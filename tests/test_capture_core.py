@@ -144,3 +144,19 @@ def test_dominance_orders_first_layer_axes_as_declared():
     d1 = dominance(q, layers, 0.0)
     assert d1.shape == (1, 3, 2)
     assert ((d1 >= 0) & (d1 <= 1)).all()
+
+
+def test_learners_sharing_draws_give_what_each_gives_alone():
+    """run_captures draws each block once for all its learners; each learner's outcomes,
+    tables and snapshots are those it gets alone on its own copy of the streams."""
+    names = ["mlrl", "mlrl_q", "reference2", "sarsa1"]
+    cfgs = {n: {**LEARNERS, **REFERENCES}[n] for n in names}
+    together = capture.run_captures(TASK, cfgs, [4, 9], 700, [300, 700], "numba")
+    for name, cfg in cfgs.items():
+        alone = capture.run_capture(TASK, cfg, [4, 9], 700, [300, 700], "numba")
+        for field in ("success", "steps", "returns", "q"):
+            np.testing.assert_array_equal(getattr(together[name], field), getattr(alone, field))
+        assert together[name].dominance.keys() == alone.dominance.keys()
+        for k in alone.dominance:
+            np.testing.assert_array_equal(together[name].dominance[k], alone.dominance[k])
+    assert not np.array_equal(together["mlrl"].success, together["sarsa1"].success)

@@ -1,8 +1,11 @@
-"""The learner's per-step rules compiled with numba, for one run at a time.
+"""The learner's compiled pieces (numba) that any task's fused loop shares.
 
-Scalar twins of `mlrl_cli.core.learner.MLRL`: every floating-point expression is written in
-the same order, so the compiled loop and the numpy reference agree bit for bit (tested).
-A task's compiled loop calls these; they know nothing of any task.
+A task's compiled loop steps the learner flat, in its own body (see
+`mlrl_cli.tasks.capture.kernel`): helpers called per step take scalars only, since numba
+reference-counts every array argument of every call, inlined or not. What is left here: the
+scalar rules of action selection and the tables that lay the layers out for such a loop. They
+twin `mlrl_cli.core.learner.MLRL` (same expressions, same order; tested through the task) and
+know nothing of any task.
 """
 from __future__ import annotations
 
@@ -13,62 +16,15 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def layer_cells(feature_bin, layer_feature, layer_stride, layer_ncomp, offsets, cells):
-    """phi_k(o) for every layer k, as absolute rows of q, from the per-feature bin indices."""
-    for k in range(offsets.shape[0]):
-        cell = offsets[k]
-        for c in range(layer_ncomp[k]):
-            cell += feature_bin[layer_feature[k, c]] * layer_stride[k, c]
-        cells[k] = cell
+def explore_action(u_choice, n_actions):
+    """The exploring action of epsilon-greedy: floor(u_choice * n_actions)."""
+    return int(math.floor(u_choice * n_actions))
 
 
 @njit(cache=True, inline="always")
-def q_values(q, run, cells, weights, bias, out):
-    """Q(o, .) = b + sum_k w_k Q_k(phi_k(o), .) (eq. 12)."""
-    for a in range(out.shape[0]):
-        total = bias
-        for k in range(cells.shape[0]):
-            total = total + weights[k] * q[run, cells[k], a]
-        out[a] = total
-
-
-@njit(cache=True, inline="always")
-def select_action(qv, epsilon, u_explore, u_choice):
-    """epsilon-greedy; greedy ties broken by the floor(u_choice * n_tied)-th tied action."""
-    n_actions = qv.shape[0]
-    if u_explore < epsilon:
-        return int(math.floor(u_choice * n_actions))
-    best = qv[0]
-    for a in range(1, n_actions):
-        if qv[a] > best:
-            best = qv[a]
-    n_tied = 0
-    for a in range(n_actions):
-        if qv[a] == best:
-            n_tied += 1
-    k = int(math.floor(u_choice * n_tied))
-    for a in range(n_actions):
-        if qv[a] == best:
-            if k == 0:
-                return a
-            k -= 1
-    return n_actions - 1  # unreachable: u_choice < 1
-
-
-@njit(cache=True, inline="always")
-def td_update(q, run, cells, action, delta, step_sizes):
-    """Q_k(phi_k(o), a) += alpha_k delta for every layer (eq. 13)."""
-    for k in range(cells.shape[0]):
-        q[run, cells[k], action] += step_sizes[k] * delta
-
-
-@njit(cache=True, inline="always")
-def max_value(qv):
-    best = qv[0]
-    for a in range(1, qv.shape[0]):
-        if qv[a] > best:
-            best = qv[a]
-    return best
+def tied_rank(u_choice, n_tied):
+    """Which of the n_tied greedy actions is taken, in action order: floor(u_choice * n_tied)."""
+    return int(math.floor(u_choice * n_tied))
 
 
 def layer_tables(layers, features):

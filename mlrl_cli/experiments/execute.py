@@ -15,7 +15,7 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
 
 from mlrl_cli.errors import ConfigError
 from mlrl_cli import tasks
-from mlrl_cli.experiments.runner import Unit, by_kind, run_unit
+from mlrl_cli.experiments.runner import Job, Unit, by_kind, plan_jobs, run_job
 from mlrl_cli.results import is_complete, remove_stale_temporaries
 
 
@@ -26,6 +26,8 @@ class Outcome:
     done: int = 0
     failed: list[tuple[Unit, str]] = field(default_factory=list)
     interrupted: bool = False
+    skipped_units: list[str] = field(default_factory=list)   # names, already complete on disk
+    rates: list = field(default_factory=list)   # per-seed window rates of the units run (frames)
 
 
 def _warm_up(units: list[Unit]) -> None:
@@ -77,14 +79,14 @@ def _init_local_worker(queue) -> None:
     _PROGRESS = queue
 
 
-def _run_reporting(unit: Unit, out: str):
-    """run_unit in a local worker, telling the parent of trials as they finish."""
-    return run_unit(unit, out, on_trials=lambda n: _PROGRESS.put((unit.name, n)))
+def _run_reporting(job: Job, out: str):
+    """run_job in a local worker, telling the parent of trials as they finish."""
+    return run_job(job, out, on_trials=lambda n: _PROGRESS.put((job.name, n)))
 
 
 class _TrialCounter:
-    """Advances the bar by trials as workers report them, and by the rest of a unit when it
-    ends; reports that arrive after their unit ended are ignored, so nothing counts twice."""
+    """Advances the bar by trials as workers report them, and by the rest of a job (or unit)
+    when it ends; reports that arrive after it ended are ignored, so nothing counts twice."""
 
     def __init__(self, progress, bar):
         self.progress, self.bar = progress, bar
@@ -99,10 +101,10 @@ class _TrialCounter:
             self.reported[name] = self.reported.get(name, 0) + n
         self.progress.advance(self.bar, n)
 
-    def end(self, unit: Unit) -> None:
+    def end(self, job: Job | Unit) -> None:
         with self.lock:
-            self.ended.add(unit.name)
-            rest = unit.n_trials - self.reported.pop(unit.name, 0)
+            self.ended.add(job.name)
+            rest = job.n_trials - self.reported.pop(job.name, 0)
         self.progress.advance(self.bar, rest)
 
     def drain(self, queue) -> None:
@@ -122,12 +124,15 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
     console = console or Console(stderr=True)
     remove_stale_temporaries(out)
     todo = [u for u in units if not is_complete(out, u.name)]
-    outcome = Outcome(total=len(units), skipped=len(units) - len(todo))
+    names = {u.name for u in todo}
+    outcome = Outcome(total=len(units), skipped=len(units) - len(todo),
+                      skipped_units=[u.name for u in units if u.name not in names])
     if outcome.skipped:
         console.print(f"[dim]{outcome.skipped} of {len(units)} units already complete, skipped[/]")
     if not todo:
         return outcome
     _warm_up(todo)
+    jobs = plan_jobs(todo)
     columns = [TextColumn("[progress.description]{task.description}"), BarColumn(),
                MofNCompleteColumn(), TextColumn("trials"), TimeElapsedColumn(),
                TextColumn("ETA"), TimeRemainingColumn()]
@@ -135,42 +140,45 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
         bar = progress.add_task(f"units 0/{len(todo)}", total=sum(u.n_trials for u in todo))
         counter = _TrialCounter(progress, bar)
 
-        def finished(unit: Unit, error: BaseException | None):
+        def finished(job: Job, rates, error: BaseException | None):
             if error is None:
-                outcome.done += 1
+                outcome.done += len(job.units)
+                outcome.rates += rates
             else:
-                outcome.failed.append((unit, _last_line(error)))
-                progress.console.print(f"[red]failed:[/] {unit.describe()}: {_last_line(error)}")
-            counter.end(unit)
+                for unit in job.units:
+                    outcome.failed.append((unit, _last_line(error)))
+                    progress.console.print(f"[red]failed:[/] {unit.describe()}: "
+                                           f"{_last_line(error)}")
+            counter.end(job)
             progress.update(bar, description=f"units {outcome.done + len(outcome.failed)}/{len(todo)}")
 
         if workers == 1 and client is None:
             try:
-                for unit in todo:
+                for job in jobs:
                     try:
-                        run_unit(unit, str(out), lambda n, name=unit.name: counter.report(name, n))
-                        finished(unit, None)
-                    except Exception as e:  # a failing unit must not stop the others
-                        finished(unit, e)
+                        rates = run_job(job, str(out), lambda n, name=job.name: counter.report(name, n))
+                        finished(job, rates, None)
+                    except Exception as e:  # a failing job must not stop the others
+                        finished(job, None, e)
             except KeyboardInterrupt:
                 outcome.interrupted = True
             return outcome
 
         queue = None
-        if client is None:  # local workers report trials as they go; Dask ones per unit
+        if client is None:  # local workers report trials as they go; Dask ones per job
             queue = _mp_context().Queue()
             threading.Thread(target=counter.drain, args=(queue,), daemon=True).start()
         executor = make_executor(workers, client, queue)
-        task = run_unit if client is not None else _run_reporting
-        futures = {executor.submit(task, u, str(out.resolve())): u for u in todo}
+        task = run_job if client is not None else _run_reporting
+        futures = {executor.submit(task, job, str(out.resolve())): job for job in jobs}
         try:
             for fut in cf.as_completed(futures):
-                unit = futures[fut]
+                job = futures[fut]
                 try:
-                    fut.result()
-                    finished(unit, None)
+                    rates = fut.result()
+                    finished(job, rates, None)
                 except Exception as e:
-                    finished(unit, e)
+                    finished(job, None, e)
         except KeyboardInterrupt:
             # Stop at once: completed units are on disk, unfinished parts were never renamed.
             # The pool is not shut down gracefully; the caller exits the process right away.

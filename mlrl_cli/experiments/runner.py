@@ -2,8 +2,9 @@
 
 A plan is a list of points (a resolved config plus the values of the swept fields); a unit is
 (point, learner, block of seeds). Each unit is named by a hash of everything that determines
-its results, runs in a worker, and writes its own parquet parts atomically (a temporary hidden
-name, then rename), so a part present is a part complete, and a rerun skips it.
+its results and writes its own parquet parts atomically (a temporary hidden name, then rename),
+so a part present is a part complete, and a rerun skips it. The units of a point that share
+their seeds run together in one worker, a job, on the same draws.
 """
 from __future__ import annotations
 
@@ -13,9 +14,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import pandas as pd
+
 from mlrl_cli import tasks
 from mlrl_cli.config import ExperimentConfig
-from mlrl_cli.results import write_parts
+from mlrl_cli.plots.load import seed_window_rates
+from mlrl_cli.results import TRIALS, with_columns, write_parts
 
 
 @dataclass(frozen=True)
@@ -85,16 +90,59 @@ def plan_hash(units: list[Unit]) -> str:
     return hashlib.sha256("\n".join(sorted(u.name for u in units)).encode()).hexdigest()[:20]
 
 
-def _with_columns(frame, unit: Unit):
-    for key, value in unit.point.columns.items():
-        frame[key] = value
-    return frame
+@dataclass(frozen=True)
+class Job:
+    """Units of one point that share their seeds, one per learner, run together in one worker:
+    each block of their seeds' random numbers is drawn once for all of them (where the task
+    kind can), and each unit still writes its own parts."""
+
+    units: tuple[Unit, ...]
+
+    @property
+    def name(self) -> str:
+        return self.units[0].name
+
+    @property
+    def n_trials(self) -> int:
+        return sum(u.n_trials for u in self.units)
 
 
-def run_unit(unit: Unit, out: str, on_trials=None) -> dict[str, Any]:
-    """Run one unit in this process and write its parts; returns a small summary.
-    `on_trials(n)` is told as trials complete (progress only)."""
+def plan_jobs(units: list[Unit]) -> list[Job]:
+    """The units grouped into jobs (same point, same seeds), in the order of their first unit."""
+    jobs: dict[tuple, list[Unit]] = {}
+    for unit in units:
+        jobs.setdefault((id(unit.point), unit.seeds), []).append(unit)
+    return [Job(tuple(group)) for group in jobs.values()]
+
+
+def window_rates(unit: Unit, trials) -> pd.DataFrame:
+    """Per seed of a unit: its rates over the first and the last `summary_window` trials (what
+    `mlrl train` and `mlrl sweep` summarise), with the unit's learner and swept values."""
     cfg = unit.point.config
-    tables = tasks.get(cfg.task.kind).run_unit(cfg, unit.learner, list(unit.seeds), on_trials)
-    write_parts(Path(out), unit.name, {k: _with_columns(t, unit) for k, t in tables.items()})
-    return {"unit": unit.name, "trials": unit.n_trials}
+    window = min(cfg.summary_window, cfg.trials)
+    seeds, early, late = seed_window_rates(TRIALS, f"learner {unit.learner}",
+                                           np.asarray(trials["seed"]), np.asarray(trials["trial"]),
+                                           np.asarray(trials["success"]), window, cfg.trials)
+    return pd.DataFrame({"learner": unit.learner, **unit.point.columns, "seed": seeds,
+                         "early": early, "late": late})
+
+
+def run_job(job: Job, out: str, on_trials=None) -> list[pd.DataFrame]:
+    """Run a job's units in this process and write each one's parts; returns their per-seed
+    window rates. `on_trials(n)` is told as trials complete (progress only)."""
+    first = job.units[0]
+    cfg = first.point.config
+    by_learner = tasks.get(cfg.task.kind).run_units(cfg, [u.learner for u in job.units],
+                                                    list(first.seeds), on_trials)
+    rates = []
+    for unit in job.units:
+        tables = by_learner[unit.learner]
+        write_parts(Path(out), unit.name, {k: with_columns(t, unit.point.columns)
+                                           for k, t in tables.items()})
+        rates.append(window_rates(unit, tables[TRIALS]))
+    return rates
+
+
+def run_unit(unit: Unit, out: str, on_trials=None) -> list[pd.DataFrame]:
+    """One unit alone: run_job of a job of one."""
+    return run_job(Job((unit,)), out, on_trials)

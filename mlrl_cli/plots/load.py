@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from mlrl_cli.errors import ResultsError
+from mlrl_cli.plots import stats as st
 from mlrl_cli.results import CONFIG, TRIALS, read_config, read_dataset, read_grid, require_columns
 
 PointKey = tuple  # the swept values of one sweep point, in the order of `Results.swept`; () if no sweep
@@ -99,6 +100,20 @@ def pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: 
     out = np.full(len(uniq) * n_index, fill, dtype=np.asarray(fill).dtype)
     out[flat] = values
     return out.reshape(len(uniq), n_index), uniq, counts.reshape(len(uniq), n_index)
+
+
+def seed_window_rates(path: Path, what: str, seeds: np.ndarray, trials: np.ndarray,
+                      success: np.ndarray, window: int,
+                      n_trials: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per seed: the rate over its first and its last `window` of `n_trials` trials
+    (stats.window_rate), from rows (seed, trial, success) holding at least those trials.
+    Returns (seed ids, first rates, last rates)."""
+    first, last = trials < window, trials >= n_trials - window
+    early, uniq, _ = pivot(path, f"{what}, first trials", seeds[first], trials[first], window,
+                           success[first], False)
+    late, _, _ = pivot(path, f"{what}, last trials", seeds[last],
+                       trials[last] - (n_trials - window), window, success[last], False)
+    return uniq, st.window_rate(early, window, "first"), st.window_rate(late, window, "last")
 
 
 def read_results(folder: Path) -> Results:

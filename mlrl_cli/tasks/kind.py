@@ -9,7 +9,7 @@ loads pymunk.
 Who calls what:
 
     config       config_model, references, sections, components, check (binning: its runner's)
-    experiments  warm_up, prepare, run_unit
+    experiments  warm_up, prepare, run_unit, run_units
     analysis     rate, results, figures, figure_stems, figure_notes, field_labels,
                  summary_extras, report_inputs, load_report, report
     cli          rate, render (optional: `can_render`)
@@ -106,6 +106,12 @@ class TaskKind:
         """One learner on some seeds: {dataset name: pandas DataFrame}, `trials.parquet` (the
         results module's TRIALS) among them; `on_trials(n)` is told as trials complete."""
         raise NotImplementedError
+
+    def run_units(self, config, learners: list[str], seeds: list[int],
+                  on_trials: Callable[[int], None] | None = None) -> dict[str, dict[str, Any]]:
+        """Several learners on the same seeds, {learner: what run_unit returns}; a kind whose
+        learners can share work on the same seeds (their random draws) overrides it."""
+        return {learner: self.run_unit(config, learner, seeds, on_trials) for learner in learners}
 
     # -- reading results (mlrl_cli.analysis) -------------------------------------------------------
     def results(self, res):

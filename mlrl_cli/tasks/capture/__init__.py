@@ -55,6 +55,11 @@ class Capture(TaskKind):
 
         return run_unit(config, learner, seeds, on_trials)
 
+    def run_units(self, config, learners, seeds, on_trials=None):
+        from mlrl_cli.tasks.capture.run import run_units
+
+        return run_units(config, learners, seeds, on_trials)
+
     def results(self, res):
         from mlrl_cli.tasks.capture.dominance import CaptureResults
 

@@ -2,7 +2,11 @@
 
 Bit-for-bit twin of `mlrl_cli.tasks.capture.run.run_block_numpy` (tested): the environment's
 arithmetic follows `mlrl_cli.tasks.capture.env` and `.binning`, the learner's
-`mlrl_cli.core.kernels`.
+`mlrl_cli.core.learner.MLRL`, every floating-point expression in the same order.
+
+The step loop is flat: its helpers take scalars only. A helper taking an array costs numba a
+reference-count increment and decrement of every array argument on every call, even inlined;
+in this loop that was about a third of the time (issue 12).
 """
 from __future__ import annotations
 
@@ -11,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mlrl_cli.core.kernels import layer_cells, max_value, q_values, select_action, td_update
+from mlrl_cli.core.kernels import explore_action, tied_rank
 
 X, Y, YDOT = 0, 1, 2  # component codes, the order of mlrl_cli.tasks.capture.config.COMPONENTS
 
@@ -34,17 +38,8 @@ def _bin(component, value, n_bins, sight_radius, ydot_max):
 
 
 @njit(cache=True, inline="always")
-def _bin_all(x, y, ydot, feat_comp, feat_bins, sight_radius, ydot_max, out):
-    for f in range(feat_comp.shape[0]):
-        c = feat_comp[f]
-        v = x if c == X else (y if c == Y else ydot)
-        out[f] = _bin(c, v, feat_bins[f], sight_radius, ydot_max)
-
-
-@njit(cache=True, inline="always")
-def _step(task, t, y, sign, action, z):
+def _step(t, y, sign, action, z, L, T, R, delta_robot, u, sigma):
     """Rules 1-6 of the spec: returns (x', y', ydot', s', reward, trial over)."""
-    L, T, R, delta_robot, u, sigma = task[0], int(task[1]), task[2], task[3], task[4], task[5]
     d = (action - 1) * delta_robot
     ydot = sign * u + sigma * z
     y = y + ydot - d
@@ -63,59 +58,105 @@ def run_td_block(
 ):
     """Run K trials of every run; q [run, cell, action] is updated in place.
 
-    task = (L, T, R, Delta, u, sigma, ydot_max) as float64.
+    task = (L, T, R, Delta, u, sigma, ydot_max) as float64. Per step: bin the observation,
+    phi_k(o) for every layer, Q(o, .) = b + sum_k w_k Q_k(phi_k(o), .) (eq. 12), epsilon-greedy
+    with ties broken by u_choice, and the TD update Q_k(phi_k(o), a) += alpha_k delta (eq. 13).
     """
-    L, T, u, sigma, ydot_max = task[0], int(task[1]), task[4], task[5], task[6]
+    L, T, R, delta_robot, u, sigma, ydot_max = (task[0], int(task[1]), task[2], task[3],
+                                                task[4], task[5], task[6])
     n_layers = offsets.shape[0]
+    n_features = feat_comp.shape[0]
     n_actions = q.shape[2]
-    fbin = np.zeros(feat_comp.shape[0], dtype=np.int64)
+    fbin = np.zeros(n_features, dtype=np.int64)
     cells = np.zeros(n_layers, dtype=np.int64)
     cells_next = np.zeros(n_layers, dtype=np.int64)
     qv = np.zeros(n_actions)
-    qv_next = np.zeros(n_actions)
     for r in range(q.shape[0]):
         for k in range(sign_u.shape[1]):
             sign = 1.0 if sign_u[r, k] < 0.5 else -1.0
             x, y = L, 0.0
             ydot = -sign * u + sigma * noise[r, k, 0]
-            _bin_all(x, y, ydot, feat_comp, feat_bins, L, ydot_max, fbin)
-            layer_cells(fbin, layer_feature, layer_stride, layer_ncomp, offsets, cells)
-            q_values(q, r, cells, weights, bias, qv)
-            a = select_action(qv, epsilon, policy[r, k, 0, 0], policy[r, k, 0, 1])
-            total = 0.0
-            for t in range(T):
-                x, y, ydot, sign, reward, done = _step(task, t, y, sign, a, noise[r, k, t + 1])
+            total, reward, q_now = 0.0, 0.0, 0.0
+            a = 0
+            t = -1  # the observation o_{t+1} in hand; t = -1: the trial's first, no update yet
+            while True:
+                # phi_k(o_{t+1}) of every layer, from the per-feature bins
+                for f in range(n_features):
+                    c = feat_comp[f]
+                    v = x if c == X else (y if c == Y else ydot)
+                    fbin[f] = _bin(c, v, feat_bins[f], L, ydot_max)
+                for j in range(n_layers):
+                    cell = offsets[j]
+                    for i in range(layer_ncomp[j]):
+                        cell += fbin[layer_feature[j, i]] * layer_stride[j, i]
+                    cells_next[j] = cell
+                for b in range(n_actions):  # Q(o_{t+1}, .) (eq. 12)
+                    value = bias
+                    for j in range(n_layers):
+                        value = value + weights[j] * q[r, cells_next[j], b]
+                    qv[b] = value
+                if t >= 0 and q_learning:
+                    best = qv[0]
+                    for b in range(1, n_actions):
+                        if qv[b] > best:
+                            best = qv[b]
+                    delta = reward + gamma * best - q_now
+                    for j in range(n_layers):
+                        q[r, cells[j], a] += step_sizes[j] * delta
+                    for b in range(n_actions):  # the update may have touched o_{t+1}'s cells
+                        value = bias
+                        for j in range(n_layers):
+                            value = value + weights[j] * q[r, cells_next[j], b]
+                        qv[b] = value
+                # epsilon-greedy; greedy ties broken by the floor(u_choice * n_tied)-th tied
+                u_explore, u_choice = policy[r, k, t + 1, 0], policy[r, k, t + 1, 1]
+                if u_explore < epsilon:
+                    a_next = explore_action(u_choice, n_actions)
+                else:
+                    best = qv[0]
+                    for b in range(1, n_actions):
+                        if qv[b] > best:
+                            best = qv[b]
+                    n_tied = 0
+                    for b in range(n_actions):
+                        if qv[b] == best:
+                            n_tied += 1
+                    rank = tied_rank(u_choice, n_tied)
+                    a_next = n_actions - 1  # unreachable: u_choice < 1
+                    for b in range(n_actions):
+                        if qv[b] == best:
+                            if rank == 0:
+                                a_next = b
+                                break
+                            rank -= 1
+                if t >= 0 and not q_learning:
+                    delta = reward + gamma * qv[a_next] - q_now
+                    for j in range(n_layers):
+                        q[r, cells[j], a] += step_sizes[j] * delta
+                a = a_next
+                for j in range(n_layers):
+                    cells[j] = cells_next[j]
+                t += 1
+                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1],
+                                                       L, T, R, delta_robot, u, sigma)
                 total += reward
-                q_values(q, r, cells, weights, bias, qv)
-                q_now = qv[a]
+                q_now = bias  # Q(o_t, a_t), after any update of o_t's cells
+                for j in range(n_layers):
+                    q_now = q_now + weights[j] * q[r, cells[j], a]
                 if done:
-                    td_update(q, r, cells, a, reward - q_now, step_sizes)
+                    for j in range(n_layers):
+                        q[r, cells[j], a] += step_sizes[j] * (reward - q_now)
                     success[r, k] = reward == 1.0
                     steps[r, k] = t + 1
                     returns[r, k] = total
                     break
-                _bin_all(x, y, ydot, feat_comp, feat_bins, L, ydot_max, fbin)
-                layer_cells(fbin, layer_feature, layer_stride, layer_ncomp, offsets, cells_next)
-                q_values(q, r, cells_next, weights, bias, qv_next)
-                if q_learning:
-                    delta = reward + gamma * max_value(qv_next) - q_now
-                    td_update(q, r, cells, a, delta, step_sizes)
-                    q_values(q, r, cells_next, weights, bias, qv_next)
-                    a_next = select_action(qv_next, epsilon, policy[r, k, t + 1, 0], policy[r, k, t + 1, 1])
-                else:
-                    a_next = select_action(qv_next, epsilon, policy[r, k, t + 1, 0], policy[r, k, t + 1, 1])
-                    delta = reward + gamma * qv_next[a_next] - q_now
-                    td_update(q, r, cells, a, delta, step_sizes)
-                a = a_next
-                for j in range(n_layers):
-                    cells[j] = cells_next[j]
 
 
 @njit(cache=True)
 def run_reference_block(task, aim_mean_step, sign_u, noise, success, steps, returns):
     """References 1 (aim_mean_step False: aim at y_t) and 2 (True: aim at y_t + s_t u)."""
-    T, u = int(task[1]), task[4]
-    half = task[3] / 2
+    L, T, R, delta_robot, u, sigma = task[0], int(task[1]), task[2], task[3], task[4], task[5]
+    half = delta_robot / 2
     for r in range(sign_u.shape[0]):
         for k in range(sign_u.shape[1]):
             sign = 1.0 if sign_u[r, k] < 0.5 else -1.0
@@ -123,7 +164,8 @@ def run_reference_block(task, aim_mean_step, sign_u, noise, success, steps, retu
             for t in range(T):
                 aim = y + sign * u if aim_mean_step else y
                 a = 2 if aim > half else (0 if aim < -half else 1)
-                x, y, ydot, sign, reward, done = _step(task, t, y, sign, a, noise[r, k, t + 1])
+                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1],
+                                                       L, T, R, delta_robot, u, sigma)
                 total += reward
                 if done:
                     success[r, k] = reward == 1.0

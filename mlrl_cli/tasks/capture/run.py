@@ -1,9 +1,10 @@
 """The capture experiment (paper, 3.1): one learner over a set of seeds, trial by trial.
 
-`run_unit` is the capture task's runner of a unit of work: `run_capture` draws each run's
-random numbers block by block (`streams`), steps them with the compiled loop (`kernel`, engine
-"numba") or the numpy reference (`run_block_numpy`, engine "numpy"), and takes dominance
-snapshots after the configured trials; `run_unit` turns the result into its tables.
+`run_units` is the capture task's runner of the units that share a block of seeds (one per
+learner): `run_captures` draws each run's random numbers block by block (`streams`), once for
+every learner, steps each learner through them with the compiled loop (`kernel`, engine "numba")
+or the numpy reference (`run_block_numpy`, engine "numpy"), and takes dominance snapshots after
+the configured trials; `run_units` turns the results into their tables.
 """
 from __future__ import annotations
 
@@ -11,13 +12,12 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import pandas as pd
 
 from mlrl_cli.core.dominance import dominance
 from mlrl_cli.core.kernels import layer_tables
 from mlrl_cli.core.learner import MLRL, components
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.results import DOMINANCE, TRIALS, trials_table
+from mlrl_cli.results import DOMINANCE, TRIALS, Columns, trial_columns
 from mlrl_cli.tasks.capture import env
 from mlrl_cli.tasks.capture.binning import Binning
 from mlrl_cli.tasks.capture.config import COMPONENTS, CaptureTask
@@ -101,33 +101,67 @@ def run_capture(
     on_trials: Callable[[int], None] | None = None,
 ) -> CaptureResult:
     """Run one learner (or reference) on the given seeds for n_trials trials each."""
+    return run_captures(task, {"": learner_cfg}, seeds, n_trials, snapshots, engine,
+                        on_trials)[""]
+
+
+def run_captures(
+    task: CaptureTask,
+    learner_cfgs: dict,
+    seeds: list[int],
+    n_trials: int,
+    snapshots: list[int],
+    engine: str = "numba",
+    on_trials: Callable[[int], None] | None = None,
+) -> dict[str, CaptureResult]:
+    """Run several learners (or references), {name: config}, on the same seeds: each block of
+    trials is drawn once and every learner steps through it, as it would through its own copy
+    of the seeds' streams (the draws do not depend on the learner)."""
     n_runs = len(seeds)
     generators = [run_generators(s) for s in seeds]
-    success, steps, returns = _outcome_arrays((n_runs, n_trials))
-    is_td = isinstance(learner_cfg, TDLearnerConfig)
-    learner = MLRL.from_config(learner_cfg, n_runs, env.N_ACTIONS) if is_td else None
-    reference = None if is_td else learner_cfg.target
-    snaps: dict[int, np.ndarray] = {}
-    if engine == "numba":
-        compiled = _compiled_arguments(task, learner) if is_td else None
+    runs = {name: _LearnerRun(task, cfg, n_runs, n_trials, engine)
+            for name, cfg in learner_cfgs.items()}
     edges = _block_edges(n_trials, snapshots)
     for start, stop in zip(edges[:-1], edges[1:]):
         draws = draw_block(generators, stop - start, task.steps_per_trial)
-        if engine == "numpy":
-            block = run_block_numpy(task, learner, reference, draws)
-        elif is_td:
-            block = _run_td_numba(learner, compiled, draws)
+        for run in runs.values():
+            run.step_block(task, draws, start, stop, snapshots)
+            if on_trials:
+                on_trials((stop - start) * n_runs)
+    return {name: run.result(seeds) for name, run in runs.items()}
+
+
+class _LearnerRun:
+    """One learner's state and outcomes across the blocks of a run_captures."""
+
+    def __init__(self, task: CaptureTask, cfg, n_runs: int, n_trials: int, engine: str):
+        self.engine = engine
+        self.success, self.steps, self.returns = _outcome_arrays((n_runs, n_trials))
+        self.is_td = isinstance(cfg, TDLearnerConfig)
+        self.learner = MLRL.from_config(cfg, n_runs, env.N_ACTIONS) if self.is_td else None
+        self.reference = None if self.is_td else cfg.target
+        self.compiled = (_compiled_arguments(task, self.learner)
+                         if self.is_td and engine == "numba" else None)
+        self.snaps: dict[int, np.ndarray] = {}
+
+    def step_block(self, task: CaptureTask, draws: Draws, start: int, stop: int,
+                   snapshots: list[int]) -> None:
+        learner = self.learner
+        if self.engine == "numpy":
+            block = run_block_numpy(task, learner, self.reference, draws)
+        elif self.is_td:
+            block = _run_td_numba(learner, self.compiled, draws)
         else:
-            block = _run_reference_numba(task, reference, draws)
-        for dst, src in zip((success, steps, returns), block):
+            block = _run_reference_numba(task, self.reference, draws)
+        for dst, src in zip((self.success, self.steps, self.returns), block):
             dst[:, start:stop] = src
-        if is_td and len(learner.layers) > 1 and stop in snapshots:
-            snaps[stop] = dominance(learner.q, learner.layers, learner.bias)
-        if on_trials:
-            on_trials((stop - start) * n_runs)
-    first = learner.layers[0].components if is_td else ()
-    return CaptureResult(list(seeds), success, steps, returns, snaps, first,
-                         learner.q if is_td else None)
+        if self.is_td and len(learner.layers) > 1 and stop in snapshots:
+            self.snaps[stop] = dominance(learner.q, learner.layers, learner.bias)
+
+    def result(self, seeds) -> CaptureResult:
+        first = self.learner.layers[0].components if self.is_td else ()
+        return CaptureResult(list(seeds), self.success, self.steps, self.returns, self.snaps,
+                             first, self.learner.q if self.is_td else None)
 
 
 def _compiled_arguments(task, learner: MLRL):
@@ -161,31 +195,45 @@ def _run_reference_numba(task, reference: str, draws: Draws):
     return out
 
 
-def dominance_table(learner: str, result: CaptureResult) -> pd.DataFrame | None:
+def dominance_table(learner: str, result: CaptureResult) -> Columns | None:
     """D_1 snapshots, one row per (seed, snapshot trial, first-layer cell)."""
     if not result.dominance:
         return None
-    rows = []
-    for trial, d1 in sorted(result.dominance.items()):
-        shape = d1.shape[1:]
-        idx = np.indices(shape).reshape(len(shape), -1)
-        for r, seed in enumerate(result.seeds):
-            frame = {"learner": learner, "seed": np.int64(seed), "trial": np.int64(trial)}
-            for name, col in zip(result.first_layer, idx):
-                frame[f"i_{name}"] = col.astype(np.int64)
-            frame["d1"] = d1[r].reshape(-1).astype(np.float64)
-            rows.append(pd.DataFrame(frame))
-    return pd.concat(rows, ignore_index=True)
+    trials = sorted(result.dominance)
+    d1 = np.stack([result.dominance[t] for t in trials])  # [snapshot, run, *first layer bins]
+    n_snaps, n_runs = d1.shape[:2]
+    n_cells = int(np.prod(d1.shape[2:]))
+    idx = np.indices(d1.shape[2:]).reshape(d1.ndim - 2, -1)
+    columns: Columns = {
+        "learner": learner,
+        "seed": np.tile(np.repeat(np.asarray(result.seeds, dtype=np.int64), n_cells), n_snaps),
+        "trial": np.repeat(np.asarray(trials, dtype=np.int64), n_runs * n_cells)}
+    for name, col in zip(result.first_layer, idx):
+        columns[f"i_{name}"] = np.tile(col.astype(np.int64), n_snaps * n_runs)
+    columns["d1"] = d1.reshape(-1).astype(np.float64)
+    return columns
 
 
-def run_unit(config, learner: str, seeds: list[int], on_trials=None) -> dict[str, pd.DataFrame]:
+def run_units(config, learners: list[str], seeds: list[int],
+              on_trials=None) -> dict[str, dict[str, Columns]]:
+    """Units of an experiment config that share their seeds, one per learner, run on the
+    same draws: {learner: {dataset: columns}}, their trials and, for learners of two or more
+    layers, their dominance snapshots."""
+    results = run_captures(config.task, {name: config.learners[name] for name in learners},
+                           list(seeds), config.trials, config.dominance_snapshots,
+                           config.engine, on_trials)
+    out = {}
+    for learner, result in results.items():
+        tables = {TRIALS: trial_columns(learner, result.seeds, result.success, result.steps,
+                                        result.returns)}
+        dom = dominance_table(learner, result)
+        if dom is not None:
+            tables[DOMINANCE] = dom
+        out[learner] = tables
+    return out
+
+
+def run_unit(config, learner: str, seeds: list[int], on_trials=None) -> dict[str, Columns]:
     """One unit of an experiment config: its trials and, for learners of two or more layers,
     their dominance snapshots."""
-    result = run_capture(config.task, config.learners[learner], list(seeds), config.trials,
-                         config.dominance_snapshots, config.engine, on_trials)
-    tables = {TRIALS: trials_table(learner, result.seeds, result.success, result.steps,
-                                   result.returns)}
-    dom = dominance_table(learner, result)
-    if dom is not None:
-        tables[DOMINANCE] = dom
-    return tables
+    return run_units(config, [learner], seeds, on_trials)[learner]
