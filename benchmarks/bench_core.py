@@ -1,14 +1,19 @@
-"""Speed of the MLRL core on the capture task (issue 2).
+"""Speed of the MLRL core on the capture task (issues 2 and 12).
 
-Measures, in one run, steps per second of
-  - the compiled loop (numba engine), one core,
-  - the numpy reference (all runs batched, one Python iteration per step),
+Measures, in one run, each the median of several repetitions (the machine is shared and noisy):
+  - the compiled loop (numba engine), one core: the kernel alone, the draws of its random
+    numbers, and the two together as `mlrl train` runs them (one draw of a seed block for all
+    five learners of paper.yaml, so a learner's step carries a fifth of the draws);
+  - the numpy reference (all runs batched, one Python iteration per step);
   - a plain per-step Python loop of the same learner (tests/plain_capture.py),
-and prints the ratios against the plain loop, each the median of several repetitions (the
-machine is shared and noisy). With --paper it also times `mlrl train configs/capture/paper.yaml`
-end to end (all five learners, 100 seeds x 20,000 trials, 2 workers).
+and prints ns per step and the ratios against the plain loop. With --paper it also times
+`mlrl train configs/capture/paper.yaml` end to end (five learners, 100 seeds x 20,000 trials)
+on 2 workers and on 1.
 
     python benchmarks/bench_core.py [--repeats 5] [--paper]
+
+Targets (issue 12): the kernel with its draws <= 60 ns per step; paper.yaml <= 4.0 s wall on
+2 workers and <= 6.5 s on 1 (on an idle 2-core machine).
 """
 from __future__ import annotations
 
@@ -23,22 +28,43 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from mlrl_cli.core.learner import MLRL as Learner  # noqa: E402
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig  # noqa: E402
+from mlrl_cli.tasks.capture import run  # noqa: E402
 from mlrl_cli.tasks.capture.config import CaptureTask  # noqa: E402
-from mlrl_cli.tasks.capture.run import run_capture  # noqa: E402
 from mlrl_cli.tasks.capture.streams import draw_block, run_generators  # noqa: E402
 from tests.plain_capture import PlainLearner, run_trial  # noqa: E402
 
 TASK = CaptureTask()
 MLRL = TDLearnerConfig(kind="td", layers=[LayerSpec(inputs={"x": 4, "y": 100}),
                                           LayerSpec(inputs={"x": 4, "y": 100, "ydot": 2})])
+SHARING = 5  # learners of paper.yaml stepping through one draw of a seed block
 
 
-def engine_rate(engine: str, seeds: int, trials: int) -> float:
+def compiled_ns(seeds: int, trials: int) -> tuple[float, float]:
+    """(kernel ns per step, draws ns per step) of MLRL over `seeds` x `trials`, 10 seeds a block
+    as paper.yaml's units, BLOCK_TRIALS trials a draw as run_captures does."""
+    kernel = draws = 0.0
+    steps = 0
+    for first in range(0, seeds, 10):
+        gens = [run_generators(s) for s in range(first, first + 10)]
+        learner = Learner.from_config(MLRL, len(gens), 3)
+        compiled = run._compiled_arguments(TASK, learner)
+        for start in range(0, trials, run.BLOCK_TRIALS):
+            t0 = time.perf_counter()
+            block = draw_block(gens, min(run.BLOCK_TRIALS, trials - start), TASK.steps_per_trial)
+            t1 = time.perf_counter()
+            out = run._run_td_numba(learner, compiled, block)
+            kernel += time.perf_counter() - t1
+            draws += t1 - t0
+            steps += int(out[1].sum())
+    return 1e9 * kernel / steps, 1e9 * draws / steps
+
+
+def numpy_rate(seeds: int, trials: int) -> float:
     start = time.perf_counter()
-    result = run_capture(TASK, MLRL, list(range(seeds)), trials, [], engine)
-    elapsed = time.perf_counter() - start
-    return result.steps.sum() / elapsed
+    result = run.run_capture(TASK, MLRL, list(range(seeds)), trials, [], "numpy")
+    return result.steps.sum() / (time.perf_counter() - start)
 
 
 def plain_rate(trials: int) -> float:
@@ -52,8 +78,13 @@ def plain_rate(trials: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def median_of(fn, repeats: int) -> float:
-    return statistics.median(fn() for _ in range(repeats))
+def train_wall(workers: int) -> float:
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "mlrl_cli.cli", "train",
+                        str(ROOT / "configs/capture/paper.yaml"), "--out", out,
+                        "--workers", str(workers)], check=True, capture_output=True, cwd=ROOT)
+        return time.perf_counter() - start
 
 
 def main() -> None:
@@ -62,27 +93,27 @@ def main() -> None:
     parser.add_argument("--paper", action="store_true", help="also time mlrl train paper.yaml")
     args = parser.parse_args()
 
-    run_capture(TASK, MLRL, [0], 10, [], "numba")  # compile, or load numba's cache
-    plain = median_of(lambda: plain_rate(300), args.repeats)
-    numpy_ = median_of(lambda: engine_rate("numpy", 100, 100), args.repeats)
-    numba_ = median_of(lambda: engine_rate("numba", 100, 2000), args.repeats)
+    run.run_capture(TASK, MLRL, [0], 10, [], "numba")  # compile, or load numba's cache
+    plain = 1e9 / statistics.median(plain_rate(300) for _ in range(args.repeats))
+    numpy_ = 1e9 / statistics.median(numpy_rate(100, 100) for _ in range(args.repeats))
+    measured = [compiled_ns(20, 4000) for _ in range(args.repeats)]
+    kernel = statistics.median(k for k, _ in measured)
+    draws = statistics.median(d for _, d in measured)
     print(f"MLRL (2 layers) on the capture task, sigma^2 = {TASK.agent_var}, median of {args.repeats}")
-    print(f"{'engine':<22}{'steps/s':>14}{'ns/step':>10}{'x plain':>10}")
-    for name, rate in (("plain Python loop", plain), ("numpy batched (R=100)", numpy_),
-                       ("numba, one core", numba_)):
-        print(f"{name:<22}{rate:>14,.0f}{1e9 / rate:>10.0f}{rate / plain:>10.1f}")
+    print(f"{'':<46}{'ns/step':>10}{'x plain':>10}")
+    rows = (("plain Python loop", plain), ("numpy batched (R=100)", numpy_),
+            ("numba kernel alone, one core", kernel), ("draws alone (one learner's)", draws),
+            ("numba kernel + draws, one learner", kernel + draws),
+            (f"numba kernel + draws shared by {SHARING} learners", kernel + draws / SHARING))
+    for name, ns in rows:
+        print(f"{name:<46}{ns:>10.1f}{plain / ns:>10.1f}")
+    print("target: kernel + draws <= 60 ns per step")
     if args.paper:
-        walls = []
-        for _ in range(max(1, args.repeats // 2)):
-            with tempfile.TemporaryDirectory() as out:
-                start = time.perf_counter()
-                subprocess.run([sys.executable, "-m", "mlrl_cli.cli", "train",
-                                str(ROOT / "configs/capture/paper.yaml"), "--out", out],
-                               check=True, capture_output=True, cwd=ROOT)
-                walls.append(time.perf_counter() - start)
-        wall = statistics.median(walls)
-        print(f"mlrl train configs/capture/paper.yaml (2 workers, 100M steps): {wall:.1f} s wall "
-              f"(median of {len(walls)}; target <= 30 s)")
+        n = max(1, args.repeats // 2)
+        for workers, target in ((2, 4.0), (1, 6.5)):
+            wall = statistics.median(train_wall(workers) for _ in range(n))
+            print(f"mlrl train configs/capture/paper.yaml, {workers} worker{'s' * (workers > 1)}: "
+                  f"{wall:.1f} s wall (median of {n}; target <= {target} s)")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,6 @@ from typing import Callable
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy import stats as sps
 
 
 class BootstrapSettings(BaseModel):
@@ -88,6 +87,8 @@ def bootstrap_ci(samples: tuple[np.ndarray, ...], statistic: Callable,
     point = float(statistic(*samples, axis=-1))
     if all(np.ptp(s) == 0 for s in samples):
         return (point, point)
+    from scipy import stats as sps  # here: a second to import, and `mlrl train` never needs it
+
     res = sps.bootstrap(samples, statistic, n_resamples=settings.n_resamples,
                         confidence_level=settings.confidence_level, method=settings.method,
                         vectorized=True, paired=False, axis=-1, batch=200,
