@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from mlrl_cli.tasks.capture import optimal as opt
-from mlrl_cli.tasks.capture.config import CaptureTask
-from mlrl_cli.tasks.capture.kernel import run_reference_block
-from mlrl_cli.tasks.capture.run import _task_vector
+from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig
+from mlrl_cli.tasks.capture.kernel import run_reference_block, task_vector
 from mlrl_cli.tasks.capture.streams import draw_block, run_generators
 
 # A tiny instance: T = 2, y on 0.1 steps, the agent's step one of 3 cells (tail 0 keeps only the
@@ -86,13 +85,16 @@ def test_the_full_information_dp_equals_the_best_of_all_policies_told_the_sign()
 
 
 def test_refining_the_grids_changes_the_rate_by_less_than_a_thousandth():
-    """The defaults against both steps halved, on the sweep's sharpest noise (sigma^2 = 0.01,
-    where the grid error is largest; measured 0.0002 at h = 0.01)."""
-    task = CaptureTask(agent_var=0.01)
-    coarse, fine = opt.convergence(task, "optimal_full", opt.GRID_STEP)
+    """The default grids against both steps halved, on the sweep's sharpest noise
+    (sigma^2 = 0.01, where the grid error is largest: measured 0.0002 for optimal_full); the
+    belief's at sigma^2 = 0.0225 on grids twice as coarse (kept fast; measured < 0.0003 at
+    the defaults over the sweep, by `convergence`)."""
+    full = OptimalReferenceConfig(kind="reference", target="optimal_full")
+    coarse, fine = opt.convergence(CaptureTask(agent_var=0.01), full)
     assert abs(fine - coarse) < 1e-3
-    coarse_b, fine_b = opt.convergence(CaptureTask(agent_var=0.0225), "optimal_belief", 0.02,
-                                       0.4)
+    belief = OptimalReferenceConfig(kind="reference", target="optimal_belief",
+                                    grid_step=0.02, belief_step=1.0)
+    coarse_b, fine_b = opt.convergence(CaptureTask(agent_var=0.0225), belief)
     assert abs(fine_b - coarse_b) < 1e-3
 
 
@@ -104,7 +106,7 @@ def test_a_grid_must_divide_the_robots_step():
 def run_reference(task, target, draws):
     out = (np.zeros(draws.sign_u.shape, bool), np.zeros(draws.sign_u.shape, np.int64),
            np.zeros(draws.sign_u.shape))
-    run_reference_block(_task_vector(task), target == "position_plus_mean_step",
+    run_reference_block(task_vector(task), target == "position_plus_mean_step",
                         draws.sign_u, draws.noise, *out)
     return out[0]
 
@@ -112,9 +114,7 @@ def run_reference(task, target, draws):
 def run_optimal(task, solution, draws):
     out = (np.zeros(draws.sign_u.shape, bool), np.zeros(draws.sign_u.shape, np.int64),
            np.zeros(draws.sign_u.shape))
-    lam = solution.lam
-    opt.run_optimal_block(_task_vector(task), solution.policy, solution.h, lam[0], lam[1] - lam[0],
-                          solution.target == "optimal_full", draws.sign_u, draws.noise, *out)
+    opt.run_optimal(task, solution, draws, *out)
     return out[0]
 
 
@@ -127,8 +127,8 @@ def test_the_optimum_beats_every_reference_on_the_same_draws_and_runs_at_its_dp_
     task = CaptureTask(agent_var=var)
     draws = draw_block([run_generators(s) for s in range(4)], 10_000, task.steps_per_trial)
     h, ls = (0.01, 0.2) if var < 0.1 else (0.02, 0.4)        # keep the test fast
-    full = opt.solve(task, "optimal_full", h)
-    belief = opt.solve(task, "optimal_belief", h, ls)
+    full = opt.solve(task, "optimal_full", h, ls, 12.0)
+    belief = opt.solve(task, "optimal_belief", h, ls, 12.0)
     runs = {"full": run_optimal(task, full, draws), "belief": run_optimal(task, belief, draws),
             "reference1": run_reference(task, "position", draws),
             "reference2": run_reference(task, "position_plus_mean_step", draws)}
@@ -140,3 +140,32 @@ def test_the_optimum_beats_every_reference_on_the_same_draws_and_runs_at_its_dp_
             diff = runs[name].astype(float) - runs[ref]
             assert diff.mean() > -3 * diff.std(ddof=1) / np.sqrt(n), (name, ref)
     assert belief.rate <= full.rate + 1e-9      # knowing the sign never hurts
+
+
+def test_the_numpy_and_numba_engines_agree_bit_for_bit_on_the_optimal_policies():
+    from mlrl_cli.tasks.capture.run import run_capture
+
+    task = CaptureTask(agent_var=0.05)
+    for target in opt.TARGETS:
+        cfg = OptimalReferenceConfig(kind="reference", target=target, grid_step=0.02,
+                                     belief_step=0.4)
+        a = run_capture(task, cfg, [3, 4, 5], 300, [], "numba")
+        b = run_capture(task, cfg, [3, 4, 5], 300, [], "numpy")
+        for x, y in ((a.success, b.success), (a.steps, b.steps), (a.returns, b.returns)):
+            assert np.array_equal(x, y), target
+        assert 0.2 < a.success.mean() < 0.45, target    # the DP's rate is ~0.30 at sigma^2 0.05
+
+
+def test_a_grid_step_that_does_not_divide_the_robots_step_is_one_line_exit_2(tmp_path):
+    from typer.testing import CliRunner
+
+    from mlrl_cli.cli import app
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("name: x\ntask: {kind: capture}\nseeds: 2\ntrials: 10\n"
+                   "dominance_snapshots: [10]\n"
+                   "learners:\n  best: {kind: reference, target: optimal_full, grid_step: 0.03}\n")
+    r = CliRunner().invoke(app, ["train", str(cfg), "--out", str(tmp_path / "out")])
+    assert r.exit_code == 2
+    assert "learners.best.grid_step: 0.03 does not divide task.robot_step (0.2)" in r.output
+    assert not (tmp_path / "out").exists()

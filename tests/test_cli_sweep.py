@@ -22,6 +22,7 @@ SWEEP = ROOT / "configs/capture/smoke-sweep.yaml"
 # the numpy engine makes each unit slow enough (~0.3 s) to be killed in the middle of a sweep;
 # it gives the very bytes the numba engine gives (tested in test_capture_core)
 SLOW = ["--set", "engine=numpy", "--set", "trials=600", "--set", "dominance_snapshots=[300, 600]"]
+UNITS = len(plan_units(load_sweep(SWEEP, [])[2]))   # points x learners x seed blocks: 28
 
 
 def test_sweep_dataset_has_one_column_per_swept_field(tmp_path):
@@ -29,7 +30,7 @@ def test_sweep_dataset_has_one_column_per_swept_field(tmp_path):
     assert res.returncode == 0, res.stderr
     trials = pd.read_parquet(tmp_path / "s" / "trials.parquet")
     assert sorted(trials["task.agent_var"].unique()) == [0.0225, 0.15]
-    assert len(trials) == 2 * 5 * 4 * 400
+    assert len(trials) == 2 * 7 * 4 * 400     # 7 learners (smoke.yaml's)
     assert not trials.duplicated(["task.agent_var", "learner", "seed", "trial"]).any()
     dom = pd.read_parquet(tmp_path / "s" / "dominance.parquet")
     assert sorted(dom["task.agent_var"].unique()) == [0.0225, 0.15]
@@ -68,7 +69,7 @@ def test_sigkill_at_any_moment_then_rerun_gives_the_uninterrupted_dataset(tmp_pa
     res = mlrl("sweep", SWEEP, "--out", reference, *SLOW)
     assert res.returncode == 0, res.stderr
     expected = tree_bytes(reference)
-    total = 20
+    total = UNITS
     out = tmp_path / "killed"
     rng = random.Random(0)
     kills = 0
@@ -100,7 +101,7 @@ def test_ctrl_c_stops_promptly_keeps_completed_units(tmp_path):
     kept = _parts(out)
     assert kept >= 2
     res = mlrl("sweep", SWEEP, "--out", out, *SLOW)
-    assert res.returncode == 0 and f"{kept} of 20 units already complete" in res.stderr
+    assert res.returncode == 0 and f"{kept} of {UNITS} units already complete" in res.stderr
 
 
 def test_workers_1_2_and_a_dask_cluster_write_the_same_bytes(tmp_path):
@@ -126,7 +127,7 @@ def test_workers_1_2_and_a_dask_cluster_write_the_same_bytes(tmp_path):
             proc.kill()
             proc.wait()
     one = tree_bytes(outs[1])
-    assert len(one) == 20 + 4  # 20 trial parts; dominance parts for mlrl only (2 points x 2 blocks)
+    assert len(one) == UNITS + 4  # a trial part a unit; dominance parts for mlrl only (2 points x 2 blocks)
     assert tree_bytes(outs[2]) == one
     assert tree_bytes(tmp_path / "dask") == one
 
@@ -144,14 +145,14 @@ def test_a_failing_unit_is_reported_others_go_on_rerun_retries_it(tmp_path):
     (blocker / "x").write_text("in the way")
     res = mlrl("sweep", SWEEP, "--out", out)
     assert res.returncode == 1
-    assert "1 of 20 units failed" in res.stderr
+    assert f"1 of {UNITS} units failed" in res.stderr
     assert victim.learner in res.stderr and "task.agent_var" in res.stderr
     assert "Error" in res.stderr  # the error's last line
-    assert _parts(out) == 19
+    assert _parts(out) == UNITS - 1
     shutil.rmtree(blocker)
     res = mlrl("sweep", SWEEP, "--out", out)
-    assert res.returncode == 0 and "19 of 20 units already complete" in res.stderr
-    assert _parts(out) == 20
+    assert res.returncode == 0 and f"{UNITS - 1} of {UNITS} units already complete" in res.stderr
+    assert _parts(out) == UNITS
 
 
 def test_a_folder_of_another_run_is_refused(tmp_path):

@@ -31,18 +31,24 @@ def test_smoke_config_end_to_end(tmp_path):
     trials = pd.read_parquet(out / "trials.parquet")
     assert {"learner", "seed", "trial", "success", "steps", "return"} <= set(trials.columns)
     assert trials["learner"].map(type).eq(str).all()
-    assert set(trials["learner"]) == {"sarsa1", "sarsa2", "mlrl", "reference1", "reference2"}
-    assert len(trials) == 5 * 4 * 400
+    learners = ["sarsa1", "sarsa2", "mlrl", "reference1", "reference2", "optimal_full",
+                "optimal_belief"]
+    assert set(trials["learner"]) == set(learners)
+    assert len(trials) == len(learners) * 4 * 400
     assert trials.groupby(["learner", "seed"])["trial"].agg(["min", "max"]).eq([0, 399]).all().all()
     assert trials["steps"].between(1, 10).all()
     assert (trials["return"] == trials["success"].map({True: 1.0, False: -1.0})).all()
     dom = pd.read_parquet(out / "dominance.parquet")
     assert set(dom["learner"]) == {"mlrl"}
-    assert sorted(dom["trial"].unique()) == [100, 400]
-    assert len(dom) == 4 * 2 * 4 * 100 and dom["d1"].between(0, 1).all()
+    assert sorted(dom["trial"].unique()) == [25, 50, 100, 200, 400]
+    assert len(dom) == 4 * 5 * 4 * 100 and dom["d1"].between(0, 1).all()
+    # a cell never updated is D_1 = 1 (spec) and told apart; updated cells only grow in number
+    assert (dom.loc[~dom["updated"], "d1"] == 1.0).all() and dom["updated"].any()
+    share = dom.groupby("trial")["updated"].mean()
+    assert share.is_monotonic_increasing and share.iloc[-1] < 1.0
     resolved = yaml.safe_load((out / "config.yaml").read_text())
     assert resolved["task"]["agent_var"] == 0.0225 and resolved["learners"]["mlrl"]["layers"][0]["step_size"] == 0.08
-    for learner in ("sarsa1", "sarsa2", "mlrl", "reference1", "reference2"):
+    for learner in learners:
         assert learner in res.stdout  # the summary table
     assert "last 100" in res.stdout
 
@@ -68,7 +74,7 @@ def test_rerun_skips_complete_units_and_a_different_config_is_refused(tmp_path):
     assert mlrl("train", SMOKE, "--out", out).returncode == 0
     before = tree_bytes(out)
     again = mlrl("train", SMOKE, "--out", out)
-    assert again.returncode == 0 and "10 of 10 units already complete" in again.stderr
+    assert again.returncode == 0 and "14 of 14 units already complete" in again.stderr
     assert tree_bytes(out) == before
     other = mlrl("train", SMOKE, "--out", out, "--set", "task.agent_var=0.1")
     assert other.returncode == 2 and "different" in other.stderr

@@ -113,12 +113,13 @@ def test_capture_claims_on_contrary_results(tmp_path):
 def test_dominance_claims_follow_the_regions(tmp_path):
     res = load_results(paper_like(tmp_path / "p"))
     v = list(verdicts(cl.dominance_claims(res, (), "mlrl")).values())
-    assert v == [cl.SUPPORTED] * 5
+    # two snapshots: step by step, judged on D_1 against trials, needs three (its own tests:
+    # tests/test_dominance_trials.py)
+    assert v == [cl.SUPPORTED] * 4 + [cl.UNTESTABLE]
     res = load_results(contrary(tmp_path / "c"))
     v = list(verdicts(cl.dominance_claims(res, (), "mlrl")).values())
-    # dominates early; no fall; near robot below the middle, but already so early (no step);
-    # the edges were never left at D_1 = 1
-    assert v == [cl.SUPPORTED, cl.NOT_SUPPORTED, cl.SUPPORTED, cl.UNTESTABLE, cl.NOT_SUPPORTED]
+    # dominates early; no fall; near robot below the middle; the edges were never left at D_1 = 1
+    assert v == [cl.SUPPORTED, cl.NOT_SUPPORTED, cl.SUPPORTED, cl.UNTESTABLE, cl.UNTESTABLE]
     assert cl.untouched_fraction(EDGES_UNTOUCHED[600],
                                  dominance_regions(L, N_X, N_Y)["edge of sight"]) == 1.0
 

@@ -4,5 +4,5 @@ name: capture-sigma-sweep
 base: paper.yaml
 grid:
   task.agent_var: [0.01, 0.0225, 0.05, 0.1, 0.15]
-learners: [sarsa1, sarsa2, mlrl, reference1, reference2]
+learners: [sarsa1, sarsa2, mlrl, reference1, reference2, optimal_full, optimal_belief]
 seeds: 100

@@ -12,7 +12,8 @@ task:
   ydot_max: 1.0            # only used with more than 2 ydot bins (choice)
 seeds: 100                 # seeds 0 ... 99 (paper: 100 runs)
 trials: 20000              # per run (paper)
-dominance_snapshots: [2000, 20000]
+dominance_snapshots: [50, 100, 200, 500, 1000, 2000, 5000, 10000, 20000]   # log grid: D1 against trials
+dominance_maps: [2000, 20000]      # Fig. 7's early and late maps (spec)
 summary_window: 2000
 learners:
   sarsa1:                  # one layer on (x, y)
@@ -42,3 +43,5 @@ learners:
       - {inputs: {x: 4, y: 100, ydot: 2}, weight: 1.0, step_size: 0.08}
   reference1: {kind: reference, target: position}                  # aims at y_t
   reference2: {kind: reference, target: position_plus_mean_step}   # aims at y_t + s_t u
+  optimal_full: {kind: reference, target: optimal_full}      # the best policy told s_t (DP)
+  optimal_belief: {kind: reference, target: optimal_belief}  # the best on the observations (DP)

@@ -5,7 +5,8 @@ task:
   agent_var: 0.0225
 seeds: 4
 trials: 400
-dominance_snapshots: [100, 400]
+dominance_snapshots: [25, 50, 100, 200, 400]
+dominance_maps: [100, 400]
 summary_window: 100
 seeds_per_unit: 2
 learners:
@@ -24,3 +25,5 @@ learners:
       - {inputs: {x: 4, y: 100, ydot: 2}}
   reference1: {kind: reference, target: position}
   reference2: {kind: reference, target: position_plus_mean_step}
+  optimal_full: {kind: reference, target: optimal_full}
+  optimal_belief: {kind: reference, target: optimal_belief}

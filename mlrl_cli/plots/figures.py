@@ -30,10 +30,12 @@ STYLE = {
 }
 NAMES = {"sarsa1": "SARSA1", "sarsa2": "SARSA2", "mlrl": "MLRL",
          "reference1": "Reference 1", "reference2": "Reference 2",
-         "oracle": "Oracle", "random": "Random"}
+         "oracle": "Oracle", "random": "Random",
+         "optimal_full": "Optimum told s", "optimal_belief": "Bayes optimum"}
 COLOURS = {"sarsa1": "#1f77b4", "sarsa2": "#2ca02c", "mlrl": "#d62728",
            "reference1": "#404040", "reference2": "#8c564b",
-           "oracle": "#404040", "random": "#8c564b"}
+           "oracle": "#404040", "random": "#8c564b",
+           "optimal_full": "#000000", "optimal_belief": "#9467bd"}
 SWEEP_STEM = "late_capture_rate_vs_"
 """The stem of a sweep's figure against a swept field (`late_rate_sweep`), whatever the task
 (named when the capture task was the only one)."""

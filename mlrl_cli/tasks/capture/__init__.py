@@ -1,7 +1,8 @@
 """The capture task (paper, 3.1; ../shared/spec/capture-task.md): a robot moving sideways to meet
 an agent that approaches it with a noisy, alternating step.
 
-    config     CaptureTask, ReferenceConfig (References 1 and 2), the components' names
+    config     CaptureTask, ReferenceConfig (References 1 and 2), OptimalReferenceConfig, names
+    optimal    the optimal policies by dynamic programming (told the sign; on the observations)
     env        reset / step of a batch of runs, References 1 and 2, CaptureEnv (mlrl/Capture-v0)
     binning    the spec's bins of x, y and ydot
     streams    each run's random streams
@@ -18,14 +19,14 @@ an agent that approaches it with a noisy, alternating step.
 from __future__ import annotations
 
 from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, RATE, REPORT_INPUTS,
-                                           CaptureTask, ReferenceConfig)
+                                           CaptureTask, OptimalReferenceConfig, ReferenceConfig)
 from mlrl_cli.tasks.kind import TaskKind
 
 
 class Capture(TaskKind):
     name = "capture"
     config_model = CaptureTask
-    references = (ReferenceConfig,)
+    references = (ReferenceConfig, OptimalReferenceConfig)
     rate = RATE
     field_labels = FIELD_LABELS
     figure_stems = ("capture_rate_ma*", "dominance_*", "d1_trials_*")
@@ -43,6 +44,13 @@ class Capture(TaskKind):
         for s in config.dominance_snapshots:
             if not 1 <= s <= config.trials:
                 raise ValueError(f"dominance_snapshots: {s} is not within 1 ... trials ({config.trials})")
+        step = config.task.robot_step
+        for name, learner in config.learners.items():
+            if isinstance(learner, OptimalReferenceConfig):
+                cells = step / learner.grid_step
+                if abs(cells - round(cells)) > 1e-9:
+                    raise ValueError(f"learners.{name}.grid_step: {learner.grid_step} does not "
+                                     f"divide task.robot_step ({step})")
 
     def warm_up(self, configs) -> None:
         if any(c.engine == "numba" for c in configs):

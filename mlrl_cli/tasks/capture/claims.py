@@ -61,6 +61,19 @@ def untouched_fraction(d1: np.ndarray, mask: np.ndarray, known: bool = False) ->
     return float(np.mean(np.all(~np.isfinite(cells) if known else cells == 1.0, axis=0)))
 
 
+def _finite(per_seed: np.ndarray) -> tuple[float, float, float]:
+    """The mean over the seeds that have a value (a region may have no updated cell in some)."""
+    x = per_seed[np.isfinite(per_seed)]
+    return estimate((x,)) if len(x) else (np.nan,) * 3
+
+
+def untouched_text(fraction: float, whose: str, known: bool) -> str:
+    if known:
+        return f"{fraction:.0%} of {whose} cells were never updated in any seed (left out)"
+    return (f"{fraction:.0%} of {whose} cells are at D₁ = 1 in every seed (as a cell never "
+            "updated would be; these results do not record which were)")
+
+
 def dominance_claims(res: CaptureResults, point: PointKey, learner: str | None) -> list[Verdict]:
     """Fig. 7 and section 5.1: the first layer dominates early; late it gives way near the
     robot and at the edges of sight, and keeps the middle of the sight."""
@@ -79,20 +92,19 @@ def dominance_claims(res: CaptureResults, point: PointKey, learner: str | None) 
     e, l = _region_per_seed(res, point, learner, early), _region_per_seed(res, point, learner, late)
     masks = regions_of(res, point, learner)
     out = []
-    sight = estimate((e["sight"][np.isfinite(e["sight"])],))
+    sight = _finite(e["sight"])
     out.append(Verdict(claims[0], judge(sight[1] - DOMINATES, sight[2] - DOMINATES),
                        f"mean D₁ over the half disc after {early:,} trials: {fmt_ci(*sight)}; "
-                       f"{untouched_fraction(dom.d1[early], masks['sight'], dom.known):.0%} of its cells "
-                       "are at D₁ = 1 in every seed (as a cell never updated would be)"))
+                       f"{untouched_text(untouched_fraction(dom.d1[early], masks['sight'], dom.known), 'its', dom.known)}"))
 
     def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float]:
         ok = np.isfinite(a) & np.isfinite(b)
-        return estimate((a[ok] - b[ok],))
+        return estimate((a[ok] - b[ok],)) if ok.any() else (np.nan,) * 3
 
     fall = paired(e["sight"], l["sight"])
     out.append(Verdict(claims[1], judge(fall[1], fall[2]),
-        f"half disc: {fmt_ci(*estimate((e['sight'],)))} after {early:,} trials, "
-        f"{fmt_ci(*estimate((l['sight'],)))} after {late:,}; early − late per seed {fmt_ci(*fall)}"))
+        f"half disc: {fmt_ci(*_finite(e['sight']))} after {early:,} trials, "
+        f"{fmt_ci(*_finite(l['sight']))} after {late:,}; early − late per seed {fmt_ci(*fall)}"))
     for claim, region in ((claims[2], "near robot"), (claims[3], "edge of sight")):
         d = paired(l["middle"], l[region])
         untouched = untouched_fraction(dom.d1[late], masks[region], dom.known)
@@ -100,13 +112,13 @@ def dominance_claims(res: CaptureResults, point: PointKey, learner: str | None) 
         if not untouched <= UNTOUCHED_MAX:
             verdict = UNTESTABLE
         out.append(Verdict(claim, verdict,
-            f"after {late:,} trials: {region} {fmt_ci(*estimate((l[region],)))}, middle "
-            f"{fmt_ci(*estimate((l['middle'],)))}; middle − {region} per seed {fmt_ci(*d)} "
-            f"(after {early:,}: {region} {fmt_ci(*estimate((e[region],)))}, middle "
-            f"{fmt_ci(*estimate((e['middle'],)))}); {untouched:.0%} of the {region} cells are at "
-            f"D₁ = 1 in every seed" + (f", more than {UNTOUCHED_MAX:.0%}: they may never have "
-                                       "been updated, so the region cannot be judged"
-                                       if verdict == UNTESTABLE else "")))
+            f"after {late:,} trials: {region} {fmt_ci(*_finite(l[region]))}, middle "
+            f"{fmt_ci(*_finite(l['middle']))}; middle − {region} per seed {fmt_ci(*d)} "
+            f"(after {early:,}: {region} {fmt_ci(*_finite(e[region]))}, middle "
+            f"{fmt_ci(*_finite(e['middle']))}); "
+            f"{untouched_text(untouched, f'the {region}', dom.known)}"
+            + (f", more than {UNTOUCHED_MAX:.0%}: the region cannot be judged"
+               if verdict == UNTESTABLE else "")))
     out.append(step_by_step(res, point, learner))
     return out
 

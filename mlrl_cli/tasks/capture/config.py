@@ -76,3 +76,29 @@ class ReferenceConfig(Strict):
     )
 
 
+
+class OptimalReferenceConfig(Strict):
+    """The best possible policy, by dynamic programming (tasks/capture/optimal.py); not a
+    learner. It bounds what any policy on the same information can reach, which References 1
+    and 2 (heuristics) cannot."""
+
+    kind: Literal["reference"] = Field(description="'reference': a fixed controller.")
+    target: Literal["optimal_full", "optimal_belief"] = Field(
+        description="'optimal_full': the optimal policy told the agent's sign s_t, as "
+        "Reference 2 is. 'optimal_belief': the Bayes-optimal policy on what the robot observes "
+        "(y_t and the observed ydot_t; its belief over s_0 from their likelihoods)."
+    )
+    grid_step: float = Field(
+        0.01, gt=0, description="The y grid's step of the dynamic programme [length units]; "
+        "must divide the robot's step. Default 0.01: halving it changes the capture rate by at "
+        "most 0.0003 over sigma^2 = 0.01 ... 0.15 (choice; tests/test_capture_optimal.py).")
+    belief_step: float = Field(
+        0.5, gt=0, description="optimal_belief: the step of its grid over the log-odds of "
+        "s_t = +1. Default 0.5: the rate agrees with step 0.1 to 0.0001 (choice).")
+    belief_max: float = Field(
+        12.0, gt=0, description="optimal_belief: that grid spans [-belief_max, belief_max]. "
+        "Default 12 (P(s = +1) within 6e-6 of 0 and 1 at its ends; choice).")
+
+
+UPDATED = "updated"
+"""dominance.parquet's column beside d1: whether any value of the cell was ever moved from 0."""

@@ -13,11 +13,9 @@ from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.load import PointKey, Results, column_array, fmt_value, pivot, plain
 from mlrl_cli.plots.tables import fmt_ci, markdown_table, rich_table
 from mlrl_cli.results import CONFIG, DOMINANCE, read_dataset, require_columns
+from mlrl_cli.tasks.capture.config import UPDATED
 from mlrl_cli.tasks.kind import SummaryExtra
 
-
-UPDATED = "updated"
-"""dominance.parquet's column: whether any value of the cell was ever moved from 0."""
 
 DOMINANCE_CSV = "dominance.csv"
 """The table by region in a figures folder (beside summary.csv)."""
@@ -186,19 +184,24 @@ def dominance_summary(res: CaptureResults,
                 for region, mask in regions.items():
                     per_seed = region_mean(dom.d1[snap], mask)
                     per_seed = per_seed[np.isfinite(per_seed)]
-                    if not len(per_seed):
+                    if not len(per_seed) and not dom.known:
                         continue
-                    d, lo, hi = st.estimate((per_seed,), st.mean, settings)
+                    d, lo, hi = (st.estimate((per_seed,), st.mean, settings) if len(per_seed)
+                                 else (np.nan,) * 3)      # no cell of it ever updated
+                    share = (float(np.mean(np.isfinite(dom.d1[snap][:, mask]))) if dom.known
+                             else np.nan)
                     rows.append({**dict(zip(res.swept, point)), "learner": learner,
                                  "snapshot": snap, "region": region, "cells": int(mask.sum()),
-                                 "seeds": len(per_seed), "d1": d, "d1_lo": lo, "d1_hi": hi})
+                                 "updated": share, "seeds": len(per_seed), "d1": d,
+                                 "d1_lo": lo, "d1_hi": hi})
     return pd.DataFrame(rows)
 
 
 def dominance_rows(dom: pd.DataFrame, swept: list[str]) -> tuple[list[str], list[list[str]]]:
-    head = swept + ["learner", "after trials", "region", "cells", "seeds", "mean D₁"]
+    head = swept + ["learner", "after trials", "region", "cells", "updated", "seeds", "mean D₁"]
     rows = [[fmt_value(r[k]) for k in swept]
-            + [r["learner"], f"{r['snapshot']:,}", r["region"], str(r["cells"]), str(r["seeds"]),
+            + [r["learner"], f"{r['snapshot']:,}", r["region"], str(r["cells"]),
+               f"{r['updated']:.0%}" if np.isfinite(r["updated"]) else "–", str(r["seeds"]),
                fmt_ci(r["d1"], r["d1_lo"], r["d1_hi"])]
             for r in dom.to_dict("records")]
     return head, rows
@@ -207,9 +210,12 @@ def dominance_rows(dom: pd.DataFrame, swept: list[str]) -> tuple[list[str], list
 def dominance_definitions() -> list[str]:
     return [
         "- D₁ per cell: the fraction of ẏ bins in which the whole system's greedy action equals "
-        "the first layer's (eq. 15); a cell never updated has D₁ = 1.",
-        "- mean D₁: averaged over the region's cells (cell centres inside the half disc of sight) "
-        "per seed, then over seeds, with a bootstrap interval over seeds.",
+        "the first layer's (eq. 15); a cell never updated has D₁ = 1 by the spec's rule.",
+        "- updated: the share of the region's cells (over its cells and the seeds) that were ever "
+        "updated (a value of theirs moved from 0); – when the results do not record it.",
+        "- mean D₁: averaged over the region's updated cells (cell centres inside the half disc "
+        "of sight; all its cells when the results do not tell) per seed, then over seeds, with "
+        "a bootstrap interval over seeds.",
         "- regions, with (x, y) a cell's centre, r = √(x² + y²), h = L / n_x (one x bin) and "
         "w(x) = √(L² − x²) the half-width of the sight at that x: sight r ≤ L; near robot r ≤ h; "
         f"edge of sight: not near the robot and |y| ≥ {1 - EDGE_FRACTION:g}·w(x) (left and "

@@ -138,17 +138,21 @@ def dominance_against_trials(res: CaptureResults, point: PointKey, learner: str,
         fig = Figure(figsize=(6.4, 4.0), layout="constrained")
         ax = fig.subplots()
         for region, (colour, dash) in REGION_STYLE.items():
-            est = [st.estimate((c[np.isfinite(c)],)) if np.isfinite(c).sum() >= 2
+            est = [st.estimate((c[np.isfinite(c)],), st.mean) if np.isfinite(c).sum() >= 2
                    else (np.nan,) * 3 for c in curves[region].T]
             m, lo, hi = (np.array(v) for v in zip(*est))
             means[region], bands[region] = m, (lo, hi)
+            cells = int(regions_of(res, point, learner)[region].sum())
+            never = ", never updated" if not np.isfinite(m).any() else ""
             ax.plot(trials, m, color=colour, linestyle=dash, marker="o", markersize=3,
-                    label=f"{region} ({int(regions_of(res, point, learner)[region].sum())} cells)")
+                    label=f"{region} ({cells} cells{never})")
             ax.fill_between(trials, lo, hi, color=colour, alpha=0.15, linewidth=0)
         ax.set_xscale("log")
         ax.set_xlabel("trials completed")
         ax.set_ylabel("mean D₁, dominance of the first layer")
-        ax.set_ylim(min(0.5, np.nanmin([np.nanmin(b[0]) for b in bands.values()]) - 0.02), 1.01)
+        lows = np.concatenate([b[0] for b in bands.values()])
+        lows = lows[np.isfinite(lows)]
+        ax.set_ylim(min(0.5, lows.min() - 0.02) if len(lows) else 0.5, 1.01)
         ax.legend(loc="lower left", fontsize=8)
         left_out = "cells never updated left out" if dom.known else \
             "cells never updated count as D₁ = 1 (these results do not tell them apart)"

@@ -172,3 +172,9 @@ def run_reference_block(task, aim_mean_step, sign_u, noise, success, steps, retu
                     steps[r, k] = t + 1
                     returns[r, k] = total
                     break
+
+
+def task_vector(task) -> np.ndarray:
+    """The task (a CaptureTask) as the compiled loops take it: `_step` reads it by position."""
+    return np.array([task.sight_radius, task.steps_per_trial, task.capture_radius, task.robot_step,
+                     task.agent_mean_step, task.agent_std, task.ydot_max], dtype=np.float64)

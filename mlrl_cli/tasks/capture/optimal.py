@@ -36,18 +36,10 @@ import numpy as np
 from numba import njit
 from scipy.special import ndtr
 
-from mlrl_cli.tasks.capture.config import CaptureTask
-from mlrl_cli.tasks.capture.kernel import _step
+from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig
+from mlrl_cli.tasks.capture.kernel import _step, task_vector
 
 TARGETS = ("optimal_full", "optimal_belief")
-GRID_STEP = 0.01
-"""The default y step: halving it changes the rate by at most 0.0002 over the sweep's sigma^2."""
-BELIEF_STEP = 0.2
-"""The default lambda step (log-odds)."""
-BELIEF_MAX = 12.0
-"""The default lambda range, +/-: P(s = +1) within 6e-6 of 0 and 1 at its ends."""
-
-
 @dataclass(frozen=True)
 class Solution:
     """A solved policy: actions [step, y cell (y = (i - n) h), lambda cell], and the DP's own
@@ -83,7 +75,7 @@ class Model:
 
 
 def grid_model(task: CaptureTask, h: float, informed: bool, lam_max: float = 12.0,
-               lam_step: float = 0.2, tail: float = 6.0) -> Model:
+               lam_step: float = 0.5, tail: float = 6.0) -> Model:
     """The grid problem of `task` at y step h (which must divide the robot's step)."""
     L, T, R = task.sight_radius, task.steps_per_trial, task.capture_radius
     u, sigma = task.agent_mean_step, task.agent_std
@@ -198,8 +190,8 @@ def start_rate(model: Model, value: np.ndarray, informed: bool) -> float:
     return float(0.5 * (model.w_minus @ v + model.w_plus @ v))   # s_0 = +1: ydot_0 ~ N(-u)
 
 
-def solve(task: CaptureTask, target: str, h: float, lam_step: float = 0.2,
-          lam_max: float = 12.0) -> Solution:
+def solve(task: CaptureTask, target: str, h: float, lam_step: float,
+          lam_max: float) -> Solution:
     if target not in TARGETS:
         raise ValueError(f"unknown optimal target {target!r}; one of {', '.join(TARGETS)}")
     informed = target == "optimal_full"
@@ -219,35 +211,22 @@ def solved(task: CaptureTask, target: str, h: float, lam_step: float,
     return _solved(task.model_dump_json(), target, h, lam_step, lam_max)
 
 
-def convergence(task: CaptureTask, target: str, h: float, lam_step: float = 0.2,
-                lam_max: float = 12.0) -> tuple[float, float]:
-    """The DP's rate at the given grids and with both steps halved."""
-    coarse = solve(task, target, h, lam_step, lam_max).rate
-    fine = solve(task, target, h / 2, lam_step / 2, lam_max).rate
+def convergence(task: CaptureTask, ref: OptimalReferenceConfig) -> tuple[float, float]:
+    """The DP's rate at a reference's grids, and with both steps halved."""
+    coarse = solve(task, ref.target, ref.grid_step, ref.belief_step, ref.belief_max).rate
+    fine = solve(task, ref.target, ref.grid_step / 2, ref.belief_step / 2, ref.belief_max).rate
     return coarse, fine
 
 
-# -- acting -----------------------------------------------------------------------------------
-
-def belief_update(lam: float, ydot: float, u: float, sigma: float) -> float:
-    """lambda_{t+1} from lambda_t and the observed ydot_{t+1} (module docstring)."""
-    return -(lam + 2.0 * u * ydot / (sigma * sigma))
-
-
-@njit(cache=True)
-def _action(policy, t, y, lam, h, n, lam_lo, lam_step, n_lam):
-    i = int(math.floor(y / h + 0.5))
-    i = -n if i < -n else (n if i > n else i)
-    c = int(math.floor((lam - lam_lo) / lam_step + 0.5))
-    c = 0 if c < 0 else (n_lam - 1 if c > n_lam - 1 else c)
-    return policy[t, i + n, c]
-
+# -- acting: the belief from the observed ydots, the action from the nearest cells -------------
 
 @njit(cache=True)
 def run_optimal_block(task, policy, h, lam_lo, lam_step, informed, sign_u, noise, success,
                       steps, returns):
-    """An optimal policy on a block of trials, the draws as every learner's (`_step`)."""
-    T, u, sigma = int(task[1]), task[4], task[5]
+    """An optimal policy on a block of trials, the draws as every learner's (`_step`). The
+    policy is looked up in the nearest cells of y and of the belief, in the loop itself (no
+    helper taking the table per step)."""
+    L, T, R, delta_robot, u, sigma = task[0], int(task[1]), task[2], task[3], task[4], task[5]
     n = (policy.shape[1] - 1) // 2
     n_lam = policy.shape[2]
     for r in range(sign_u.shape[0]):
@@ -258,8 +237,13 @@ def run_optimal_block(task, policy, h, lam_lo, lam_step, informed, sign_u, noise
             lam = -2.0 * u * ydot / (sigma * sigma)
             for t in range(T):
                 belief = sign if informed else lam
-                a = _action(policy, t, y, belief, h, n, lam_lo, lam_step, n_lam)
-                x, y, ydot, sign, reward, done = _step(task, t, y, sign, a, noise[r, k, t + 1])
+                i = int(math.floor(y / h + 0.5))
+                i = -n if i < -n else (n if i > n else i)
+                c = int(math.floor((belief - lam_lo) / lam_step + 0.5))
+                c = 0 if c < 0 else (n_lam - 1 if c > n_lam - 1 else c)
+                a = policy[t, i + n, c]
+                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1],
+                                                       L, T, R, delta_robot, u, sigma)
                 lam = -(lam + 2.0 * u * ydot / (sigma * sigma))
                 total += reward
                 if done:
@@ -269,10 +253,35 @@ def run_optimal_block(task, policy, h, lam_lo, lam_step, informed, sign_u, noise
                     break
 
 
-def optimal_action(solution: Solution, t: int, y: np.ndarray, belief: np.ndarray) -> np.ndarray:
-    """The numpy twin of `_action` for a batch of runs: belief is s_t (optimal_full) or lambda_t."""
-    n, lam = solution.n, solution.lam
-    step = lam[1] - lam[0]
-    i = np.clip(np.floor(y / solution.h + 0.5).astype(np.int64), -n, n)
-    c = np.clip(np.floor((belief - lam[0]) / step + 0.5).astype(np.int64), 0, len(lam) - 1)
-    return solution.policy[t, i + n, c]
+def run_optimal(task: CaptureTask, solution: Solution, draws, success, steps, returns) -> None:
+    """`run_optimal_block` on a block of draws (streams.Draws)."""
+    lam = solution.lam
+    run_optimal_block(task_vector(task), solution.policy, solution.h, lam[0], lam[1] - lam[0],
+                      solution.target == "optimal_full", draws.sign_u, draws.noise, success,
+                      steps, returns)
+
+
+class Actor:
+    """The numpy twin of `run_optimal_block`'s acting, for a batch of runs stepping together
+    (run.run_block_numpy): `reset` at a trial's start, `act` at each step, `observe` after it."""
+
+    def __init__(self, task: CaptureTask, solution: Solution):
+        self.solution, self.u, self.sigma = solution, task.agent_mean_step, task.agent_std
+        self.lam = np.zeros(0)
+
+    def reset(self, state) -> None:
+        u, sigma = self.u, self.sigma
+        self.lam = -2.0 * u * state.ydot / (sigma * sigma)
+
+    def observe(self, state) -> None:
+        u, sigma = self.u, self.sigma
+        self.lam = -(self.lam + 2.0 * u * state.ydot / (sigma * sigma))
+
+    def act(self, t: int, state) -> np.ndarray:
+        sol = self.solution
+        belief = state.sign if sol.target == "optimal_full" else self.lam
+        n, lam = sol.n, sol.lam
+        i = np.clip(np.floor(state.y / sol.h + 0.5).astype(np.int64), -n, n)
+        c = np.clip(np.floor((belief - lam[0]) / (lam[1] - lam[0]) + 0.5).astype(np.int64), 0,
+                    len(lam) - 1)
+        return sol.policy[t, i + n, c]

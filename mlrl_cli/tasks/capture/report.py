@@ -21,9 +21,11 @@ from mlrl_cli.tasks.capture.dominance import (CaptureResults, dominance_definiti
 from mlrl_cli.tasks.kind import ReportPart
 
 JUDGING = ("A bound (SARSA1 ≤ Reference 1) is supported unless the learner is shown above it. "
-           "A cell never updated has D₁ = 1 (spec), so a cell at D₁ = 1 in every seed may be one "
-           f"the agent never reached: a region where more than {UNTOUCHED_MAX:.0%} of the cells "
-           "are so is not testable. There is no correction for the number of checks: of the "
+           "A cell never updated has D₁ = 1 (spec): the results record which cells were updated, "
+           "the means of D₁ leave the others out, and a region where more than "
+           f"{UNTOUCHED_MAX:.0%} of the cells were never updated in any seed is not testable. "
+           "The step-by-step claim is judged on D₁ against trials by the test its row states. "
+           "There is no correction for the number of checks: of the "
            "dozens of verdicts below, one whose interval barely excludes 0 could flip with other "
            "seeds.")
 

@@ -13,15 +13,16 @@ from typing import Callable
 
 import numpy as np
 
-from mlrl_cli.core.dominance import dominance
+from mlrl_cli.core.dominance import dominance, updated
 from mlrl_cli.core.kernels import layer_tables
 from mlrl_cli.core.learner import MLRL, components
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.results import DOMINANCE, TRIALS, Columns, trial_columns
-from mlrl_cli.tasks.capture import env
+from mlrl_cli.tasks.capture import env, optimal
 from mlrl_cli.tasks.capture.binning import Binning
-from mlrl_cli.tasks.capture.config import COMPONENTS, CaptureTask
-from mlrl_cli.tasks.capture.kernel import run_reference_block, run_td_block
+from mlrl_cli.tasks.capture.config import (COMPONENTS, UPDATED, CaptureTask,
+                                           OptimalReferenceConfig)
+from mlrl_cli.tasks.capture.kernel import run_reference_block, run_td_block, task_vector
 from mlrl_cli.tasks.capture.streams import Draws, draw_block, run_generators
 
 BLOCK_TRIALS = 1000
@@ -30,7 +31,8 @@ BLOCK_TRIALS = 1000
 
 @dataclass
 class CaptureResult:
-    """Per-trial outcomes [run, trial] and dominance snapshots {trial: [run, *first layer bins]}."""
+    """Per-trial outcomes [run, trial], dominance snapshots {trial: [run, *first layer bins]}
+    and, at each snapshot, which of those cells were ever updated (`updated`)."""
 
     seeds: list[int]
     success: np.ndarray
@@ -39,16 +41,14 @@ class CaptureResult:
     dominance: dict[int, np.ndarray]
     first_layer: tuple[str, ...] = ()
     q: np.ndarray | None = None  # the learner's final tables [run, cell, action]
-
-
-def _task_vector(task: CaptureTask) -> np.ndarray:
-    return np.array([task.sight_radius, task.steps_per_trial, task.capture_radius, task.robot_step,
-                     task.agent_mean_step, task.agent_std, task.ydot_max], dtype=np.float64)
+    updated: dict[int, np.ndarray] | None = None
 
 
 def run_block_numpy(task: CaptureTask, learner: MLRL | None, reference: str | None,
-                    draws: Draws):
-    """The numpy reference: all runs step together, one Python iteration per step."""
+                    draws: Draws, optimum: optimal.Solution | None = None):
+    """The numpy reference: all runs step together, one Python iteration per step. A
+    reference is References 1 or 2 by target, or an optimal policy (`optimum`)."""
+    actor = optimal.Actor(task, optimum) if optimum is not None else None
     n_runs, n_trials = draws.sign_u.shape
     success, steps, returns = _outcome_arrays((n_runs, n_trials))
     features = list(components(learner.layers).items()) if learner else []
@@ -61,13 +61,19 @@ def run_block_numpy(task: CaptureTask, learner: MLRL | None, reference: str | No
         state = env.reset(task, draws.sign_u[:, k], draws.noise[:, k, 0])
         active = np.ones(n_runs, dtype=bool)
         total = np.zeros(n_runs)
+        if actor:
+            actor.reset(state)
         if learner:
             cells = learner.cells(bins(state))
             action = learner.select(learner.q_values(cells), *draws.policy[:, k, 0].T)
         for t in range(task.steps_per_trial):
-            if reference:
+            if actor:
+                action = actor.act(t, state)
+            elif reference:
                 action = env.reference_action(task, state, reference)
             state, reward, done = env.step(task, state, action, draws.noise[:, k, t + 1])
+            if actor:
+                actor.observe(state)
             reward = np.where(active, reward, 0.0)
             total = total + reward
             ending = active & done
@@ -140,15 +146,22 @@ class _LearnerRun:
         self.is_td = isinstance(cfg, TDLearnerConfig)
         self.learner = MLRL.from_config(cfg, n_runs, env.N_ACTIONS) if self.is_td else None
         self.reference = None if self.is_td else cfg.target
+        self.optimum = (optimal.solved(task, cfg.target, cfg.grid_step, cfg.belief_step,
+                                       cfg.belief_max)
+                        if isinstance(cfg, OptimalReferenceConfig) else None)
         self.compiled = (_compiled_arguments(task, self.learner)
                          if self.is_td and engine == "numba" else None)
         self.snaps: dict[int, np.ndarray] = {}
+        self.updated: dict[int, np.ndarray] = {}
 
     def step_block(self, task: CaptureTask, draws: Draws, start: int, stop: int,
                    snapshots: list[int]) -> None:
         learner = self.learner
         if self.engine == "numpy":
-            block = run_block_numpy(task, learner, self.reference, draws)
+            block = run_block_numpy(task, learner, self.reference, draws, self.optimum)
+        elif self.optimum is not None:
+            block = _outcome_arrays(draws.sign_u.shape)
+            optimal.run_optimal(task, self.optimum, draws, *block)
         elif self.is_td:
             block = _run_td_numba(learner, self.compiled, draws)
         else:
@@ -157,11 +170,12 @@ class _LearnerRun:
             dst[:, start:stop] = src
         if self.is_td and len(learner.layers) > 1 and stop in snapshots:
             self.snaps[stop] = dominance(learner.q, learner.layers, learner.bias)
+            self.updated[stop] = updated(learner.q, learner.layers)
 
     def result(self, seeds) -> CaptureResult:
         first = self.learner.layers[0].components if self.is_td else ()
         return CaptureResult(list(seeds), self.success, self.steps, self.returns, self.snaps,
-                             first, self.learner.q if self.is_td else None)
+                             first, self.learner.q if self.is_td else None, self.updated)
 
 
 def _compiled_arguments(task, learner: MLRL):
@@ -172,7 +186,7 @@ def _compiled_arguments(task, learner: MLRL):
     layer_feature, layer_stride, layer_ncomp, offsets = layer_tables(learner.layers, features)
     weights = np.array([layer.weight for layer in learner.layers])
     step_sizes = np.array([layer.step_size for layer in learner.layers])
-    return (_task_vector(task), feat_comp, feat_bins, layer_feature, layer_stride, layer_ncomp,
+    return (task_vector(task), feat_comp, feat_bins, layer_feature, layer_stride, layer_ncomp,
             offsets, weights, step_sizes)
 
 
@@ -190,7 +204,7 @@ def _run_td_numba(learner: MLRL, compiled, draws: Draws):
 
 def _run_reference_numba(task, reference: str, draws: Draws):
     out = _outcome_arrays(draws.sign_u.shape)
-    run_reference_block(_task_vector(task), reference == "position_plus_mean_step",
+    run_reference_block(task_vector(task), reference == "position_plus_mean_step",
                         draws.sign_u, draws.noise, *out)
     return out
 
@@ -211,6 +225,8 @@ def dominance_table(learner: str, result: CaptureResult) -> Columns | None:
     for name, col in zip(result.first_layer, idx):
         columns[f"i_{name}"] = np.tile(col.astype(np.int64), n_snaps * n_runs)
     columns["d1"] = d1.reshape(-1).astype(np.float64)
+    if result.updated:
+        columns[UPDATED] = np.stack([result.updated[t] for t in trials]).reshape(-1)
     return columns
 
 

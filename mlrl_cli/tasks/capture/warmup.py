@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
-from mlrl_cli.tasks.capture.config import CaptureTask, ReferenceConfig
+from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig, ReferenceConfig
 from mlrl_cli.tasks.capture.run import run_capture
 
 
@@ -12,3 +12,6 @@ def warm_up() -> None:
     for target in ("sarsa", "q_learning"):
         run_capture(task, two.model_copy(update={"target": target}), [0], 2, [], "numba")
     run_capture(task, ReferenceConfig(kind="reference", target="position"), [0], 2, [], "numba")
+    for target in ("optimal_full", "optimal_belief"):     # the DP and the policy's loop
+        run_capture(task, OptimalReferenceConfig(kind="reference", target=target, grid_step=0.1,
+                                                 belief_step=4.0), [0], 2, [], "numba")
