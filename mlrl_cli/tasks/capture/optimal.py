@@ -144,24 +144,31 @@ def _backward(steps, n, robot, sight, offsets, w_plus, w_minus, last, p_plus, ne
                     best, best_a = q, a
             value[t, i + n, l] = best
             policy[t, i + n, l] = best_a
+    # Q_t(i, l, a) depends on i and a only through y_t - d = (i - (a - 1) robot) h: the sum
+    # over the agent's step is taken once per such shift and read three times
+    reach = sight[steps - 1] + robot
+    sums = np.empty(2 * reach + 1)
     for t in range(steps - 2, -1, -1):
         lim = sight[t + 1]
-        for i in range(-sight[t], sight[t] + 1):
-            for l in range(n_lam):
+        for l in range(n_lam):
+            p = p_plus[l]
+            for shift in range(-sight[t] - robot, sight[t] + robot + 1):
+                q = 0.0
+                k_lo = max(0, -lim - shift - offsets[0])     # j = shift + offsets[k] in sight
+                k_hi = min(K - 1, lim - shift - offsets[0])
+                for k in range(k_lo, k_hi + 1):
+                    j = shift + offsets[k]
+                    w = p * w_plus[k] + (1.0 - p) * w_minus[k]
+                    c, f = next_cell[l, k], next_frac[l, k]
+                    v = value[t + 1, j + n, c]
+                    if f > 0.0:
+                        v = v * (1.0 - f) + value[t + 1, j + n, c + 1] * f
+                    q += w * v
+                sums[shift + reach] = q
+            for i in range(-sight[t], sight[t] + 1):
                 best, best_a = -1.0, 0
                 for a in range(3):
-                    q = 0.0
-                    shift = i - (a - 1) * robot
-                    for k in range(K):
-                        j = shift + offsets[k]
-                        if j < -lim or j > lim:
-                            continue
-                        w = p_plus[l] * w_plus[k] + (1.0 - p_plus[l]) * w_minus[k]
-                        c, f = next_cell[l, k], next_frac[l, k]
-                        v = value[t + 1, j + n, c]
-                        if f > 0.0:
-                            v = v * (1.0 - f) + value[t + 1, j + n, c + 1] * f
-                        q += w * v
+                    q = sums[i - (a - 1) * robot + reach]
                     if q > best:
                         best, best_a = q, a
                 value[t, i + n, l] = best
