@@ -120,19 +120,20 @@ class GuidingEnv(gym.Env):
             ctrl.look(blob.u if blob is not None else None)
         search = SEARCHES.get(a)   # the colour a search looks for, None for the other primitives
         every = look_every if search is not None else track_every
-        rng, step = self.np_random, ctrl.step
-        for k in range(1, n + 1):
-            step(rng)
-            if k % every == 0 and k != n:      # at k == n the decision's own look follows
-                cam = w.camera_pose()
-                image = self.camera.render(*cam, w.guided.pose)
-                if search is not None:
-                    blob = self.perception.detect(image, search)
-                    ctrl.look(blob.u if blob is not None else None)
-                else:   # a quick look keeps the estimate of a moving guided robot fresh
-                    q = self.perception(image, cage=False)
-                    update_estimates(task, self.estimates, q, cam, w.guiding.pose.angle)
-            if on_physics_step is not None:
+        rng = self.np_random
+        if on_physics_step is None:    # the steps between two looks as one compiled loop
+            done = 0
+            while done < n:
+                k = min(every, n - done)
+                ctrl.run(k, rng)
+                done += k
+                if done < n:           # at n the decision's own look follows
+                    self._quick_look(ctrl, search)
+        else:
+            for k in range(1, n + 1):
+                ctrl.step(rng)
+                if k % every == 0 and k != n:
+                    self._quick_look(ctrl, search)
                 on_physics_step(self)
         obs = self._look()
         g = w.guided.pose
@@ -143,6 +144,19 @@ class GuidingEnv(gym.Env):
         reward = r.overlap * given["overlap"] + r.approach * given["approach"] + r.success * success
         truncated = not success and w.time >= task.time_limit - 1e-9
         return obs, float(reward), success, truncated, self._info(n * task.physics_dt, success, given)
+
+    def _quick_look(self, ctrl: Controller, search: str | None) -> None:
+        """A look while a primitive runs: a search's at its target's colour, the others' at the
+        guided robot (weight centre and LEDs), which keeps the estimate of a moving robot fresh."""
+        w = self.world
+        cam = w.camera_pose()
+        image = self.camera.render(*cam, w.guided.pose)
+        if search is not None:
+            blob = self.perception.detect(image, search)
+            ctrl.look(blob.u if blob is not None else None)
+        else:
+            q = self.perception(image, cage=False)
+            update_estimates(self.task, self.estimates, q, cam, w.guiding.pose.angle)
 
     def step(self, action):
         return self.run_primitive(action)

@@ -114,3 +114,65 @@ def convex_gap(c1: np.ndarray, c2: np.ndarray) -> float:
 def wrap(angle: float) -> float:
     """An angle in (-pi, pi]."""
     return math.atan2(math.sin(angle), math.cos(angle))
+
+
+_SPLIT = 134217729.0       # 2 ** 27 + 1: Veltkamp's splitting of a double into two halves
+
+
+@njit(cache=True)
+def py_hypot(x: float, y: float) -> float:
+    """CPython's math.hypot(x, y), compiled: its `vector_norm` (Modules/mathmodule.c, 3.10 and
+    3.11) step for step: scaling by a power of two, squares split exactly (Veltkamp-Dekker),
+    compensated sums and one correction of the square root. The C library's hypot, which
+    compiled code would call for np.hypot, differs from it in the last bit for some inputs,
+    and a trajectory that the Python reference computes with math.hypot must not drift;
+    tests hold the two equal on millions of inputs, extremes and NaN included."""
+    x, y = abs(x), abs(y)
+    if np.isnan(x) or np.isnan(y):
+        return np.inf if np.isinf(x) or np.isinf(y) else np.nan
+    most = x if x > y else y
+    if np.isinf(most) or most == 0.0:
+        return most
+    _, e = math.frexp(most)
+    csum, frac1, frac2, frac3 = 1.0, 0.0, 0.0, 0.0
+    if e >= -1023:
+        scale = math.ldexp(1.0, -e)
+        for v in (x, y):
+            v = v * scale
+            t = v * _SPLIT
+            hi = t - (t - v)
+            lo = v - hi
+            v = hi * hi
+            old = csum
+            csum += v
+            frac1 += (old - csum) + v
+            v = 2.0 * hi * lo
+            old = csum
+            csum += v
+            frac2 += (old - csum) + v
+            frac3 += lo * lo
+        h = np.sqrt(csum - 1.0 + (frac1 + frac2 + frac3))
+        t = h * _SPLIT
+        hi = t - (t - h)
+        lo = h - hi
+        v = -hi * hi
+        old = csum
+        csum += v
+        frac1 += (old - csum) + v
+        v = -2.0 * hi * lo
+        old = csum
+        csum += v
+        frac2 += (old - csum) + v
+        v = -lo * lo
+        old = csum
+        csum += v
+        frac3 += (old - csum) + v
+        v = csum - 1.0 + (frac1 + frac2 + frac3)
+        return (h + v / (2.0 * h)) / scale
+    for v in (x, y):         # subnormal: ldexp(1.0, -e) would overflow, divide by the largest
+        v = v / most
+        v = v * v
+        old = csum
+        csum += v
+        frac1 += (old - csum) + v
+    return most * np.sqrt(csum - 1.0 + frac1)

@@ -9,10 +9,10 @@ import math
 
 import numpy as np
 
-from mlrl_cli.tasks.guiding.config import GuidingTask
 from numba import njit
 
-from mlrl_cli.tasks.guiding.geometry import box_corners, box_gap, box_xs_ys, ray_hit
+from mlrl_cli.tasks.guiding.config import GuidingTask
+from mlrl_cli.tasks.guiding.geometry import box_corners, box_gap, box_xs_ys, py_hypot, ray_hit
 
 # Which sensor sits where: the order of `ir_rays` and of the booleans `senses` returns.
 FL, FR, RL, RR = range(4)
@@ -102,4 +102,47 @@ def field_velocity(task: GuidingTask, x: float, y: float, fleeing_from: tuple[fl
     if dist <= g.stop_radius:
         return 0.0, 0.0
     speed = g.home_speed * min(1.0, dist / g.slow_radius)
+    return speed * dx / dist, speed * dy / dist
+
+
+# the numbers `avoidance_nb` and `field_velocity_nb` read, in the order of `rule_constants`
+AVOID_TURN, GAUGE, TOP, HOME, SLOW, STOP, FLEE_SPEED, FLEE_TURN, CX, CY = range(10)
+
+
+def rule_constants(task: GuidingTask) -> np.ndarray:
+    """The parameters `avoidance` and `field_velocity` read, for their compiled twins."""
+    r, g = task.robot, task.guided
+    return np.array([g.avoid_turn_speed, r.track_gauge, r.top_speed, g.home_speed, g.slow_radius,
+                     g.stop_radius, g.flee_speed, g.flee_turn, *task.centre])
+
+
+@njit(cache=True, inline="always")
+def avoidance_nb(fl, fr, rl, rr, random_turn, k):
+    """`avoidance` for compiled code, constants k (`rule_constants`): (detected, v, omega)."""
+    if not (fl or fr or rl or rr):
+        return False, 0.0, 0.0
+    w = 2 * k[AVOID_TURN] / k[GAUGE]
+    if fl and fr:
+        return True, 0.0, random_turn * w
+    if fr:
+        return True, 0.0, w
+    if fl:
+        return True, 0.0, -w
+    return True, k[TOP], 0.0
+
+
+@njit(cache=True, inline="always")
+def field_velocity_nb(x, y, fleeing, fx, fy, k):
+    """`field_velocity` for compiled code (fleeing from (fx, fy) when `fleeing`), constants k
+    (`rule_constants`); math.hypot's twin keeps its every bit."""
+    if fleeing:
+        turn = k[FLEE_TURN] if x < k[CX] else -k[FLEE_TURN]
+        h = np.arctan2(y - fy, x - fx) + turn
+        return k[FLEE_SPEED] * np.cos(h), k[FLEE_SPEED] * np.sin(h)
+    dx, dy = k[CX] - x, k[CY] - y
+    dist = py_hypot(dx, dy)
+    if dist <= k[STOP]:
+        return 0.0, 0.0
+    ratio = dist / k[SLOW]
+    speed = k[HOME] * (ratio if ratio < 1.0 else 1.0)     # min(1.0, ratio)
     return speed * dx / dist, speed * dy / dist

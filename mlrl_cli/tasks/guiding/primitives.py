@@ -23,7 +23,9 @@ from numba import njit
 
 from mlrl_cli.tasks.guiding.config import GuidingTask
 from mlrl_cli.tasks.guiding.perception import Percept
-from mlrl_cli.tasks.guiding.world import GuidingWorld, steer, steer_nb, tracks_nb
+from mlrl_cli.tasks.guiding.geometry import py_hypot
+from mlrl_cli.tasks.guiding.world import (NECK, QA, QX, QY, GuidingWorld, physics_step_nb, steer,
+                                          steer_nb, tracks_nb)
 
 NAMES = ("stay", "toward_guided", "clockwise_around_guided", "counter_clockwise_around_guided",
          "away_from_guided", "search_guided", "away_from_cage", "search_cage")
@@ -109,7 +111,7 @@ def plan_constants(task: GuidingTask) -> np.ndarray:
                      cam.neck_speed, task.physics_dt, prim.approach_stop, prim.orbit_gain])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _plan(i, searching, px, py, pa, neck, gx, gy, has_g, r, cx, cy, has_c, radius, sweep, k):
     """`Controller.command` and the guiding robot's part of `GuidingWorld.step`, compiled:
     its control body's velocity (vx, vy, omega) and the neck's new angle. From primitive i
@@ -166,6 +168,20 @@ def _plan(i, searching, px, py, pa, neck, gx, gy, has_g, r, cx, cy, has_c, radiu
     return v * np.cos(pa), v * np.sin(pa), w, neck
 
 
+@njit(cache=True)
+def _run(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count, buf,
+         wk, rk, static_a, static_b):
+    """n physics steps of primitive i in one compiled loop: `Controller.step` n times, on the
+    world's state s (`GuidingWorld.state`) and chipmunk handles (cp, count, buf: `Chipmunk`),
+    the estimates and the search's sweep held as they are (they change only at a look)."""
+    for _ in range(n):
+        px, py, pa = s[QX], s[QY], s[QA]
+        r = py_hypot(gx - px, gy - py) if has_g and orbits else 0.0
+        vx, vy, w, neck = _plan(i, searching, px, py, pa, s[NECK], gx, gy, has_g, r, cx, cy, has_c,
+                                radius, sweep, k)
+        physics_step_nb(s, vx, vy, w, neck, cp, count, buf, wk, rk, static_a, static_b)
+
+
 class Controller:
     """Runs primitive `index` on a world, one physics step at a time: `step` does one,
     compiled; `command` is its reference (the command `GuidingWorld.step` takes), held equal
@@ -186,8 +202,17 @@ class Controller:
         self._k = plan_constants(task)
         self._orbits = index in (1, 2, 3)     # the primitives that need r (step)
 
+    def _sweep(self) -> float:
+        """A search's sweep direction until it has found its target, else 0."""
+        if not self._searching or self.found:
+            return 0.0
+        if self.side is not None:
+            return self.side
+        return self.est.guided_side if self.index == 5 else self.est.cage_side
+
     def step(self, rng) -> None:
-        """One physics step of the primitive: `world.step(*self.command(), rng)`, compiled."""
+        """One physics step of the primitive: `world.step(*self.command(), rng)`, the command
+        compiled (the path of a caller that needs every step, and `run`'s reference)."""
         w, est = self.world, self.est
         px, py, pa = w.guiding.pose
         g, c = est.guided, est.cage
@@ -197,12 +222,21 @@ class Controller:
             gx, gy = g
             r = math.hypot(gx - px, gy - py) if self._orbits else 0.0
         cx, cy = c if c is not None else (0.0, 0.0)
-        sweep = 0.0
-        if self._searching and not self.found:
-            sweep = self.side if self.side is not None else (
-                est.guided_side if self.index == 5 else est.cage_side)
         w.step_driven(*_plan(self.index, self._searching, px, py, pa, w.neck, gx, gy, g is not None,
-                             r, cx, cy, c is not None, self.radius, sweep, self._k), rng)
+                             r, cx, cy, c is not None, self.radius, self._sweep(), self._k), rng)
+
+    def run(self, n: int, rng) -> None:
+        """n physics steps of the primitive, `step` n times as one compiled loop (no look
+        between them: the estimates and a search's sweep stay as they are)."""
+        w, est = self.world, self.est
+        g, c = est.guided, est.cage
+        gx, gy = g if g is not None else (0.0, 0.0)
+        cx, cy = c if c is not None else (0.0, 0.0)
+        cm = w.chipmunk
+        _run(n, self.index, self._searching, self._orbits, gx, gy, g is not None, cx, cy,
+             c is not None, self.radius, self._sweep(), self._k, w.save_state(), cm.use(rng),
+             cm.count, cm.buffer, w.world_constants, w.rule_constants, w._static_a, w._static_b)
+        w.load_state()
 
     def _neck_toward(self, target) -> float:
         """Neck rate that turns the camera toward a world point (rate-limited by the world)."""

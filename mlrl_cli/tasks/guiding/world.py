@@ -11,6 +11,7 @@ contact caches and a seed replays bit for bit); the parameters stay in `GuidingT
 """
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 from math import atan2, cos, sin
@@ -18,12 +19,16 @@ from typing import NamedTuple
 
 import numpy as np
 import pymunk
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+from pymunk._chipmunk_cffi import ffi as _ffi
 from pymunk._chipmunk_cffi import lib as _cp
+from pymunk.batch import BodyFields, get_body_layout
 
 from mlrl_cli.tasks.guiding import guided as mind
 from mlrl_cli.tasks.guiding.config import GuidingTask
-from mlrl_cli.tasks.guiding.geometry import box_corners, convex_gap
+from mlrl_cli.tasks.guiding.geometry import box_corners, convex_gap, py_hypot
 
 
 class Pose(NamedTuple):
@@ -111,6 +116,190 @@ def steer_nb(angle: float, heading: float, speed: float, top: float, gauge: floa
     return tracks_nb(speed * (c if c > 0.0 else 0.0), gain * err, top, gauge)
 
 
+@njit(cache=True, inline="always")
+def guided_command_nb(px, py, pa, qx, qy, qa, random_turn, cp, wk, rk, static_a, static_b):
+    """`GuidingWorld.guided_command` for compiled code, from the guided robot's pose (p) and
+    the guiding robot's (q), the drawn turn, the random source in the handles cp (`Chipmunk`)
+    and constants wk (`world_constants`) and rk (guided.rule_constants): (v, omega,
+    random_turn, FL, FR, RL, RR, near)."""
+    fl, fr, rl, rr, near = mind.senses(px, py, pa, qx, qy, qa, wk[HALF_L], wk[HALF_W], wk[IR_ANGLE],
+                                       wk[IR_RANGE], wk[REACH], static_a, static_b)
+    if fl and fr:
+        if random_turn == 0.0:
+            random_turn = 1.0 if call_double(cp[NEXT_DOUBLE], cp[RANDOM_STATE]) < 0.5 else -1.0
+    else:
+        random_turn = 0.0
+    avoids, v, w = mind.avoidance_nb(fl, fr, rl, rr, random_turn, rk)
+    if not avoids:
+        vx, vy = mind.field_velocity_nb(px, py, near, qx, qy, rk)
+        speed = py_hypot(vx, vy)
+        if speed == 0.0:
+            v, w = 0.0, 0.0
+        else:
+            v, w = steer_nb(pa, np.arctan2(vy, vx), speed, wk[TOP], wk[GAUGE], wk[GAIN])
+    return v, w, random_turn, fl, fr, rl, rr, near
+
+
+# -- C functions from compiled code -------------------------------------------------------------
+# The compiled physics step calls chipmunk's C functions by their addresses in pymunk's cffi
+# module, and numpy's bit generator's next_double by its address, with pointers and doubles
+# only: chipmunk's own accessors pass a cpVect (two doubles) by value, which has no portable
+# declaration here, so positions and velocities go through pymunk's batch iterators
+# (pymunk.batch's machinery, called on one body at a time) and a float buffer of ours.
+# Addresses are data (int64 arrays), never constants of the compiled code, so numba's cache
+# stays valid from one process to the next. `Chipmunk` checks the route against pymunk's
+# public API on every world, and the tests hold whole trajectories equal to pymunk's.
+
+def _pointer_or_double(t):
+    return ir.DoubleType() if isinstance(t, types.Float) else ir.IntType(8).as_pointer()
+
+
+def _c_call(returns, *arg_types):
+    """The codegen of a call through a function address: integer arguments go as pointers
+    (void *), floats as doubles."""
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(returns, [_pointer_or_double(t) for t in arg_types])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        values = [builder.inttoptr(v, ir.IntType(8).as_pointer()) if isinstance(t, types.Integer)
+                  else context.cast(builder, v, t, types.float64) for t, v in zip(arg_types, args[1:])]
+        out = builder.call(f, values)
+        return context.get_dummy_value() if isinstance(returns, ir.VoidType) else out
+    return codegen
+
+
+@intrinsic
+def call_void(typingctx, address, a, b):
+    """void f(a, b) for the C function at `address` (int64), from compiled code."""
+    return types.void(address, a, b), _c_call(ir.VoidType(), a, b)
+
+
+@intrinsic
+def call_double(typingctx, address, a):
+    """double f(a) for the C function at `address` (int64), from compiled code."""
+    return types.float64(address, a), _c_call(ir.DoubleType(), a)
+
+
+def _address(name: str) -> int:
+    return int(_ffi.cast("uintptr_t", _ffi.addressof(_cp, name)))
+
+
+def random_source(rng: np.random.Generator) -> tuple[int, int]:
+    """(next_double, its state) of a Generator's bit generator: `call_double(*source)` is
+    rng.random(), drawn from and advancing the same stream (numpy's Generator.random() is this
+    call), without a Generator object for numba to unbox (some 20 us a call)."""
+    c = rng.bit_generator.ctypes
+    return ctypes.cast(c.next_double, ctypes.c_void_p).value, c.state_address
+
+
+# `Chipmunk.handles`: the C functions, the space, the bodies, the batch requests and where the
+# buffer holds what; then the random source (set per call)
+(SPACE_STEP, BODY_GET, BODY_SET, SPACE, GUIDED_BODY, GUIDED_CONTROL, GUIDING_BODY, GUIDING_CONTROL,
+ GET_REQUEST, SET_REQUEST, POSITION_AT, ANGLE_AT, VELOCITY_AT, SPIN_AT, NEXT_DOUBLE,
+ RANDOM_STATE) = range(16)
+_FUNCTIONS = [_address(name) for name in ("cpSpaceStep", "pmSpaceBodyGetIteratorFuncBatched",
+                                          "pmSpaceBodySetIteratorFuncBatched")]
+_GET_FIELDS = BodyFields.POSITION | BodyFields.ANGLE
+_SET_FIELDS = BodyFields.VELOCITY | BodyFields.ANGULAR_VELOCITY
+
+
+class Chipmunk:
+    """What compiled code needs to drive one world's chipmunk space: `handles` (int64
+    addresses and buffer offsets, indexed by SPACE ... SPIN_AT), `buffer` (float64, the batch
+    iterators' values) and `count` (int32 view of the buffer's fill count, reset before each
+    iterator call so that every call reads or writes from the buffer's start)."""
+
+    def __init__(self, space: pymunk.Space, guided: "_Robot", guiding: "_Robot"):
+        self.buffer = np.zeros(8)
+        self._array = _ffi.new("pmFloatArray *")
+        self._array.num, self._array.max = 0, len(self.buffer)   # never full: never reallocated
+        self._array.arr = _ffi.from_buffer("double[]", self.buffer)
+        at = _ffi.offsetof("pmFloatArray", "num") // 4
+        assert _ffi.sizeof("int") == 4
+        self.count = np.frombuffer(_ffi.buffer(self._array), dtype=np.int32)[at:at + 1]
+        self._requests = []
+        for fields in (_GET_FIELDS, _SET_FIELDS):
+            request = _ffi.new("pmBatchedData *")
+            request.floatArray, request.fields = self._array, fields.value
+            self._requests.append(request)
+        get, put = get_body_layout(_GET_FIELDS), get_body_layout(_SET_FIELDS)
+        address = [space._space, guided.body._body, guided.control._body, guiding.body._body,
+                   guiding.control._body, *self._requests]
+        self.handles = np.array(_FUNCTIONS + [int(_ffi.cast("uintptr_t", a)) for a in address] +
+                                [get[BodyFields.POSITION][0], get[BodyFields.ANGLE][0],
+                                 put[BodyFields.VELOCITY][0], put[BodyFields.ANGULAR_VELOCITY][0],
+                                 0, 0], dtype=np.int64)
+        self._rng = None
+        self._check(guided)
+
+    def use(self, rng: np.random.Generator) -> np.ndarray:
+        """The handles, drawing from rng (its `random_source`, looked up when rng changes)."""
+        if rng is not self._rng:
+            self.handles[NEXT_DOUBLE], self.handles[RANDOM_STATE] = random_source(rng)
+            self._rng = rng       # held: the handles point into its bit generator
+        return self.handles
+
+    def _check(self, robot: "_Robot") -> None:
+        """The batch route reads what pymunk's properties read (pymunk.batch is experimental
+        and may change): a wrong layout would move robots silently."""
+        got = _read_pose(self.handles, self.count, self.buffer, GUIDED_BODY)
+        x, y = robot.body.position
+        if got != (x, y, robot.body.angle):
+            raise RuntimeError(f"pymunk {pymunk.version}: its batch iterators do not read bodies "
+                               f"as this module expects ({got} for {(x, y, robot.body.angle)})")
+
+
+@njit(cache=True, inline="always")
+def _read_pose(cp, count, buf, body):
+    """(x, y, angle) of body `body` (GUIDED_BODY or GUIDING_BODY) through the batch getter."""
+    count[0] = 0
+    call_void(cp[BODY_GET], cp[body], cp[GET_REQUEST])
+    at = cp[POSITION_AT]
+    return buf[at], buf[at + 1], buf[cp[ANGLE_AT]]
+
+
+@njit(cache=True, inline="always")
+def _drive(cp, count, buf, control, vx, vy, omega):
+    """Set a control body's velocity (vx, vy) and angular velocity through the batch setter."""
+    at = cp[VELOCITY_AT]
+    buf[at], buf[at + 1], buf[cp[SPIN_AT]] = vx, vy, omega
+    count[0] = 0
+    call_void(cp[BODY_SET], cp[control], cp[SET_REQUEST])
+
+
+# `GuidingWorld.state`: the world's changing numbers, as compiled code reads and writes them
+GX, GY, GA, QX, QY, QA, NECK, TURN, IR, NEAR, STEPS = range(11)
+N_STATE = 11
+
+# `world_constants`, in order
+HALF_L, HALF_W, IR_ANGLE, IR_RANGE, REACH, TOP, GAUGE, GAIN, DT = range(9)
+
+
+def world_constants(task: GuidingTask) -> np.ndarray:
+    """The numbers the compiled physics step reads (`physics_step_nb`)."""
+    r, g = task.robot, task.guided
+    return np.array([r.length / 2, r.width / 2, g.ir_angle, g.ir_range, g.approach_radius,
+                     r.top_speed, r.track_gauge, r.heading_gain, task.physics_dt])
+
+
+@njit(cache=True, inline="always")
+def physics_step_nb(s, vx, vy, omega, neck, cp, count, buf, wk, rk, static_a, static_b):
+    """`GuidingWorld.step_driven` for compiled code, on the world's state s (GX ... STEPS,
+    updated in place) and its chipmunk handles (`Chipmunk`, drawing from its random source)."""
+    v, w, turn, fl, fr, rl, rr, near = guided_command_nb(s[GX], s[GY], s[GA], s[QX], s[QY], s[QA],
+                                                         s[TURN], cp, wk, rk, static_a, static_b)
+    s[TURN] = turn
+    s[IR] = fl * 1 + fr * 2 + rl * 4 + rr * 8
+    s[NEAR] = near
+    a = s[GA]
+    _drive(cp, count, buf, GUIDED_CONTROL, v * np.cos(a), v * np.sin(a), w)
+    _drive(cp, count, buf, GUIDING_CONTROL, vx, vy, omega)
+    s[NECK] = neck
+    call_void(cp[SPACE_STEP], cp[SPACE], wk[DT])
+    s[GX], s[GY], s[GA] = _read_pose(cp, count, buf, GUIDED_BODY)
+    s[QX], s[QY], s[QA] = _read_pose(cp, count, buf, GUIDING_BODY)
+    s[STEPS] += 1
+
+
 class _Robot:
     """A box body and its kinematic control body (pymunk's tank example); the world drives
     the control body (GuidingWorld.step_driven)."""
@@ -172,6 +361,11 @@ class GuidingWorld:
         self._steering = (r.top_speed, r.track_gauge, r.heading_gain)
         self._dt, self._neck_speed, self._neck_max = task.physics_dt, cam.neck_speed, cam.neck_max
         self._space = self.space._space     # the chipmunk space, stepped directly (step_driven)
+        # the compiled steps' view (Controller.run): the state and its constants
+        self.chipmunk = Chipmunk(self.space, self.guided, self.guiding)
+        self.state = np.zeros(N_STATE)
+        self.world_constants = world_constants(task)
+        self.rule_constants = mind.rule_constants(task)
 
     def _add_statics(self) -> None:
         ar = self.task.arena
@@ -252,6 +446,26 @@ class GuidingWorld:
         guided.sync()
         guiding.sync()
         self.steps += 1
+
+    def save_state(self) -> np.ndarray:
+        """`state` from the world's attributes, for compiled steps (`load_state` after them)."""
+        s = self.state
+        s[GX], s[GY], s[GA] = self.guided.pose
+        s[QX], s[QY], s[QA] = self.guiding.pose
+        fl, fr, rl, rr = self.ir
+        s[NECK], s[TURN], s[IR], s[NEAR] = self.neck, self.random_turn, fl + 2 * fr + 4 * rl + 8 * rr, self.fleeing
+        s[STEPS] = self.steps
+        return s
+
+    def load_state(self) -> None:
+        """The world's attributes from `state`, after compiled steps."""
+        s = self.state.tolist()
+        self.guided.pose = _new_tuple(Pose, (s[GX], s[GY], s[GA]))
+        self.guiding.pose = _new_tuple(Pose, (s[QX], s[QY], s[QA]))
+        ir = int(s[IR])
+        self.ir = (ir & 1 != 0, ir & 2 != 0, ir & 4 != 0, ir & 8 != 0)
+        self.neck, self.random_turn, self.fleeing = s[NECK], s[TURN], s[NEAR] != 0.0
+        self.steps = int(s[STEPS])
 
     @property
     def time(self) -> float:
