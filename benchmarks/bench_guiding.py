@@ -17,15 +17,17 @@ named function wrapped in a time.perf_counter pair; a component's time is exclus
 spent in a wrapped function called from another component's goes to the inner one. The
 components:
 
-    physics             GuidingWorld.step (or .step_driven) outside the guided robot's
-                        command: the robots' drive and sync, chipmunk's step, the neck (and
-                        pymunk's Space.step)
-    IR sensing          guided.senses: the guided robot's IR rays and body gap
-    guided robot rules  the rest of GuidingWorld.guided_command: Table 4, the field, steering
+    physics loop        Controller.run: a primitive's physics steps between two looks as one
+                        compiled loop (chipmunk's step, the guided robot's IR sensing and
+                        rules, the guiding robot's control, the neck); on the per-step path
+                        (a hook, as `mlrl render` uses) GuidingWorld.step / .step_driven and
+                        pymunk's Space.step, and Controller.step
+    IR sensing          guided.senses called from Python (the per-step path only)
+    guided robot rules  GuidingWorld.guided_command (the per-step path only)
     camera              CameraModel.render
     perception          Perception.__call__, .detect and .observation
-    primitives' control Controller.command or .step (the guiding robot's command with its
-                        steering), Controller.look, update_estimates
+    looks' control      Controller.command and .look, update_estimates (the estimates and a
+                        search's sweep, refreshed at each look)
     learner             LearnerAgent.begin and .learn (bins, predictor, cells, select, learn)
     other               the rest: run_primitive's loop, rewards, resets, the episode loop
 
@@ -66,7 +68,8 @@ from mlrl_cli.tasks.guiding.config import PredictorConfig  # noqa: E402
 from mlrl_cli.tasks.guiding.env import GuidingEnv  # noqa: E402
 from mlrl_cli.tasks.guiding.perception import Perception  # noqa: E402
 from mlrl_cli.tasks.guiding.primitives import Controller  # noqa: E402
-from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose  # noqa: E402
+from mlrl_cli.tasks.guiding.world import SPACE, SPACE_STEP, GuidingWorld, Pose, call_void  # noqa: E402
+from numba import njit  # noqa: E402
 from mlrl_cli.tasks.guiding import run as experiment  # noqa: E402
 
 PAPER_TRAINING = 10 * 3600.0   # s of simulated time the predictor trains for (paper)
@@ -122,13 +125,14 @@ def simulate(seconds: float, seed: int, near: bool = False, learns: bool = False
 # -- the split ----------------------------------------------------------------------------------
 
 COMPONENTS = {   # functions a version lacks are skipped (the split runs on older code too)
-    "physics": [(GuidingWorld, "step"), (GuidingWorld, "step_driven"), (pymunk.Space, "step")],
+    "physics loop": [(Controller, "run"), (Controller, "step"), (GuidingWorld, "step"),
+                     (GuidingWorld, "step_driven"), (pymunk.Space, "step")],
     "IR sensing": [(guided, "senses")],
     "guided robot rules": [(GuidingWorld, "guided_command")],
     "camera": [(CameraModel, "render")],
     "perception": [(Perception, "__call__"), (Perception, "detect"), (Perception, "observation")],
-    "primitives' control": [(Controller, "command"), (Controller, "step"), (Controller, "look"),
-                            (env_module, "update_estimates")],
+    "looks' control": [(Controller, "command"), (Controller, "look"),
+                       (env_module, "update_estimates")],
     "learner": [(experiment.LearnerAgent, "begin"), (experiment.LearnerAgent, "learn")],
 }
 
@@ -218,6 +222,30 @@ def wrapper_cost(n: int = 200_000) -> tuple[float, float]:
     return statistics.median(inside), statistics.median(outside)
 
 
+@njit
+def _space_steps(cp, n, dt):
+    for _ in range(n):
+        call_void(cp[SPACE_STEP], cp[SPACE], dt)
+
+
+def chipmunk_step_cost(n: int = 20_000) -> float:
+    """Seconds of one chipmunk cpSpaceStep alone (median of 5), on a world whose two robots
+    drive into each other (contacts to solve), called from compiled code."""
+    task = GuidingEnv().task
+    world = GuidingWorld(task, Pose(1.0, 1.5, 0.0), Pose(1.4, 1.5, math.pi))
+    for robot in (world.guided, world.guiding):
+        a = robot.pose.angle
+        robot.control.velocity = (0.2 * math.cos(a), 0.2 * math.sin(a))
+    cp = world.chipmunk.handles
+    _space_steps(cp, 10, task.physics_dt)
+    times = []
+    for _ in range(5):
+        start = time.perf_counter()
+        _space_steps(cp, n, task.physics_dt)
+        times.append((time.perf_counter() - start) / n)
+    return statistics.median(times)
+
+
 def print_split(seconds: float) -> None:
     sim, clean, decisions = simulate(seconds, 0, learns=True)
     with Split() as split:
@@ -237,6 +265,11 @@ def print_split(seconds: float) -> None:
     print(f"    the same run clean took {clean:.3f} s, instrumented {wall:.3f} s: {calls:,} wrapped "
           f"calls, each {inside * 1e6:.2f} us to the called component and {outside * 1e6:.2f} us "
           f"to its caller, taken off above")
+    steps = sim / GuidingEnv().task.physics_dt / decisions
+    step = chipmunk_step_cost()
+    print(f"    of the physics loop, chipmunk's cpSpaceStep alone (measured apart, two robots in "
+          f"contact): {step * 1e6:.1f} us per step, {step * steps * 1e6:.0f} us per decision "
+          f"({steps:.1f} steps)")
 
 
 def main() -> None:

@@ -57,6 +57,12 @@ class GuidingEnv(gym.Env):
         self.estimates = Estimates()
         self.image: np.ndarray | None = None
         self.percept: Percept | None = None
+        # read once: every decision needs them
+        prim, dt = task.primitives, task.physics_dt
+        self._steps = [max(1, round(d / dt)) for d in prim.durations]    # per primitive
+        self._look_every = [max(1, round((prim.search_period if a in SEARCHES else prim.track_period)
+                                         / dt)) for a in range(N_ACTIONS)]
+        self._cage = cage_outline(task)
 
     # -- trial start --------------------------------------------------------------------------
     def _start_poses(self) -> tuple[Pose, Pose]:
@@ -107,19 +113,16 @@ class GuidingEnv(gym.Env):
     def run_primitive(self, action, on_physics_step: Callable[["GuidingEnv"], None] | None = None):
         """`step`, calling on_physics_step(self) after every physics step."""
         a = int(action)
-        if not self.action_space.contains(a):
+        if not 0 <= a < N_ACTIONS:
             raise ValueError(f"action {action!r} is not one of 0 ... {N_ACTIONS - 1}")
         task, w = self.task, self.world
-        n = max(1, round(task.primitives.durations[a] / task.physics_dt))
-        look_every = max(1, round(task.primitives.search_period / task.physics_dt))
-        track_every = max(1, round(task.primitives.track_period / task.physics_dt))
+        n, every = self._steps[a], self._look_every[a]    # steps, and steps between looks
         overlap_before = self.percept.overlap()
         ctrl = Controller(task, w, self.estimates, a)
         if a in SEARCHES:    # what the last image showed counts as the search's first look
             blob = self.percept.body if SEARCHES[a] == "body" else self.percept.cage
             ctrl.look(blob.u if blob is not None else None)
         search = SEARCHES.get(a)   # the colour a search looks for, None for the other primitives
-        every = look_every if search is not None else track_every
         rng = self.np_random
         if on_physics_step is None:    # the steps between two looks as one compiled loop
             done = 0
@@ -137,7 +140,7 @@ class GuidingEnv(gym.Env):
                 on_physics_step(self)
         obs = self._look()
         g = w.guided.pose
-        success = cage_inside(task, g.x, g.y) and self.percept.inside()
+        success = cage_inside(task, g.x, g.y, self._cage) and self.percept.inside()
         given = {"overlap": self.percept.overlap(), "approach": overlap_before and a == 1,
                  "success": success}
         r = task.rewards

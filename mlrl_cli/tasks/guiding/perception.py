@@ -163,8 +163,8 @@ class Perception:
         return _blob_of(self._stats[k].tolist(), self._min_area[name])
 
     def __call__(self, image: np.ndarray, cage: bool = True) -> Percept:
-        """The pre-processing of one image; cage=False skips the cage (a primitive's quick
-        look at the guided robot)."""
+        """The pre-processing of one image; cage=False skips the cage and the guided robot's
+        direction (a primitive's quick look at the guided robot, which reads neither)."""
         p = self.task.perception
         if cage:
             cage_mask = np.empty(image.shape[:2], dtype=np.uint8)
@@ -174,10 +174,10 @@ class Perception:
         stats = self._stats.tolist()
         body = _blob_of(stats[BODY_I], p.min_area)
         front, back = _blob_of(stats[FRONT_I], p.led_min_area), _blob_of(stats[BACK_I], p.led_min_area)
+        if not cage:
+            return Percept(body, front, back, None, None, None, None, None)
         direction = self.direction(front, back, body)
         left = right = bottom = None
-        if not cage:
-            return Percept(body, front, back, direction, None, None, None, None)
         cage = _blob_of(stats[CAGE_I], p.min_area)
         if cage is not None:
             left, right = self.corners(cage_mask, body, cage)

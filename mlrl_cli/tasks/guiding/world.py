@@ -75,9 +75,10 @@ def cage_faces(task: GuidingTask) -> Faces:
     return Faces(v[:-1], v[1:])
 
 
-def cage_inside(task: GuidingTask, x: float, y: float) -> bool:
-    """Is (x, y) within the cage's inner square?"""
-    v = cage_outline(task)
+def cage_inside(task: GuidingTask, x: float, y: float, outline: np.ndarray | None = None) -> bool:
+    """Is (x, y) within the cage's inner square? outline: `cage_outline(task)`, if the caller
+    keeps it (it is built anew otherwise)."""
+    v = cage_outline(task) if outline is None else outline
     return bool(v[2, 0] < x < v[4, 0] and v[2, 1] < y < v[3, 1])
 
 
