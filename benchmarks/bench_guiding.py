@@ -68,7 +68,8 @@ from mlrl_cli.tasks.guiding.config import PredictorConfig  # noqa: E402
 from mlrl_cli.tasks.guiding.env import GuidingEnv  # noqa: E402
 from mlrl_cli.tasks.guiding.perception import Perception  # noqa: E402
 from mlrl_cli.tasks.guiding.primitives import Controller  # noqa: E402
-from mlrl_cli.tasks.guiding.world import SPACE, SPACE_STEP, GuidingWorld, Pose, call_void  # noqa: E402
+from mlrl_cli.tasks.guiding.chipmunk import SPACE, SPACE_STEP, call_void  # noqa: E402
+from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose  # noqa: E402
 from numba import njit  # noqa: E402
 from mlrl_cli.tasks.guiding import run as experiment  # noqa: E402
 

@@ -20,9 +20,10 @@ from mlrl_cli.tasks.guiding import guided as mind
 from mlrl_cli.tasks.guiding.config import GuidingTask
 from mlrl_cli.tasks.guiding.env import GuidingEnv
 from mlrl_cli.tasks.guiding.geometry import py_hypot
+from mlrl_cli.tasks.guiding.chipmunk import (ANGLE_AT, NEXT_DOUBLE, POSITION_AT, RANDOM_STATE,
+                                             SPIN_AT, VELOCITY_AT, call_double)
 from mlrl_cli.tasks.guiding.primitives import Controller, Estimates
-from mlrl_cli.tasks.guiding.world import (N_STATE, NEXT_DOUBLE, POSITION_AT, RANDOM_STATE,
-                                          GuidingWorld, Pose, call_double, guided_command_nb,
+from mlrl_cli.tasks.guiding.world import (N_STATE, GuidingWorld, Pose, guided_command_nb,
                                           physics_step_nb)
 
 TASK = GuidingTask()
@@ -163,11 +164,13 @@ def test_physics_step_equals_step_driven():
     assert tuple(fast.guided.body.position) == fast.guided.pose[:2]
 
 
-def test_a_batch_layout_other_than_expected_is_refused():
+@pytest.mark.parametrize("field", [POSITION_AT, ANGLE_AT, VELOCITY_AT, SPIN_AT])
+def test_a_batch_layout_other_than_expected_is_refused(field):
     w = GuidingWorld(TASK, Pose(1.0, 1.3, 0.2), Pose(2.0, 2.0, 0.0))
-    w.chipmunk.handles[POSITION_AT] += 1          # as if pymunk packed its fields otherwise
-    with pytest.raises(RuntimeError, match="batch"):
-        w.chipmunk._check(w.guided)
+    w.chipmunk._check(w.guided.body, w.guided.control)        # as built: passes
+    w.chipmunk.handles[field] += 1          # as if pymunk packed its fields otherwise
+    with pytest.raises(RuntimeError, match="batch iterators"):
+        w.chipmunk._check(w.guided.body, w.guided.control)
 
 
 # -- the loop -----------------------------------------------------------------------------------

@@ -8,10 +8,15 @@ other and stall at walls instead of being teleported.
 
 The world owns the simulator state (a fresh pymunk Space per trial, so trials never share
 contact caches and a seed replays bit for bit); the parameters stay in `GuidingTask`.
+
+A physics step is taken two ways, held equal bit for bit by the tests: `step` /
+`step_driven` from Python (the reference, and the path of callers that need every step), and
+`physics_step_nb` from compiled code (primitives.Controller.run, many steps per call), which
+works on `state` (the world's changing numbers as an array, `save_state` / `load_state`) and
+calls chipmunk through `chipmunk.Chipmunk`.
 """
 from __future__ import annotations
 
-import ctypes
 import math
 from dataclasses import dataclass
 from math import atan2, cos, sin
@@ -19,14 +24,14 @@ from typing import NamedTuple
 
 import numpy as np
 import pymunk
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
-from pymunk._chipmunk_cffi import ffi as _ffi
+from numba import njit
 from pymunk._chipmunk_cffi import lib as _cp
-from pymunk.batch import BodyFields, get_body_layout
 
 from mlrl_cli.tasks.guiding import guided as mind
+from mlrl_cli.tasks.guiding.chipmunk import (GUIDED_BODY, GUIDED_CONTROL, GUIDING_BODY,
+                                             GUIDING_CONTROL, NEXT_DOUBLE, RANDOM_STATE, SPACE,
+                                             SPACE_STEP, Chipmunk, call_double, call_void, drive,
+                                             read_pose)
 from mlrl_cli.tasks.guiding.config import GuidingTask
 from mlrl_cli.tasks.guiding.geometry import box_corners, convex_gap, py_hypot
 
@@ -141,132 +146,6 @@ def guided_command_nb(px, py, pa, qx, qy, qa, random_turn, cp, wk, rk, static_a,
     return v, w, random_turn, fl, fr, rl, rr, near
 
 
-# -- C functions from compiled code -------------------------------------------------------------
-# The compiled physics step calls chipmunk's C functions by their addresses in pymunk's cffi
-# module, and numpy's bit generator's next_double by its address, with pointers and doubles
-# only: chipmunk's own accessors pass a cpVect (two doubles) by value, which has no portable
-# declaration here, so positions and velocities go through pymunk's batch iterators
-# (pymunk.batch's machinery, called on one body at a time) and a float buffer of ours.
-# Addresses are data (int64 arrays), never constants of the compiled code, so numba's cache
-# stays valid from one process to the next. `Chipmunk` checks the route against pymunk's
-# public API on every world, and the tests hold whole trajectories equal to pymunk's.
-
-def _pointer_or_double(t):
-    return ir.DoubleType() if isinstance(t, types.Float) else ir.IntType(8).as_pointer()
-
-
-def _c_call(returns, *arg_types):
-    """The codegen of a call through a function address: integer arguments go as pointers
-    (void *), floats as doubles."""
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(returns, [_pointer_or_double(t) for t in arg_types])
-        f = builder.inttoptr(args[0], fnty.as_pointer())
-        values = [builder.inttoptr(v, ir.IntType(8).as_pointer()) if isinstance(t, types.Integer)
-                  else context.cast(builder, v, t, types.float64) for t, v in zip(arg_types, args[1:])]
-        out = builder.call(f, values)
-        return context.get_dummy_value() if isinstance(returns, ir.VoidType) else out
-    return codegen
-
-
-@intrinsic
-def call_void(typingctx, address, a, b):
-    """void f(a, b) for the C function at `address` (int64), from compiled code."""
-    return types.void(address, a, b), _c_call(ir.VoidType(), a, b)
-
-
-@intrinsic
-def call_double(typingctx, address, a):
-    """double f(a) for the C function at `address` (int64), from compiled code."""
-    return types.float64(address, a), _c_call(ir.DoubleType(), a)
-
-
-def _address(name: str) -> int:
-    return int(_ffi.cast("uintptr_t", _ffi.addressof(_cp, name)))
-
-
-def random_source(rng: np.random.Generator) -> tuple[int, int]:
-    """(next_double, its state) of a Generator's bit generator: `call_double(*source)` is
-    rng.random(), drawn from and advancing the same stream (numpy's Generator.random() is this
-    call), without a Generator object for numba to unbox (some 20 us a call)."""
-    c = rng.bit_generator.ctypes
-    return ctypes.cast(c.next_double, ctypes.c_void_p).value, c.state_address
-
-
-# `Chipmunk.handles`: the C functions, the space, the bodies, the batch requests and where the
-# buffer holds what; then the random source (set per call)
-(SPACE_STEP, BODY_GET, BODY_SET, SPACE, GUIDED_BODY, GUIDED_CONTROL, GUIDING_BODY, GUIDING_CONTROL,
- GET_REQUEST, SET_REQUEST, POSITION_AT, ANGLE_AT, VELOCITY_AT, SPIN_AT, NEXT_DOUBLE,
- RANDOM_STATE) = range(16)
-_FUNCTIONS = [_address(name) for name in ("cpSpaceStep", "pmSpaceBodyGetIteratorFuncBatched",
-                                          "pmSpaceBodySetIteratorFuncBatched")]
-_GET_FIELDS = BodyFields.POSITION | BodyFields.ANGLE
-_SET_FIELDS = BodyFields.VELOCITY | BodyFields.ANGULAR_VELOCITY
-
-
-class Chipmunk:
-    """What compiled code needs to drive one world's chipmunk space: `handles` (int64
-    addresses and buffer offsets, indexed by SPACE ... SPIN_AT), `buffer` (float64, the batch
-    iterators' values) and `count` (int32 view of the buffer's fill count, reset before each
-    iterator call so that every call reads or writes from the buffer's start)."""
-
-    def __init__(self, space: pymunk.Space, guided: "_Robot", guiding: "_Robot"):
-        self.buffer = np.zeros(8)
-        self._array = _ffi.new("pmFloatArray *")
-        self._array.num, self._array.max = 0, len(self.buffer)   # never full: never reallocated
-        self._array.arr = _ffi.from_buffer("double[]", self.buffer)
-        at = _ffi.offsetof("pmFloatArray", "num") // 4
-        assert _ffi.sizeof("int") == 4
-        self.count = np.frombuffer(_ffi.buffer(self._array), dtype=np.int32)[at:at + 1]
-        self._requests = []
-        for fields in (_GET_FIELDS, _SET_FIELDS):
-            request = _ffi.new("pmBatchedData *")
-            request.floatArray, request.fields = self._array, fields.value
-            self._requests.append(request)
-        get, put = get_body_layout(_GET_FIELDS), get_body_layout(_SET_FIELDS)
-        address = [space._space, guided.body._body, guided.control._body, guiding.body._body,
-                   guiding.control._body, *self._requests]
-        self.handles = np.array(_FUNCTIONS + [int(_ffi.cast("uintptr_t", a)) for a in address] +
-                                [get[BodyFields.POSITION][0], get[BodyFields.ANGLE][0],
-                                 put[BodyFields.VELOCITY][0], put[BodyFields.ANGULAR_VELOCITY][0],
-                                 0, 0], dtype=np.int64)
-        self._rng = None
-        self._check(guided)
-
-    def use(self, rng: np.random.Generator) -> np.ndarray:
-        """The handles, drawing from rng (its `random_source`, looked up when rng changes)."""
-        if rng is not self._rng:
-            self.handles[NEXT_DOUBLE], self.handles[RANDOM_STATE] = random_source(rng)
-            self._rng = rng       # held: the handles point into its bit generator
-        return self.handles
-
-    def _check(self, robot: "_Robot") -> None:
-        """The batch route reads what pymunk's properties read (pymunk.batch is experimental
-        and may change): a wrong layout would move robots silently."""
-        got = _read_pose(self.handles, self.count, self.buffer, GUIDED_BODY)
-        x, y = robot.body.position
-        if got != (x, y, robot.body.angle):
-            raise RuntimeError(f"pymunk {pymunk.version}: its batch iterators do not read bodies "
-                               f"as this module expects ({got} for {(x, y, robot.body.angle)})")
-
-
-@njit(cache=True, inline="always")
-def _read_pose(cp, count, buf, body):
-    """(x, y, angle) of body `body` (GUIDED_BODY or GUIDING_BODY) through the batch getter."""
-    count[0] = 0
-    call_void(cp[BODY_GET], cp[body], cp[GET_REQUEST])
-    at = cp[POSITION_AT]
-    return buf[at], buf[at + 1], buf[cp[ANGLE_AT]]
-
-
-@njit(cache=True, inline="always")
-def _drive(cp, count, buf, control, vx, vy, omega):
-    """Set a control body's velocity (vx, vy) and angular velocity through the batch setter."""
-    at = cp[VELOCITY_AT]
-    buf[at], buf[at + 1], buf[cp[SPIN_AT]] = vx, vy, omega
-    count[0] = 0
-    call_void(cp[BODY_SET], cp[control], cp[SET_REQUEST])
-
-
 # `GuidingWorld.state`: the world's changing numbers, as compiled code reads and writes them
 GX, GY, GA, QX, QY, QA, NECK, TURN, IR, NEAR, STEPS = range(11)
 N_STATE = 11
@@ -292,12 +171,12 @@ def physics_step_nb(s, vx, vy, omega, neck, cp, count, buf, wk, rk, static_a, st
     s[IR] = fl * 1 + fr * 2 + rl * 4 + rr * 8
     s[NEAR] = near
     a = s[GA]
-    _drive(cp, count, buf, GUIDED_CONTROL, v * np.cos(a), v * np.sin(a), w)
-    _drive(cp, count, buf, GUIDING_CONTROL, vx, vy, omega)
+    drive(cp, count, buf, GUIDED_CONTROL, v * np.cos(a), v * np.sin(a), w)
+    drive(cp, count, buf, GUIDING_CONTROL, vx, vy, omega)
     s[NECK] = neck
     call_void(cp[SPACE_STEP], cp[SPACE], wk[DT])
-    s[GX], s[GY], s[GA] = _read_pose(cp, count, buf, GUIDED_BODY)
-    s[QX], s[QY], s[QA] = _read_pose(cp, count, buf, GUIDING_BODY)
+    s[GX], s[GY], s[GA] = read_pose(cp, count, buf, GUIDED_BODY)
+    s[QX], s[QY], s[QA] = read_pose(cp, count, buf, GUIDING_BODY)
     s[STEPS] += 1
 
 
@@ -363,7 +242,8 @@ class GuidingWorld:
         self._dt, self._neck_speed, self._neck_max = task.physics_dt, cam.neck_speed, cam.neck_max
         self._space = self.space._space     # the chipmunk space, stepped directly (step_driven)
         # the compiled steps' view (Controller.run): the state and its constants
-        self.chipmunk = Chipmunk(self.space, self.guided, self.guiding)
+        self.chipmunk = Chipmunk(self.space, self.guided.body, self.guided.control,
+                                 self.guiding.body, self.guiding.control)
         self.state = np.zeros(N_STATE)
         self.world_constants = world_constants(task)
         self.rule_constants = mind.rule_constants(task)
