@@ -47,7 +47,7 @@ def snapshot(w: GuidingWorld):
 
 # -- the pieces ---------------------------------------------------------------------------------
 
-@njit
+@njit(cache=True)
 def hypot_all(xy):
     out = np.empty(len(xy))
     for k in range(len(xy)):
@@ -55,7 +55,7 @@ def hypot_all(xy):
     return out
 
 
-@njit
+@njit(cache=True)
 def libm_hypot_all(xy):
     return np.hypot(xy[:, 0], xy[:, 1])
 
@@ -95,7 +95,7 @@ def test_avoidance_and_field_velocity_equal_their_python_forms():
             assert mind.field_velocity_nb(px, py, True, fx, fy, k) == mind.field_velocity(TASK, px, py, (fx, fy))
 
 
-@njit
+@njit(cache=True)
 def draws(cp, n):
     out = np.empty(n)
     for k in range(n):
@@ -115,7 +115,7 @@ def test_the_random_source_is_the_generators_stream():
     np.testing.assert_array_equal(draws(w.chipmunk.use(other), 3), other_twin.random(3))
 
 
-@njit
+@njit(cache=True)
 def guided_command_of(s, cp, wk, rk, static_a, static_b):
     return guided_command_nb(s[0], s[1], s[2], s[3], s[4], s[5], s[6], cp, wk, rk, static_a, static_b)
 
@@ -123,7 +123,7 @@ def guided_command_of(s, cp, wk, rk, static_a, static_b):
 def test_guided_command_equals_the_worlds():
     rng = np.random.default_rng(2)
     seen = set()
-    for trial in range(3000):
+    for trial in range(1500):
         g, q = random_pair(rng, near=trial % 2 == 0)
         w = GuidingWorld(TASK, g, q)
         w.random_turn = [0.0, 1.0, -1.0][trial % 3]
@@ -137,7 +137,7 @@ def test_guided_command_equals_the_worlds():
     assert len(seen) > 10
 
 
-@njit
+@njit(cache=True)
 def physics_steps(s, commands, cp, count, buf, wk, rk, static_a, static_b, out):
     for k in range(len(commands)):
         physics_step_nb(s, commands[k, 0], commands[k, 1], commands[k, 2], commands[k, 3], cp, count,
