@@ -204,6 +204,18 @@ def random_pair(rng, near: bool):
     return g, q
 
 
+def random_scene(rng, trial: int):
+    """Poses (near every other trial), a neck angle and estimates (the guided robot's
+    unknown every fifth trial, the cage's every third) for a primitive's controller."""
+    g, q = random_pair(rng, near=trial % 2 == 0)
+    neck = rng.uniform(-1.5, 1.5)
+    est = Estimates(guided=None if trial % 5 == 0 else (g.x + rng.normal(0, 0.05), g.y),
+                    guided_side=rng.choice([-1.0, 1.0]),
+                    cage=None if trial % 3 == 0 else tuple(rng.uniform(1.0, 2.0, 2)),
+                    cage_side=rng.choice([-1.0, 1.0]))
+    return g, q, neck, est
+
+
 def test_ray_hit_equals_the_reference():
     rng = np.random.default_rng(6)
     # coordinates on a 1/8 grid: rays parallel to segments, through their ends, from on them
@@ -340,12 +352,7 @@ def test_controller_step_equals_world_step_of_its_command(index):
     same states: random poses and estimates, a search's sweep before and after a look."""
     rng = np.random.default_rng(index)
     for trial in range(40):
-        g, q = random_pair(rng, near=trial % 2 == 0)
-        neck = rng.uniform(-1.5, 1.5)
-        est = Estimates(guided=None if trial % 5 == 0 else (g.x + rng.normal(0, 0.05), g.y),
-                        guided_side=rng.choice([-1.0, 1.0]),
-                        cage=None if trial % 3 == 0 else tuple(rng.uniform(1.0, 2.0, 2)),
-                        cage_side=rng.choice([-1.0, 1.0]))
+        g, q, neck, est = random_scene(rng, trial)
         fast, slow = GuidingWorld(TASK, g, q, neck), GuidingWorld(TASK, g, q, neck)
         rng_fast, rng_slow = np.random.default_rng(trial), np.random.default_rng(trial)
         c_fast, c_slow = Controller(TASK, fast, est, index), Controller(TASK, slow, est, index)

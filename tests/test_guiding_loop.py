@@ -17,28 +17,18 @@ import pytest
 from numba import njit
 
 from mlrl_cli.tasks.guiding import guided as mind
+from mlrl_cli.tasks.guiding.chipmunk import (ANGLE_AT, NEXT_DOUBLE, POSITION_AT, RANDOM_STATE,
+                                             SPIN_AT, VELOCITY_AT, call_double)
 from mlrl_cli.tasks.guiding.config import GuidingTask
 from mlrl_cli.tasks.guiding.env import GuidingEnv
 from mlrl_cli.tasks.guiding.geometry import py_hypot
-from mlrl_cli.tasks.guiding.chipmunk import (ANGLE_AT, NEXT_DOUBLE, POSITION_AT, RANDOM_STATE,
-                                             SPIN_AT, VELOCITY_AT, call_double)
-from mlrl_cli.tasks.guiding.primitives import Controller, Estimates
+from mlrl_cli.tasks.guiding.primitives import Controller
 from mlrl_cli.tasks.guiding.world import (N_STATE, GuidingWorld, Pose, guided_command_nb,
                                           physics_step_nb)
+from tests.test_guiding_compiled import random_pair, random_scene
 
 TASK = GuidingTask()
 S = TASK.arena.size
-
-
-def random_pair(rng, near: bool):
-    """Two poses in the arena; with near, the second within half a metre of the first."""
-    g = Pose(*rng.uniform(0.1, S - 0.1, 2), rng.uniform(-math.pi, math.pi))
-    if near:
-        d, a = rng.uniform(0.1, 0.5), rng.uniform(-math.pi, math.pi)
-        q = Pose(g.x + d * math.cos(a), g.y + d * math.sin(a), rng.uniform(-math.pi, math.pi))
-    else:
-        q = Pose(*rng.uniform(0.1, S - 0.1, 2), rng.uniform(-math.pi, math.pi))
-    return g, q
 
 
 def snapshot(w: GuidingWorld):
@@ -181,12 +171,7 @@ def test_controller_run_equals_steps(index):
     search's sweep before and after a look); the random turns drawn from the same stream."""
     rng = np.random.default_rng(100 + index)
     for trial in range(30):
-        g, q = random_pair(rng, near=trial % 2 == 0)
-        neck = rng.uniform(-1.5, 1.5)
-        est = Estimates(guided=None if trial % 5 == 0 else (g.x + rng.normal(0, 0.05), g.y),
-                        guided_side=rng.choice([-1.0, 1.0]),
-                        cage=None if trial % 3 == 0 else tuple(rng.uniform(1.0, 2.0, 2)),
-                        cage_side=rng.choice([-1.0, 1.0]))
+        g, q, neck, est = random_scene(rng, trial)
         fast, slow = GuidingWorld(TASK, g, q, neck), GuidingWorld(TASK, g, q, neck)
         rng_fast, rng_slow = np.random.default_rng(trial), np.random.default_rng(trial)
         c_fast, c_slow = Controller(TASK, fast, est, index), Controller(TASK, slow, est, index)
