@@ -17,17 +17,18 @@ named function wrapped in a time.perf_counter pair; a component's time is exclus
 spent in a wrapped function called from another component's goes to the inner one. The
 components:
 
-    physics loop        Controller.run: a primitive's physics steps between two looks as one
-                        compiled loop (chipmunk's step, the guided robot's IR sensing and
-                        rules, the guiding robot's control, the neck); on the per-step path
-                        (a hook, as `mlrl render` uses) GuidingWorld.step / .step_driven and
-                        pymunk's Space.step, and Controller.step
+    primitive loop      Controller.run_looking: a whole primitive as one compiled call, its
+                        physics steps (chipmunk's step, the guided robot's IR sensing and
+                        rules, the guiding robot's control, the neck) and the quick looks
+                        between them (their camera image, colour statistics and estimate);
+                        on the per-step path (a hook, as `mlrl render` uses) Controller.run
+                        and .step, GuidingWorld.step / .step_driven, pymunk's Space.step
     IR sensing          guided.senses called from Python (the per-step path only)
     guided robot rules  GuidingWorld.guided_command (the per-step path only)
-    camera              CameraModel.render
-    perception          Perception.__call__, .detect and .observation
-    looks' control      Controller.command and .look, update_estimates (the estimates and a
-                        search's sweep, refreshed at each look)
+    camera              CameraModel.render (the decision's look; the quick looks' on the
+                        per-step path)
+    perception          Perception.__call__, .detect and .observation (likewise)
+    looks' control      Controller.command and .look, update_estimates (likewise)
     learner             LearnerAgent.begin and .learn (bins, predictor, cells, select, learn)
     other               the rest: run_primitive's loop, rewards, resets, the episode loop
 
@@ -126,8 +127,8 @@ def simulate(seconds: float, seed: int, near: bool = False, learns: bool = False
 # -- the split ----------------------------------------------------------------------------------
 
 COMPONENTS = {   # functions a version lacks are skipped (the split runs on older code too)
-    "physics loop": [(Controller, "run"), (Controller, "step"), (GuidingWorld, "step"),
-                     (GuidingWorld, "step_driven"), (pymunk.Space, "step")],
+    "primitive loop": [(Controller, "run_looking"), (Controller, "run"), (Controller, "step"),
+                       (GuidingWorld, "step"), (GuidingWorld, "step_driven"), (pymunk.Space, "step")],
     "IR sensing": [(guided, "senses")],
     "guided robot rules": [(GuidingWorld, "guided_command")],
     "camera": [(CameraModel, "render")],
@@ -268,7 +269,7 @@ def print_split(seconds: float) -> None:
           f"to its caller, taken off above")
     steps = sim / GuidingEnv().task.physics_dt / decisions
     step = chipmunk_step_cost()
-    print(f"    of the physics loop, chipmunk's cpSpaceStep alone (measured apart, two robots in "
+    print(f"    of the primitive loop, chipmunk's cpSpaceStep alone (measured apart, two robots in "
           f"contact): {step * 1e6:.1f} us per step, {step * steps * 1e6:.0f} us per decision "
           f"({steps:.1f} steps)")
 

@@ -22,7 +22,9 @@ from mlrl_cli.tasks.guiding.chipmunk import (ANGLE_AT, NEXT_DOUBLE, POSITION_AT,
 from mlrl_cli.tasks.guiding.config import GuidingTask
 from mlrl_cli.tasks.guiding.env import GuidingEnv
 from mlrl_cli.tasks.guiding.geometry import py_hypot
-from mlrl_cli.tasks.guiding.primitives import Controller
+from mlrl_cli.tasks.guiding.perception import COLOURS, _blob_of, blob_nb
+from mlrl_cli.tasks.guiding.primitives import (Controller, Estimates, _guided_estimate_nb,
+                                               look_constants, update_estimates)
 from mlrl_cli.tasks.guiding.world import (N_STATE, GuidingWorld, Pose, guided_command_nb,
                                           physics_step_nb)
 from tests.test_guiding_compiled import random_pair, random_scene
@@ -36,8 +38,10 @@ def snapshot(w: GuidingWorld):
 
 
 # -- the pieces ---------------------------------------------------------------------------------
+# The compiled helpers here are not cached: numba's cache tracks a function's own file only,
+# so a cached helper would keep the inlined code of an older world.py or primitives.py.
 
-@njit(cache=True)
+@njit
 def hypot_all(xy):
     out = np.empty(len(xy))
     for k in range(len(xy)):
@@ -45,7 +49,7 @@ def hypot_all(xy):
     return out
 
 
-@njit(cache=True)
+@njit
 def libm_hypot_all(xy):
     return np.hypot(xy[:, 0], xy[:, 1])
 
@@ -85,7 +89,7 @@ def test_avoidance_and_field_velocity_equal_their_python_forms():
             assert mind.field_velocity_nb(px, py, True, fx, fy, k) == mind.field_velocity(TASK, px, py, (fx, fy))
 
 
-@njit(cache=True)
+@njit
 def draws(cp, n):
     out = np.empty(n)
     for k in range(n):
@@ -105,7 +109,7 @@ def test_the_random_source_is_the_generators_stream():
     np.testing.assert_array_equal(draws(w.chipmunk.use(other), 3), other_twin.random(3))
 
 
-@njit(cache=True)
+@njit
 def guided_command_of(s, cp, wk, rk, static_a, static_b):
     return guided_command_nb(s[0], s[1], s[2], s[3], s[4], s[5], s[6], cp, wk, rk, static_a, static_b)
 
@@ -127,7 +131,7 @@ def test_guided_command_equals_the_worlds():
     assert len(seen) > 10
 
 
-@njit(cache=True)
+@njit
 def physics_steps(s, commands, cp, count, buf, wk, rk, static_a, static_b, out):
     for k in range(len(commands)):
         physics_step_nb(s, commands[k, 0], commands[k, 1], commands[k, 2], commands[k, 3], cp, count,
@@ -186,6 +190,40 @@ def test_controller_run_equals_steps(index):
         assert rng_fast.random() == rng_slow.random()
 
 
+@njit
+def guided_estimate_of(stats, x, y, yaw, body_angle, lk):
+    return _guided_estimate_nb(stats, x, y, yaw, body_angle, lk)
+
+
+def test_quick_look_pieces_equal_their_python_forms():
+    """blob_nb against _blob_of, and the quick look's estimate against update_estimates of
+    Perception(..., cage=False), on rendered scenes: the guided robot near and far, its LEDs
+    both, one or none in view, its body cut by the image's bottom."""
+    env = GuidingEnv()
+    per, lk = env.perception, look_constants(TASK)
+    rng = np.random.default_rng(12)
+    kinds = set()
+    for k in range(400):
+        x, y, yaw = *rng.uniform(0.3, S - 0.3, 2), rng.uniform(-math.pi, math.pi)
+        d, b = rng.uniform(0.12, 1.6), rng.uniform(-0.6, 0.6)
+        g = Pose(x + d * math.cos(yaw + b), y + d * math.sin(yaw + b), rng.uniform(-math.pi, math.pi))
+        img = env.camera.render(x, y, yaw, g)
+        q = per(img, cage=False)
+        stats = per._stats.copy()
+        for c, name in enumerate(COLOURS[:3]):
+            blob = _blob_of(stats[c].tolist(), per._min_area[name])
+            want = (False, 0.0, 0.0, 0) if blob is None else (True, blob.u, blob.v, blob.v_max)
+            assert blob_nb(stats, c, per._min_area[name]) == want
+        est = Estimates()
+        body_angle = yaw - rng.uniform(-1.5, 1.5)
+        update_estimates(TASK, est, q, (x, y, yaw), body_angle)
+        got = guided_estimate_of(stats, x, y, yaw, body_angle, lk)
+        assert got == ((False, 0.0, 0.0, 0.0) if est.guided is None else (True, *est.guided, est.guided_side)), k
+        kinds.add((q.body is not None, q.led_front is not None, q.led_back is not None,
+                   q.body is not None and q.body.v_max >= TASK.camera.image_height))
+    assert len(kinds) >= 6
+
+
 def episode_hash(env: GuidingEnv, seed: int, decisions: int, hook: bool) -> str:
     """Every decision's observation, reward, poses and flags of random primitives."""
     h = hashlib.sha256()
@@ -202,10 +240,14 @@ def episode_hash(env: GuidingEnv, seed: int, decisions: int, hook: bool) -> str:
 
 
 def test_episodes_with_and_without_the_per_step_hook_are_the_same():
-    """run_primitive's compiled segments between looks against its per-step path."""
+    """run_primitive's compiled primitive (steps and quick looks) against its per-step path
+    (Controller.step, the quick looks in Python); random starts, and starts near the guided
+    robot, where it flees and the searches and estimates change most."""
     env = GuidingEnv(time_limit=60.0)
     for seed in range(3):
         assert episode_hash(env, seed, 150, hook=False) == episode_hash(env, seed, 150, hook=True)
+        near = GuidingEnv(time_limit=60.0, start={"min_separation": 0.28, "guided_radius": 0.6})
+        assert episode_hash(near, seed, 100, hook=False) == episode_hash(near, seed, 100, hook=True)
 
 
 def test_a_fresh_process_replays_the_same_bytes():

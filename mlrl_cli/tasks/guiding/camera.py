@@ -190,6 +190,9 @@ class CameraModel:
                        self.light[1], cam.ambient, self._sky, self._floor, self.f, cam.horizon_row,
                        cam.height, ar.wall_height, ar.cage_wall_height, r.height, leds.offset,
                        leds.height, leds.radius, self._led_rgb)
+        # the image and labels of a look nobody keeps (a primitive's quick looks, compiled)
+        self.scratch = (np.empty((self.H, self.W, 3), dtype=np.uint8),
+                        np.empty((self.H, self.W), dtype=np.int8))
 
     def project(self, cam_x: float, cam_y: float, yaw: float, x: float, y: float, height: float):
         """Image position (u, v) [px, continuous] and depth z [m] of a world point; z <= 0

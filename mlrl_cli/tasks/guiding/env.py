@@ -124,14 +124,8 @@ class GuidingEnv(gym.Env):
             ctrl.look(blob.u if blob is not None else None)
         search = SEARCHES.get(a)   # the colour a search looks for, None for the other primitives
         rng = self.np_random
-        if on_physics_step is None:    # the steps between two looks as one compiled loop
-            done = 0
-            while done < n:
-                k = min(every, n - done)
-                ctrl.run(k, rng)
-                done += k
-                if done < n:           # at n the decision's own look follows
-                    self._quick_look(ctrl, search)
+        if on_physics_step is None:    # the steps and quick looks as one compiled call
+            ctrl.run_looking(n, every, rng, self.camera, self.perception)
         else:
             for k in range(1, n + 1):
                 ctrl.step(rng)

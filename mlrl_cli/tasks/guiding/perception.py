@@ -124,6 +124,20 @@ def _blob_of(stats: list[int], min_area: float) -> Blob | None:
                 u0, u1 + 1, v1 + 1)
 
 
+@njit(cache=True, inline="always")
+def blob_nb(stats, c, min_area):
+    """`_blob_of` for compiled code, of colour c's row of `colour_stats`' stats: (found, u, v,
+    v_max), the parts of the Blob the primitives' looks read."""
+    n = stats[c, 0]
+    if n == 0:
+        return False, 0.0, 0.0, 0
+    m00 = float(n)
+    if m00 < min_area:
+        return False, 0.0, 0.0, 0
+    u0, v0 = stats[c, 3], stats[c, 5]
+    return True, u0 + (stats[c, 1] - u0 * n) / m00 + 0.5, v0 + (stats[c, 2] - v0 * n) / m00 + 0.5, stats[c, 6] + 1
+
+
 # the colours of a look: bit k of colour_stats' `wanted` and row k of its stats is COLOURS[k]
 COLOURS = ("body", "led_front", "led_back", "cage")
 BODY_I, FRONT_I, BACK_I, CAGE_I = range(4)

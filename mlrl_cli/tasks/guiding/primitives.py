@@ -21,11 +21,13 @@ from math import atan2, cos, sin
 import numpy as np
 from numba import njit
 
+from mlrl_cli.tasks.guiding.camera import CameraModel, _raster
 from mlrl_cli.tasks.guiding.config import GuidingTask
-from mlrl_cli.tasks.guiding.perception import Percept
 from mlrl_cli.tasks.guiding.geometry import py_hypot
-from mlrl_cli.tasks.guiding.world import (NECK, QA, QX, QY, GuidingWorld, physics_step_nb, steer,
-                                          steer_nb, tracks_nb)
+from mlrl_cli.tasks.guiding.perception import (BACK_I, BODY_I, COLOURS, FRONT_I, NO_CAGE, Percept,
+                                               Perception, blob_nb, colour_stats)
+from mlrl_cli.tasks.guiding.world import (GA, GX, GY, NECK, QA, QX, QY, GuidingWorld,
+                                          physics_step_nb, steer, steer_nb, tracks_nb)
 
 NAMES = ("stay", "toward_guided", "clockwise_around_guided", "counter_clockwise_around_guided",
          "away_from_guided", "search_guided", "away_from_cage", "search_cage")
@@ -168,18 +170,106 @@ def _plan(i, searching, px, py, pa, neck, gx, gy, has_g, r, cx, cy, has_c, radiu
     return v * np.cos(pa), v * np.sin(pa), w, neck
 
 
-@njit(cache=True)
-def _run(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count, buf,
-         wk, rk, static_a, static_b):
-    """n physics steps of primitive i in one compiled loop: `Controller.step` n times, on the
-    world's state s (`GuidingWorld.state`) and chipmunk handles (cp, count, buf: `Chipmunk`),
-    the estimates and the search's sweep held as they are (they change only at a look)."""
+@njit(cache=True, inline="always")
+def _steps(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count, buf,
+           wk, rk, static_a, static_b):
+    """n physics steps of primitive i: `Controller.step` n times, on the world's state s
+    (`GuidingWorld.state`) and chipmunk handles (cp, count, buf: `Chipmunk`), the estimates
+    and the search's sweep held as they are (they change only at a look)."""
     for _ in range(n):
         px, py, pa = s[QX], s[QY], s[QA]
         r = py_hypot(gx - px, gy - py) if has_g and orbits else 0.0
         vx, vy, w, neck = _plan(i, searching, px, py, pa, s[NECK], gx, gy, has_g, r, cx, cy, has_c,
                                 radius, sweep, k)
         physics_step_nb(s, vx, vy, w, neck, cp, count, buf, wk, rk, static_a, static_b)
+
+
+@njit(cache=True)
+def _run(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count, buf,
+         wk, rk, static_a, static_b):
+    """`_steps` as one compiled call (Controller.run)."""
+    _steps(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count, buf,
+           wk, rk, static_a, static_b)
+
+
+# `look_constants`, in order
+HEAD, WIDTH, FOCAL, HORIZON, LED_DROP, IMAGE_H, CAM_H, HALF_BODY, MIN_AREA, LED_MIN_AREA, CENTRE_TOL = range(11)
+
+
+def look_constants(task: GuidingTask) -> np.ndarray:
+    """The numbers a quick look reads (`_quick_look_nb`)."""
+    c, p = task.camera, task.perception
+    return np.array([c.head_offset, c.width, c.focal_length, c.horizon_row, c.height - task.leds.height,
+                     c.image_height, c.height, task.robot.width / 2, p.min_area, p.led_min_area,
+                     task.primitives.search_centre_tolerance])
+
+
+@njit(cache=True, inline="always")
+def _guided_estimate_nb(stats, x, y, yaw, body_angle, lk):
+    """`update_estimates` of a quick look's percept (the guided robot only; its cage is None),
+    from colour_stats' stats and the camera pose (x, y, yaw): (seen, gx, gy, side)."""
+    seen, u, _, v_max = blob_nb(stats, BODY_I, lk[MIN_AREA])
+    if not seen:
+        return False, 0.0, 0.0, 0.0
+    f, horizon = lk[FOCAL], lk[HORIZON]
+    zsum, nz = 0.0, 0              # sum(zs) / len(zs) over the LEDs seen below the horizon
+    for c in (FRONT_I, BACK_I):
+        led, _, v, _ = blob_nb(stats, c, lk[LED_MIN_AREA])
+        if led and v > horizon:
+            zsum += f * lk[LED_DROP] / (v - horizon)
+            nz += 1
+    if nz > 0:
+        z = zsum / nz
+    else:                          # _floor_depth of the body's lowest row, or the image's
+        below = (v_max if v_max < lk[IMAGE_H] else lk[IMAGE_H]) - horizon
+        if not below > 0:
+            raise ValueError("the guided robot's lowest row is above the horizon")
+        z = f * lk[CAM_H] / below + lk[HALF_BODY]
+    lat = z * (lk[WIDTH] / 2 - u) / f                      # _to_world
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    gx, gy = x + z * cy - lat * sy, y + z * sy + lat * cy
+    a = np.arctan2(gy - y, gx - x) - body_angle            # _side
+    return True, gx, gy, 1.0 if np.sin(a) >= 0 else -1.0
+
+
+@njit(cache=True)
+def _looking(n, every, colour, i, searching, orbits, guided, cx, cy, has_c, cage_side, search, radius,
+             k, s, cp, count, buf, wk, rk, static_a, static_b, img, lab, scene, lut, stats, no_mask, lk):
+    """A whole primitive between two decisions in one compiled call: n physics steps, a
+    quick look every `every` steps (not at n, where the decision's own look follows), as
+    `GuidingEnv.run_primitive` takes them with its per-step path. The look of a search
+    (colour: COLOURS index of its target) feeds `Controller.look` (search = [found, side,
+    side known], in place); the others' refresh the guided robot's estimate (guided = [x, y,
+    known, side], in place), as `update_estimates` does with a percept of `Perception(...,
+    cage=False)`. img, lab: scratch images; scene: `CameraModel`'s; lut, stats, no_mask:
+    `Perception`'s; lk: `look_constants`."""
+    done = 0
+    while done < n:
+        m = every if every < n - done else n - done
+        sweep = 0.0                                        # Controller._sweep
+        if searching and search[0] == 0.0:
+            sweep = search[1] if search[2] != 0.0 else (guided[3] if i == 5 else cage_side)
+        _steps(m, i, searching, orbits, guided[0], guided[1], guided[2] != 0.0, cx, cy, has_c,
+               radius, sweep, k, s, cp, count, buf, wk, rk, static_a, static_b)
+        done += m
+        if done == n:
+            break
+        pa, neck = s[QA], s[NECK]                          # GuidingWorld.camera_pose
+        x, y, yaw = s[QX] + lk[HEAD] * np.cos(pa), s[QY] + lk[HEAD] * np.sin(pa), pa + neck
+        _raster(img, lab, x, y, yaw, s[GX], s[GY], s[GA], *scene)
+        if colour >= 0:                                    # Perception.detect, Controller.look
+            colour_stats(img, lut, 1 << colour, stats, no_mask, -1)
+            seen, u, _, _ = blob_nb(stats, colour, lk[MIN_AREA])
+            if seen:
+                W = lk[WIDTH]
+                if abs(u / W - 0.5) <= lk[CENTRE_TOL]:
+                    search[0] = 1.0
+                search[1], search[2] = (1.0 if u < W / 2 else -1.0), 1.0
+        else:                                              # Perception(cage=False), update_estimates
+            colour_stats(img, lut, NO_CAGE, stats, no_mask, -1)
+            seen, gx, gy, side = _guided_estimate_nb(stats, x, y, yaw, pa, lk)
+            if seen:
+                guided[0], guided[1], guided[2], guided[3] = gx, gy, 1.0, side
 
 
 class Controller:
@@ -201,6 +291,7 @@ class Controller:
         self._dt = task.physics_dt
         self._k = plan_constants(task)
         self._orbits = index in (1, 2, 3)     # the primitives that need r (step)
+        self._look = look_constants(task)
 
     def _sweep(self) -> float:
         """A search's sweep direction until it has found its target, else 0."""
@@ -237,6 +328,29 @@ class Controller:
              c is not None, self.radius, self._sweep(), self._k, w.save_state(), cm.use(rng),
              cm.count, cm.buffer, w.world_constants, w.rule_constants, w._static_a, w._static_b)
         w.load_state()
+
+    def run_looking(self, n: int, every: int, rng, camera: CameraModel, perception: Perception) -> None:
+        """The whole primitive, n physics steps with a quick look every `every` steps (not
+        at n), as one compiled call: what `GuidingEnv.run_primitive` does step by step with
+        its hook (`step`, `look`, `update_estimates`), held equal to it by the tests."""
+        w, est = self.world, self.est
+        g, c = est.guided, est.cage
+        guided = np.array([*(g if g is not None else (0.0, 0.0)), g is not None, est.guided_side])
+        search = np.array([self.found, self.side or 0.0, self.side is not None])
+        colour = COLOURS.index(SEARCHES[self.index]) if self._searching else -1
+        cx, cy = c if c is not None else (0.0, 0.0)
+        cm = w.chipmunk
+        _looking(n, every, colour, self.index, self._searching, self._orbits, guided, cx, cy,
+                 c is not None, est.cage_side, search, self.radius, self._k, w.save_state(),
+                 cm.use(rng), cm.count, cm.buffer, w.world_constants, w.rule_constants, w._static_a,
+                 w._static_b, *camera.scratch, camera._scene, perception._lut, perception._stats,
+                 perception._no_mask, self._look)
+        w.load_state()
+        gx, gy, known, side = guided.tolist()
+        if known:
+            est.guided, est.guided_side = (gx, gy), side
+        found, side, known = search.tolist()
+        self.found, self.side = found != 0.0, side if known else None
 
     def _neck_toward(self, target) -> float:
         """Neck rate that turns the camera toward a world point (rate-limited by the world)."""
