@@ -9,7 +9,9 @@ the time limit truncates it. Randomness only from `self.np_random`, seeded by re
 
 `run_primitive(action, on_physics_step=...)` is `step` with a hook called after every
 physics step (the animation draws frames there); without it nothing but the decision-time
-camera image is rendered.
+camera image is rendered. Without a hook a primitive runs as one compiled call
+(`Controller.run_looking`: its physics steps and quick looks); with one, step by step from
+Python, the reference the tests hold the compiled call to.
 """
 from __future__ import annotations
 

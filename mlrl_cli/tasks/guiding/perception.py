@@ -135,7 +135,8 @@ def blob_nb(stats, c, min_area):
     if m00 < min_area:
         return False, 0.0, 0.0, 0
     u0, v0 = stats[c, 3], stats[c, 5]
-    return True, u0 + (stats[c, 1] - u0 * n) / m00 + 0.5, v0 + (stats[c, 2] - v0 * n) / m00 + 0.5, stats[c, 6] + 1
+    u = u0 + (stats[c, 1] - u0 * n) / m00 + 0.5
+    return True, u, v0 + (stats[c, 2] - v0 * n) / m00 + 0.5, stats[c, 6] + 1
 
 
 # the colours of a look: bit k of colour_stats' `wanted` and row k of its stats is COLOURS[k]

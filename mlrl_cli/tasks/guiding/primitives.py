@@ -171,8 +171,8 @@ def _plan(i, searching, px, py, pa, neck, gx, gy, has_g, r, cx, cy, has_c, radiu
 
 
 @njit(cache=True, inline="always")
-def _steps(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count, buf,
-           wk, rk, static_a, static_b):
+def _steps(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count,
+           buf, wk, rk, static_a, static_b):
     """n physics steps of primitive i: `Controller.step` n times, on the world's state s
     (`GuidingWorld.state`) and chipmunk handles (cp, count, buf: `Chipmunk`), the estimates
     and the search's sweep held as they are (they change only at a look)."""
@@ -188,20 +188,21 @@ def _steps(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep,
 def _run(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count, buf,
          wk, rk, static_a, static_b):
     """`_steps` as one compiled call (Controller.run)."""
-    _steps(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count, buf,
-           wk, rk, static_a, static_b)
+    _steps(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count,
+           buf, wk, rk, static_a, static_b)
 
 
 # `look_constants`, in order
-HEAD, WIDTH, FOCAL, HORIZON, LED_DROP, IMAGE_H, CAM_H, HALF_BODY, MIN_AREA, LED_MIN_AREA, CENTRE_TOL = range(11)
+(HEAD, WIDTH, FOCAL, HORIZON, LED_DROP, IMAGE_H, CAM_H, HALF_BODY, MIN_AREA, LED_MIN_AREA,
+ CENTRE_TOL) = range(11)
 
 
 def look_constants(task: GuidingTask) -> np.ndarray:
     """The numbers a quick look reads (`_quick_look_nb`)."""
     c, p = task.camera, task.perception
-    return np.array([c.head_offset, c.width, c.focal_length, c.horizon_row, c.height - task.leds.height,
-                     c.image_height, c.height, task.robot.width / 2, p.min_area, p.led_min_area,
-                     task.primitives.search_centre_tolerance])
+    return np.array([c.head_offset, c.width, c.focal_length, c.horizon_row,
+                     c.height - task.leds.height, c.image_height, c.height, task.robot.width / 2,
+                     p.min_area, p.led_min_area, task.primitives.search_centre_tolerance])
 
 
 @njit(cache=True, inline="always")
@@ -233,8 +234,9 @@ def _guided_estimate_nb(stats, x, y, yaw, body_angle, lk):
 
 
 @njit(cache=True)
-def _looking(n, every, colour, i, searching, orbits, guided, cx, cy, has_c, cage_side, search, radius,
-             k, s, cp, count, buf, wk, rk, static_a, static_b, img, lab, scene, lut, stats, no_mask, lk):
+def _looking(n, every, colour, i, searching, orbits, guided, cx, cy, has_c, cage_side, search,
+             radius, k, s, cp, count, buf, wk, rk, static_a, static_b, img, lab, scene, lut, stats,
+             no_mask, lk):
     """A whole primitive between two decisions in one compiled call: n physics steps, a
     quick look every `every` steps (not at n, where the decision's own look follows), as
     `GuidingEnv.run_primitive` takes them with its per-step path. The look of a search
@@ -265,7 +267,7 @@ def _looking(n, every, colour, i, searching, orbits, guided, cx, cy, has_c, cage
                 if abs(u / W - 0.5) <= lk[CENTRE_TOL]:
                     search[0] = 1.0
                 search[1], search[2] = (1.0 if u < W / 2 else -1.0), 1.0
-        else:                                              # Perception(cage=False), update_estimates
+        else:                                  # Perception(cage=False), update_estimates
             colour_stats(img, lut, NO_CAGE, stats, no_mask, -1)
             seen, gx, gy, side = _guided_estimate_nb(stats, x, y, yaw, pa, lk)
             if seen:
@@ -273,9 +275,10 @@ def _looking(n, every, colour, i, searching, orbits, guided, cx, cy, has_c, cage
 
 
 class Controller:
-    """Runs primitive `index` on a world, one physics step at a time: `step` does one,
-    compiled; `command` is its reference (the command `GuidingWorld.step` takes), held equal
-    to it by the tests."""
+    """Runs primitive `index` on a world: `step` takes one physics step (its command
+    compiled), `run` n of them and `run_looking` the whole primitive with its quick looks,
+    each as one compiled call; `command` is the reference (the command `GuidingWorld.step`
+    takes). The tests hold each to the one before it."""
 
     def __init__(self, task: GuidingTask, world: GuidingWorld, est: Estimates, index: int):
         self.task, self.world, self.est, self.index = task, world, est, index
@@ -329,7 +332,8 @@ class Controller:
              cm.count, cm.buffer, w.world_constants, w.rule_constants, w._static_a, w._static_b)
         w.load_state()
 
-    def run_looking(self, n: int, every: int, rng, camera: CameraModel, perception: Perception) -> None:
+    def run_looking(self, n: int, every: int, rng, camera: CameraModel,
+                    perception: Perception) -> None:
         """The whole primitive, n physics steps with a quick look every `every` steps (not
         at n), as one compiled call: what `GuidingEnv.run_primitive` does step by step with
         its hook (`step`, `look`, `update_estimates`), held equal to it by the tests."""
