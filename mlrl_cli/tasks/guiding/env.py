@@ -9,7 +9,9 @@ the time limit truncates it. Randomness only from `self.np_random`, seeded by re
 
 `run_primitive(action, on_physics_step=...)` is `step` with a hook called after every
 physics step (the animation draws frames there); without it nothing but the decision-time
-camera image is rendered.
+camera image is rendered. Without a hook a primitive runs as one compiled call
+(`Controller.run_looking`: its physics steps and quick looks); with one, step by step from
+Python, the reference the tests hold the compiled call to.
 """
 from __future__ import annotations
 
@@ -57,6 +59,12 @@ class GuidingEnv(gym.Env):
         self.estimates = Estimates()
         self.image: np.ndarray | None = None
         self.percept: Percept | None = None
+        # read once: every decision needs them
+        prim, dt = task.primitives, task.physics_dt
+        self._steps = [max(1, round(d / dt)) for d in prim.durations]    # per primitive
+        self._look_every = [max(1, round((prim.search_period if a in SEARCHES else prim.track_period)
+                                         / dt)) for a in range(N_ACTIONS)]
+        self._cage = cage_outline(task)
 
     # -- trial start --------------------------------------------------------------------------
     def _start_poses(self) -> tuple[Pose, Pose]:
@@ -107,42 +115,47 @@ class GuidingEnv(gym.Env):
     def run_primitive(self, action, on_physics_step: Callable[["GuidingEnv"], None] | None = None):
         """`step`, calling on_physics_step(self) after every physics step."""
         a = int(action)
-        if not self.action_space.contains(a):
+        if not 0 <= a < N_ACTIONS:
             raise ValueError(f"action {action!r} is not one of 0 ... {N_ACTIONS - 1}")
         task, w = self.task, self.world
-        n = max(1, round(task.primitives.durations[a] / task.physics_dt))
-        look_every = max(1, round(task.primitives.search_period / task.physics_dt))
-        track_every = max(1, round(task.primitives.track_period / task.physics_dt))
+        n, every = self._steps[a], self._look_every[a]    # steps, and steps between looks
         overlap_before = self.percept.overlap()
         ctrl = Controller(task, w, self.estimates, a)
         if a in SEARCHES:    # what the last image showed counts as the search's first look
             blob = self.percept.body if SEARCHES[a] == "body" else self.percept.cage
             ctrl.look(blob.u if blob is not None else None)
         search = SEARCHES.get(a)   # the colour a search looks for, None for the other primitives
-        every = look_every if search is not None else track_every
-        rng, step = self.np_random, ctrl.step
-        for k in range(1, n + 1):
-            step(rng)
-            if k % every == 0 and k != n:      # at k == n the decision's own look follows
-                cam = w.camera_pose()
-                image = self.camera.render(*cam, w.guided.pose)
-                if search is not None:
-                    blob = self.perception.detect(image, search)
-                    ctrl.look(blob.u if blob is not None else None)
-                else:   # a quick look keeps the estimate of a moving guided robot fresh
-                    q = self.perception(image, cage=False)
-                    update_estimates(task, self.estimates, q, cam, w.guiding.pose.angle)
-            if on_physics_step is not None:
+        rng = self.np_random
+        if on_physics_step is None:    # the steps and quick looks as one compiled call
+            ctrl.run_looking(n, every, rng, self.camera, self.perception)
+        else:
+            for k in range(1, n + 1):
+                ctrl.step(rng)
+                if k % every == 0 and k != n:
+                    self._quick_look(ctrl, search)
                 on_physics_step(self)
         obs = self._look()
         g = w.guided.pose
-        success = cage_inside(task, g.x, g.y) and self.percept.inside()
+        success = cage_inside(task, g.x, g.y, self._cage) and self.percept.inside()
         given = {"overlap": self.percept.overlap(), "approach": overlap_before and a == 1,
                  "success": success}
         r = task.rewards
         reward = r.overlap * given["overlap"] + r.approach * given["approach"] + r.success * success
         truncated = not success and w.time >= task.time_limit - 1e-9
         return obs, float(reward), success, truncated, self._info(n * task.physics_dt, success, given)
+
+    def _quick_look(self, ctrl: Controller, search: str | None) -> None:
+        """A look while a primitive runs: a search's at its target's colour, the others' at the
+        guided robot (weight centre and LEDs), which keeps the estimate of a moving robot fresh."""
+        w = self.world
+        cam = w.camera_pose()
+        image = self.camera.render(*cam, w.guided.pose)
+        if search is not None:
+            blob = self.perception.detect(image, search)
+            ctrl.look(blob.u if blob is not None else None)
+        else:
+            q = self.perception(image, cage=False)
+            update_estimates(self.task, self.estimates, q, cam, w.guiding.pose.angle)
 
     def step(self, action):
         return self.run_primitive(action)

@@ -124,6 +124,21 @@ def _blob_of(stats: list[int], min_area: float) -> Blob | None:
                 u0, u1 + 1, v1 + 1)
 
 
+@njit(cache=True, inline="always")
+def blob_nb(stats, c, min_area):
+    """`_blob_of` for compiled code, of colour c's row of `colour_stats`' stats: (found, u, v,
+    v_max), the parts of the Blob the primitives' looks read."""
+    n = stats[c, 0]
+    if n == 0:
+        return False, 0.0, 0.0, 0
+    m00 = float(n)
+    if m00 < min_area:
+        return False, 0.0, 0.0, 0
+    u0, v0 = stats[c, 3], stats[c, 5]
+    u = u0 + (stats[c, 1] - u0 * n) / m00 + 0.5
+    return True, u, v0 + (stats[c, 2] - v0 * n) / m00 + 0.5, stats[c, 6] + 1
+
+
 # the colours of a look: bit k of colour_stats' `wanted` and row k of its stats is COLOURS[k]
 COLOURS = ("body", "led_front", "led_back", "cage")
 BODY_I, FRONT_I, BACK_I, CAGE_I = range(4)
@@ -163,8 +178,8 @@ class Perception:
         return _blob_of(self._stats[k].tolist(), self._min_area[name])
 
     def __call__(self, image: np.ndarray, cage: bool = True) -> Percept:
-        """The pre-processing of one image; cage=False skips the cage (a primitive's quick
-        look at the guided robot)."""
+        """The pre-processing of one image; cage=False skips the cage and the guided robot's
+        direction (a primitive's quick look at the guided robot, which reads neither)."""
         p = self.task.perception
         if cage:
             cage_mask = np.empty(image.shape[:2], dtype=np.uint8)
@@ -174,10 +189,10 @@ class Perception:
         stats = self._stats.tolist()
         body = _blob_of(stats[BODY_I], p.min_area)
         front, back = _blob_of(stats[FRONT_I], p.led_min_area), _blob_of(stats[BACK_I], p.led_min_area)
+        if not cage:
+            return Percept(body, front, back, None, None, None, None, None)
         direction = self.direction(front, back, body)
         left = right = bottom = None
-        if not cage:
-            return Percept(body, front, back, direction, None, None, None, None)
         cage = _blob_of(stats[CAGE_I], p.min_area)
         if cage is not None:
             left, right = self.corners(cage_mask, body, cage)

@@ -8,6 +8,12 @@ other and stall at walls instead of being teleported.
 
 The world owns the simulator state (a fresh pymunk Space per trial, so trials never share
 contact caches and a seed replays bit for bit); the parameters stay in `GuidingTask`.
+
+A physics step is taken two ways, held equal bit for bit by the tests: `step` /
+`step_driven` from Python (the reference, and the path of callers that need every step), and
+`physics_step_nb` from compiled code (primitives.Controller.run, many steps per call), which
+works on `state` (the world's changing numbers as an array, `save_state` / `load_state`) and
+calls chipmunk through `chipmunk.Chipmunk`.
 """
 from __future__ import annotations
 
@@ -22,8 +28,12 @@ from numba import njit
 from pymunk._chipmunk_cffi import lib as _cp
 
 from mlrl_cli.tasks.guiding import guided as mind
+from mlrl_cli.tasks.guiding.chipmunk import (GUIDED_BODY, GUIDED_CONTROL, GUIDING_BODY,
+                                             GUIDING_CONTROL, NEXT_DOUBLE, RANDOM_STATE, SPACE,
+                                             SPACE_STEP, Chipmunk, call_double, call_void, drive,
+                                             read_pose)
 from mlrl_cli.tasks.guiding.config import GuidingTask
-from mlrl_cli.tasks.guiding.geometry import box_corners, convex_gap
+from mlrl_cli.tasks.guiding.geometry import box_corners, convex_gap, py_hypot
 
 
 class Pose(NamedTuple):
@@ -70,9 +80,10 @@ def cage_faces(task: GuidingTask) -> Faces:
     return Faces(v[:-1], v[1:])
 
 
-def cage_inside(task: GuidingTask, x: float, y: float) -> bool:
-    """Is (x, y) within the cage's inner square?"""
-    v = cage_outline(task)
+def cage_inside(task: GuidingTask, x: float, y: float, outline: np.ndarray | None = None) -> bool:
+    """Is (x, y) within the cage's inner square? outline: `cage_outline(task)`, if the caller
+    keeps it (it is built anew otherwise)."""
+    v = cage_outline(task) if outline is None else outline
     return bool(v[2, 0] < x < v[4, 0] and v[2, 1] < y < v[3, 1])
 
 
@@ -109,6 +120,64 @@ def steer_nb(angle: float, heading: float, speed: float, top: float, gauge: floa
     err = np.arctan2(np.sin(heading - angle), np.cos(heading - angle))
     c = np.cos(err)
     return tracks_nb(speed * (c if c > 0.0 else 0.0), gain * err, top, gauge)
+
+
+@njit(cache=True, inline="always")
+def guided_command_nb(px, py, pa, qx, qy, qa, random_turn, cp, wk, rk, static_a, static_b):
+    """`GuidingWorld.guided_command` for compiled code, from the guided robot's pose (p) and
+    the guiding robot's (q), the drawn turn, the random source in the handles cp (`Chipmunk`)
+    and constants wk (`world_constants`) and rk (guided.rule_constants): (v, omega,
+    random_turn, FL, FR, RL, RR, near)."""
+    fl, fr, rl, rr, near = mind.senses(px, py, pa, qx, qy, qa, wk[HALF_L], wk[HALF_W], wk[IR_ANGLE],
+                                       wk[IR_RANGE], wk[REACH], static_a, static_b)
+    if fl and fr:
+        if random_turn == 0.0:
+            random_turn = 1.0 if call_double(cp[NEXT_DOUBLE], cp[RANDOM_STATE]) < 0.5 else -1.0
+    else:
+        random_turn = 0.0
+    avoids, v, w = mind.avoidance_nb(fl, fr, rl, rr, random_turn, rk)
+    if not avoids:
+        vx, vy = mind.field_velocity_nb(px, py, near, qx, qy, rk)
+        speed = py_hypot(vx, vy)
+        if speed == 0.0:
+            v, w = 0.0, 0.0
+        else:
+            v, w = steer_nb(pa, np.arctan2(vy, vx), speed, wk[TOP], wk[GAUGE], wk[GAIN])
+    return v, w, random_turn, fl, fr, rl, rr, near
+
+
+# `GuidingWorld.state`: the world's changing numbers, as compiled code reads and writes them
+GX, GY, GA, QX, QY, QA, NECK, TURN, IR, NEAR, STEPS = range(11)
+N_STATE = 11
+
+# `world_constants`, in order
+HALF_L, HALF_W, IR_ANGLE, IR_RANGE, REACH, TOP, GAUGE, GAIN, DT = range(9)
+
+
+def world_constants(task: GuidingTask) -> np.ndarray:
+    """The numbers the compiled physics step reads (`physics_step_nb`)."""
+    r, g = task.robot, task.guided
+    return np.array([r.length / 2, r.width / 2, g.ir_angle, g.ir_range, g.approach_radius,
+                     r.top_speed, r.track_gauge, r.heading_gain, task.physics_dt])
+
+
+@njit(cache=True, inline="always")
+def physics_step_nb(s, vx, vy, omega, neck, cp, count, buf, wk, rk, static_a, static_b):
+    """`GuidingWorld.step_driven` for compiled code, on the world's state s (GX ... STEPS,
+    updated in place) and its chipmunk handles (`Chipmunk`, drawing from its random source)."""
+    v, w, turn, fl, fr, rl, rr, near = guided_command_nb(s[GX], s[GY], s[GA], s[QX], s[QY], s[QA],
+                                                         s[TURN], cp, wk, rk, static_a, static_b)
+    s[TURN] = turn
+    s[IR] = fl * 1 + fr * 2 + rl * 4 + rr * 8
+    s[NEAR] = near
+    a = s[GA]
+    drive(cp, count, buf, GUIDED_CONTROL, v * np.cos(a), v * np.sin(a), w)
+    drive(cp, count, buf, GUIDING_CONTROL, vx, vy, omega)
+    s[NECK] = neck
+    call_void(cp[SPACE_STEP], cp[SPACE], wk[DT])
+    s[GX], s[GY], s[GA] = read_pose(cp, count, buf, GUIDED_BODY)
+    s[QX], s[QY], s[QA] = read_pose(cp, count, buf, GUIDING_BODY)
+    s[STEPS] += 1
 
 
 class _Robot:
@@ -172,6 +241,12 @@ class GuidingWorld:
         self._steering = (r.top_speed, r.track_gauge, r.heading_gain)
         self._dt, self._neck_speed, self._neck_max = task.physics_dt, cam.neck_speed, cam.neck_max
         self._space = self.space._space     # the chipmunk space, stepped directly (step_driven)
+        # the compiled steps' view (Controller.run): the state and its constants
+        self.chipmunk = Chipmunk(self.space, self.guided.body, self.guided.control,
+                                 self.guiding.body, self.guiding.control)
+        self.state = np.zeros(N_STATE)
+        self.world_constants = world_constants(task)
+        self.rule_constants = mind.rule_constants(task)
 
     def _add_statics(self) -> None:
         ar = self.task.arena
@@ -252,6 +327,26 @@ class GuidingWorld:
         guided.sync()
         guiding.sync()
         self.steps += 1
+
+    def save_state(self) -> np.ndarray:
+        """`state` from the world's attributes, for compiled steps (`load_state` after them)."""
+        s = self.state
+        s[GX], s[GY], s[GA] = self.guided.pose
+        s[QX], s[QY], s[QA] = self.guiding.pose
+        fl, fr, rl, rr = self.ir
+        s[NECK], s[TURN], s[IR], s[NEAR] = self.neck, self.random_turn, fl + 2 * fr + 4 * rl + 8 * rr, self.fleeing
+        s[STEPS] = self.steps
+        return s
+
+    def load_state(self) -> None:
+        """The world's attributes from `state`, after compiled steps."""
+        s = self.state.tolist()
+        self.guided.pose = _new_tuple(Pose, (s[GX], s[GY], s[GA]))
+        self.guiding.pose = _new_tuple(Pose, (s[QX], s[QY], s[QA]))
+        ir = int(s[IR])
+        self.ir = (ir & 1 != 0, ir & 2 != 0, ir & 4 != 0, ir & 8 != 0)
+        self.neck, self.random_turn, self.fleeing = s[NECK], s[TURN], s[NEAR] != 0.0
+        self.steps = int(s[STEPS])
 
     @property
     def time(self) -> float:
