@@ -23,8 +23,6 @@ import numpy as np
 
 from mlrl_cli.core.spec import TDLearnerConfig
 
-N_ACTIONS_DEFAULT = 3
-
 
 @dataclass(frozen=True)
 class Layer:
@@ -89,7 +87,7 @@ class MLRL:
         gamma: float,
         target: Literal["sarsa", "q_learning"],
         n_runs: int,
-        n_actions: int = N_ACTIONS_DEFAULT,
+        n_actions: int,
     ):
         self.layers = layers
         self.bias = bias
@@ -97,12 +95,15 @@ class MLRL:
         self.gamma = gamma
         self.target = target
         self.n_actions = n_actions
+        self._bins = components(layers)
         self.offsets = np.cumsum([0] + [layer.n_cells for layer in layers])[:-1]
         self.q = np.zeros((n_runs, sum(layer.n_cells for layer in layers), n_actions))
         self._runs = np.arange(n_runs)
 
     @classmethod
-    def from_config(cls, cfg: TDLearnerConfig, n_runs: int, n_actions: int = N_ACTIONS_DEFAULT):
+    def from_config(cls, cfg: TDLearnerConfig, n_runs: int, n_actions: int):
+        """The learner of a config; `n_actions` comes from the task (no default: a task whose
+        actions were silently cut to a default would never choose the others)."""
         return cls(
             layers_from_config(cfg),
             bias=cfg.bias,
@@ -114,7 +115,14 @@ class MLRL:
         )
 
     def cells(self, bin_index: dict[tuple[str, int], np.ndarray]) -> list[np.ndarray]:
-        """Absolute rows of `q`, one array [run] per layer."""
+        """Absolute rows of `q`, one array [run] per layer; every index is checked against its
+        bins (a bin past the end would be another layer's cell)."""
+        for name, n in self._bins.items():
+            b = bin_index[(name, n)]
+            low, high = b.min(), b.max()
+            if low < 0 or high >= n:
+                bad = low if low < 0 else high
+                raise IndexError(f"{name}: bin {bad} is outside 0 ... {n - 1}")
         return [off + layer.cell(bin_index) for off, layer in zip(self.offsets, self.layers)]
 
     def q_values(self, cells: list[np.ndarray]) -> np.ndarray:

@@ -24,6 +24,7 @@ class Entry:
 KINDS: dict[str, Entry] = {   # one line per kind
     "capture": Entry("mlrl_cli.tasks.capture", {"mlrl/Capture-v0": "mlrl_cli.tasks.capture.env:CaptureEnv"}),  # noqa: E501
     "guiding": Entry("mlrl_cli.tasks.guiding", {"mlrl/Guiding-v0": "mlrl_cli.tasks.guiding.env:GuidingEnv"}),  # noqa: E501
+    "gymnasium": Entry("mlrl_cli.tasks.gymnasium"),
 }
 
 

@@ -1,0 +1,72 @@
+"""Any Gymnasium environment with a Discrete action space (`task: {kind: gymnasium, id: ...}`):
+a trial is an episode, the observation's named components are what layers see.
+
+    config    GymnasiumTask: the env, its observation's components, what a success is
+    binning   the observation as named components and their bins, every value checked
+    envs      making the env, the vector env of a block of seeds, each run's streams
+    run       one learner on a block of seeds, all stepping in one vector env
+    agent     MLRLAgent, the learner in a user's own loop (`from mlrl_cli import MLRLAgent`)
+    returns   the summary's table of episode returns
+    figures   return per episode and the success rate, mean over seeds with their bands
+
+`KIND` is what the registry hands out; naming the kind makes its env once (to read its spaces),
+its methods import the runner, figures and tables when called.
+"""
+from __future__ import annotations
+
+from mlrl_cli.core.spec import TDLearnerConfig
+from mlrl_cli.tasks.gymnasium.config import RATE, GymnasiumTask
+from mlrl_cli.tasks.kind import TaskKind
+
+
+class Gymnasium(TaskKind):
+    name = "gymnasium"
+    config_model = GymnasiumTask
+    rate = RATE
+    figure_stems = ("episode_return*", "success_rate*")
+
+    def components(self, config) -> tuple[str, ...]:
+        return self.binning(config).names
+
+    def binning(self, config):
+        from mlrl_cli.tasks.gymnasium.binning import Observation
+        from mlrl_cli.tasks.gymnasium.envs import env_spaces
+
+        return Observation(env_spaces(config.task)[0], config.task.observation)
+
+    def check(self, config) -> None:
+        from mlrl_cli.tasks.gymnasium.envs import env_spaces, n_actions
+
+        n_actions(env_spaces(config.task)[1])
+        observation = self.binning(config)
+        for name, learner in config.learners.items():
+            if not isinstance(learner, TDLearnerConfig):
+                continue
+            for k, layer in enumerate(learner.layers):
+                for c, n in layer.inputs.items():
+                    wrong = observation.check_bins(c, n)
+                    if wrong:
+                        raise ValueError(f"learners.{name}.layers.{k}.inputs.{c}: {wrong}")
+
+    def run_unit(self, config, learner, seeds, on_trials=None):
+        from mlrl_cli.tasks.gymnasium.run import run_unit
+
+        return run_unit(config, learner, seeds, on_trials)
+
+    def results(self, res):
+        from mlrl_cli.tasks.gymnasium.returns import EpisodeResults
+
+        return EpisodeResults.read(res)
+
+    def figures(self, res, point, tail, out, formats):
+        from mlrl_cli.tasks.gymnasium.figures import draw
+
+        return draw(res, point, tail, out, formats)
+
+    def summary_extras(self, res):
+        from mlrl_cli.tasks.gymnasium.returns import summary_extras
+
+        return summary_extras(res)
+
+
+KIND = Gymnasium()

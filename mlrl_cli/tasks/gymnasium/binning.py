@@ -1,0 +1,190 @@
+"""A Gymnasium observation as named components, and their bins (`task.observation`).
+
+An observation, one run's or a vector env's batch of them, is first laid out as columns
+[run, element] (a Discrete value, the elements of a MultiDiscrete, a Tuple of Discrete or a
+flattened Box); a component reads one column. Discrete components: a mixed-radix digit of
+their column, binned by bin = value * bins // values (bins <= values; equal is the identity).
+Box components: floor((value - low) / (high - low) * bins), values outside [low, high] in the
+edge bins. Every value is checked: a discrete value outside its space, or a NaN, is an error
+naming the component, never a bin of another cell.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+
+from mlrl_cli.tasks.gymnasium.config import BOX_NAME, DISCRETE_NAME, BoxComponent
+
+WHERE = "task.observation"
+
+
+@dataclass(frozen=True)
+class Component:
+    """One named component: which column it reads and how its values map to bins."""
+
+    name: str
+    column: int
+    values: int = 0            # discrete: its number of values (0: a Box component)
+    divisor: int = 1           # discrete: value = column // divisor % values (mixed radix)
+    low: float = 0.0           # Box: the binned interval [low, high]
+    high: float = 1.0
+
+    @property
+    def discrete(self) -> bool:
+        return self.values > 0
+
+
+class Observation:
+    """The components of an observation space, and the bins of a batch of observations."""
+
+    def __init__(self, space: spaces.Space, spec: dict[str, int | BoxComponent] | None = None):
+        self.space = space
+        if isinstance(space, spaces.Discrete):
+            self._offsets = np.array([int(space.start)])
+            self._sizes = np.array([int(space.n)])
+            self.components = _split(int(space.n), spec)
+        elif isinstance(space, (spaces.MultiDiscrete, spaces.Tuple)):
+            self._offsets, self._sizes = _discrete_elements(space)
+            self.components = _elements(self._sizes, spec)
+        elif isinstance(space, spaces.Box):
+            self._offsets = self._sizes = None
+            self.components = _box(space, spec)
+        else:
+            raise ValueError(f"the observation space {space} is not supported (Discrete, Box, "
+                             "MultiDiscrete or a Tuple of Discrete)")
+        # the columns read by discrete components, to check each column once per step
+        self._named = {c.column: [n for n, d in self.components.items() if d.column == c.column]
+                       for c in self.components.values() if c.discrete}
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.components)
+
+    def check_bins(self, name: str, n_bins: int) -> str | None:
+        """What is wrong with giving this component n_bins bins, or None."""
+        c = self.components[name]
+        if c.discrete and n_bins > c.values:
+            return f"{n_bins} bins, but {name} has {c.values} values"
+        return None
+
+    def columns(self, obs, n_runs: int) -> np.ndarray:
+        """A batch of observations (a vector env's, or one run's with n_runs = 1) as columns
+        [run, element], discrete values counted from 0 and checked against their space."""
+        if isinstance(self.space, spaces.Box):
+            cols = np.asarray(obs, dtype=np.float64).reshape(n_runs, -1)
+            if np.isnan(cols).any():
+                bad = int(np.flatnonzero(np.isnan(cols).any(axis=0))[0])
+                names = [n for n, c in self.components.items() if c.column == bad]
+                raise ValueError(f"{', '.join(names) or f'element {bad}'}: NaN in the observation")
+            return cols
+        if isinstance(self.space, spaces.Tuple):
+            cols = np.stack([np.asarray(o, dtype=np.int64).reshape(n_runs) for o in obs], axis=1)
+        else:
+            cols = np.asarray(obs, dtype=np.int64).reshape(n_runs, -1)
+        cols = cols - self._offsets
+        for column, names in self._named.items():
+            low, high = cols[:, column].min(), cols[:, column].max()
+            size = self._sizes[column]
+            if low < 0 or high >= size:
+                bad = (low if low < 0 else high) + self._offsets[column]
+                first = self._offsets[column]
+                raise ValueError(f"{', '.join(names)}: observation {bad} is outside the space's "
+                                 f"{first} ... {first + size - 1}")
+        return cols
+
+    def value(self, name: str, cols: np.ndarray) -> np.ndarray:
+        """The component's values [run] (a discrete one's mixed-radix digit)."""
+        c = self.components[name]
+        column = cols[:, c.column]
+        if c.discrete and (c.divisor > 1 or c.values < self._sizes[c.column]):
+            return column // c.divisor % c.values
+        return column
+
+    def index(self, name: str, value: np.ndarray, n_bins: int) -> np.ndarray:
+        """The component's bins [run] (the kind's binning, see the module docstring)."""
+        c = self.components[name]
+        if c.discrete:
+            return value if n_bins == c.values else value * n_bins // c.values
+        raw = np.floor((value - c.low) / (c.high - c.low) * n_bins)
+        return np.clip(raw, 0, n_bins - 1).astype(np.int64)
+
+    def bins(self, cols: np.ndarray, features) -> dict[tuple[str, int], np.ndarray]:
+        """The learner's bin indices {(component, bins): [run]} (MLRL.cells) of the columns."""
+        return {(name, n): self.index(name, self.value(name, cols), n) for name, n in features}
+
+
+def _split(n: int, spec) -> dict[str, Component]:
+    """A Discrete(n) value as mixed-radix digits, the first component slowest."""
+    spec = spec or {DISCRETE_NAME: n}
+    radixes = _counts(spec, "a Discrete observation")
+    if math.prod(radixes.values()) != n:
+        product = " x ".join(map(str, radixes.values()))
+        raise ValueError(f"{WHERE}: the radixes {product} = {math.prod(radixes.values())} do "
+                         f"not split the Discrete({n}) observation (their product must be {n})")
+    out, divisor = {}, n
+    for name, radix in radixes.items():
+        divisor //= radix
+        out[name] = Component(name, 0, radix, divisor)
+    return out
+
+
+def _discrete_elements(space) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(space, spaces.MultiDiscrete):
+        return np.asarray(space.start).reshape(-1), np.asarray(space.nvec).reshape(-1)
+    for i, sub in enumerate(space.spaces):
+        if not isinstance(sub, spaces.Discrete):
+            raise ValueError(f"the observation space's element {i} is {sub}: a Tuple "
+                             "observation must hold Discrete spaces only")
+    return (np.array([int(s.start) for s in space.spaces]),
+            np.array([int(s.n) for s in space.spaces]))
+
+
+def _elements(sizes: np.ndarray, spec) -> dict[str, Component]:
+    """One component per element of a MultiDiscrete or a Tuple of Discrete."""
+    spec = spec or {BOX_NAME.format(i): int(n) for i, n in enumerate(sizes)}
+    counts = _counts(spec, "a MultiDiscrete or Tuple observation")
+    if len(counts) != len(sizes):
+        raise ValueError(f"{WHERE}: {len(counts)} components for the {len(sizes)} elements of "
+                         "the observation (one each)")
+    out = {}
+    for i, ((name, n), size) in enumerate(zip(counts.items(), sizes)):
+        if n != size:
+            raise ValueError(f"{WHERE}.{name}: {n} values, but element {i} of the observation "
+                             f"has {size}")
+        out[name] = Component(name, i, int(size))
+    return out
+
+
+def _counts(spec, what: str) -> dict[str, int]:
+    for name, v in spec.items():
+        if not isinstance(v, int) or v < 1:
+            raise ValueError(f"{WHERE}.{name}: a component of {what} is given by its number of "
+                             f"values (an integer >= 1), not {v!r}")
+    return dict(spec)
+
+
+def _box(space: spaces.Box, spec) -> dict[str, Component]:
+    """One component per given element of a Box, over the given or the space's bounds."""
+    low, high = space.low.reshape(-1).astype(float), space.high.reshape(-1).astype(float)
+    spec = spec or {BOX_NAME.format(i): BoxComponent() for i in range(low.size)}
+    out = {}
+    for position, (name, c) in enumerate(spec.items()):
+        if not isinstance(c, BoxComponent):
+            raise ValueError(f"{WHERE}.{name}: a component of a Box observation is "
+                             f"{{dim, low, high}}, not {c!r}")
+        dim = position if c.dim is None else c.dim
+        if dim >= low.size:
+            raise ValueError(f"{WHERE}.{name}: element {dim} does not exist (the observation "
+                             f"has {low.size})")
+        lo = float(low[dim]) if c.low is None else c.low
+        hi = float(high[dim]) if c.high is None else c.high
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise ValueError(f"{WHERE}.{name}: element {dim} is unbounded in the space "
+                             f"[{lo}, {hi}]; give low and high")
+        if not lo < hi:
+            raise ValueError(f"{WHERE}.{name}: low {lo} must be below high {hi}")
+        out[name] = Component(name, dim, low=lo, high=hi)
+    return out

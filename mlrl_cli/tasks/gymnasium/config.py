@@ -1,0 +1,72 @@
+"""What a user writes about a Gymnasium environment (`task: {kind: gymnasium, id: ...}`): which
+env, how its observation splits into named components, and what counts as a success."""
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field
+
+from mlrl_cli.schema import Strict
+from mlrl_cli.tasks.kind import TaskConfig
+
+RATE = "success rate"
+"""The mean success of episodes (`success` says what a success is)."""
+
+DISCRETE_NAME = "s"
+"""The one component of a Discrete observation that `observation` does not split."""
+
+BOX_NAME = "x{}"
+"""Default names of the elements of a Box, MultiDiscrete or Tuple observation: x0, x1, ..."""
+
+
+class BoxComponent(Strict):
+    """One named component of a Box observation: the element it reads and the interval that
+    its bins split uniformly (the bins themselves are the layers': `inputs: {name: bins}`)."""
+
+    dim: int | None = Field(
+        None, ge=0, description="Index of the element in the flattened observation. Default: "
+        "the component's position in `observation` (choice; give it to bin one element twice, "
+        "e.g. a coarse and a fine position).")
+    low: float | None = Field(
+        None, description="Lower end of the binned interval [the observation's unit]; values "
+        "below it fall in the first bin. Default: the space's bound, which must be finite.")
+    high: float | None = Field(
+        None, description="Upper end of the binned interval [the observation's unit]; values "
+        "above it fall in the last bin. Default: the space's bound, which must be finite.")
+
+
+class Success(Strict):
+    """When an episode counts as a success (the kind's rate is the mean over episodes)."""
+
+    ending: Literal["terminated", "truncated", "any"] = Field(
+        "terminated", description="How the episode must end: 'terminated' (the env ended it, "
+        "e.g. the goal reached; not cut by the time limit), 'truncated' (it lasted to the time "
+        "limit, e.g. a pole kept up) or 'any'. Default terminated (choice).")
+    min_return: float | None = Field(
+        None, description="And its return (the undiscounted sum of rewards) is at least this "
+        "[reward units]. Default none (choice).")
+
+
+class GymnasiumTask(TaskConfig):
+    """Any Gymnasium environment with a Discrete action space; a trial is one episode."""
+
+    kind: Literal["gymnasium"] = Field("gymnasium", description="Task name.")
+    id: str = Field(
+        min_length=1, description="The env's Gymnasium id, as for gymnasium.make "
+        "(CliffWalking-v1, MountainCar-v0, 'module:Env-v0' for an env of another package).")
+    kwargs: dict[str, Any] = Field(
+        {}, description="Keyword arguments of the env's constructor (gymnasium.make's "
+        "kwargs). Default none.")
+    max_episode_steps: int | None = Field(
+        None, ge=1, description="Time limit [steps]: an episode reaching it is truncated and "
+        "bootstraps from Q(o', a'), as any step that is not a termination does. Default: the "
+        "env's registered limit (none for CliffWalking-v1).")
+    observation: dict[str, int | BoxComponent] | None = Field(
+        None, description="The observation's named components, in order. Discrete(n): "
+        "{name: radix, ...}, a mixed-radix split whose product is n, first name slowest "
+        "(CliffWalking's s = 12 row + col is {row: 4, col: 12}); default one component 's'. "
+        "MultiDiscrete / Tuple of Discrete: {name: number of values} per element; default x0, "
+        "x1, ... Box: {name: {dim, low, high}} per element; default x0, x1, ... over the "
+        "space's bounds. A layer bins a discrete component into at most its number of values "
+        "(bin = value * bins // values).")
+    success: Success = Field(Success(), description="What counts as a success of an episode.")

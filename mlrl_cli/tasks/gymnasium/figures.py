@@ -1,0 +1,89 @@
+"""A Gymnasium experiment's figures, one function each: the return per episode (Sutton & Barto's
+Fig. 6.4 for the cliff walk) and the success rate; `draw` gives a sweep point's to `mlrl plot`."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, MaxNLocator
+from scipy import stats as sps
+
+from mlrl_cli.plots import stats as st
+from mlrl_cli.plots.figures import (STYLE, Curves, colour, display_name, first_line,
+                                    learning_curves, run_title, save)
+from mlrl_cli.plots.load import PointKey
+from mlrl_cli.tasks.gymnasium.config import RATE
+from mlrl_cli.tasks.gymnasium.returns import EpisodeResults
+
+CURVE_WINDOW = 10
+"""Episodes in the moving average of the curves (choice: Sutton & Barto smooth Fig. 6.4 too;
+short enough to show the first episodes' climb)."""
+
+
+def mean_interval(values: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over seeds (axis 0) and its t interval at `level`, per column; NaN with one seed."""
+    n = values.shape[0]
+    m = values.mean(axis=0)
+    if n < 2:
+        return m, np.full_like(m, np.nan), np.full_like(m, np.nan)
+    half = sps.t.ppf(0.5 + level / 2, n - 1) * values.std(axis=0, ddof=1) / np.sqrt(n)
+    return m, m - half, m + half
+
+
+def episode_return(res: EpisodeResults, point: PointKey, window: int, out_base: Path,
+                   formats: tuple[str, ...] = ("png",),
+                   settings: st.BootstrapSettings = st.BOOTSTRAP) -> Curves:
+    """Return per episode: each seed's `window`-episode moving average of its returns, the mean
+    over seeds as a line, the t interval of that mean as a band."""
+    runs = res.returns[point]
+    order = res.learner_names()
+    n_episodes = min(a.shape[1] for a in runs.values())
+    used = min(window, n_episodes)
+    lines, bands = {}, {}
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(6.4, 3.8))
+        ax = fig.add_subplot()
+        for name in (n for n in order if n in runs):
+            ma = st.moving_average(runs[name][:, :n_episodes], used)
+            x = np.arange(used, n_episodes + 1)
+            m, lo, hi = mean_interval(ma, settings.confidence_level)
+            c = colour(name, order)
+            (line,) = ax.plot(x, m, color=c, label=display_name(name))
+            line.set_gid(name)
+            lines[name] = (x, m)
+            if np.isfinite(lo).any():
+                ax.fill_between(x, lo, hi, color=c, alpha=0.2, linewidth=0, rasterized=True)
+                bands[name] = (lo, hi)
+        ax.set_xlim(0, n_episodes)
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=8, integer=True))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))
+        ax.set_xlabel("episode (episodes completed)")
+        ax.set_ylabel("return per episode [sum of rewards]")
+        ax.set_title(f"Return per episode, {used:,}-episode moving average\n"
+                     f"{run_title(res, point)} ({res.value(point, 'task.id', '?')})\n"
+                     f"line: mean over seeds; band: its {settings.confidence_level:.0%} t "
+                     "interval")
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
+        labels = {ln.get_gid(): ln.get_label() for ln in ax.get_lines() if ln.get_gid() in runs}
+        paths = save(fig, out_base, formats)
+    return Curves(paths, used, lines, bands, {}, first_line(ax.get_title()), labels)
+
+
+def success_rate(res: EpisodeResults, point: PointKey, window: int, out_base: Path,
+                 formats: tuple[str, ...] = ("png",)) -> Curves:
+    """The success rate (task.success) per episode, moving average, ±1 std over seeds."""
+    success = res.value(point, "task.success", {}) or {}
+    what = f"success: ending {success.get('ending', '?')}" + (
+        f", return >= {success['min_return']:g}" if success.get("min_return") is not None else "")
+    return learning_curves(res, point, window, out_base, formats, RATE, "",
+                           f"{run_title(res, point)}; {what}")
+
+
+def draw(res: EpisodeResults, point: PointKey, tail: str, out: Path,
+         formats: tuple[str, ...]) -> dict:
+    figures = {}
+    for stem, figure in (("episode_return", episode_return), ("success_rate", success_rate)):
+        figures[f"{stem}{tail}"] = figure(res, point, CURVE_WINDOW, out / f"{stem}{tail}", formats)
+    return figures
