@@ -1,6 +1,6 @@
 # Sutton & Barto's cliff walking (Example 6.6, Fig. 6.4) on Gymnasium's CliffWalking-v1:
 # SARSA and Q-learning with the book's parameters (epsilon 0.1, alpha 0.5, gamma 1, tables
-# starting at 0), and MLRL with a coarse layer (the row alone) under the full one.
+# starting at 0), and MLRL with a coarse layer (the column alone) beside the full one.
 # `mlrl train configs/gym/cliffwalking.yaml && mlrl plot results/gym-cliffwalking`
 name: gym-cliffwalking
 task:
@@ -36,5 +36,5 @@ learners:
     gamma: 1.0
     bias: 0.0
     layers:
-      - {inputs: {row: 4}, step_size: 0.5}
-      - {inputs: {row: 4, col: 12}, step_size: 0.5}
+      - {inputs: {col: 12}, step_size: 0.05}       # coarse: the column alone
+      - {inputs: {row: 4, col: 12}, step_size: 0.45}   # full; step sizes sum to the book's 0.5

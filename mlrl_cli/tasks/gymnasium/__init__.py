@@ -29,15 +29,19 @@ class Gymnasium(TaskKind):
         return self.binning(config).names
 
     def binning(self, config):
+        """The observation's components (ValueError first if the env's actions are not
+        Discrete: no learner of this kind could act in it)."""
         from mlrl_cli.tasks.gymnasium.binning import Observation
-        from mlrl_cli.tasks.gymnasium.envs import env_spaces
-
-        return Observation(env_spaces(config.task)[0], config.task.observation)
-
-    def check(self, config) -> None:
         from mlrl_cli.tasks.gymnasium.envs import env_spaces, n_actions
 
-        n_actions(env_spaces(config.task)[1])
+        observation_space, action_space = env_spaces(config.task)
+        try:
+            n_actions(action_space)
+        except ValueError as e:
+            raise ValueError(f"task.id {config.task.id!r}: {e}") from None
+        return Observation(observation_space, config.task.observation)
+
+    def check(self, config) -> None:
         observation = self.binning(config)
         for name, learner in config.learners.items():
             if not isinstance(learner, TDLearnerConfig):

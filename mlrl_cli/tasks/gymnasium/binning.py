@@ -161,8 +161,9 @@ def _elements(sizes: np.ndarray, spec) -> dict[str, Component]:
 def _counts(spec, what: str) -> dict[str, int]:
     for name, v in spec.items():
         if not isinstance(v, int) or v < 1:
+            got = "a mapping" if isinstance(v, BoxComponent) else repr(v)
             raise ValueError(f"{WHERE}.{name}: a component of {what} is given by its number of "
-                             f"values (an integer >= 1), not {v!r}")
+                             f"values (an integer >= 1), not {got}")
     return dict(spec)
 
 

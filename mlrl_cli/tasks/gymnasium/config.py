@@ -29,10 +29,10 @@ class BoxComponent(Strict):
         "e.g. a coarse and a fine position).")
     low: float | None = Field(
         None, description="Lower end of the binned interval [the observation's unit]; values "
-        "below it fall in the first bin. Default: the space's bound, which must be finite.")
+        "below it fall in the first bin. Default: the space's bound, which must be finite (choice).")
     high: float | None = Field(
         None, description="Upper end of the binned interval [the observation's unit]; values "
-        "above it fall in the last bin. Default: the space's bound, which must be finite.")
+        "above it fall in the last bin. Default: the space's bound, which must be finite (choice).")
 
 
 class Success(Strict):
@@ -56,17 +56,17 @@ class GymnasiumTask(TaskConfig):
         "(CliffWalking-v1, MountainCar-v0, 'module:Env-v0' for an env of another package).")
     kwargs: dict[str, Any] = Field(
         {}, description="Keyword arguments of the env's constructor (gymnasium.make's "
-        "kwargs). Default none.")
+        "kwargs). Default none (choice: the env's own defaults).")
     max_episode_steps: int | None = Field(
         None, ge=1, description="Time limit [steps]: an episode reaching it is truncated and "
         "bootstraps from Q(o', a'), as any step that is not a termination does. Default: the "
-        "env's registered limit (none for CliffWalking-v1).")
+        "env's registered limit (choice; none for CliffWalking-v1, 200 for MountainCar-v0).")
     observation: dict[str, int | BoxComponent] | None = Field(
         None, description="The observation's named components, in order. Discrete(n): "
         "{name: radix, ...}, a mixed-radix split whose product is n, first name slowest "
         "(CliffWalking's s = 12 row + col is {row: 4, col: 12}); default one component 's'. "
         "MultiDiscrete / Tuple of Discrete: {name: number of values} per element; default x0, "
         "x1, ... Box: {name: {dim, low, high}} per element; default x0, x1, ... over the "
-        "space's bounds. A layer bins a discrete component into at most its number of values "
+        "space's bounds (defaults: choice). A layer bins a discrete component into at most its number of values "
         "(bin = value * bins // values).")
     success: Success = Field(Success(), description="What counts as a success of an episode.")
