@@ -229,3 +229,18 @@ def test_a_runs_draws_do_not_depend_on_the_runs_beside_it_nor_the_block():
     first = alone.random((7, 2))[:, 0]
     np.testing.assert_array_equal(got[:7], first)
     assert got[7] == run_streams(9)[1].random(2)[0]   # run 9 had not used its first pair
+
+
+@pytest.mark.parametrize("config,sets", [
+    ("cliffwalking.yaml", ["task.max_episode_steps=40"]),   # truncations and terminations
+    ("mountaincar.yaml", ["task.max_episode_steps=60"]),    # Box components, binned twice
+    ("frozenlake.yaml", [])])                                # slippery: the env's own draws
+def test_the_compiled_runner_gives_the_numpy_references_bytes(config, sets):
+    cfg = load_experiment(ROOT / "configs/gym" / config, sets)
+    for learner in cfg.learners:
+        a, b = (run_episodes(cfg.task, cfg.learners[learner], [0, 1, 5], 25, engine=engine)
+                for engine in ("numpy", "numba"))
+        for x, y in ((a.q, b.q), (a.returns, b.returns), (a.steps, b.steps),
+                     (a.success, b.success)):
+            np.testing.assert_array_equal(x, y)
+        assert a.q.any(), learner   # it learned something to compare

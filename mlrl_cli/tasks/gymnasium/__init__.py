@@ -5,6 +5,7 @@ a trial is an episode, the observation's named components are what layers see.
     binning   the observation as named components and their bins, every value checked
     envs      making the env, the vector env of a block of seeds, each run's streams
     run       one learner on a block of seeds, all stepping in one vector env
+    kernel    the runner's learning step compiled (numba), the numpy reference's twin
     agent     MLRLAgent, the learner in a user's own loop (`from mlrl_cli import MLRLAgent`)
     returns   the summary's table of episode returns
     figures   return per episode and the success rate, mean over seeds with their bands
@@ -51,6 +52,12 @@ class Gymnasium(TaskKind):
                     wrong = observation.check_bins(c, n)
                     if wrong:
                         raise ValueError(f"learners.{name}.layers.{k}.inputs.{c}: {wrong}")
+
+    def warm_up(self, configs) -> None:
+        if any(c.engine == "numba" for c in configs):
+            from mlrl_cli.tasks.gymnasium.kernel import warm_up
+
+            warm_up()
 
     def run_unit(self, config, learner, seeds, on_trials=None):
         from mlrl_cli.tasks.gymnasium.run import run_unit

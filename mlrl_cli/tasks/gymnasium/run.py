@@ -17,6 +17,7 @@ import pandas as pd
 
 from mlrl_cli.core.learner import MLRL, components
 from mlrl_cli.results import TRIALS, trials_table
+from mlrl_cli.tasks.gymnasium import kernel
 from mlrl_cli.tasks.gymnasium.binning import Observation
 from mlrl_cli.tasks.gymnasium.config import GymnasiumTask, Success
 from mlrl_cli.tasks.gymnasium.envs import Draws, LiveEnvs, n_actions, run_streams
@@ -41,8 +42,59 @@ def is_success(success: Success, terminated, truncated, total) -> np.ndarray:
     return ok if success.min_return is None else ok & (total >= success.min_return)
 
 
+class Reference:
+    """The numpy reference: the batched learner's own methods (MLRL.cells, select, learn)."""
+
+    def __init__(self, learner: MLRL, features):
+        self.learner = learner
+        self.cells: list[np.ndarray] = []
+        self.action = np.zeros(learner.q.shape[0], dtype=np.int64)
+
+    def choose(self, bins, mask, u) -> None:
+        """The masked runs' first action of an episode, at the observation of `bins`."""
+        fresh = self.learner.cells(bins)
+        first = self.learner.select(self.learner.q_values(fresh), *u)
+        self.action = np.where(mask, first, self.action)
+        self.cells = [np.where(mask, f, c) for f, c in zip(fresh, self.cells or fresh)]
+
+    def learn(self, bins, reward, terminated, u, live) -> None:
+        """Every live run learns from its step to the observation of `bins`, and chooses a'."""
+        nxt = self.learner.cells(bins)
+        self.action = self.learner.learn(self.cells, self.action, reward, nxt, self.learner.gamma,
+                                         terminated, u, live)
+        self.cells = nxt
+
+
+class Compiled(Reference):
+    """The same, bit for bit, in one compiled loop per call (mlrl_cli.tasks.gymnasium.kernel)."""
+
+    def __init__(self, learner: MLRL, features):
+        super().__init__(learner, features)
+        self.features = features
+        self.layers = kernel.layer_arrays(learner, features)
+        self.cells = np.zeros((learner.q.shape[0], len(learner.layers)), dtype=np.int64)
+
+    def _bins(self, bins) -> np.ndarray:
+        return np.stack([bins[f] for f in self.features], axis=1).astype(np.int64, copy=False)
+
+    def choose(self, bins, mask, u) -> None:
+        lr = self.learner
+        feature, stride, ncomp, offsets, weights, _ = self.layers
+        kernel.choose(lr.q, self._bins(bins), feature, stride, ncomp, offsets, weights, lr.bias,
+                      lr.epsilon, *u, mask, self.cells, self.action)
+
+    def learn(self, bins, reward, terminated, u, live) -> None:
+        lr = self.learner
+        kernel.learn_step(lr.q, self._bins(bins), *self.layers, lr.bias, lr.epsilon, lr.gamma,
+                          lr.target == "q_learning", reward, terminated, *u, live, self.cells,
+                          self.action)
+
+
+ENGINES = {"numpy": Reference, "numba": Compiled}
+
+
 def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: int,
-                 on_trials=None) -> EpisodeResult:
+                 on_trials=None, engine: str = "numba") -> EpisodeResult:
     """Each seed: `n_trials` episodes of one learner, all seeds stepping in one vector env."""
     n_runs = len(seeds)
     envs = LiveEnvs(task, n_runs)
@@ -52,6 +104,7 @@ def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: i
         learner = MLRL.from_config(learner_cfg, n_runs, n_actions(space))
         start = int(space.start)
         features = list(components(learner.layers).items())
+        agent = ENGINES[engine](learner, features)
         streams = [run_streams(s) for s in seeds]
         draws = Draws([g for _, g in streams])
         shape = (n_runs, n_trials)
@@ -63,23 +116,19 @@ def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: i
         reward, terminated, truncated = np.zeros(n_runs), np.zeros(n_runs, bool), \
             np.zeros(n_runs, bool)
 
-        def cells_of(obs):
+        def bins_of(obs):
             cols[envs.runs] = observation.columns(obs, len(envs.runs))
-            return learner.cells(observation.bins(cols, features))
+            return observation.bins(cols, features)
 
         obs = envs.reset([env_seed for env_seed, _ in streams])
         cols = observation.columns(obs, n_runs)
-        cells = cells_of(obs)
-        action = learner.select(learner.q_values(cells), *draws.take(live))
+        agent.choose(bins_of(obs), live, draws.take(live))
         n_steps, reported = 0, 0
         while live.any():
             obs, reward[envs.runs], terminated[envs.runs], truncated[envs.runs] = \
-                envs.step(action + start)
+                envs.step(agent.action + start)
             n_steps += len(envs.runs)
-            cells_next = cells_of(obs)
-            action = learner.learn(cells, action, reward, cells_next, learner.gamma, terminated,
-                                   draws.take(live), live)
-            cells = cells_next
+            agent.learn(bins_of(obs), reward, terminated, draws.take(live), live)
             length += live
             total += np.where(live, reward, 0.0)
             ended = live & (terminated | truncated)
@@ -93,10 +142,7 @@ def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: i
             live &= episode < n_trials
             again = ended & live
             if again.any():   # the next episode's first action, from its first observation
-                fresh = cells_of(envs.restart(again))
-                first = learner.select(learner.q_values(fresh), *draws.take(again))
-                action = np.where(again, first, action)
-                cells = [np.where(again, f, c) for f, c in zip(fresh, cells)]
+                agent.choose(bins_of(envs.restart(again)), again, draws.take(again))
             envs.keep(live)
             done = int(episode.sum())
             if on_trials and done - reported >= n_runs:
@@ -113,6 +159,6 @@ def run_unit(config, learner: str, seeds: list[int], on_trials=None) -> dict[str
     """One unit of an experiment config: its episodes as trials (steps and return are the
     episode's)."""
     result = run_episodes(config.task, config.learners[learner], list(seeds), config.trials,
-                          on_trials)
+                          on_trials, config.engine)
     return {TRIALS: trials_table(learner, result.seeds, result.success, result.steps,
                                  result.returns)}

@@ -1,0 +1,139 @@
+"""The runner's learning step compiled with numba: the twin of `MLRL.cells` / `learn` / `select`
+over a batch of runs (mlrl_cli.core.learner), one flat loop per run with every floating-point
+expression in the reference's order, so both engines give the same bytes (tested).
+
+The env is stepped and the observation binned outside (numpy, `Observation.bins`); these take
+the bins of every feature [run, feature] and the learner's tables.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from mlrl_cli.core.learner import MLRL
+
+
+def layer_arrays(learner: MLRL, features: list[tuple[str, int]]):
+    """The layers as the kernels read them: (feature of each layer component, its stride,
+    components per layer, offsets, weights, step sizes)."""
+    layers = learner.layers
+    width = max(len(layer.components) for layer in layers)
+    feature = np.zeros((len(layers), width), dtype=np.int64)
+    stride = np.zeros((len(layers), width), dtype=np.int64)
+    for k, layer in enumerate(layers):
+        for c, (name, n, s) in enumerate(zip(layer.components, layer.bins, layer.strides)):
+            feature[k, c], stride[k, c] = features.index((name, n)), s
+    return (feature, stride, np.array([len(layer.components) for layer in layers], np.int64),
+            np.asarray(learner.offsets, np.int64), np.array([layer.weight for layer in layers]),
+            np.array([layer.step_size for layer in layers]))
+
+
+@njit(cache=True)
+def learn_step(q, bins, feature, stride, ncomp, offsets, weights, step_sizes, bias, epsilon,
+               gamma, q_learning, reward, terminated, u_explore, u_choice, live, cells, action):
+    """Every live run's step: eq. 13 on every layer from (o, a, r, o'), then a' at o' (SARSA
+    before the update, Q-learning after); `cells` [run, layer] and `action` [run] become o'
+    and a'. `bins` [run, feature] are o''s."""
+    n_layers, n_actions = offsets.shape[0], q.shape[2]
+    nxt = np.empty(n_layers, dtype=np.int64)
+    qv = np.empty(n_actions)
+    for r in range(q.shape[0]):
+        if not live[r]:
+            continue
+        for k in range(n_layers):
+            cell = offsets[k]
+            for c in range(ncomp[k]):
+                cell += bins[r, feature[k, c]] * stride[k, c]
+            nxt[k] = cell
+        a = action[r]
+        q_now = bias
+        for k in range(n_layers):
+            q_now = q_now + weights[k] * q[r, cells[r, k], a]
+        for b in range(n_actions):
+            total = bias
+            for k in range(n_layers):
+                total = total + weights[k] * q[r, nxt[k], b]
+            qv[b] = total
+        if q_learning:
+            best = qv[0]
+            for b in range(1, n_actions):
+                if qv[b] > best:
+                    best = qv[b]
+            target = reward[r] if terminated[r] else reward[r] + gamma * best
+        else:
+            a_next = _select(qv, epsilon, u_explore[r], u_choice[r])
+            target = reward[r] if terminated[r] else reward[r] + gamma * qv[a_next]
+        delta = target - q_now
+        for k in range(n_layers):
+            q[r, cells[r, k], a] += step_sizes[k] * delta
+        if q_learning:
+            for b in range(n_actions):
+                total = bias
+                for k in range(n_layers):
+                    total = total + weights[k] * q[r, nxt[k], b]
+                qv[b] = total
+            a_next = _select(qv, epsilon, u_explore[r], u_choice[r])
+        for k in range(n_layers):
+            cells[r, k] = nxt[k]
+        action[r] = a_next
+
+
+@njit(cache=True)
+def choose(q, bins, feature, stride, ncomp, offsets, weights, bias, epsilon, u_explore,
+           u_choice, mask, cells, action):
+    """The masked runs' first action of an episode at o (`bins`): `cells` and `action`."""
+    n_layers, n_actions = offsets.shape[0], q.shape[2]
+    qv = np.empty(n_actions)
+    for r in range(q.shape[0]):
+        if not mask[r]:
+            continue
+        for k in range(n_layers):
+            cell = offsets[k]
+            for c in range(ncomp[k]):
+                cell += bins[r, feature[k, c]] * stride[k, c]
+            cells[r, k] = cell
+        for b in range(n_actions):
+            total = bias
+            for k in range(n_layers):
+                total = total + weights[k] * q[r, cells[r, k], b]
+            qv[b] = total
+        action[r] = _select(qv, epsilon, u_explore[r], u_choice[r])
+
+
+@njit(cache=True)
+def _select(qv, epsilon, u_explore, u_choice):
+    """MLRL.select for one run: explore below epsilon, else the floor(u n_tied)-th tie (called
+    once per decision, not per layer: its one array argument is counted once)."""
+    n_actions = qv.shape[0]
+    if u_explore < epsilon:
+        return int(math.floor(u_choice * n_actions))
+    best = qv[0]
+    for b in range(1, n_actions):
+        if qv[b] > best:
+            best = qv[b]
+    n_tied = 0
+    for b in range(n_actions):
+        if qv[b] == best:
+            n_tied += 1
+    k = int(math.floor(u_choice * n_tied))
+    for b in range(n_actions):
+        if qv[b] == best:
+            if k == 0:
+                return b
+            k -= 1
+    return n_actions - 1  # unreachable: u_choice < 1
+
+
+def warm_up() -> None:
+    """Compile both kernels (or load them from numba's cache) for the runner's dtypes."""
+    q = np.zeros((1, 2, 2))
+    bins, table = np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64)
+    one, zero = np.ones(1, np.int64), np.zeros(1, np.int64)
+    floats, flags = np.zeros(1), np.ones(1, bool)
+    cells, action = np.zeros((1, 1), np.int64), np.zeros(1, np.int64)
+    choose(q, bins, table, table, one, zero, floats, 0.0, 0.0, floats, floats, flags, cells, action)
+    for q_learning in (False, True):
+        learn_step(q, bins, table, table, one, zero, floats, floats, 0.0, 0.0, 1.0, q_learning,
+                   floats, ~flags, floats, floats, flags, cells, action)
