@@ -7,26 +7,18 @@ the bins of every feature [run, feature] and the learner's tables.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
+from mlrl_cli.core.kernels import layer_tables, select_action
 from mlrl_cli.core.learner import MLRL
 
 
 def layer_arrays(learner: MLRL, features: list[tuple[str, int]]):
-    """The layers as the kernels read them: (feature of each layer component, its stride,
-    components per layer, offsets, weights, step sizes)."""
+    """The layers as the kernels read them: core.kernels.layer_tables (feature of each layer
+    component, its stride, components per layer, offsets), then weights and step sizes."""
     layers = learner.layers
-    width = max(len(layer.components) for layer in layers)
-    feature = np.zeros((len(layers), width), dtype=np.int64)
-    stride = np.zeros((len(layers), width), dtype=np.int64)
-    for k, layer in enumerate(layers):
-        for c, (name, n, s) in enumerate(zip(layer.components, layer.bins, layer.strides)):
-            feature[k, c], stride[k, c] = features.index((name, n)), s
-    return (feature, stride, np.array([len(layer.components) for layer in layers], np.int64),
-            np.asarray(learner.offsets, np.int64), np.array([layer.weight for layer in layers]),
+    return (*layer_tables(layers, features), np.array([layer.weight for layer in layers]),
             np.array([layer.step_size for layer in layers]))
 
 
@@ -63,7 +55,7 @@ def learn_step(q, bins, feature, stride, ncomp, offsets, weights, step_sizes, bi
                     best = qv[b]
             target = reward[r] if terminated[r] else reward[r] + gamma * best
         else:
-            a_next = _select(qv, epsilon, u_explore[r], u_choice[r])
+            a_next = select_action(qv, epsilon, u_explore[r], u_choice[r])
             target = reward[r] if terminated[r] else reward[r] + gamma * qv[a_next]
         delta = target - q_now
         for k in range(n_layers):
@@ -74,7 +66,7 @@ def learn_step(q, bins, feature, stride, ncomp, offsets, weights, step_sizes, bi
                 for k in range(n_layers):
                     total = total + weights[k] * q[r, nxt[k], b]
                 qv[b] = total
-            a_next = _select(qv, epsilon, u_explore[r], u_choice[r])
+            a_next = select_action(qv, epsilon, u_explore[r], u_choice[r])
         for k in range(n_layers):
             cells[r, k] = nxt[k]
         action[r] = a_next
@@ -99,31 +91,7 @@ def choose(q, bins, feature, stride, ncomp, offsets, weights, bias, epsilon, u_e
             for k in range(n_layers):
                 total = total + weights[k] * q[r, cells[r, k], b]
             qv[b] = total
-        action[r] = _select(qv, epsilon, u_explore[r], u_choice[r])
-
-
-@njit(cache=True)
-def _select(qv, epsilon, u_explore, u_choice):
-    """MLRL.select for one run: explore below epsilon, else the floor(u n_tied)-th tie (called
-    once per decision, not per layer: its one array argument is counted once)."""
-    n_actions = qv.shape[0]
-    if u_explore < epsilon:
-        return int(math.floor(u_choice * n_actions))
-    best = qv[0]
-    for b in range(1, n_actions):
-        if qv[b] > best:
-            best = qv[b]
-    n_tied = 0
-    for b in range(n_actions):
-        if qv[b] == best:
-            n_tied += 1
-    k = int(math.floor(u_choice * n_tied))
-    for b in range(n_actions):
-        if qv[b] == best:
-            if k == 0:
-                return b
-            k -= 1
-    return n_actions - 1  # unreachable: u_choice < 1
+        action[r] = select_action(qv, epsilon, u_explore[r], u_choice[r])
 
 
 def warm_up() -> None:
