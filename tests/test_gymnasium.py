@@ -2,6 +2,9 @@
 components and their bins, range checks, and the agent repeating `mlrl train`'s runs."""
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -244,3 +247,15 @@ def test_the_compiled_runner_gives_the_numpy_references_bytes(config, sets):
                      (a.success, b.success)):
             np.testing.assert_array_equal(x, y)
         assert a.q.any(), learner   # it learned something to compare
+
+
+def test_loading_a_gymnasium_config_imports_no_heavy_module():
+    """Validating makes the env once (its spaces name the components); it loads no compiled
+    kernel, figure, or other kind."""
+    code = ("import sys; from mlrl_cli.config import load_experiment; "
+            f"load_experiment('{ROOT}/configs/gym/cliffwalking.yaml'); "
+            f"load_experiment('{ROOT}/configs/gym/mountaincar.yaml'); "
+            "print([m for m in ('numba', 'matplotlib', 'scipy', 'pymunk', 'mlrl_cli.tasks.capture', "
+            "'mlrl_cli.tasks.guiding', 'mlrl_cli.tasks.gymnasium.run') if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["[]"]
