@@ -7,6 +7,7 @@ one plan, atomic writes, and the readers (every problem with a folder is one lin
     DIR/trials.parquet/       one part per unit of work, part-<unit>.parquet (written last)
     DIR/dominance.parquet/    D_1 snapshots, one part per unit (learners with two or more layers)
     DIR/predictor.json        the guiding predictor's fit
+    DIR/.lock                 held (an OS lock) by the one run writing the folder; says its process
 
 A part is written to a hidden temporary name and renamed, so a part present is a part complete.
 """
@@ -14,6 +15,8 @@ from __future__ import annotations
 
 import json
 import os
+import socket
+import sys
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -31,6 +34,60 @@ SWEEP = "sweep.yaml"
 TRIALS = "trials.parquet"
 DOMINANCE = "dominance.parquet"
 PREDICTOR = "predictor.json"
+LOCK = ".lock"
+
+if sys.platform == "win32":  # pragma: no cover - the same lock through the C runtime
+    import msvcrt
+
+    def _try_lock(fd: int) -> bool:
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+            return True
+        except OSError:
+            return False
+else:
+    import fcntl
+
+    def _try_lock(fd: int) -> bool:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return True
+        except BlockingIOError:
+            return False
+
+
+# -- holding ---------------------------------------------------------------------------------------
+
+@contextmanager
+def hold(out: Path):
+    """Hold the results folder `out` (made if absent) for this process while the block runs.
+
+    The hold is an OS lock on `out/.lock`, so it ends when the process does, however it ends: a
+    killed run never blocks the next. Forked workers share it. A folder already held is refused
+    in one line naming the process that holds it, before anything else is written there.
+    """
+    out = Path(out)
+    path = out / LOCK
+    if out.is_dir() and not path.exists() and not (out / MANIFEST).exists() \
+            and any(out.iterdir()):
+        raise ConfigError(f"{out}: exists and is not an mlrl results folder; use another --out")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as e:
+        raise ConfigError(f"{out}: cannot write there ({e.strerror or e})") from None
+    try:
+        if not _try_lock(fd):
+            holder = os.pread(fd, 200, 0).decode(errors="replace").split()
+            who = (f"process {holder[0]} on {holder[1]}" if len(holder) >= 2
+                   else "another process")
+            raise ConfigError(f"{out}: in use by another mlrl run ({who}); wait for it to end "
+                              "or use another --out")
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()} {socket.gethostname()}\n".encode(), 0)
+        yield
+    finally:
+        os.close(fd)  # releases the lock; the file stays (removing it would race a newcomer)
 
 
 # -- writing ---------------------------------------------------------------------------------------
@@ -68,11 +125,40 @@ def is_complete(out: Path, unit: str) -> bool:
     return part_path(out, TRIALS, unit).is_file()
 
 
-def write_parts(out: Path, unit: str, tables: dict[str, pd.DataFrame]) -> None:
+Columns = dict  # a table as plain columns: {name: numpy array of its rows, or one value for all}
+
+
+def arrow_table(table: pd.DataFrame | Columns) -> pa.Table:
+    """A part's table in Arrow, from a pandas DataFrame or from plain columns.
+
+    Plain columns get the schema (pandas metadata included) that pandas would give the same
+    columns, taken from a one-row template: a part has the same bytes whichever way it was
+    built, and building it directly costs a fraction of going through pandas.
+    """
+    if isinstance(table, pd.DataFrame):
+        return pa.Table.from_pandas(table, preserve_index=False)
+    n_rows = next(len(v) for v in table.values() if np.ndim(v) == 1)
+    template = pd.DataFrame({k: v[:1] if np.ndim(v) == 1 else [v] for k, v in table.items()})
+    schema = pa.Table.from_pandas(template, preserve_index=False).schema
+    arrays = [pa.array(v, type=f.type) if np.ndim(v) == 1
+              else pa.repeat(pa.scalar(v, type=f.type), n_rows)
+              for f, v in zip(schema, table.values())]
+    return pa.Table.from_arrays(arrays, schema=schema)
+
+
+def with_columns(table: pd.DataFrame | Columns, values: dict) -> pd.DataFrame | Columns:
+    """`table` with a column per item of `values` holding that value in every row."""
+    if isinstance(table, pd.DataFrame):
+        for key, value in values.items():
+            table[key] = value
+        return table
+    return {**table, **values}
+
+
+def write_parts(out: Path, unit: str, tables: dict[str, pd.DataFrame | Columns]) -> None:
     """A unit's parts, {dataset: table}; the trials part last, so that it marks the unit done."""
     for dataset in sorted(tables, key=lambda name: name == TRIALS):
-        write_atomic(pa.Table.from_pandas(tables[dataset], preserve_index=False),
-                     part_path(out, dataset, unit))
+        write_atomic(arrow_table(tables[dataset]), part_path(out, dataset, unit))
 
 
 def remove_stale_temporaries(out: Path) -> None:
@@ -100,7 +186,7 @@ def claim(out: Path, plan: str, run: str, name: str, units: int, resolved_yaml: 
                 f"{out}: holds results of a different {old.get('kind', 'run')} "
                 f"({old.get('name', '?')}, plan {old.get('plan')}); this one is plan {plan}. "
                 "Use another --out or remove the folder")
-    elif out.exists() and any(out.iterdir()):
+    elif out.exists() and any(p.name != LOCK for p in out.iterdir()):
         raise ConfigError(f"{out}: exists and is not an mlrl results folder; use another --out")
     write_text_atomic(out / CONFIG, resolved_yaml)
     for file, text in (extra_files or {}).items():
@@ -110,28 +196,40 @@ def claim(out: Path, plan: str, run: str, name: str, units: int, resolved_yaml: 
                                                 "units": units}, indent=1))
 
 
-def trials_table(learner: str, seeds, success, steps, returns) -> pd.DataFrame:
-    """The per-trial table: one row per (seed, trial), the columns every task writes."""
+def trial_columns(learner: str, seeds, success, steps, returns) -> Columns:
+    """The per-trial table as plain columns: one row per (seed, trial), the columns every task
+    writes, from outcomes [run, trial]."""
     n_runs, n_trials = success.shape
-    return pd.DataFrame({
-        "learner": np.repeat(np.array([learner], dtype=object), n_runs * n_trials),
+    return {
+        "learner": learner,
         "seed": np.repeat(np.asarray(seeds, dtype=np.int64), n_trials),
         "trial": np.tile(np.arange(n_trials, dtype=np.int64), n_runs),
         "success": success.reshape(-1),
         "steps": steps.reshape(-1).astype(np.int64),
         "return": returns.reshape(-1).astype(np.float64),
-    })
+    }
+
+
+def trials_table(learner: str, seeds, success, steps, returns) -> pd.DataFrame:
+    """The per-trial table (trial_columns) as a DataFrame, for a task that adds its own columns."""
+    columns = trial_columns(learner, seeds, success, steps, returns)
+    n_rows = len(columns["seed"])
+    columns["learner"] = np.repeat(np.array([learner], dtype=object), n_rows)
+    return pd.DataFrame(columns)
 
 
 # -- reading ---------------------------------------------------------------------------------------
 
 def read_dataset(folder: Path, name: str, columns: list[str] | None = None,
-                 filters=None) -> pd.DataFrame:
-    """A results dataset as one table; `filters` (pyarrow's DNF form) drop rows while reading."""
+                 filters=None, units: list[str] | None = None) -> pd.DataFrame:
+    """A results dataset as one table; `filters` (pyarrow's DNF form) drop rows while reading;
+    `units` names the units whose parts to read (None: all)."""
     path = Path(folder) / name
     if not path.exists():
         raise ResultsError(f"{path}: missing (is {folder} an mlrl results folder?)")
     parts = sorted(path.glob("part-*.parquet")) if path.is_dir() else [path]
+    if units is not None:
+        parts = [p for p in parts if p.stem.removeprefix("part-") in set(units)]
     if not parts:
         raise ResultsError(f"{path}: no result parts in it")
     tables = []

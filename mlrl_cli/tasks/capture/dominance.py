@@ -13,6 +13,7 @@ from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.load import PointKey, Results, column_array, fmt_value, pivot, plain
 from mlrl_cli.plots.tables import fmt_ci, markdown_table, rich_table
 from mlrl_cli.results import CONFIG, DOMINANCE, read_dataset, require_columns
+from mlrl_cli.tasks.capture.config import UPDATED
 from mlrl_cli.tasks.kind import SummaryExtra
 
 
@@ -28,7 +29,9 @@ class Dominance:
     n_y: int
     snapshots: list[int]                 # trials completed at each snapshot
     d1: dict[int, np.ndarray]            # snapshot -> [seed, n_x, n_y], NaN where not recorded
-    seeds: np.ndarray
+    seeds: np.ndarray                    # or never updated, when the results say (`known`)
+    maps: list[int] = field(default_factory=list)   # the snapshots Fig. 7 draws
+    known: bool = False                  # whether the results tell cells never updated apart
 
 
 @dataclass
@@ -62,7 +65,8 @@ def _load(res: CaptureResults) -> None:
     keys = ["learner"] + res.swept
     columns = keys + ["seed", "trial", "i_x", "i_y", "d1"]
     require_columns(folder, DOMINANCE, columns)
-    dom = read_dataset(folder, DOMINANCE, columns=columns)
+    dom = read_dataset(folder, DOMINANCE)
+    known = UPDATED in dom.columns          # results before it was recorded: D_1 only
     if dom.empty:
         res.dominance_note = f"{path} holds no rows: no dominance figure"
         return
@@ -89,12 +93,22 @@ def _load(res: CaptureResults) -> None:
             values = column_array(path, rows, "d1", float)
             if not np.all((values >= 0) & (values <= 1)):   # NaN fails too
                 raise ResultsError(f"{path}: {what}: d1 outside [0, 1]")
+            if known:    # a cell never updated is D_1 = 1 by the spec's rule: not a decision
+                values = np.where(column_array(path, rows, UPDATED, bool), values, np.nan)
             arr, uniq, _ = pivot(path, what, rows["seed"].to_numpy(np.int64), i_x * n_y + i_y,
                                   n_x * n_y, values, np.nan)
             full = np.full((len(seeds), n_x * n_y), np.nan)
             full[np.searchsorted(seeds, uniq)] = arr
             d1[snap] = full.reshape(len(seeds), n_x, n_y)
-        res.dominance.setdefault(point, {})[learner] = Dominance(n_x, n_y, snaps, d1, seeds)
+        maps = [t for t in _maps(res, point) if t in snaps] or sorted({snaps[0], snaps[-1]})
+        res.dominance.setdefault(point, {})[learner] = Dominance(n_x, n_y, snaps, d1, seeds,
+                                                                 maps, known)
+
+
+def _maps(res: CaptureResults, point: PointKey) -> list[int]:
+    """The snapshots config.yaml names for Fig. 7 (dominance_maps)."""
+    maps = res.value(point, "dominance_maps")
+    return [int(t) for t in maps] if isinstance(maps, list) else []
 
 
 def cell_centres(sight_radius: float, n_x: int, n_y: int) -> tuple[np.ndarray, np.ndarray]:
@@ -150,6 +164,14 @@ def regions_of(res: CaptureResults, point, learner: str) -> dict[str, np.ndarray
     return dominance_regions(res.sight_radius(point), dom.n_x, dom.n_y)
 
 
+def region_curves(res: CaptureResults, point, learner: str) -> dict[str, np.ndarray]:
+    """Per region: D_1 averaged over its cells per seed at every snapshot -> [seed, snapshot]
+    (NaN where a seed has no cell of the region recorded, or updated)."""
+    dom = res.dominance[point][learner]
+    return {name: np.stack([region_mean(dom.d1[t], mask) for t in dom.snapshots], axis=1)
+            for name, mask in regions_of(res, point, learner).items()}
+
+
 def dominance_summary(res: CaptureResults,
                       settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
     """Mean D_1 per region (dominance_regions), per learner, snapshot and sweep point:
@@ -162,19 +184,24 @@ def dominance_summary(res: CaptureResults,
                 for region, mask in regions.items():
                     per_seed = region_mean(dom.d1[snap], mask)
                     per_seed = per_seed[np.isfinite(per_seed)]
-                    if not len(per_seed):
+                    if not len(per_seed) and not dom.known:
                         continue
-                    d, lo, hi = st.estimate((per_seed,), st.mean, settings)
+                    d, lo, hi = (st.estimate((per_seed,), st.mean, settings) if len(per_seed)
+                                 else (np.nan,) * 3)      # no cell of it ever updated
+                    share = (float(np.mean(np.isfinite(dom.d1[snap][:, mask]))) if dom.known
+                             else np.nan)
                     rows.append({**dict(zip(res.swept, point)), "learner": learner,
                                  "snapshot": snap, "region": region, "cells": int(mask.sum()),
-                                 "seeds": len(per_seed), "d1": d, "d1_lo": lo, "d1_hi": hi})
+                                 "updated": share, "seeds": len(per_seed), "d1": d,
+                                 "d1_lo": lo, "d1_hi": hi})
     return pd.DataFrame(rows)
 
 
 def dominance_rows(dom: pd.DataFrame, swept: list[str]) -> tuple[list[str], list[list[str]]]:
-    head = swept + ["learner", "after trials", "region", "cells", "seeds", "mean D₁"]
+    head = swept + ["learner", "after trials", "region", "cells", "updated", "seeds", "mean D₁"]
     rows = [[fmt_value(r[k]) for k in swept]
-            + [r["learner"], f"{r['snapshot']:,}", r["region"], str(r["cells"]), str(r["seeds"]),
+            + [r["learner"], f"{r['snapshot']:,}", r["region"], str(r["cells"]),
+               f"{r['updated']:.0%}" if np.isfinite(r["updated"]) else "–", str(r["seeds"]),
                fmt_ci(r["d1"], r["d1_lo"], r["d1_hi"])]
             for r in dom.to_dict("records")]
     return head, rows
@@ -183,9 +210,12 @@ def dominance_rows(dom: pd.DataFrame, swept: list[str]) -> tuple[list[str], list
 def dominance_definitions() -> list[str]:
     return [
         "- D₁ per cell: the fraction of ẏ bins in which the whole system's greedy action equals "
-        "the first layer's (eq. 15); a cell never updated has D₁ = 1.",
-        "- mean D₁: averaged over the region's cells (cell centres inside the half disc of sight) "
-        "per seed, then over seeds, with a bootstrap interval over seeds.",
+        "the first layer's (eq. 15); a cell never updated has D₁ = 1 by the spec's rule.",
+        "- updated: the share of the region's cells (over its cells and the seeds) that were ever "
+        "updated (a value of theirs moved from 0); – when the results do not record it.",
+        "- mean D₁: averaged over the region's updated cells (cell centres inside the half disc "
+        "of sight; all its cells when the results do not tell) per seed, then over seeds, with "
+        "a bootstrap interval over seeds.",
         "- regions, with (x, y) a cell's centre, r = √(x² + y²), h = L / n_x (one x bin) and "
         "w(x) = √(L² − x²) the half-width of the sight at that x: sight r ≤ L; near robot r ≤ h; "
         f"edge of sight: not near the robot and |y| ≥ {1 - EDGE_FRACTION:g}·w(x) (left and "
