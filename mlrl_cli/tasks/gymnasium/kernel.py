@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mlrl_cli.core.kernels import layer_tables, select_action
+from mlrl_cli.core.kernels import explore_action, layer_tables, tied_rank
 from mlrl_cli.core.learner import MLRL
 
 
@@ -55,7 +55,7 @@ def learn_step(q, bins, feature, stride, ncomp, offsets, weights, step_sizes, bi
                     best = qv[b]
             target = reward[r] if terminated[r] else reward[r] + gamma * best
         else:
-            a_next = select_action(qv, epsilon, u_explore[r], u_choice[r])
+            a_next = _select(qv, epsilon, u_explore[r], u_choice[r])
             target = reward[r] if terminated[r] else reward[r] + gamma * qv[a_next]
         delta = target - q_now
         for k in range(n_layers):
@@ -66,7 +66,7 @@ def learn_step(q, bins, feature, stride, ncomp, offsets, weights, step_sizes, bi
                 for k in range(n_layers):
                     total = total + weights[k] * q[r, nxt[k], b]
                 qv[b] = total
-            a_next = select_action(qv, epsilon, u_explore[r], u_choice[r])
+            a_next = _select(qv, epsilon, u_explore[r], u_choice[r])
         for k in range(n_layers):
             cells[r, k] = nxt[k]
         action[r] = a_next
@@ -91,7 +91,32 @@ def choose(q, bins, feature, stride, ncomp, offsets, weights, bias, epsilon, u_e
             for k in range(n_layers):
                 total = total + weights[k] * q[r, cells[r, k], b]
             qv[b] = total
-        action[r] = select_action(qv, epsilon, u_explore[r], u_choice[r])
+        action[r] = _select(qv, epsilon, u_explore[r], u_choice[r])
+
+
+@njit(cache=True)
+def _select(qv, epsilon, u_explore, u_choice):
+    """MLRL.select for one run: explore below epsilon, else the floor(u n_tied)-th tie. Its one
+    array argument is reference-counted once per decision: a few ns beside the env's step
+    (microseconds), so one rule serves both kernels."""
+    n_actions = qv.shape[0]
+    if u_explore < epsilon:
+        return explore_action(u_choice, n_actions)
+    best = qv[0]
+    for b in range(1, n_actions):
+        if qv[b] > best:
+            best = qv[b]
+    n_tied = 0
+    for b in range(n_actions):
+        if qv[b] == best:
+            n_tied += 1
+    rank = tied_rank(u_choice, n_tied)
+    for b in range(n_actions):
+        if qv[b] == best:
+            if rank == 0:
+                return b
+            rank -= 1
+    return n_actions - 1  # unreachable: u_choice < 1
 
 
 def warm_up() -> None:
