@@ -73,9 +73,13 @@ class Compiled(Reference):
         self.features = features
         self.layers = kernel.layer_arrays(learner, features)
         self.cells = np.zeros((learner.q.shape[0], len(learner.layers)), dtype=np.int64)
+        self._bins_out = np.zeros((learner.q.shape[0], len(features)), dtype=np.int64)
 
     def _bins(self, bins) -> np.ndarray:
-        return np.stack([bins[f] for f in self.features], axis=1).astype(np.int64, copy=False)
+        """The bins as one array [run, feature] (the kernels' layout)."""
+        for j, f in enumerate(self.features):
+            self._bins_out[:, j] = bins[f]
+        return self._bins_out
 
     def choose(self, bins, mask, u) -> None:
         lr = self.learner
