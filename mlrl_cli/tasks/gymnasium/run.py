@@ -1,0 +1,168 @@
+"""One learner on a block of seeds of a Gymnasium env: every seed its own env in one vector
+env, all stepping together, each through its own `trials` episodes.
+
+Per vector step, every run still in its episodes takes a step: the learner learns from the
+transition and chooses the next action (eq. 13). A terminated episode's last update has the
+target r alone; a truncated one (the time limit) bootstraps from Q(o', a') like any other
+step. When an episode ends, its env is reset and the run chooses the first action of the next
+from its first observation. Each decision takes one pair of the run's own uniforms (so a
+run's results depend on its seed alone). A run done with its episodes leaves the vector env.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from mlrl_cli.core.learner import MLRL, components
+from mlrl_cli.results import TRIALS, trials_table
+from mlrl_cli.tasks.gymnasium import kernel
+from mlrl_cli.tasks.gymnasium.binning import Observation
+from mlrl_cli.tasks.gymnasium.config import GymnasiumTask, Success
+from mlrl_cli.tasks.gymnasium.envs import Draws, LiveEnvs, n_actions, run_streams
+
+
+@dataclass
+class EpisodeResult:
+    """Per-episode outcomes [run, episode] and the learner's final tables [run, cell, action]."""
+
+    seeds: list[int]
+    success: np.ndarray
+    steps: np.ndarray
+    returns: np.ndarray
+    q: np.ndarray
+    env_steps: int = 0          # steps of the vector env, times its runs (the benchmark's unit)
+
+
+def is_success(success: Success, terminated, truncated, total) -> np.ndarray:
+    """Whether episodes that ended so count (`task.success`)."""
+    ok = {"terminated": terminated & ~truncated, "truncated": truncated & ~terminated,
+          "any": np.ones_like(terminated)}[success.ending]
+    return ok if success.min_return is None else ok & (total >= success.min_return)
+
+
+class Reference:
+    """The numpy reference: the batched learner's own methods (MLRL.cells, select, learn)."""
+
+    def __init__(self, learner: MLRL, features):
+        self.learner = learner
+        self.cells: list[np.ndarray] = []
+        self.action = np.zeros(learner.q.shape[0], dtype=np.int64)
+
+    def choose(self, bins, mask, u) -> None:
+        """The masked runs' first action of an episode, at the observation of `bins`."""
+        fresh = self.learner.cells(bins)
+        first = self.learner.select(self.learner.q_values(fresh), *u)
+        self.action = np.where(mask, first, self.action)
+        self.cells = [np.where(mask, f, c) for f, c in zip(fresh, self.cells or fresh)]
+
+    def learn(self, bins, reward, terminated, u, live) -> None:
+        """Every live run learns from its step to the observation of `bins`, and chooses a'."""
+        nxt = self.learner.cells(bins)
+        self.action = self.learner.learn(self.cells, self.action, reward, nxt, self.learner.gamma,
+                                         terminated, u, live)
+        self.cells = nxt
+
+
+class Compiled(Reference):
+    """The same, bit for bit, in one compiled loop per call (mlrl_cli.tasks.gymnasium.kernel)."""
+
+    def __init__(self, learner: MLRL, features):
+        super().__init__(learner, features)
+        self.features = features
+        self.layers = kernel.layer_arrays(learner, features)
+        self.cells = np.zeros((learner.q.shape[0], len(learner.layers)), dtype=np.int64)
+        self._bins_out = np.zeros((learner.q.shape[0], len(features)), dtype=np.int64)
+
+    def _bins(self, bins) -> np.ndarray:
+        """The bins as one array [run, feature] (the kernels' layout)."""
+        for j, f in enumerate(self.features):
+            self._bins_out[:, j] = bins[f]
+        return self._bins_out
+
+    def choose(self, bins, mask, u) -> None:
+        lr = self.learner
+        feature, stride, ncomp, offsets, weights, _ = self.layers
+        kernel.choose(lr.q, self._bins(bins), feature, stride, ncomp, offsets, weights, lr.bias,
+                      lr.epsilon, *u, mask, self.cells, self.action)
+
+    def learn(self, bins, reward, terminated, u, live) -> None:
+        lr = self.learner
+        kernel.learn_step(lr.q, self._bins(bins), *self.layers, lr.bias, lr.epsilon, lr.gamma,
+                          lr.target == "q_learning", reward, terminated, *u, live, self.cells,
+                          self.action)
+
+
+ENGINES = {"numpy": Reference, "numba": Compiled}
+
+
+def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: int,
+                 on_trials=None, engine: str = "numba") -> EpisodeResult:
+    """Each seed: `n_trials` episodes of one learner, all seeds stepping in one vector env."""
+    n_runs = len(seeds)
+    envs = LiveEnvs(task, n_runs)
+    try:
+        space = envs.vec.single_action_space
+        observation = Observation(envs.vec.single_observation_space, task.observation)
+        learner = MLRL.from_config(learner_cfg, n_runs, n_actions(space))
+        start = int(space.start)
+        features = list(components(learner.layers).items())
+        agent = ENGINES[engine](learner, features)
+        streams = [run_streams(s) for s in seeds]
+        draws = Draws([g for _, g in streams])
+        shape = (n_runs, n_trials)
+        success, steps, returns = np.zeros(shape, bool), np.zeros(shape, np.int64), np.zeros(shape)
+        episode = np.zeros(n_runs, dtype=np.int64)
+        length = np.zeros(n_runs, dtype=np.int64)
+        total = np.zeros(n_runs)
+        live = np.ones(n_runs, dtype=bool)         # runs still in their episodes
+        reward, terminated, truncated = np.zeros(n_runs), np.zeros(n_runs, bool), \
+            np.zeros(n_runs, bool)
+
+        def bins_of(obs):
+            cols[envs.runs] = observation.columns(obs, len(envs.runs))
+            return observation.bins(cols, features)
+
+        obs = envs.reset([env_seed for env_seed, _ in streams])
+        cols = observation.columns(obs, n_runs)
+        agent.choose(bins_of(obs), live, draws.take(live))
+        n_steps, reported = 0, 0
+        while live.any():
+            obs, reward[envs.runs], terminated[envs.runs], truncated[envs.runs] = \
+                envs.step(agent.action + start)
+            n_steps += len(envs.runs)
+            agent.learn(bins_of(obs), reward, terminated, draws.take(live), live)
+            length += live
+            total += np.where(live, reward, 0.0)
+            ended = live & (terminated | truncated)
+            if not ended.any():
+                continue
+            r, k = np.flatnonzero(ended), episode[ended]
+            success[r, k] = is_success(task.success, terminated[r], truncated[r], total[r])
+            steps[r, k], returns[r, k] = length[r], total[r]
+            episode[r] += 1
+            length[r], total[r] = 0, 0.0
+            live &= episode < n_trials
+            again = ended & live
+            if again.any():   # the next episode's first action, from its first observation
+                agent.choose(bins_of(envs.restart(again)), again, draws.take(again))
+            envs.keep(live)
+            done = int(episode.sum())
+            if on_trials and done - reported >= n_runs:
+                on_trials(done - reported)
+                reported = done
+        if on_trials and int(episode.sum()) > reported:
+            on_trials(int(episode.sum()) - reported)
+        return EpisodeResult(list(seeds), success, steps, returns, learner.q, n_steps)
+    finally:
+        envs.close()
+
+
+def run_unit(config, learner: str, seeds: list[int], on_trials=None) -> dict[str, pd.DataFrame]:
+    """One unit of an experiment config: its episodes as trials (steps and return are the
+    episode's)."""
+    result = run_episodes(config.task, config.learners[learner], list(seeds), config.trials,
+                          on_trials, config.engine)
+    return {TRIALS: trials_table(learner, result.seeds, result.success, result.steps,
+                                 result.returns)}
