@@ -249,6 +249,23 @@ def read_dataset(folder: Path, name: str, columns: list[str] | None = None,
         raise ResultsError(f"{path}: parts do not fit together ({str(e).splitlines()[0]})") from None
 
 
+def read_parts(folder: Path, name: str, columns: list[str]):
+    """A results dataset one part at a time: yields (part path, pyarrow Table of `columns`), so
+    that a reader holds one part's rows, never the whole dataset's."""
+    path = Path(folder) / name
+    if not path.exists():
+        raise ResultsError(f"{path}: missing (is {folder} an mlrl results folder?)")
+    parts = sorted(path.glob("part-*.parquet")) if path.is_dir() else [path]
+    if not parts:
+        raise ResultsError(f"{path}: no result parts in it")
+    for part in parts:
+        try:
+            table = pq.read_table(part, columns=columns, read_dictionary=["learner"])
+        except (pa.ArrowException, OSError) as e:
+            raise ResultsError(f"{part}: corrupt or unreadable parquet ({str(e).splitlines()[0]})") from None
+        yield part, table
+
+
 def require_columns(folder: Path, name: str, columns: list[str]) -> None:
     """Name the missing column instead of letting the reader call the file corrupt."""
     parts = sorted((Path(folder) / name).glob("part-*.parquet"))

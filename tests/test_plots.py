@@ -20,7 +20,8 @@ from mlrl_cli.analysis.draw import draw_results, parse_formats
 from mlrl_cli.analysis.load import load_results
 from mlrl_cli.plots import figures as fg
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.load import mlrl_learner
+from mlrl_cli.errors import ResultsError
+from mlrl_cli.plots.load import mlrl_learner, read_results
 from mlrl_cli.plots.tables import summary, summary_window
 from mlrl_cli.tasks.capture import figures as capture_fig
 from mlrl_cli.tasks.capture.config import FIELD_LABELS
@@ -492,3 +493,29 @@ def test_the_plot_layer_does_not_import_the_experiment_runner():
             "print([m for m in sys.modules if m.startswith('mlrl_cli.experiments')])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_parts_are_merged_whatever_rows_they_hold_and_a_row_twice_is_refused(tmp_path):
+    """read_results builds each learner's grid part by part: rows shuffled over parts (several
+    learners and sweep points in one part, one seed's trials split over parts) read back as
+    the arrays written; the same row in two parts is a one-line error."""
+    success = random_success(seeds=5, trials=300)
+    frames = [trials_frame(success, {"task.agent_var": v}) for v in (0.0225, 0.15)]
+    df = pd.concat(frames, ignore_index=True).sample(frac=1.0, random_state=1)
+    folder = tmp_path / "s"
+    folder.mkdir()
+    cfg = config(trials=300, seeds=5)
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    (folder / "sweep.yaml").write_text("name: s\ngrid: {task.agent_var: [0.0225, 0.15]}\n")
+    write_parts(folder / "trials.parquet", df, n_parts=7)
+    res = read_results(folder)
+    assert list(res.success) == [(0.0225,), (0.15,)]
+    for point in res.success:
+        for name, arr in success.items():
+            np.testing.assert_array_equal(res.success[point][name], arr)
+            assert res.seeds[point][name].tolist() == list(range(5))
+    write_parts(folder / "extra.parquet", df.iloc[:1], n_parts=1)
+    (folder / "extra.parquet" / "part-0000.parquet").rename(
+        folder / "trials.parquet" / "part-9999.parquet")
+    with pytest.raises(ResultsError, match="duplicate rows"):
+        read_results(folder)

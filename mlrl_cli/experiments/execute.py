@@ -140,15 +140,18 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
         bar = progress.add_task(f"units 0/{len(todo)}", total=sum(u.n_trials for u in todo))
         counter = _TrialCounter(progress, bar)
 
-        def finished(job: Job, rates, error: BaseException | None):
-            if error is None:
-                outcome.done += len(job.units)
-                outcome.rates += rates
-            else:
-                for unit in job.units:
-                    outcome.failed.append((unit, _last_line(error)))
+        def finished(job: Job, done, error: BaseException | None):
+            """`done`: per unit (rates, error) from run_job; `error`: the job's, if it failed
+            as a whole."""
+            done = done or [(None, error)] * len(job.units)
+            for unit, (rates, unit_error) in zip(job.units, done):
+                if unit_error is None:
+                    outcome.done += 1
+                    outcome.rates.append(rates)
+                else:
+                    outcome.failed.append((unit, _last_line(unit_error)))
                     progress.console.print(f"[red]failed:[/] {unit.describe()}: "
-                                           f"{_last_line(error)}")
+                                           f"{_last_line(unit_error)}")
             counter.end(job)
             progress.update(bar, description=f"units {outcome.done + len(outcome.failed)}/{len(todo)}")
 
@@ -156,8 +159,8 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
             try:
                 for job in jobs:
                     try:
-                        rates = run_job(job, str(out), lambda n, name=job.name: counter.report(name, n))
-                        finished(job, rates, None)
+                        done = run_job(job, str(out), lambda n, name=job.name: counter.report(name, n))
+                        finished(job, done, None)
                     except Exception as e:  # a failing job must not stop the others
                         finished(job, None, e)
             except KeyboardInterrupt:
@@ -175,8 +178,7 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
             for fut in cf.as_completed(futures):
                 job = futures[fut]
                 try:
-                    rates = fut.result()
-                    finished(job, rates, None)
+                    finished(job, fut.result(), None)
                 except Exception as e:
                     finished(job, None, e)
         except KeyboardInterrupt:

@@ -127,22 +127,28 @@ def window_rates(unit: Unit, trials) -> pd.DataFrame:
                          "early": early, "late": late})
 
 
-def run_job(job: Job, out: str, on_trials=None) -> list[pd.DataFrame]:
-    """Run a job's units in this process and write each one's parts; returns their per-seed
-    window rates. `on_trials(n)` is told as trials complete (progress only)."""
+def run_job(job: Job, out: str, on_trials=None) -> list[tuple[pd.DataFrame | None,
+                                                            Exception | None]]:
+    """Run a job's units in this process and write each one's parts; returns per unit its
+    per-seed window rates, or the error that kept its parts from being written (the others are
+    written all the same). `on_trials(n)` is told as trials complete (progress only)."""
     first = job.units[0]
     cfg = first.point.config
     by_learner = tasks.get(cfg.task.kind).run_units(cfg, [u.learner for u in job.units],
                                                     list(first.seeds), on_trials)
-    rates = []
+    done = []
     for unit in job.units:
         tables = by_learner[unit.learner]
-        write_parts(Path(out), unit.name, {k: with_columns(t, unit.point.columns)
-                                           for k, t in tables.items()})
-        rates.append(window_rates(unit, tables[TRIALS]))
-    return rates
+        try:
+            write_parts(Path(out), unit.name, {k: with_columns(t, unit.point.columns)
+                                               for k, t in tables.items()})
+        except Exception as e:  # noqa: BLE001 - one unit's failure is reported as that unit's
+            done.append((None, e))
+            continue
+        done.append((window_rates(unit, tables[TRIALS]), None))
+    return done
 
 
-def run_unit(unit: Unit, out: str, on_trials=None) -> list[pd.DataFrame]:
+def run_unit(unit: Unit, out: str, on_trials=None):
     """One unit alone: run_job of a job of one."""
     return run_job(Job((unit,)), out, on_trials)

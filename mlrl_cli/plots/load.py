@@ -10,10 +10,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
-from mlrl_cli.results import CONFIG, TRIALS, read_config, read_dataset, read_grid, require_columns
+from mlrl_cli.results import CONFIG, TRIALS, read_config, read_grid, read_parts, require_columns
 
 PointKey = tuple  # the swept values of one sweep point, in the order of `Results.swept`; () if no sweep
 
@@ -89,7 +90,15 @@ def pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: 
 
     No cell may be recorded twice; unrecorded cells hold `fill`.
     """
-    uniq, inv = np.unique(seeds, return_inverse=True)
+    change = np.flatnonzero(seeds[1:] != seeds[:-1]) + 1
+    if len(seeds) and (seeds[change] > seeds[change - 1]).all():
+        # rows grouped by seed in increasing order, as parts are written: no sort needed
+        uniq = seeds[np.concatenate([[0], change])]
+        inv = np.zeros(len(seeds), dtype=np.int64)
+        inv[change] = 1
+        inv = np.cumsum(inv)
+    else:
+        uniq, inv = np.unique(seeds, return_inverse=True)
     if index.min() < 0 or index.max() >= n_index:
         raise ResultsError(f"{path}: {what}: index {int(index.min())} ... {int(index.max())} "
                            f"outside 0 ... {n_index - 1}")
@@ -118,7 +127,8 @@ def seed_window_rates(path: Path, what: str, seeds: np.ndarray, trials: np.ndarr
 
 def read_results(folder: Path) -> Results:
     """A folder's trials as {point: {learner: success [seed, trial]}}; what a task kind reads
-    beyond them is its own (TaskKind.results, mlrl_cli.analysis.load)."""
+    beyond them is its own (TaskKind.results, mlrl_cli.analysis.load). Read part by part: the
+    memory is a byte per trial, not a table of rows."""
     folder = Path(folder)
     if not folder.is_dir():
         raise ResultsError(f"{folder}: no such results folder")
@@ -127,24 +137,12 @@ def read_results(folder: Path) -> Results:
         if not isinstance(config.get(key, {}), dict):
             raise ResultsError(f"{folder / CONFIG}: {key}: expected a mapping")
     swept = read_grid(folder)
-    keys = ["learner"] + swept
-    columns = keys + ["seed", "trial", "success"]
-    require_columns(folder, TRIALS, columns)
-    trials = read_dataset(folder, TRIALS, columns=columns)
-    if trials.empty:
-        raise ResultsError(f"{folder / 'trials.parquet'}: no trials in it")
     path = folder / TRIALS
-    seed, trial, success = (column_array(path, trials, c, t) for c, t in
-                            (("seed", np.int64), ("trial", np.int64), ("success", bool)))
-    groups = trials.groupby(keys, sort=True, observed=True).indices
-    del trials          # the arrays above are all that is needed from here: halve the memory
     res = Results(folder, config, swept, {}, {})
-    for key, idx in groups.items():
-        key = key if isinstance(key, tuple) else (key,)
-        learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
-        n_trials = int(trial[idx].max()) + 1
-        what = f"learner {learner}" + "".join(f", {k} = {v}" for k, v in zip(swept, point))
-        arr, uniq, counts = pivot(path, what, seed[idx], trial[idx], n_trials, success[idx], False)
+    for (learner, point), (arr, uniq, counts) in _read_grids(folder, swept, "success", bool,
+                                                             False):
+        n_trials = arr.shape[1]
+        what = _what(learner, swept, point)
         holes = np.flatnonzero(counts.sum(axis=1) < n_trials)
         if len(holes):
             s = int(uniq[holes[0]])
@@ -154,38 +152,93 @@ def read_results(folder: Path) -> Results:
         res.success.setdefault(point, {})[learner] = arr
         res.seeds.setdefault(point, {})[learner] = uniq
         _check_budget(res, point, what, len(uniq), n_trials)
+    if not res.success:
+        raise ResultsError(f"{path}: no trials in it")
     return res
 
 
 def trial_values(res: Results, column: str) -> dict[PointKey, dict[str, np.ndarray]]:
     """Another per-trial column of trials.parquet (e.g. the guiding task's duration [s]) as
     {point: {learner: float [seed, trial]}}, seeds in the order of `res.seeds`."""
-    folder = res.folder
-    keys = ["learner"] + res.swept
-    columns = keys + ["seed", "trial", column]
-    require_columns(folder, TRIALS, columns)
-    df = read_dataset(folder, TRIALS, columns=columns)
-    path = folder / TRIALS
-    seed, trial, values = (column_array(path, df, c, t) for c, t in
-                           (("seed", np.int64), ("trial", np.int64), (column, float)))
     out: dict[PointKey, dict[str, np.ndarray]] = {}
-    for key, idx in df.groupby(keys, sort=True, observed=True).indices.items():
-        key = key if isinstance(key, tuple) else (key,)
-        learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
+    for (learner, point), (arr, _, _) in _read_grids(res.folder, res.swept, column, float,
+                                                     np.nan):
         n_trials = res.success[point][learner].shape[1]
-        arr, _, _ = pivot(path, f"learner {learner}, {column}", seed[idx], trial[idx], n_trials,
-                           values[idx], np.nan)
-        out.setdefault(point, {})[learner] = arr
+        out.setdefault(point, {})[learner] = arr[:, :n_trials]
     return out
 
 
-def column_array(path: Path, df, name: str, dtype) -> np.ndarray:
-    """A column as a numpy array of `dtype`; nulls would silently become False or 0."""
+def _read_grids(folder: Path, swept: list[str], column: str, dtype, fill):
+    """trials.parquet's `column` per (learner, point): yields ((learner, point), (values
+    [seed, trial], seed ids, counts [seed, trial] as bool)), sorted by learner and point.
+    Built part by part: each part's rows are pivoted at once and merged into its group's grid,
+    so no table of all the rows is ever held. No cell may be recorded twice; unrecorded cells
+    hold `fill`."""
+    keys = ["learner"] + swept
+    columns = keys + ["seed", "trial", column]
+    require_columns(folder, TRIALS, columns)
+    path = Path(folder) / TRIALS
+    chunks: dict[tuple, list] = {}
+    for _, table in read_parts(folder, TRIALS, columns):
+        if table.num_rows == 0:
+            continue
+        seed, trial, values = (column_array(path, table, c, t) for c, t in
+                               (("seed", np.int64), ("trial", np.int64), (column, dtype)))
+        for key, idx in _groups(table, keys):
+            learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
+            s, t, v = (seed, trial, values) if idx is None else (seed[idx], trial[idx], values[idx])
+            arr, uniq, counts = pivot(path, _what(learner, swept, point), s, t,
+                                      int(t.max()) + 1, v, fill)
+            chunks.setdefault((learner, point), []).append((arr, uniq, counts > 0))
+    for key in sorted(chunks, key=lambda k: (k[0], *k[1])):
+        learner, point = key
+        yield key, _merge(path, _what(learner, swept, point), chunks.pop(key), fill)
+
+
+def _what(learner: str, swept: list[str], point: PointKey) -> str:
+    return f"learner {learner}" + "".join(f", {k} = {v}" for k, v in zip(swept, point))
+
+
+def _groups(table, keys: list[str]):
+    """(key values, row indices or None for every row) of each group of `keys` in a part; a
+    part that mlrl wrote is one unit's, a single group."""
+    if all(len(table.column(k).unique()) == 1 for k in keys):
+        yield tuple(table.column(k)[0].as_py() for k in keys), None
+        return
+    frame = table.select(keys).to_pandas()
+    for key, idx in frame.groupby(keys, sort=True, observed=True).indices.items():
+        yield (key if isinstance(key, tuple) else (key,)), idx
+
+
+def _merge(path: Path, what: str, chunks: list, fill):
+    """The per-part grids of one (learner, point) as one grid over all their seeds."""
+    if len(chunks) == 1:
+        return chunks[0]
+    uniq = np.unique(np.concatenate([u for _, u, _ in chunks]))
+    n_index = max(a.shape[1] for a, _, _ in chunks)
+    out = np.full((len(uniq), n_index), fill, dtype=chunks[0][0].dtype)
+    counts = np.zeros((len(uniq), n_index), dtype=bool)
+    while chunks:
+        arr, seeds, cnt = chunks.pop()
+        rows, width = np.searchsorted(uniq, seeds), arr.shape[1]
+        had = counts[rows, :width]
+        if (had & cnt).any():
+            raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
+        out[rows, :width] = np.where(cnt, arr, out[rows, :width])
+        counts[rows, :width] = had | cnt
+    return out, uniq, counts
+
+
+def column_array(path: Path, table, name: str, dtype) -> np.ndarray:
+    """A column of a pandas or pyarrow table as a numpy array of `dtype`; nulls would silently
+    become False or 0."""
     try:
-        if df[name].isna().any():
+        col = table[name]
+        nulls = col.null_count if isinstance(col, pa.ChunkedArray) else int(col.isna().sum())
+        if nulls:
             raise ValueError
-        return df[name].to_numpy(dtype)
-    except (TypeError, ValueError):
+        return np.asarray(col.to_numpy()).astype(dtype, copy=False)
+    except (TypeError, ValueError, pa.ArrowException):
         raise ResultsError(f"{path}: column {name}: missing or non-{np.dtype(dtype).name} "
                            "values") from None
 
