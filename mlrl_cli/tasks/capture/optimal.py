@@ -247,7 +247,7 @@ def _action(policy, t, y, lam, h, n, lam_lo, lam_step, n_lam):
 def run_optimal_block(task, policy, h, lam_lo, lam_step, informed, sign_u, noise, success,
                       steps, returns):
     """An optimal policy on a block of trials, the draws as every learner's (`_step`)."""
-    T, u, sigma = int(task[1]), task[4], task[5]
+    L, T, R, delta_robot, u, sigma = task[0], int(task[1]), task[2], task[3], task[4], task[5]
     n = (policy.shape[1] - 1) // 2
     n_lam = policy.shape[2]
     for r in range(sign_u.shape[0]):
@@ -259,7 +259,8 @@ def run_optimal_block(task, policy, h, lam_lo, lam_step, informed, sign_u, noise
             for t in range(T):
                 belief = sign if informed else lam
                 a = _action(policy, t, y, belief, h, n, lam_lo, lam_step, n_lam)
-                x, y, ydot, sign, reward, done = _step(task, t, y, sign, a, noise[r, k, t + 1])
+                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1],
+                                                       L, T, R, delta_robot, u, sigma)
                 lam = -(lam + 2.0 * u * ydot / (sigma * sigma))
                 total += reward
                 if done:
