@@ -133,7 +133,8 @@ def test_workers_1_2_and_a_dask_cluster_write_the_same_bytes(tmp_path):
     assert tree_bytes(tmp_path / "dask") == one
 
 
-def test_a_failing_unit_is_reported_others_go_on_rerun_retries_it(tmp_path):
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_failing_unit_is_reported_others_go_on_rerun_retries_it(tmp_path, workers):
     out = tmp_path / "f"
     _, _, points = load_sweep(SWEEP, [])
     units = plan_units(points)
@@ -144,7 +145,7 @@ def test_a_failing_unit_is_reported_others_go_on_rerun_retries_it(tmp_path):
     blocker = part_path(out, TRIALS, victim.name)
     blocker.mkdir(parents=True)  # a directory where the unit's part must go: its write fails
     (blocker / "x").write_text("in the way")
-    res = mlrl("sweep", SWEEP, "--out", out)
+    res = mlrl("sweep", SWEEP, "--out", out, "--workers", workers)
     assert res.returncode == 1
     assert "1 of 20 units failed" in res.stderr
     assert victim.learner in res.stderr and "task.agent_var" in res.stderr

@@ -131,3 +131,19 @@ def test_console_script_is_installed():
     exe = Path(sys.executable).parent / "mlrl"
     res = subprocess.run([str(exe), "--help"], capture_output=True, text=True)
     assert res.returncode == 0 and "train" in res.stdout
+
+
+def test_the_summary_of_a_resumed_run_is_the_summary_of_a_fresh_one(tmp_path):
+    """The summary comes from the rates the units just run return, and from the parts of
+    those skipped as complete: a resumed run prints what an uninterrupted one prints."""
+    out = tmp_path / "s"
+    fresh = mlrl("train", SMOKE, "--out", out)
+    assert fresh.returncode == 0, fresh.stderr
+    parts = sorted((out / "trials.parquet").glob("part-*.parquet"))
+    for part in parts[::3]:  # a third of the units to run again
+        part.unlink()
+    resumed = mlrl("train", SMOKE, "--out", out)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{len(parts) - len(parts[::3])} of 10 units already complete" in resumed.stderr
+    assert resumed.stdout == fresh.stdout and "reference2" in fresh.stdout
+    assert mlrl("train", SMOKE, "--out", out).stdout == fresh.stdout  # every unit read back

@@ -15,7 +15,8 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
 
 from mlrl_cli.errors import ConfigError
 from mlrl_cli import tasks
-from mlrl_cli.experiments.runner import Job, Unit, by_kind, plan_jobs, run_job
+from mlrl_cli.experiments.runner import (Job, Unit, by_kind, compute_job, plan_jobs, run_job,
+                                         write_job)
 from mlrl_cli.results import is_complete, remove_stale_temporaries
 
 
@@ -118,6 +119,35 @@ def _stop_now(executor) -> None:
         process.terminate()
 
 
+def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outcome: Outcome):
+    """The jobs in this process, one after another; a thread writes each job's parts while the
+    next one computes (alongside it where its compiled loop releases the GIL), at most one job
+    behind. Ctrl-C stops the computing, not the writing: every job computed is kept."""
+
+    def report(job: Job, write: cf.Future) -> None:
+        try:
+            finished(job, write.result(), None)
+        except Exception as e:  # noqa: BLE001 - a failing job must not stop the others
+            finished(job, None, e)
+
+    pending: list[tuple[Job, cf.Future]] = []
+    with cf.ThreadPoolExecutor(max_workers=1) as writer:
+        try:
+            for job in jobs:
+                try:
+                    tables = compute_job(job, lambda n, name=job.name: counter.report(name, n))
+                except Exception as e:  # a failing job must not stop the others
+                    finished(job, None, e)
+                    continue
+                while pending and (pending[0][1].done() or len(pending) > 1):
+                    report(*pending.pop(0))
+                pending.append((job, writer.submit(write_job, job, str(out), tables)))
+        except KeyboardInterrupt:
+            outcome.interrupted = True
+        for job, write in pending:
+            report(job, write)
+
+
 def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
             console: Console | None = None) -> Outcome:
     """Run the units not yet on disk; `client`, a Dask client, runs them on its cluster."""
@@ -156,15 +186,7 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
             progress.update(bar, description=f"units {outcome.done + len(outcome.failed)}/{len(todo)}")
 
         if workers == 1 and client is None:
-            try:
-                for job in jobs:
-                    try:
-                        done = run_job(job, str(out), lambda n, name=job.name: counter.report(name, n))
-                        finished(job, done, None)
-                    except Exception as e:  # a failing job must not stop the others
-                        finished(job, None, e)
-            except KeyboardInterrupt:
-                outcome.interrupted = True
+            _run_here(jobs, out, counter, finished, outcome)
             return outcome
 
         queue = None

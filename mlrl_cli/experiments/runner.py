@@ -127,15 +127,19 @@ def window_rates(unit: Unit, trials) -> pd.DataFrame:
                          "early": early, "late": late})
 
 
-def run_job(job: Job, out: str, on_trials=None) -> list[tuple[pd.DataFrame | None,
-                                                            Exception | None]]:
-    """Run a job's units in this process and write each one's parts; returns per unit its
-    per-seed window rates, or the error that kept its parts from being written (the others are
-    written all the same). `on_trials(n)` is told as trials complete (progress only)."""
+def compute_job(job: Job, on_trials=None) -> dict[str, dict[str, Any]]:
+    """Run a job's units in this process: {learner: {dataset: table}}. `on_trials(n)` is told
+    as trials complete (progress only)."""
     first = job.units[0]
     cfg = first.point.config
-    by_learner = tasks.get(cfg.task.kind).run_units(cfg, [u.learner for u in job.units],
-                                                    list(first.seeds), on_trials)
+    return tasks.get(cfg.task.kind).run_units(cfg, [u.learner for u in job.units],
+                                              list(first.seeds), on_trials)
+
+
+def write_job(job: Job, out: str, by_learner: dict[str, dict[str, Any]]
+              ) -> list[tuple[pd.DataFrame | None, Exception | None]]:
+    """Write each of a job's units' parts; returns per unit its per-seed window rates, or the
+    error that kept its parts from being written (the others are written all the same)."""
     done = []
     for unit in job.units:
         tables = by_learner[unit.learner]
@@ -147,6 +151,11 @@ def run_job(job: Job, out: str, on_trials=None) -> list[tuple[pd.DataFrame | Non
             continue
         done.append((window_rates(unit, tables[TRIALS]), None))
     return done
+
+
+def run_job(job: Job, out: str, on_trials=None):
+    """compute_job, then write_job: a job run and written in this process."""
+    return write_job(job, out, compute_job(job, on_trials))
 
 
 def run_unit(unit: Unit, out: str, on_trials=None):

@@ -50,7 +50,7 @@ def _step(t, y, sign, action, z, L, T, R, delta_robot, u, sigma):
     return x, y, ydot, -sign, reward, left or at_end
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_td_block(
     q, task, feat_comp, feat_bins, layer_feature, layer_stride, layer_ncomp, offsets,
     weights, step_sizes, bias, epsilon, gamma, q_learning,
@@ -152,7 +152,7 @@ def run_td_block(
                     break
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_reference_block(task, aim_mean_step, sign_u, noise, success, steps, returns):
     """References 1 (aim_mean_step False: aim at y_t) and 2 (True: aim at y_t + s_t u)."""
     L, T, R, delta_robot, u, sigma = task[0], int(task[1]), task[2], task[3], task[4], task[5]
