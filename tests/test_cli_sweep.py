@@ -73,7 +73,7 @@ def test_sigkill_at_any_moment_then_rerun_gives_the_uninterrupted_dataset(tmp_pa
     out = tmp_path / "killed"
     rng = random.Random(0)
     kills = 0
-    per_job = 5  # the five learners of a seed block run as one job and write their parts together
+    per_job = UNITS // 4  # a seed block's learners run as one job, write their parts together
     # one worker: jobs end one at a time, so each kill can leave work for the next run
     while _parts(out) < total - per_job and kills < 4:
         proc = _start(out, "--workers", "1")

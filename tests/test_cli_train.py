@@ -150,6 +150,6 @@ def test_the_summary_of_a_resumed_run_is_the_summary_of_a_fresh_one(tmp_path):
         part.unlink()
     resumed = mlrl("train", SMOKE, "--out", out)
     assert resumed.returncode == 0, resumed.stderr
-    assert f"{len(parts) - len(parts[::3])} of 10 units already complete" in resumed.stderr
+    assert f"{len(parts) - len(parts[::3])} of {len(parts)} units already complete" in resumed.stderr
     assert resumed.stdout == fresh.stdout and "reference2" in fresh.stdout
     assert mlrl("train", SMOKE, "--out", out).stdout == fresh.stdout  # every unit read back

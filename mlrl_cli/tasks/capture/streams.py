@@ -36,8 +36,13 @@ class Draws:
 
 
 def draw_block(generators: list[dict[str, np.random.Generator]], n_trials: int, steps: int) -> Draws:
-    return Draws(
-        sign_u=np.stack([g["sign"].random(n_trials) for g in generators]),
-        noise=np.stack([g["noise"].standard_normal((n_trials, steps + 1)) for g in generators]),
-        policy=np.stack([g["policy"].random((n_trials, steps, 2)) for g in generators]),
-    )
+    """The next `n_trials` trials' draws of every run, each run's drawn into its own row (no
+    copies: the block is drawn in place)."""
+    n_runs = len(generators)
+    draws = Draws(sign_u=np.empty((n_runs, n_trials)), noise=np.empty((n_runs, n_trials, steps + 1)),
+                  policy=np.empty((n_runs, n_trials, steps, 2)))
+    for r, g in enumerate(generators):
+        g["sign"].random(out=draws.sign_u[r])
+        g["noise"].standard_normal(out=draws.noise[r])
+        g["policy"].random(out=draws.policy[r])
+    return draws
