@@ -53,10 +53,11 @@ class Capture(TaskKind):
                                      f"divide task.robot_step ({step})")
 
     def warm_up(self, configs) -> None:
-        if any(c.engine == "numba" for c in configs):
-            from mlrl_cli.tasks.capture.warmup import warm_up
+        from mlrl_cli.tasks.capture.warmup import solve_optimal, warm_up
 
+        if any(c.engine == "numba" for c in configs):
             warm_up()
+        solve_optimal(configs)
 
     def run_unit(self, config, learner, seeds, on_trials=None):
         from mlrl_cli.tasks.capture.run import run_unit

@@ -1,8 +1,10 @@
-"""Compile the numba kernels on tiny inputs (or load them from numba's on-disk cache)."""
+"""Before workers fork: compile the numba kernels on tiny inputs (or load them from numba's
+on-disk cache), and solve the optimal references the units will ask for."""
 from __future__ import annotations
 
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
 from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig, ReferenceConfig
+from mlrl_cli.tasks.capture import optimal
 from mlrl_cli.tasks.capture.run import run_capture
 
 
@@ -15,3 +17,12 @@ def warm_up() -> None:
     for target in ("optimal_full", "optimal_belief"):     # the DP and the policy's loop
         run_capture(task, OptimalReferenceConfig(kind="reference", target=target, grid_step=0.1,
                                                  belief_step=4.0), [0], 2, [], "numba")
+
+
+def solve_optimal(configs) -> None:
+    """Each optimal reference of these configs solved once, here: forked workers inherit the
+    solutions (`optimal.solved` keeps them) instead of each solving them again."""
+    for cfg in configs:
+        for ref in cfg.learners.values():
+            if isinstance(ref, OptimalReferenceConfig):
+                optimal.solved(cfg.task, ref.target, ref.grid_step, ref.belief_step, ref.belief_max)
