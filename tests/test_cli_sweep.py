@@ -73,8 +73,10 @@ def test_sigkill_at_any_moment_then_rerun_gives_the_uninterrupted_dataset(tmp_pa
     out = tmp_path / "killed"
     rng = random.Random(0)
     kills = 0
-    while _parts(out) < total and kills < 4:
-        proc = _start(out)
+    per_job = UNITS // 4  # a seed block's learners run as one job, write their parts together
+    # one worker: jobs end one at a time, so each kill can leave work for the next run
+    while _parts(out) < total - per_job and kills < 4:
+        proc = _start(out, "--workers", "1")
         _wait_for_parts(proc, out, min(total, _parts(out) + 1))
         time.sleep(rng.uniform(0, 0.4))
         os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its workers, mid-unit
@@ -132,7 +134,8 @@ def test_workers_1_2_and_a_dask_cluster_write_the_same_bytes(tmp_path):
     assert tree_bytes(tmp_path / "dask") == one
 
 
-def test_a_failing_unit_is_reported_others_go_on_rerun_retries_it(tmp_path):
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_failing_unit_is_reported_others_go_on_rerun_retries_it(tmp_path, workers):
     out = tmp_path / "f"
     _, _, points = load_sweep(SWEEP, [])
     units = plan_units(points)
@@ -143,7 +146,7 @@ def test_a_failing_unit_is_reported_others_go_on_rerun_retries_it(tmp_path):
     blocker = part_path(out, TRIALS, victim.name)
     blocker.mkdir(parents=True)  # a directory where the unit's part must go: its write fails
     (blocker / "x").write_text("in the way")
-    res = mlrl("sweep", SWEEP, "--out", out)
+    res = mlrl("sweep", SWEEP, "--out", out, "--workers", workers)
     assert res.returncode == 1
     assert f"1 of {UNITS} units failed" in res.stderr
     assert victim.learner in res.stderr and "task.agent_var" in res.stderr
