@@ -92,7 +92,7 @@ def sweep_section(res: CaptureResults, drawn, md_dir: Path
     per_point = []
     for point in res.success:
         tail = suffix(res, point)
-        links = [f"[{fig_number(f.caption) or stem.removesuffix(tail)}]"
+        links = [f"[{fig_number(f.caption) or f.caption.split(':')[0] or stem.removesuffix(tail)}]"
                  f"({rel(f.paths[0], md_dir)})"
                  for stem, f in drawn.figures.items() if stem.endswith(tail) and tail]
         per_point.append(f"- {point_label(res, point, FIELD_LABELS)}: {', '.join(links)}")
