@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -37,6 +38,12 @@ def test_smoke_config_end_to_end(tmp_path):
     assert len(trials) == len(learners) * 4 * 400
     assert trials.groupby(["learner", "seed"])["trial"].agg(["min", "max"]).eq([0, 399]).all().all()
     assert trials["steps"].between(1, 10).all()
+    # the Bayes optimum on the observations is at least every learner and reference on the same
+    # draws (paired by seed and trial): the mean difference is allowed 3 standard errors below 0
+    wins = trials.pivot_table(index=["seed", "trial"], columns="learner", values="success")
+    for other in learners:
+        diff = wins["optimal_belief"].astype(float) - wins[other]
+        assert diff.mean() >= -3 * diff.std(ddof=1) / np.sqrt(len(diff)), other
     assert (trials["return"] == trials["success"].map({True: 1.0, False: -1.0})).all()
     dom = pd.read_parquet(out / "dominance.parquet")
     assert set(dom["learner"]) == {"mlrl"}
