@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 import pandas as pd
 
@@ -134,7 +133,6 @@ def run_guiding(task: GuidingTask, learner_cfg, seeds: list[int], n_trials: int,
 
 def run_unit(config, learner: str, seeds: list[int], on_trials=None) -> dict[str, pd.DataFrame]:
     """One unit of an experiment config: its trials, with each trial's simulated duration."""
-    cv2.setNumThreads(1)   # a worker is one core: OpenCV's threads only contend (Canny 11 vs 20 us)
     trained = get_predictor(config.task, config.predictor) if config.predictor else None
     result = run_guiding(config.task, config.learners[learner], list(seeds), config.trials,
                          trained.predictor if trained else None, config.predictor, on_trials)
