@@ -169,3 +169,10 @@ def test_a_grid_step_that_does_not_divide_the_robots_step_is_one_line_exit_2(tmp
     assert r.exit_code == 2
     assert "learners.best.grid_step: 0.03 does not divide task.robot_step (0.2)" in r.output
     assert not (tmp_path / "out").exists()
+    # a robot that does not move has no whole number of cells either (the DP needs one or more)
+    r = CliRunner().invoke(app, ["train", str(cfg), "--out", str(tmp_path / "out"),
+                                 "--set", "task.robot_step=0", "--set",
+                                 "learners.best.grid_step=0.01"])
+    assert r.exit_code == 2
+    assert "learners.best.grid_step: 0.01 does not divide task.robot_step (0.0)" in r.output
+    assert not (tmp_path / "out").exists()

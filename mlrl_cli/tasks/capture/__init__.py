@@ -19,7 +19,8 @@ an agent that approaches it with a noisy, alternating step.
 from __future__ import annotations
 
 from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, RATE, REPORT_INPUTS,
-                                           CaptureTask, OptimalReferenceConfig, ReferenceConfig)
+                                           CaptureTask, OptimalReferenceConfig, ReferenceConfig,
+                                           robot_cells)
 from mlrl_cli.tasks.kind import TaskKind
 
 
@@ -46,11 +47,10 @@ class Capture(TaskKind):
                 raise ValueError(f"dominance_snapshots: {s} is not within 1 ... trials ({config.trials})")
         step = config.task.robot_step
         for name, learner in config.learners.items():
-            if isinstance(learner, OptimalReferenceConfig):
-                cells = step / learner.grid_step
-                if abs(cells - round(cells)) > 1e-9:
-                    raise ValueError(f"learners.{name}.grid_step: {learner.grid_step} does not "
-                                     f"divide task.robot_step ({step})")
+            if (isinstance(learner, OptimalReferenceConfig)
+                    and robot_cells(step, learner.grid_step) is None):
+                raise ValueError(f"learners.{name}.grid_step: {learner.grid_step} does not "
+                                 f"divide task.robot_step ({step})")
 
     def warm_up(self, configs) -> None:
         from mlrl_cli.tasks.capture.warmup import solve_optimal, warm_up

@@ -94,10 +94,18 @@ class OptimalReferenceConfig(Strict):
         "most 0.0003 over sigma^2 = 0.01 ... 0.15 (choice; tests/test_capture_optimal.py).")
     belief_step: float = Field(
         0.5, gt=0, description="optimal_belief: the step of its grid over the log-odds of "
-        "s_t = +1. Default 0.5: the rate agrees with step 0.1 to 0.0001 (choice).")
+        "s_t = +1 [log-odds, no unit]. Default 0.5: the rate agrees with step 0.1 to 0.0001 "
+        "(choice).")
     belief_max: float = Field(
-        12.0, gt=0, description="optimal_belief: that grid spans [-belief_max, belief_max]. "
-        "Default 12 (P(s = +1) within 6e-6 of 0 and 1 at its ends; choice).")
+        12.0, gt=0, description="optimal_belief: that grid spans [-belief_max, belief_max] "
+        "[log-odds, no unit]. Default 12 (P(s = +1) within 6e-6 of 0 and 1 at its ends; choice).")
+
+
+def robot_cells(robot_step: float, grid_step: float) -> int | None:
+    """The robot's step in cells of an optimal reference's y grid, or None when the grid step
+    does not divide it into a whole number of cells (at least one)."""
+    cells = robot_step / grid_step
+    return round(cells) if abs(cells - round(cells)) <= 1e-9 and round(cells) >= 1 else None
 
 
 UPDATED = "updated"

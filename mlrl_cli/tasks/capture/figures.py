@@ -133,6 +133,7 @@ def dominance_against_trials(res: CaptureResults, point: PointKey, learner: str,
     dom = res.dominance[point][learner]
     trials = np.asarray(dom.snapshots)
     curves = region_curves(res, point, learner)
+    regions = regions_of(res, point, learner)
     means, bands = {}, {}
     with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=(6.4, 4.0), layout="constrained")
@@ -142,7 +143,7 @@ def dominance_against_trials(res: CaptureResults, point: PointKey, learner: str,
                    else (np.nan,) * 3 for c in curves[region].T]
             m, lo, hi = (np.array(v) for v in zip(*est))
             means[region], bands[region] = m, (lo, hi)
-            cells = int(regions_of(res, point, learner)[region].sum())
+            cells = int(regions[region].sum())
             never = ", never updated" if not np.isfinite(m).any() else ""
             ax.plot(trials, m, color=colour, linestyle=dash, marker="o", markersize=3,
                     label=f"{region} ({cells} cells{never})")

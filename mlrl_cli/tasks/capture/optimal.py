@@ -36,10 +36,12 @@ import numpy as np
 from numba import njit
 from scipy.special import ndtr
 
-from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig
+from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig, robot_cells
 from mlrl_cli.tasks.capture.kernel import _step, task_vector
 
 TARGETS = ("optimal_full", "optimal_belief")
+
+
 @dataclass(frozen=True)
 class Solution:
     """A solved policy: actions [step, y cell (y = (i - n) h), lambda cell], and the DP's own
@@ -79,8 +81,8 @@ def grid_model(task: CaptureTask, h: float, informed: bool, lam_max: float = 12.
     """The grid problem of `task` at y step h (which must divide the robot's step)."""
     L, T, R = task.sight_radius, task.steps_per_trial, task.capture_radius
     u, sigma = task.agent_mean_step, task.agent_std
-    robot = task.robot_step / h
-    if abs(robot - round(robot)) > 1e-9 or round(robot) < 1:
+    robot = robot_cells(task.robot_step, h)
+    if robot is None:
         raise ValueError(f"grid step {h} must divide the robot's step {task.robot_step}")
     n = int(math.floor(L / h + 1e-9))
     x = L * (1 - np.arange(T + 1) / T)
@@ -107,7 +109,7 @@ def grid_model(task: CaptureTask, h: float, informed: bool, lam_max: float = 12.
         p_plus = 1.0 / (1.0 + np.exp(-lam))
         nxt = -(lam[:, None] + evidence(w_plus, w_minus)[None, :])
         next_cell, next_frac = _cells(lam, nxt)
-    return Model(T, n, int(round(robot)), sight, offsets, w_plus, w_minus, last, lam, p_plus,
+    return Model(T, n, robot, sight, offsets, w_plus, w_minus, last, lam, p_plus,
                  next_cell, next_frac)
 
 
@@ -193,7 +195,7 @@ def start_rate(model: Model, value: np.ndarray, informed: bool) -> float:
         return float(0.5 * (v0[0] + v0[1]))
     # ydot_0 ~ N(-s_0 u, sigma^2), cell by cell: its cell's evidence, with the sign turned
     cell, frac = _cells(model.lam, -evidence(model.w_plus, model.w_minus))
-    v = v0[cell] * (1 - frac) + v0[np.minimum(cell + 1, len(model.lam) - 1)] * frac
+    v = v0[cell] * (1 - frac) + v0[cell + 1] * frac      # _cells keeps cell + 1 on the grid
     return float(0.5 * (model.w_minus @ v + model.w_plus @ v))   # s_0 = +1: ydot_0 ~ N(-u)
 
 
@@ -208,14 +210,16 @@ def solve(task: CaptureTask, target: str, h: float, lam_step: float,
 
 
 @lru_cache(maxsize=8)
-def _solved(task_json: str, target: str, h: float, lam_step: float, lam_max: float) -> Solution:
-    return solve(CaptureTask.model_validate_json(task_json), target, h, lam_step, lam_max)
+def _solved(task_json: str, ref_json: str) -> Solution:
+    ref = OptimalReferenceConfig.model_validate_json(ref_json)
+    return solve(CaptureTask.model_validate_json(task_json), ref.target, ref.grid_step,
+                 ref.belief_step, ref.belief_max)
 
 
-def solved(task: CaptureTask, target: str, h: float, lam_step: float,
-           lam_max: float) -> Solution:
-    """`solve`, once per process for the same task and grids (every unit of a run asks)."""
-    return _solved(task.model_dump_json(), target, h, lam_step, lam_max)
+def solved(task: CaptureTask, ref: OptimalReferenceConfig) -> Solution:
+    """`solve` for an optimal reference, once per process for the same task and reference (every
+    unit of a run asks; the capture warm-up asks first, so forked workers inherit it)."""
+    return _solved(task.model_dump_json(), ref.model_dump_json())
 
 
 def convergence(task: CaptureTask, ref: OptimalReferenceConfig) -> tuple[float, float]:

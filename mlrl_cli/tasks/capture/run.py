@@ -146,9 +146,8 @@ class _LearnerRun:
         self.is_td = isinstance(cfg, TDLearnerConfig)
         self.learner = MLRL.from_config(cfg, n_runs, env.N_ACTIONS) if self.is_td else None
         self.reference = None if self.is_td else cfg.target
-        self.optimum = (optimal.solved(task, cfg.target, cfg.grid_step, cfg.belief_step,
-                                       cfg.belief_max)
-                        if isinstance(cfg, OptimalReferenceConfig) else None)
+        self.optimum = (optimal.solved(task, cfg) if isinstance(cfg, OptimalReferenceConfig)
+                        else None)
         self.compiled = (_compiled_arguments(task, self.learner)
                          if self.is_td and engine == "numba" else None)
         self.snaps: dict[int, np.ndarray] = {}

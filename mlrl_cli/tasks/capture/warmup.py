@@ -25,4 +25,4 @@ def solve_optimal(configs) -> None:
     for cfg in configs:
         for ref in cfg.learners.values():
             if isinstance(ref, OptimalReferenceConfig):
-                optimal.solved(cfg.task, ref.target, ref.grid_step, ref.belief_step, ref.belief_max)
+                optimal.solved(cfg.task, ref)
