@@ -191,8 +191,8 @@ def still_rising(res: Results) -> list[str]:
     """The learners whose rate is shown rising over the last half of the run."""
     window = summary_window(res)
     refs = set(res.references())
-    return [n for n in res.learner_names() if n not in refs
-            if (t := st.end_trend(res.success[()][n], window)) is not None
+    return [n for n in res.learner_names()
+            if n not in refs and (t := st.end_trend(res.success[()][n], window)) is not None
             and st.interval_sign(t[1][1], t[1][2]) > 0]
 
 
