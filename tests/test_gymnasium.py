@@ -259,3 +259,37 @@ def test_loading_a_gymnasium_config_imports_no_heavy_module():
             "'mlrl_cli.tasks.guiding', 'mlrl_cli.tasks.gymnasium.run') if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["[]"]
+
+
+@pytest.mark.parametrize("env_id", ["CliffWalking-v1", "FrozenLake-v1", "MountainCar-v0",
+                                    "Blackjack-v1"])
+def test_batch_steps_as_gymnasiums_sync_vector_env(env_id):
+    """The runner's vector env (Batch) gives what SyncVectorEnv with autoreset off gives, on a
+    Discrete, a Box and a Tuple-of-Discrete observation space: the same observations (values
+    and dtype), rewards, terminations and truncations, through masked resets."""
+    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+    from mlrl_cli.tasks.gymnasium.envs import Batch
+
+    n = 5
+    ours = Batch([gym.make(env_id, max_episode_steps=30) for _ in range(n)])
+    theirs = SyncVectorEnv([lambda: gym.make(env_id, max_episode_steps=30)] * n,
+                           autoreset_mode=AutoresetMode.DISABLED)
+    rng = np.random.default_rng(1)
+    a, b = ours.reset(seed=[3, 1, 4, 1, 5])[0], theirs.reset(seed=[3, 1, 4, 1, 5])[0]
+    ended = 0
+    for _ in range(80):
+        for x, y in zip(*(v if isinstance(v, tuple) else (v,) for v in (a, b))):
+            assert x.dtype == y.dtype and np.array_equal(x, y)
+        actions = rng.integers(0, ours.single_action_space.n, n)
+        *a_step, _ = ours.step(actions)
+        *b_step, _ = theirs.step(actions)
+        a, b = a_step[0], b_step[0]
+        for x, y in zip(a_step[1:], b_step[1:]):
+            assert np.array_equal(x, y)
+        done = a_step[2] | a_step[3]
+        ended += done.sum()
+        if done.any():
+            a = ours.reset(options={"reset_mask": done})[0]
+            b = theirs.reset(options={"reset_mask": done})[0]
+    assert ended > 0     # the masked resets were exercised

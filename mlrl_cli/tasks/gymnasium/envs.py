@@ -13,7 +13,8 @@ from functools import lru_cache
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
 from mlrl_cli.tasks.gymnasium.config import GymnasiumTask
 
@@ -22,9 +23,13 @@ DRAWS_PER_BLOCK = 1024
 yields the same numbers in blocks of any size)."""
 
 
-def make_env(task: GymnasiumTask) -> gym.Env:
-    """gymnasium.make of the task's id, kwargs and time limit; ValueError in one line."""
+def make_env(task: GymnasiumTask, check: bool = True) -> gym.Env:
+    """gymnasium.make of the task's id, kwargs and time limit; ValueError in one line. With
+    check=False, without Gymnasium's passive env checker (which checks only an env's first
+    reset and step, yet costs a wrapper call on every step)."""
     limit = {} if task.max_episode_steps is None else {"max_episode_steps": task.max_episode_steps}
+    if not check:
+        limit["disable_env_checker"] = True
     try:
         return gym.make(task.id, **limit, **task.kwargs)
     except Exception as e:  # noqa: BLE001 - any failure of a user's env is one line
@@ -54,19 +59,69 @@ def n_actions(action_space: spaces.Space) -> int:
     return int(action_space.n)
 
 
+class Batch(VectorEnv):
+    """A Gymnasium vector env over given envs, stepped in turn in this process, autoreset off
+    and no infos (the runner reads none). It is SyncVectorEnv(copy=False,
+    autoreset_mode=DISABLED) without its per-env info merging and generic batching, which cost
+    more than CliffWalking's own step: 27 us against 17 us per env step."""
+
+    metadata = {"autoreset_mode": AutoresetMode.DISABLED}
+
+    def __init__(self, envs: list[gym.Env]):
+        self.envs = envs
+        self.num_envs = len(envs)
+        self.single_observation_space = envs[0].observation_space
+        self.single_action_space = envs[0].action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        space = self.single_observation_space
+        self._stack = isinstance(space, (spaces.Discrete, spaces.Box, spaces.MultiDiscrete))
+        self._out = None if self._stack else create_empty_array(space, self.num_envs)
+        self._obs = [None] * self.num_envs
+
+    def _batch(self):
+        """The envs' last observations as one batch, as gymnasium's `concatenate` lays it out
+        (a stack for Discrete, Box and MultiDiscrete; `concatenate` itself otherwise)."""
+        if self._stack:
+            return np.stack(self._obs).astype(self.single_observation_space.dtype, copy=False)
+        return concatenate(self.single_observation_space, self._obs, self._out)
+
+    def reset(self, *, seed=None, options=None):
+        """Reset every env (seed: a list, one each, or an int s giving env i the seed s + i, as
+        gymnasium's vector envs do) or, with options {"reset_mask": mask}, the masked envs
+        only; the batch of observations and no infos."""
+        mask = (options or {}).get("reset_mask")
+        if seed is None or isinstance(seed, int):
+            seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+        for i, env in enumerate(self.envs):
+            if mask is None or mask[i]:
+                self._obs[i] = env.reset(seed=seeds[i])[0]
+        return self._batch(), {}
+
+    def step(self, actions):
+        rewards = np.empty(self.num_envs)
+        terminated = np.empty(self.num_envs, dtype=bool)
+        truncated = np.empty(self.num_envs, dtype=bool)
+        for i, env in enumerate(self.envs):
+            self._obs[i], rewards[i], terminated[i], truncated[i], _ = env.step(actions[i])
+        return self._batch(), rewards, terminated, truncated, {}
+
+
 class LiveEnvs:
     """The runs' envs, those still in their episodes stepped together as one vector env: a run
     done with its episodes leaves it, so the others do not wait on a run that no longer learns.
     Autoreset is off: the runner resets an env whose episode ended (`restart`)."""
 
     def __init__(self, task: GymnasiumTask, n_runs: int):
-        self._envs = [make_env(task) for _ in range(n_runs)]
+        # the first run's env keeps Gymnasium's env checker: it checks a first reset and step
+        self._envs = [make_env(task, check=r == 0) for r in range(n_runs)]
         self.runs = np.arange(n_runs)            # the runs in the vector env, in its order
         self.vec = self._vector()
 
-    def _vector(self) -> SyncVectorEnv:
-        return SyncVectorEnv([lambda e=e: e for e in (self._envs[r] for r in self.runs)],
-                             copy=False, autoreset_mode=AutoresetMode.DISABLED)
+    def _vector(self) -> Batch:
+        return Batch([self._envs[r] for r in self.runs])
 
     def reset(self, seeds: list[int]):
         """Every run's first reset, seeding its env; the observations [run, ...]."""
