@@ -6,7 +6,9 @@ arithmetic follows `mlrl_cli.tasks.capture.env` and `.binning`, the learner's
 
 The step loop is flat: its helpers take scalars only. A helper taking an array costs numba a
 reference-count increment and decrement of every array argument on every call, even inlined;
-in this loop that was about a third of the time (issue 12).
+in this loop that was about a third of the time (issue 12). What depends on the step alone
+(x and its bins) is tabled once per call, and the action is chosen by selects over three scalar
+Q values, with every tie-breaking rank the draw allows computed before they are known.
 """
 from __future__ import annotations
 
@@ -40,7 +42,7 @@ def _bin(component, value, n_bins, sight_radius, ydot_max):
 @njit(cache=True, inline="always")
 def _step(t, y, sign, action, z, L, T, R, delta_robot, u, sigma):
     """Rules 1-6 of the spec: returns (x', y', ydot', s', reward, trial over)."""
-    d = (action - 1) * delta_robot
+    d = -delta_robot if action == 0 else (0.0 if action == 1 else delta_robot)  # (a - 1) Delta
     ydot = sign * u + sigma * z
     y = y + ydot - d
     x = L * (1 - (t + 1) / T)
@@ -56,7 +58,7 @@ def run_td_block(
     weights, step_sizes, bias, epsilon, gamma, q_learning,
     sign_u, noise, policy, success, steps, returns,
 ):
-    """Run K trials of every run; q [run, cell, action] is updated in place.
+    """Run K trials of every run; q [run, cell, action] (three actions) is updated in place.
 
     task = (L, T, R, Delta, u, sigma, ydot_max) as float64. Per step: bin the observation,
     phi_k(o) for every layer, Q(o, .) = b + sum_k w_k Q_k(phi_k(o), .) (eq. 12), epsilon-greedy
@@ -66,15 +68,25 @@ def run_td_block(
                                                 task[4], task[5], task[6])
     n_layers = offsets.shape[0]
     n_features = feat_comp.shape[0]
-    n_actions = q.shape[2]
+    if q.shape[2] != 3:
+        raise ValueError("run_td_block: the capture task has three actions")
+    xs = np.empty(T + 1)  # x of the observation o_s: L at s = 0, then _step's
+    xs[0] = L
+    for t in range(T):
+        xs[t + 1] = L * (1 - (t + 1) / T)
+    x_bins = np.zeros((n_features, T + 1), dtype=np.int64)
+    for f in range(n_features):
+        if feat_comp[f] == X:
+            for s in range(T + 1):
+                x_bins[f, s] = _bin(X, xs[s], feat_bins[f], L, ydot_max)
     fbin = np.zeros(n_features, dtype=np.int64)
     cells = np.zeros(n_layers, dtype=np.int64)
     cells_next = np.zeros(n_layers, dtype=np.int64)
-    qv = np.zeros(n_actions)
     for r in range(q.shape[0]):
+        qr = q[r]
         for k in range(sign_u.shape[1]):
             sign = 1.0 if sign_u[r, k] < 0.5 else -1.0
-            x, y = L, 0.0
+            y = 0.0
             ydot = -sign * u + sigma * noise[r, k, 0]
             total, reward, q_now = 0.0, 0.0, 0.0
             a = 0
@@ -83,56 +95,52 @@ def run_td_block(
                 # phi_k(o_{t+1}) of every layer, from the per-feature bins
                 for f in range(n_features):
                     c = feat_comp[f]
-                    v = x if c == X else (y if c == Y else ydot)
-                    fbin[f] = _bin(c, v, feat_bins[f], L, ydot_max)
+                    if c == X:
+                        fbin[f] = x_bins[f, t + 1]
+                    else:
+                        fbin[f] = _bin(c, y if c == Y else ydot, feat_bins[f], L, ydot_max)
                 for j in range(n_layers):
                     cell = offsets[j]
                     for i in range(layer_ncomp[j]):
                         cell += fbin[layer_feature[j, i]] * layer_stride[j, i]
                     cells_next[j] = cell
-                for b in range(n_actions):  # Q(o_{t+1}, .) (eq. 12)
-                    value = bias
-                    for j in range(n_layers):
-                        value = value + weights[j] * q[r, cells_next[j], b]
-                    qv[b] = value
+                q0, q1, q2 = bias, bias, bias  # Q(o_{t+1}, .) (eq. 12)
+                for j in range(n_layers):
+                    cell, w = cells_next[j], weights[j]
+                    q0 = q0 + w * qr[cell, 0]
+                    q1 = q1 + w * qr[cell, 1]
+                    q2 = q2 + w * qr[cell, 2]
                 if t >= 0 and q_learning:
-                    best = qv[0]
-                    for b in range(1, n_actions):
-                        if qv[b] > best:
-                            best = qv[b]
+                    best = q1 if q1 > q0 else q0
+                    best = q2 if q2 > best else best
                     delta = reward + gamma * best - q_now
                     for j in range(n_layers):
-                        q[r, cells[j], a] += step_sizes[j] * delta
-                    for b in range(n_actions):  # the update may have touched o_{t+1}'s cells
-                        value = bias
-                        for j in range(n_layers):
-                            value = value + weights[j] * q[r, cells_next[j], b]
-                        qv[b] = value
-                # epsilon-greedy; greedy ties broken by the floor(u_choice * n_tied)-th tied
-                u_explore, u_choice = policy[r, k, t + 1, 0], policy[r, k, t + 1, 1]
-                if u_explore < epsilon:
-                    a_next = explore_action(u_choice, n_actions)
-                else:
-                    best = qv[0]
-                    for b in range(1, n_actions):
-                        if qv[b] > best:
-                            best = qv[b]
-                    n_tied = 0
-                    for b in range(n_actions):
-                        if qv[b] == best:
-                            n_tied += 1
-                    rank = tied_rank(u_choice, n_tied)
-                    a_next = n_actions - 1  # unreachable: u_choice < 1
-                    for b in range(n_actions):
-                        if qv[b] == best:
-                            if rank == 0:
-                                a_next = b
-                                break
-                            rank -= 1
-                if t >= 0 and not q_learning:
-                    delta = reward + gamma * qv[a_next] - q_now
+                        qr[cells[j], a] += step_sizes[j] * delta
+                    q0, q1, q2 = bias, bias, bias  # the update may have touched o_{t+1}'s cells
                     for j in range(n_layers):
-                        q[r, cells[j], a] += step_sizes[j] * delta
+                        cell, w = cells_next[j], weights[j]
+                        q0 = q0 + w * qr[cell, 0]
+                        q1 = q1 + w * qr[cell, 1]
+                        q2 = q2 + w * qr[cell, 2]
+                # epsilon-greedy; greedy ties broken by the floor(u_choice * n_tied)-th tied.
+                # Selects, not branches, and every rank the draw can give computed before the
+                # Q values arrive: only comparisons stand between Q and the action
+                u_explore, u_choice = policy[r, k, t + 1, 0], policy[r, k, t + 1, 1]
+                rank2, rank3 = tied_rank(u_choice, 2), tied_rank(u_choice, 3)
+                best = q1 if q1 > q0 else q0
+                best = q2 if q2 > best else best
+                e0, e1, e2 = q0 == best, q1 == best, q2 == best
+                # n_tied = e0 + e1 + e2 (rank 0 when one is tied; when that one is action 2 the
+                # rank-th tied is 2 whatever rank says)
+                rank = (rank3 if e2 else rank2) if e0 and e1 else (rank2 if e2 else 0)
+                # the rank-th tied action: action 1 is it when rank counts the ties before it
+                greedy = 0 if e0 and rank == 0 else (1 if e1 and rank == int(e0) else 2)
+                a_next = explore_action(u_choice, 3) if u_explore < epsilon else greedy
+                if t >= 0 and not q_learning:
+                    q_next = q0 if a_next == 0 else (q1 if a_next == 1 else q2)
+                    delta = reward + gamma * q_next - q_now
+                    for j in range(n_layers):
+                        qr[cells[j], a] += step_sizes[j] * delta
                 a = a_next
                 for j in range(n_layers):
                     cells[j] = cells_next[j]
@@ -142,10 +150,10 @@ def run_td_block(
                 total += reward
                 q_now = bias  # Q(o_t, a_t), after any update of o_t's cells
                 for j in range(n_layers):
-                    q_now = q_now + weights[j] * q[r, cells[j], a]
+                    q_now = q_now + weights[j] * qr[cells[j], a]
                 if done:
                     for j in range(n_layers):
-                        q[r, cells[j], a] += step_sizes[j] * (reward - q_now)
+                        qr[cells[j], a] += step_sizes[j] * (reward - q_now)
                     success[r, k] = reward == 1.0
                     steps[r, k] = t + 1
                     returns[r, k] = total
