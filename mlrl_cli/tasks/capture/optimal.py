@@ -133,8 +133,9 @@ def _cells(grid: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray
 @njit(cache=True)
 def _backward(steps, n, robot, sight, offsets, w_plus, w_minus, last, p_plus, next_cell,
               next_frac, policy, value):
-    """Backward induction; fills policy [T, 2n+1, n_lam] and value [T, 2n+1, n_lam] (the
-    capture probability from each state under the best policy)."""
+    """Backward induction; fills policy [T, 2n+1, n_lam] and value [T, n_lam, 2n+1] (the
+    capture probability from each state under the best policy; y last, so that the sums below
+    run along it)."""
     n_lam, K = p_plus.shape[0], offsets.shape[0]
     t = steps - 1
     for i in range(-sight[t], sight[t] + 1):
@@ -144,48 +145,55 @@ def _backward(steps, n, robot, sight, offsets, w_plus, w_minus, last, p_plus, ne
                 q = p_plus[l] * last[i + n, 1, a] + (1.0 - p_plus[l]) * last[i + n, 0, a]
                 if q > best:
                     best, best_a = q, a
-            value[t, i + n, l] = best
+            value[t, l, i + n] = best
             policy[t, i + n, l] = best_a
     # Q_t(i, l, a) depends on i and a only through y_t - d = (i - (a - 1) robot) h: the sum
-    # over the agent's step is taken once per such shift and read three times
+    # over the agent's step is taken once per such shift and read three times. The sum of each
+    # shift adds its terms in the order of the agent's step; the loop over the shifts is the
+    # inner one, so that the shifts' sums (independent) proceed side by side
     reach = sight[steps - 1] + robot
     sums = np.empty(2 * reach + 1)
     for t in range(steps - 2, -1, -1):
         lim = sight[t + 1]
+        lo, hi = -sight[t] - robot, sight[t] + robot
         for l in range(n_lam):
             p = p_plus[l]
-            for shift in range(-sight[t] - robot, sight[t] + robot + 1):
-                q = 0.0
-                k_lo = max(0, -lim - shift - offsets[0])     # j = shift + offsets[k] in sight
-                k_hi = min(K - 1, lim - shift - offsets[0])
-                for k in range(k_lo, k_hi + 1):
-                    j = shift + offsets[k]
-                    w = p * w_plus[k] + (1.0 - p) * w_minus[k]
-                    c, f = next_cell[l, k], next_frac[l, k]
-                    v = value[t + 1, j + n, c]
-                    if f > 0.0:
-                        v = v * (1.0 - f) + value[t + 1, j + n, c + 1] * f
-                    q += w * v
-                sums[shift + reach] = q
+            sums[:] = 0.0
+            for k in range(K):
+                o = offsets[k]
+                s_lo, s_hi = max(lo, -lim - o), min(hi, lim - o)   # y_{t+1} = s + o in sight
+                w = p * w_plus[k] + (1.0 - p) * w_minus[k]
+                c, f = next_cell[l, k], next_frac[l, k]
+                if s_lo > s_hi:
+                    continue
+                # views from the first shift on: indices from 0 let the loop run in SIMD lanes
+                out = sums[s_lo + reach:s_hi + reach + 1]
+                v0 = value[t + 1, c, s_lo + o + n:]
+                if f > 0.0:
+                    v1, g = value[t + 1, c + 1, s_lo + o + n:], 1.0 - f
+                    for s in range(out.shape[0]):
+                        out[s] += w * (v0[s] * g + v1[s] * f)
+                else:
+                    for s in range(out.shape[0]):
+                        out[s] += w * v0[s]
             for i in range(-sight[t], sight[t] + 1):
                 best, best_a = -1.0, 0
                 for a in range(3):
                     q = sums[i - (a - 1) * robot + reach]
                     if q > best:
                         best, best_a = q, a
-                value[t, i + n, l] = best
+                value[t, l, i + n] = best
                 policy[t, i + n, l] = best_a
 
 
 def solve_model(model: Model) -> tuple[np.ndarray, np.ndarray]:
     """(policy, value), both [T, 2n+1, n_lam]."""
-    shape = (model.steps, 2 * model.n + 1, len(model.lam))
-    policy = np.zeros(shape, dtype=np.int64)
-    value = np.zeros(shape)
+    policy = np.zeros((model.steps, 2 * model.n + 1, len(model.lam)), dtype=np.int64)
+    value = np.zeros((model.steps, len(model.lam), 2 * model.n + 1))
     _backward(model.steps, model.n, model.robot, model.sight, model.offsets, model.w_plus,
               model.w_minus, model.last, model.p_plus, model.next_cell, model.next_frac,
               policy, value)
-    return policy, value
+    return policy, np.ascontiguousarray(value.transpose(0, 2, 1))
 
 
 def start_rate(model: Model, value: np.ndarray, informed: bool) -> float:
