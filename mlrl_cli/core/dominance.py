@@ -1,7 +1,6 @@
 """Dominance of the first layer, D_1 (paper, eq. 15), and which of its cells were ever updated."""
 from __future__ import annotations
 
-import itertools
 from typing import Callable
 
 import numpy as np
@@ -17,7 +16,8 @@ def _over_full_grid(q: np.ndarray, layers: list[Layer],
     components the first layer does not see -> [run, *first layer's bins], in its order."""
     components = layer_components(layers)
     names = list(components)
-    grid = np.array(list(itertools.product(*(range(n) for n in components.values()))))
+    # every cell, the last component fastest (itertools.product's order)
+    grid = np.indices(tuple(components.values())).reshape(len(names), -1).T
     bin_index = {(name, components[name]): grid[:, i] for i, name in enumerate(names)}
     rows, offset = [], 0
     for layer in layers:

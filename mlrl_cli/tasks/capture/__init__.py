@@ -55,8 +55,7 @@ class Capture(TaskKind):
     def warm_up(self, configs) -> None:
         from mlrl_cli.tasks.capture.warmup import solve_optimal, warm_up
 
-        if any(c.engine == "numba" for c in configs):
-            warm_up()
+        warm_up([c for c in configs if c.engine == "numba"])
         solve_optimal(configs)
 
     def run_unit(self, config, learner, seeds, on_trials=None):

@@ -34,7 +34,6 @@ from functools import lru_cache
 
 import numpy as np
 from numba import njit
-from scipy.special import ndtr
 
 from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig, robot_cells
 from mlrl_cli.tasks.capture.kernel import _step, task_vector
@@ -79,6 +78,10 @@ class Model:
 def grid_model(task: CaptureTask, h: float, informed: bool, lam_max: float = 12.0,
                lam_step: float = 0.5, tail: float = 6.0) -> Model:
     """The grid problem of `task` at y step h (which must divide the robot's step)."""
+    # here, not at the top: importing scipy.special takes 0.3 s (it parses its docstrings), and
+    # a run without optimal references, or whose warm-up solved them, never needs it
+    from scipy.special import ndtr
+
     L, T, R = task.sight_radius, task.steps_per_trial, task.capture_radius
     u, sigma = task.agent_mean_step, task.agent_std
     robot = robot_cells(task.robot_step, h)

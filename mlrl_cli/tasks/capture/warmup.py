@@ -1,5 +1,5 @@
-"""Before workers fork: compile the numba kernels on tiny inputs (or load them from numba's
-on-disk cache), and solve the optimal references the units will ask for."""
+"""Before workers fork: compile the numba kernels the configs' learners use on tiny inputs (or
+load them from numba's on-disk cache), and solve the optimal references the units will ask for."""
 from __future__ import annotations
 
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
@@ -8,15 +8,22 @@ from mlrl_cli.tasks.capture import optimal
 from mlrl_cli.tasks.capture.run import run_capture
 
 
-def warm_up() -> None:
+def warm_up(configs) -> None:
+    """Each kernel that some learner of `configs` steps with, run once (a kernel nobody uses
+    is not loaded: loading one costs tens of ms, the optimal ones' DP imports scipy)."""
+    learners = [learner for cfg in configs for learner in cfg.learners.values()]
     task = CaptureTask(steps_per_trial=2)
-    two = TDLearnerConfig(kind="td", layers=[LayerSpec(inputs={"x": 2}), LayerSpec(inputs={"x": 2, "ydot": 2})])
-    for target in ("sarsa", "q_learning"):
-        run_capture(task, two.model_copy(update={"target": target}), [0], 2, [], "numba")
-    run_capture(task, ReferenceConfig(kind="reference", target="position"), [0], 2, [], "numba")
-    for target in ("optimal_full", "optimal_belief"):     # the DP and the policy's loop
-        run_capture(task, OptimalReferenceConfig(kind="reference", target=target, grid_step=0.1,
-                                                 belief_step=4.0), [0], 2, [], "numba")
+    if any(isinstance(ln, TDLearnerConfig) for ln in learners):  # one kernel for both targets
+        run_capture(task, TDLearnerConfig(kind="td", layers=[
+            LayerSpec(inputs={"x": 2}), LayerSpec(inputs={"x": 2, "ydot": 2})]), [0], 2, [],
+            "numba")
+    if any(isinstance(ln, ReferenceConfig) for ln in learners):
+        run_capture(task, ReferenceConfig(kind="reference", target="position"), [0], 2, [],
+                    "numba")
+    if any(isinstance(ln, OptimalReferenceConfig) for ln in learners):  # the policy's loop
+        run_capture(task, OptimalReferenceConfig(kind="reference", target="optimal_belief",
+                                                 grid_step=0.1, belief_step=4.0), [0], 2, [],
+                    "numba")
 
 
 def solve_optimal(configs) -> None:
