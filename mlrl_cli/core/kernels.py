@@ -48,3 +48,15 @@ def layer_tables(layers, features):
         offsets[k] = offset
         offset += layer.n_cells
     return layer_feature, layer_stride, layer_ncomp, offsets
+
+
+def feature_strides(layers, features) -> tuple[tuple[int, ...], ...]:
+    """Each layer's stride of each of `features` (0 for a feature it does not see), so that a
+    layer's cell is its offset plus sum over features of bin * stride: tuples, which a compiled
+    loop takes as constants of its type (one compilation per shape, loops over them unrolled)."""
+    layer_feature, layer_stride, layer_ncomp, _ = layer_tables(layers, features)
+    dense = np.zeros((len(layers), len(features)), dtype=np.int64)
+    for k in range(len(layers)):
+        for c in range(layer_ncomp[k]):
+            dense[k, layer_feature[k, c]] = layer_stride[k, c]
+    return tuple(tuple(int(v) for v in row) for row in dense)

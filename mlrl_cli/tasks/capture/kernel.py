@@ -54,31 +54,33 @@ def _step(t, y, sign, action, z, L, T, R, delta_robot, u, sigma):
 
 @njit(cache=True, nogil=True)
 def run_td_block(
-    q, task, feat_comp, feat_bins, layer_feature, layer_stride, layer_ncomp, offsets,
-    weights, step_sizes, bias, epsilon, gamma, q_learning,
-    sign_u, noise, policy, success, steps, returns,
+    q, task, feat_comp, feat_bins, strides, offsets, weights, step_sizes, bias, epsilon, gamma,
+    q_learning, sign_u, noise, policy, success, steps, returns,
 ):
     """Run K trials of every run; q [run, cell, action] (three actions) is updated in place.
 
     task = (L, T, R, Delta, u, sigma, ydot_max) as float64. Per step: bin the observation,
     phi_k(o) for every layer, Q(o, .) = b + sum_k w_k Q_k(phi_k(o), .) (eq. 12), epsilon-greedy
     with ties broken by u_choice, and the TD update Q_k(phi_k(o), a) += alpha_k delta (eq. 13).
+
+    The layers come as tuples (`layout`): numba compiles the loop once per number of layers and
+    of features, and its loops over them are unrolled, their parameters in registers.
     """
     L, T, R, delta_robot, u, sigma, ydot_max = (task[0], int(task[1]), task[2], task[3],
                                                 task[4], task[5], task[6])
-    n_layers = offsets.shape[0]
-    n_features = feat_comp.shape[0]
+    n_layers = len(offsets)
+    n_features = len(feat_comp)
     if q.shape[2] != 3:
         raise ValueError("run_td_block: the capture task has three actions")
     xs = np.empty(T + 1)  # x of the observation o_s: L at s = 0, then _step's
     xs[0] = L
     for t in range(T):
         xs[t + 1] = L * (1 - (t + 1) / T)
-    x_bins = np.zeros((n_features, T + 1), dtype=np.int64)
+    x_bins = np.zeros((T + 1, n_features), dtype=np.int64)
     for f in range(n_features):
         if feat_comp[f] == X:
             for s in range(T + 1):
-                x_bins[f, s] = _bin(X, xs[s], feat_bins[f], L, ydot_max)
+                x_bins[s, f] = _bin(X, xs[s], feat_bins[f], L, ydot_max)
     fbin = np.zeros(n_features, dtype=np.int64)
     cells = np.zeros(n_layers, dtype=np.int64)
     cells_next = np.zeros(n_layers, dtype=np.int64)
@@ -96,17 +98,16 @@ def run_td_block(
                 for f in range(n_features):
                     c = feat_comp[f]
                     if c == X:
-                        fbin[f] = x_bins[f, t + 1]
+                        fbin[f] = x_bins[t + 1, f]
                     else:
                         fbin[f] = _bin(c, y if c == Y else ydot, feat_bins[f], L, ydot_max)
-                for j in range(n_layers):
-                    cell = offsets[j]
-                    for i in range(layer_ncomp[j]):
-                        cell += fbin[layer_feature[j, i]] * layer_stride[j, i]
-                    cells_next[j] = cell
                 q0, q1, q2 = bias, bias, bias  # Q(o_{t+1}, .) (eq. 12)
                 for j in range(n_layers):
-                    cell, w = cells_next[j], weights[j]
+                    cell = offsets[j]
+                    for f in range(n_features):
+                        cell += fbin[f] * strides[j][f]
+                    cells_next[j] = cell
+                    w = weights[j]
                     q0 = q0 + w * qr[cell, 0]
                     q1 = q1 + w * qr[cell, 1]
                     q2 = q2 + w * qr[cell, 2]

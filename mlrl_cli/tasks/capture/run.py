@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from mlrl_cli.core.dominance import dominance, updated
-from mlrl_cli.core.kernels import layer_tables
+from mlrl_cli.core.kernels import feature_strides, layer_tables
 from mlrl_cli.core.learner import MLRL, components
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.results import DOMINANCE, TRIALS, Columns, trial_columns
@@ -178,15 +178,15 @@ class _LearnerRun:
 
 
 def _compiled_arguments(task, learner: MLRL):
+    """What run_td_block takes of the task and the learner's layers: the layers as tuples (its
+    type, so one compilation per number of layers and of features)."""
     features = list(components(learner.layers).items())
     codes = {name: i for i, name in enumerate(COMPONENTS)}
-    feat_comp = np.array([codes[c] for c, _ in features], dtype=np.int64)
-    feat_bins = np.array([n for _, n in features], dtype=np.int64)
-    layer_feature, layer_stride, layer_ncomp, offsets = layer_tables(learner.layers, features)
-    weights = np.array([layer.weight for layer in learner.layers])
-    step_sizes = np.array([layer.step_size for layer in learner.layers])
-    return (task_vector(task), feat_comp, feat_bins, layer_feature, layer_stride, layer_ncomp,
-            offsets, weights, step_sizes)
+    _, _, _, offsets = layer_tables(learner.layers, features)
+    return (task_vector(task), tuple(codes[c] for c, _ in features),
+            tuple(n for _, n in features), feature_strides(learner.layers, features),
+            tuple(int(o) for o in offsets), tuple(float(layer.weight) for layer in learner.layers),
+            tuple(float(layer.step_size) for layer in learner.layers))
 
 
 def _outcome_arrays(shape):

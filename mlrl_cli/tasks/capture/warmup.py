@@ -2,7 +2,8 @@
 load them from numba's on-disk cache), and solve the optimal references the units will ask for."""
 from __future__ import annotations
 
-from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
+from mlrl_cli.core.learner import components, layers_from_config
+from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig, ReferenceConfig
 from mlrl_cli.tasks.capture import optimal
 from mlrl_cli.tasks.capture.run import run_capture
@@ -13,10 +14,14 @@ def warm_up(configs) -> None:
     is not loaded: loading one costs tens of ms, the optimal ones' DP imports scipy)."""
     learners = [learner for cfg in configs for learner in cfg.learners.values()]
     task = CaptureTask(steps_per_trial=2)
-    if any(isinstance(ln, TDLearnerConfig) for ln in learners):  # one kernel for both targets
-        run_capture(task, TDLearnerConfig(kind="td", layers=[
-            LayerSpec(inputs={"x": 2}), LayerSpec(inputs={"x": 2, "ydot": 2})]), [0], 2, [],
-            "numba")
+    shapes = set()  # the TD kernel is compiled per number of layers and of features
+    for ln in learners:
+        if isinstance(ln, TDLearnerConfig):
+            layers = layers_from_config(ln)
+            shape = (len(layers), len(components(layers)))
+            if shape not in shapes:
+                shapes.add(shape)
+                run_capture(task, ln, [0], 2, [], "numba")
     if any(isinstance(ln, ReferenceConfig) for ln in learners):
         run_capture(task, ReferenceConfig(kind="reference", target="position"), [0], 2, [],
                     "numba")
