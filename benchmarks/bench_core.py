@@ -3,27 +3,33 @@
 Measures, in one run, each the median of several repetitions (the machine is shared and noisy):
   - the compiled loop (numba engine), one core: the kernel alone, the draws of its random
     numbers, and the two together as `mlrl train` runs them (one draw of a seed block for all
-    five learners of paper.yaml, so a learner's step carries a fifth of the draws);
+    the learners of paper.yaml: five when the target was set, seven since the optimal
+    references joined, so a learner's step carries a fifth or a seventh of the draws);
   - the numpy reference (all runs batched, one Python iteration per step);
   - a plain per-step Python loop of the same learner (tests/plain_capture.py),
-and prints ns per step and the ratios against the plain loop. With --paper it also times
-`mlrl train configs/capture/paper.yaml` end to end (five learners, 100 seeds x 20,000 trials)
-on 2 workers and on 1.
+and prints ns per step and the ratios against the plain loop, each timed in this thread's CPU
+time (other processes on a shared machine inflate wall time, not that). With --paper it also
+times `mlrl train` end to end (100 seeds x 20,000 trials) of paper.yaml's five learners of the
+target (without optimal_full and optimal_belief) and of paper.yaml itself (seven), on 2 workers
+and on 1: wall time, and the CPU time (user + system) of the run's processes.
 
     python benchmarks/bench_core.py [--repeats 5] [--paper]
 
-Targets (issue 12): the kernel with its draws <= 60 ns per step; paper.yaml <= 4.0 s wall on
-2 workers and <= 6.5 s on 1 (on an idle 2-core machine).
+Targets (issue 12): the kernel with its draws <= 60 ns per step; paper.yaml (five learners)
+<= 4.0 s wall on 2 workers and <= 6.5 s on 1 (on an idle 2-core machine).
 """
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -38,7 +44,8 @@ from tests.plain_capture import PlainLearner, run_trial  # noqa: E402
 TASK = CaptureTask()
 MLRL = TDLearnerConfig(kind="td", layers=[LayerSpec(inputs={"x": 4, "y": 100}),
                                           LayerSpec(inputs={"x": 4, "y": 100, "ydot": 2})])
-SHARING = 5  # learners of paper.yaml stepping through one draw of a seed block
+PAPER = ROOT / "configs/capture/paper.yaml"
+OPTIMAL = ("optimal_full", "optimal_belief")  # the learners paper.yaml gained after the target
 
 
 def compiled_ns(seeds: int, trials: int) -> tuple[float, float]:
@@ -51,20 +58,20 @@ def compiled_ns(seeds: int, trials: int) -> tuple[float, float]:
         learner = Learner.from_config(MLRL, len(gens), 3)
         compiled = run._compiled_arguments(TASK, learner)
         for start in range(0, trials, run.BLOCK_TRIALS):
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             block = draw_block(gens, min(run.BLOCK_TRIALS, trials - start), TASK.steps_per_trial)
-            t1 = time.perf_counter()
+            t1 = time.thread_time()
             out = run._run_td_numba(learner, compiled, block)
-            kernel += time.perf_counter() - t1
+            kernel += time.thread_time() - t1
             draws += t1 - t0
             steps += int(out[1].sum())
     return 1e9 * kernel / steps, 1e9 * draws / steps
 
 
 def numpy_rate(seeds: int, trials: int) -> float:
-    start = time.perf_counter()
+    start = time.thread_time()
     result = run.run_capture(TASK, MLRL, list(range(seeds)), trials, [], "numpy")
-    return result.steps.sum() / (time.perf_counter() - start)
+    return result.steps.sum() / (time.thread_time() - start)
 
 
 def plain_rate(trials: int) -> float:
@@ -72,19 +79,31 @@ def plain_rate(trials: int) -> float:
     draws = draw_block([run_generators(0)], trials, TASK.steps_per_trial)
     learner = PlainLearner([(dict(l.inputs), l.weight, l.step_size) for l in MLRL.layers],
                            MLRL.bias, MLRL.epsilon, MLRL.gamma, MLRL.target, spec)
-    start = time.perf_counter()
+    start = time.thread_time()
     steps = sum(run_trial(spec, learner, None, draws.sign_u[0, k], draws.noise[0, k],
                           draws.policy[0, k])[1] for k in range(trials))
-    return steps / (time.perf_counter() - start)
+    return steps / (time.thread_time() - start)
 
 
-def train_wall(workers: int) -> float:
+def train_time(config: Path, workers: int) -> tuple[float, float]:
+    """(wall s, CPU s of the run's processes) of `mlrl train config`."""
     with tempfile.TemporaryDirectory() as out:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "mlrl_cli.cli", "train",
-                        str(ROOT / "configs/capture/paper.yaml"), "--out", out,
+        subprocess.run([sys.executable, "-m", "mlrl_cli.cli", "train", str(config), "--out", out,
                         "--workers", str(workers)], check=True, capture_output=True, cwd=ROOT)
-        return time.perf_counter() - start
+        wall = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def paper_without_optimal(folder: Path) -> Path:
+    """paper.yaml with the five learners the target was set on."""
+    raw = yaml.safe_load(PAPER.read_text())
+    raw["learners"] = {k: v for k, v in raw["learners"].items() if k not in OPTIMAL}
+    path = folder / "paper-5-learners.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    return path
 
 
 def main() -> None:
@@ -101,19 +120,28 @@ def main() -> None:
     draws = statistics.median(d for _, d in measured)
     print(f"MLRL (2 layers) on the capture task, sigma^2 = {TASK.agent_var}, median of {args.repeats}")
     print(f"{'':<46}{'ns/step':>10}{'x plain':>10}")
-    rows = (("plain Python loop", plain), ("numpy batched (R=100)", numpy_),
+    n_learners = len(yaml.safe_load(PAPER.read_text())["learners"])
+    rows = [("plain Python loop", plain), ("numpy batched (R=100)", numpy_),
             ("numba kernel alone, one core", kernel), ("draws alone (one learner's)", draws),
-            ("numba kernel + draws, one learner", kernel + draws),
-            (f"numba kernel + draws shared by {SHARING} learners", kernel + draws / SHARING))
+            ("numba kernel + draws, one learner", kernel + draws)]
+    rows += [(f"numba kernel + draws shared by {n} learners", kernel + draws / n)
+             for n in sorted({n_learners - len(OPTIMAL), n_learners})]
     for name, ns in rows:
         print(f"{name:<46}{ns:>10.1f}{plain / ns:>10.1f}")
     print("target: kernel + draws <= 60 ns per step")
     if args.paper:
         n = max(1, args.repeats // 2)
-        for workers, target in ((2, 4.0), (1, 6.5)):
-            wall = statistics.median(train_wall(workers) for _ in range(n))
-            print(f"mlrl train configs/capture/paper.yaml, {workers} worker{'s' * (workers > 1)}: "
-                  f"{wall:.1f} s wall (median of {n}; target <= {target} s)")
+        with tempfile.TemporaryDirectory() as folder:
+            five = paper_without_optimal(Path(folder))
+            for workers, target in ((2, 4.0), (1, 6.5)):
+                for config, what in ((five, f"{n_learners - len(OPTIMAL)} learners (target)"),
+                                     (PAPER, f"{n_learners} learners")):
+                    runs = [train_time(config, workers) for _ in range(n)]
+                    wall = statistics.median(w for w, _ in runs)
+                    cpu = statistics.median(c for _, c in runs)
+                    goal = f"; target <= {target} s" if config == five else ""
+                    print(f"mlrl train paper.yaml, {what}, {workers} worker{'s' * (workers > 1)}: "
+                          f"{wall:.1f} s wall, {cpu:.1f} s CPU (median of {n}{goal})")
 
 
 if __name__ == "__main__":
