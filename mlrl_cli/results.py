@@ -138,12 +138,26 @@ def arrow_table(table: pd.DataFrame | Columns) -> pa.Table:
     if isinstance(table, pd.DataFrame):
         return pa.Table.from_pandas(table, preserve_index=False)
     n_rows = next(len(v) for v in table.values() if np.ndim(v) == 1)
-    template = pd.DataFrame({k: v[:1] if np.ndim(v) == 1 else [v] for k, v in table.items()})
-    schema = pa.Table.from_pandas(template, preserve_index=False).schema
+    schema = _template_schema(tuple(
+        (k, v.dtype.str, type(v[0]) if v.dtype == object else None) if np.ndim(v) == 1
+        else (k, None, type(v)) for k, v in table.items()), table)
     arrays = [pa.array(v, type=f.type) if np.ndim(v) == 1
               else pa.repeat(pa.scalar(v, type=f.type), n_rows)
               for f, v in zip(schema, table.values())]
     return pa.Table.from_arrays(arrays, schema=schema)
+
+
+_SCHEMAS: dict[tuple, pa.Schema] = {}
+
+
+def _template_schema(key: tuple, table: Columns) -> pa.Schema:
+    """The schema pandas gives a one-row template of `table`: it depends only on the columns'
+    names and dtypes (for objects and single values, their Python types), which `key` holds, so
+    it is built once per key (2 ms a part otherwise)."""
+    if key not in _SCHEMAS:
+        template = pd.DataFrame({k: v[:1] if np.ndim(v) == 1 else [v] for k, v in table.items()})
+        _SCHEMAS[key] = pa.Table.from_pandas(template, preserve_index=False).schema
+    return _SCHEMAS[key]
 
 
 def with_columns(table: pd.DataFrame | Columns, values: dict) -> pd.DataFrame | Columns:

@@ -49,7 +49,7 @@ class Solution:
     target: str
     h: float
     lam: np.ndarray        # the lambda grid (full information: [-1, 1], s = -1 and s = +1)
-    policy: np.ndarray     # int64 [T, 2 n + 1, len(lam)]
+    policy: np.ndarray     # int8 [T, 2 n + 1, len(lam)] (actions 0, 1, 2)
     rate: float
 
     @property
@@ -191,7 +191,9 @@ def _backward(steps, n, robot, sight, offsets, w_plus, w_minus, last, p_plus, ne
 
 def solve_model(model: Model) -> tuple[np.ndarray, np.ndarray]:
     """(policy, value), both [T, 2n+1, n_lam]."""
-    policy = np.zeros((model.steps, 2 * model.n + 1, len(model.lam)), dtype=np.int64)
+    # actions 0, 1, 2 in a byte: the policy's loop looks the table up at every step, and at
+    # paper.yaml's grids it is 0.5 MB so (the size of a core's L2 cache), not 4 MB
+    policy = np.zeros((model.steps, 2 * model.n + 1, len(model.lam)), dtype=np.int8)
     value = np.zeros((model.steps, len(model.lam), 2 * model.n + 1))
     _backward(model.steps, model.n, model.robot, model.sight, model.offsets, model.w_plus,
               model.w_minus, model.last, model.p_plus, model.next_cell, model.next_frac,
