@@ -6,9 +6,10 @@ arithmetic follows `mlrl_cli.tasks.capture.env` and `.binning`, the learner's
 
 The step loop is flat: its helpers take scalars only. A helper taking an array costs numba a
 reference-count increment and decrement of every array argument on every call, even inlined;
-in this loop that was about a third of the time (issue 12). What depends on the step alone
-(x and its bins) is tabled once per call, and the action is chosen by selects over three scalar
-Q values, with every tie-breaking rank the draw allows computed before they are known.
+in this loop that was about a third of the time (issue 12). The layers' layout is part of the
+kernel's type (tuples), what depends on the step alone (x and its bins) is tabled once per
+call, and the action is chosen by selects over three scalar Q values, with every tie-breaking
+rank the draw allows computed before they are known.
 """
 from __future__ import annotations
 
@@ -63,8 +64,10 @@ def run_td_block(
     phi_k(o) for every layer, Q(o, .) = b + sum_k w_k Q_k(phi_k(o), .) (eq. 12), epsilon-greedy
     with ties broken by u_choice, and the TD update Q_k(phi_k(o), a) += alpha_k delta (eq. 13).
 
-    The layers come as tuples (`layout`): numba compiles the loop once per number of layers and
-    of features, and its loops over them are unrolled, their parameters in registers.
+    The layers come as tuples (`run._compiled_arguments`; `strides[j][f]`: layer j's stride of
+    feature f, 0 if it does not see it): numba compiles the loop once per number of layers and
+    of features, with the loops over them unrolled and their parameters in registers (about a
+    fifth of the time, against arrays of a layout read at run time).
     """
     L, T, R, delta_robot, u, sigma, ydot_max = (task[0], int(task[1]), task[2], task[3],
                                                 task[4], task[5], task[6])
