@@ -13,8 +13,6 @@ rank the draw allows computed before they are known.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
@@ -25,17 +23,19 @@ X, Y, YDOT = 0, 1, 2  # component codes, the order of mlrl_cli.tasks.capture.con
 
 @njit(cache=True, inline="always")
 def _bin(component, value, n_bins, sight_radius, ydot_max):
+    """binning.Binning.index of one value: floor(raw), clamped to the bins. For the raw values
+    left after the clamps, 0 <= raw < n_bins, int() (a truncation) is that floor."""
     if component == X:
-        raw = math.floor(value / sight_radius * n_bins)
+        raw = value / sight_radius * n_bins
     elif component == Y:
-        raw = math.floor((value + sight_radius) / (2 * sight_radius) * n_bins)
+        raw = (value + sight_radius) / (2 * sight_radius) * n_bins
     else:
         if n_bins == 2:
             return 1 if value >= 0 else 0
-        raw = math.floor((value + ydot_max) / (2 * ydot_max) * n_bins)
+        raw = (value + ydot_max) / (2 * ydot_max) * n_bins
     if raw < 0:
         return 0
-    if raw > n_bins - 1:
+    if raw >= n_bins:
         return n_bins - 1
     return int(raw)
 
