@@ -23,6 +23,10 @@ LEARNERS = {
     "mlrl_q": TDLearnerConfig(kind="td", target="q_learning", epsilon=0.2, layers=[
         LayerSpec(inputs={"y": 20}, weight=0.7, step_size=0.3),
         LayerSpec(inputs={"x": 3, "y": 20, "ydot": 5}, weight=1.3, step_size=0.05)]),
+    # three layers, one that sees y alone, components in another order (the compiled layout)
+    "mlrl3": TDLearnerConfig(kind="td", layers=[
+        LayerSpec(inputs={"x": 2, "y": 10}), LayerSpec(inputs={"y": 10}, weight=0.5),
+        LayerSpec(inputs={"ydot": 2, "x": 2, "y": 10}, step_size=0.12)]),
 }
 REFERENCES = {"reference1": ReferenceConfig(kind="reference", target="position"),
               "reference2": ReferenceConfig(kind="reference", target="position_plus_mean_step")}
