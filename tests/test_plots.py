@@ -22,6 +22,7 @@ from mlrl_cli.plots import figures as fg
 from mlrl_cli.plots import stats as st
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots.load import mlrl_learner, read_results
+from mlrl_cli.plots.runs import PER_SEED, Runs, reduce
 from mlrl_cli.plots.tables import summary, summary_window
 from mlrl_cli.tasks.capture import figures as capture_fig
 from mlrl_cli.tasks.capture.config import FIELD_LABELS
@@ -95,6 +96,26 @@ def write_results(folder: Path, success: dict[str, np.ndarray], cfg: dict | None
     if d1 is not None:
         write_parts(folder / "dominance.parquet", dominance_frame(d1))
     return folder
+
+
+def assert_runs_of(runs: Runs, success: np.ndarray, window: int, windows=()) -> None:
+    """`runs` is what the whole grid success [seed, trial] reduces to: per seed exactly, the
+    moving averages' Moments up to the order of summation."""
+    whole = reduce(np.arange(len(success)), success, success, window, windows)
+    for name in PER_SEED + ("seeds", "trial_sums"):
+        np.testing.assert_array_equal(getattr(runs, name), getattr(whole, name), err_msg=name)
+    assert (runs.n_trials, runs.window, sorted(runs.curves)) == \
+        (whole.n_trials, whole.window, sorted(whole.curves))
+    for w, m in whole.curves.items():
+        assert runs.curves[w].n == m.n
+        np.testing.assert_allclose(runs.curves[w].mean, m.mean, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(runs.curves[w].m2, m.m2, rtol=1e-9, atol=1e-9)
+        x, mean, std = st.learning_curve(success, w)
+        np.testing.assert_allclose(runs.curve(w)[2], std, rtol=1e-9, atol=1e-12)
+    assert (runs.trend is None) == (whole.trend is None)
+    if whole.trend is not None:
+        assert runs.trend[0] == whole.trend[0]
+        np.testing.assert_allclose(runs.trend[1], whole.trend[1], rtol=1e-12, atol=1e-15)
 
 
 def random_success(seeds=6, trials=600, rates=None, seed=0) -> dict[str, np.ndarray]:
@@ -255,7 +276,7 @@ def test_sweep_figure_plots_the_late_rate_per_swept_value(tmp_path):
             late.setdefault(n, []).append(a[:, -100:].mean())
     write_parts(folder / "trials.parquet", pd.concat(frames, ignore_index=True), 3)
     res = load_results(folder)
-    assert res.swept == ["task.agent_var"] and set(res.success) == {(0.01,), (0.15,)}
+    assert res.swept == ["task.agent_var"] and set(res.runs) == {(0.01,), (0.15,)}
     drawn = fg.late_rate_sweep(res, "task.agent_var", 100, tmp_path / "sweep_fig",
                                rate="capture rate", labels=FIELD_LABELS)
     for name, (x, y) in drawn.lines.items():
@@ -435,7 +456,7 @@ def test_a_two_field_sweep_pools_the_other_field_and_places_text_values(tmp_path
         late.setdefault(target, []).append(success["mlrl"][:, -100:].mean(axis=1))
     write_parts(folder / "trials.parquet", pd.concat(frames, ignore_index=True))
     res = load_results(folder)
-    assert len(res.success) == 4
+    assert len(res.runs) == 4
     drawn = fg.late_rate_sweep(res, "learners.mlrl.target", 100, tmp_path / "f",
                                rate="capture rate", labels=FIELD_LABELS)
     x, y = drawn.lines["mlrl"]
@@ -508,12 +529,12 @@ def test_parts_are_merged_whatever_rows_they_hold_and_a_row_twice_is_refused(tmp
     (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     (folder / "sweep.yaml").write_text("name: s\ngrid: {task.agent_var: [0.0225, 0.15]}\n")
     write_parts(folder / "trials.parquet", df, n_parts=7)
-    res = read_results(folder)
-    assert list(res.success) == [(0.0225,), (0.15,)]
-    for point in res.success:
+    res = read_results(folder, (50,))
+    assert list(res.runs) == [(0.0225,), (0.15,)]
+    for point in res.runs:
         for name, arr in success.items():
-            np.testing.assert_array_equal(res.success[point][name], arr)
-            assert res.seeds[point][name].tolist() == list(range(5))
+            assert_runs_of(res.runs[point][name], arr, 100, (50,))
+            assert res.runs[point][name].seeds.tolist() == list(range(5))
     write_parts(folder / "extra.parquet", df.iloc[:1], n_parts=1)
     (folder / "extra.parquet" / "part-0000.parquet").rename(
         folder / "trials.parquet" / "part-9999.parquet")

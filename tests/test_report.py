@@ -97,7 +97,7 @@ def test_capture_claims_on_paper_like_results(tmp_path):
     assert v["SARSA1 is bounded by Reference 1 (4.1: the best on (x, y) alone)"] == cl.SUPPORTED
     assert v["MLRL exceeds Reference 1, so it uses ẏ (4.1, implied by Fig. 5)"] == cl.SUPPORTED
     ev = {c.claim: c.evidence for c in cl.capture_claims(res, (), "mlrl")}
-    late = res.success[()]["mlrl"][:, -100:].mean()
+    late = res.runs[()]["mlrl"].last.mean()
     assert f"MLRL {late:.3f} [" in ev["MLRL reaches a higher capture rate than SARSA1 (Figs. 5, 6)"]
     assert "P(MLRL > SARSA2) = 0.50" in ev["MLRL reaches a higher capture rate than SARSA2 (Figs. 5, 6)"]
 

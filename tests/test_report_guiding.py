@@ -77,6 +77,13 @@ def rates(r: dict[str, float], seed=0) -> dict[str, np.ndarray]:
     return {n: rng.random((SEEDS, TRIALS)) < p for n, p in r.items()}
 
 
+def read_success(folder: Path) -> dict[str, np.ndarray]:
+    """The success [seed, trial] per learner written in a folder, read back whole."""
+    df = pd.read_parquet(folder / "trials.parquet").sort_values(["learner", "seed", "trial"])
+    return {str(n): g["success"].to_numpy().reshape(g["seed"].nunique(), -1)
+            for n, g in df.groupby("learner", observed=True)}
+
+
 def judged(folder: Path) -> dict[tuple[str, str], str]:
     return {k: v.verdict for k, v in cl.guiding_claims(load_results(folder), "mlrl").items()}
 
@@ -89,7 +96,7 @@ def test_mlrl_clearly_better_is_supported_and_clearly_worse_contradicted(tmp_pat
     worse, _ = write_guiding(tmp_path / "w", rates({"sarsa1": 0.4, "sarsa2": 0.35, "mlrl": 0.1}))
     assert judged(worse) == {k: cl.CONTRADICTED for k in CLAIMS}
     ev = cl.guiding_claims(load_results(better), "mlrl")[("sarsa2", "last")].evidence
-    s = load_results(better).success[()]
+    s = read_success(better)
     assert f"MLRL {s['mlrl'][:, -WINDOW:].mean():.3f} [" in ev
     assert f"successes: MLRL {int(s['mlrl'][:, -WINDOW:].sum()):,} of {SEEDS * WINDOW:,}" in ev
 
@@ -265,9 +272,10 @@ def test_references_and_the_predictors_fit_are_stated(tmp_path):
     df = guiding_summary(res)
     late = dict(zip(df["learner"], df["last"]))
     assert f"{late['mlrl'] / late['oracle']:.0%} of Oracle's rate" in body
-    learners = sum(int(v.sum()) for k, v in res.success[()].items() if k in LEARNERS)
+    success = read_success(guiding)
+    learners = sum(int(v.sum()) for k, v in success.items() if k in LEARNERS)
     assert f"Success is rare: {learners:,} of {3 * SEEDS * TRIALS:,} trials" in body
-    wins = dur["oracle"][res.success[()]["oracle"]]
+    wins = dur["oracle"][success["oracle"]]
     assert f"| {wins.mean():.1f} |" in body                        # time to success
 
 

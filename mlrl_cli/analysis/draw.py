@@ -39,7 +39,7 @@ def figure_stems() -> tuple[str, ...]:
 def draw_results(res: Results, out: Path, formats: tuple[str, ...]) -> Drawn:
     kind = tasks.get(res.kind)
     drawn = Drawn()
-    for point in res.success:
+    for point in res.runs:
         drawn.figures.update(kind.figures(res, point, fg.suffix(res, point), out, formats))
     drawn.notes += kind.figure_notes(res)
     for dotted in res.swept:

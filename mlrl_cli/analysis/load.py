@@ -6,13 +6,14 @@ from pathlib import Path
 
 from mlrl_cli import tasks
 from mlrl_cli.errors import ResultsError
-from mlrl_cli.plots.load import Results, read_results
+from mlrl_cli.plots.load import Results, open_results, read_trials
 from mlrl_cli.results import CONFIG
 
 
 def load_results(folder: Path) -> Results:
-    res = read_results(folder)
+    res = open_results(folder)
     if res.kind not in tasks.names():
         raise ResultsError(f"{res.folder / CONFIG}: task.kind: {res.kind or 'missing'} is not a "
                            f"task kind (they are {', '.join(tasks.names())})")
-    return tasks.get(res.kind).results(res)
+    kind = tasks.get(res.kind)
+    return kind.results(read_trials(res, kind.curve_windows))

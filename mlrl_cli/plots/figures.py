@@ -121,10 +121,10 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
                     label=display_name) -> Curves:
     """`quantity` (mean success over seeds) as a `window`-trial moving average per learner,
     ±1 std over seeds as a band, references as dotted levels; `title`: what was run."""
-    runs = res.success[point]
+    runs = res.runs[point]
     order = res.learner_names()
     refs = [n for n in res.references() if n in runs]
-    n_trials = min(a.shape[1] for a in runs.values())
+    n_trials = min(r.n_trials for r in runs.values())
     used = min(window, n_trials)
     note = "" if used == window else f" (shortened from {window:,}: only {n_trials:,} trials)"
     bands = {}
@@ -132,7 +132,8 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
         fig = Figure(figsize=(6.4, 3.8))
         ax = fig.add_subplot()
         for name in (n for n in order if n in runs and n not in refs):
-            x, m, s = st.learning_curve(runs[name][:, :n_trials], used)
+            x, m, s = runs[name].curve(used)
+            x, m, s = x[:n_trials - used + 1], m[:n_trials - used + 1], s[:n_trials - used + 1]
             c = colour(name, order)
             # a short curve (a window as long as the run) would be invisible without markers
             (line,) = ax.plot(x, m, color=c, label=label(name),
@@ -145,7 +146,7 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
                 bands[name] = (m - s, m + s)
         references = {}
         for name in refs:
-            level = float(runs[name].mean())
+            level = runs[name].level
             references[name] = level
             line = ax.axhline(level, color=colour(name, order), linestyle=":", linewidth=1.6,
                               label=f"{display_name(name)} ({level:.3f})")
@@ -186,7 +187,7 @@ def late_rate_sweep(res: Results, dotted: str, window: int, out_base: Path,
     """The rate (the kind's `rate`) over the last `window` trials against one swept field, one
     line per learner with its bootstrap confidence interval over seeds; other swept fields are
     pooled; `labels`: the kind's names of its fields."""
-    values = list({p[res.swept.index(dotted)] for p in res.success})
+    values = list({p[res.swept.index(dotted)] for p in res.runs})
     try:
         values.sort()
     except TypeError:
@@ -203,7 +204,7 @@ def late_rate_sweep(res: Results, dotted: str, window: int, out_base: Path,
         for name in order:
             xs, ys, lo, hi = [], [], [], []
             for v in values:
-                late = late_rates_at(res, dotted, v, name, window)
+                late = late_rates_at(res, dotted, v, name)
                 if not len(late):
                     continue
                 m, a, b = st.estimate((late,), st.mean, settings)
@@ -226,7 +227,7 @@ def late_rate_sweep(res: Results, dotted: str, window: int, out_base: Path,
         ax.set_ylabel(f"{rate}, last {window:,} trials [fraction of trials]")
         others = [s for s in res.swept if s != dotted]
         pooled = f"; pooled over {', '.join(others)}" if others else ""
-        seeds, trials = res.budget(next(iter(res.success)))
+        seeds, trials = res.budget(next(iter(res.runs)))
         ax.set_title(f"Late {rate} against {short_name(dotted, labels)}\n{res.kind} task, "
                      f"{seeds} seeds, {trials:,} trials per point; "
                      f"band: {settings.confidence_level:.0%} bootstrap CI over seeds{pooled}")

@@ -1,4 +1,4 @@
-"""A results folder as arrays: {learner: success[seed, trial]} per sweep point.
+"""A results folder, its trials reduced part by part: {learner: Runs} per sweep point.
 
 Reads only the trials, config.yaml and (for a sweep) sweep.yaml through mlrl_cli.results, the
 folder's owner; every problem is a one-line ResultsError naming the file. Knows no task kind.
@@ -14,6 +14,7 @@ import pyarrow as pa
 
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
+from mlrl_cli.plots.runs import Runs, merge, reduce
 from mlrl_cli.results import CONFIG, TRIALS, read_config, read_grid, read_parts, require_columns
 
 PointKey = tuple  # the swept values of one sweep point, in the order of `Results.swept`; () if no sweep
@@ -24,8 +25,7 @@ class Results:
     folder: Path
     config: dict[str, Any]
     swept: list[str]                                       # dotted fields of the sweep grid
-    success: dict[PointKey, dict[str, np.ndarray]]         # point -> learner -> bool [seed, trial]
-    seeds: dict[PointKey, dict[str, np.ndarray]]           # point -> learner -> seed ids
+    runs: dict[PointKey, dict[str, Runs]]                  # point -> learner -> its success
     notes: list[str] = field(default_factory=list)         # e.g. fewer seeds than configured
 
     @property
@@ -50,7 +50,7 @@ class Results:
     def learner_names(self) -> list[str]:
         """Learners in config order, then any others found in the data."""
         order = list(self.config.get("learners", {}))
-        found = {n for runs in self.success.values() for n in runs}
+        found = {n for runs in self.runs.values() for n in runs}
         return [n for n in order if n in found] + sorted(found - set(order))
 
     def layers(self, name: str) -> list[dict]:
@@ -60,8 +60,8 @@ class Results:
 
     def budget(self, point: PointKey) -> tuple[int, int]:
         """(seeds, trials) of the largest learner at a point: what was run there."""
-        runs = self.success[point].values()
-        return max(a.shape[0] for a in runs), max(a.shape[1] for a in runs)
+        runs = self.runs[point].values()
+        return max(r.n_seeds for r in runs), max(r.n_trials for r in runs)
 
     def value(self, point: PointKey, dotted: str, default: Any = None) -> Any:
         """A task/config value at a sweep point: the swept value if swept, else the config's."""
@@ -84,12 +84,10 @@ def mlrl_learner(results: Results) -> str | None:
     return multi[0] if multi else None
 
 
-def pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int,
-           values: np.ndarray, fill) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows (seed, index, value) -> (array [seed, index], seed ids, counts [seed, index]).
-
-    No cell may be recorded twice; unrecorded cells hold `fill`.
-    """
+def cells(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows (seed, index) -> (each row's cell in a [seed, index] grid, flat; seed ids; counts
+    [seed, index]). No cell may be recorded twice."""
     change = np.flatnonzero(seeds[1:] != seeds[:-1]) + 1
     if len(seeds) and (seeds[change] > seeds[change - 1]).all():
         # rows grouped by seed in increasing order, as parts are written: no sort needed
@@ -106,9 +104,24 @@ def pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: 
     counts = np.bincount(flat, minlength=len(uniq) * n_index)
     if counts.max() > 1:
         raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
-    out = np.full(len(uniq) * n_index, fill, dtype=np.asarray(fill).dtype)
+    return flat, uniq, counts.reshape(len(uniq), n_index)
+
+
+def place(flat: np.ndarray, n_seeds: int, n_index: int, values: np.ndarray, fill) -> np.ndarray:
+    """Values of rows at their cells (cells) of a [seed, index] grid; the others hold `fill`."""
+    out = np.full(n_seeds * n_index, fill, dtype=np.asarray(fill).dtype)
     out[flat] = values
-    return out.reshape(len(uniq), n_index), uniq, counts.reshape(len(uniq), n_index)
+    return out.reshape(n_seeds, n_index)
+
+
+def pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int,
+          values: np.ndarray, fill) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows (seed, index, value) -> (array [seed, index], seed ids, counts [seed, index]).
+
+    No cell may be recorded twice; unrecorded cells hold `fill`.
+    """
+    flat, uniq, counts = cells(path, what, seeds, index, n_index)
+    return place(flat, len(uniq), n_index, values, fill), uniq, counts
 
 
 def seed_window_rates(path: Path, what: str, seeds: np.ndarray, trials: np.ndarray,
@@ -125,10 +138,8 @@ def seed_window_rates(path: Path, what: str, seeds: np.ndarray, trials: np.ndarr
     return uniq, st.window_rate(early, window, "first"), st.window_rate(late, window, "last")
 
 
-def read_results(folder: Path) -> Results:
-    """A folder's trials as {point: {learner: success [seed, trial]}}; what a task kind reads
-    beyond them is its own (TaskKind.results, mlrl_cli.analysis.load). Read part by part: the
-    memory is a byte per trial, not a table of rows."""
+def open_results(folder: Path) -> Results:
+    """A folder's config and sweep grid, its trials not read yet (read_trials)."""
     folder = Path(folder)
     if not folder.is_dir():
         raise ResultsError(f"{folder}: no such results folder")
@@ -136,63 +147,138 @@ def read_results(folder: Path) -> Results:
     for key in ("task", "learners"):
         if not isinstance(config.get(key, {}), dict):
             raise ResultsError(f"{folder / CONFIG}: {key}: expected a mapping")
-    swept = read_grid(folder)
-    path = folder / TRIALS
-    res = Results(folder, config, swept, {}, {})
-    for (learner, point), (arr, uniq, counts) in _read_grids(folder, swept, "success", bool,
-                                                             False):
-        n_trials = arr.shape[1]
-        what = _what(learner, swept, point)
-        holes = np.flatnonzero(counts.sum(axis=1) < n_trials)
-        if len(holes):
-            s = int(uniq[holes[0]])
-            raise ResultsError(f"{path}: {what}, seed {s}: {int(counts[holes[0]].sum())} of "
-                               f"{n_trials} trials recorded (an interrupted run? rerun the same "
-                               "command to finish it)")
-        res.success.setdefault(point, {})[learner] = arr
-        res.seeds.setdefault(point, {})[learner] = uniq
-        _check_budget(res, point, what, len(uniq), n_trials)
-    if not res.success:
-        raise ResultsError(f"{path}: no trials in it")
+    return Results(folder, config, read_grid(folder), {})
+
+
+def read_results(folder: Path, curve_windows: tuple[int, ...] = ()) -> Results:
+    """A folder's trials as {point: {learner: Runs of success}}; what a task kind reads beyond
+    them is its own (TaskKind.results, mlrl_cli.analysis.load). `curve_windows`: the moving
+    averages [trials] its figures draw besides the summary window's."""
+    return read_trials(open_results(folder), curve_windows)
+
+
+def read_trials(res: Results, curve_windows: tuple[int, ...] = ()) -> Results:
+    """res with its trials read, part by part (read_runs): memory grows with the trials of a
+    run, not with its seeds. The summary window is planned from config.yaml before reading;
+    trials that do not match it are read again, the window then taken from what was read."""
+    planned = _planned_window(res)
+    for window in ([planned] if planned is not None else []) + [_window_of(res)]:
+        res.runs, res.notes = {}, []
+        for (learner, point), runs in read_runs(res.folder, res.swept, "success", bool, window,
+                                                curve_windows,
+                                                lambda point: res.value(point, "trials")):
+            res.runs.setdefault(point, {})[learner] = runs
+            _check_budget(res, point, _what(learner, res.swept, point), runs.n_seeds,
+                          runs.n_trials)
+        if not res.runs:
+            raise ResultsError(f"{res.folder / TRIALS}: no trials in it")
+        if summary_window(res) == next(iter(next(iter(res.runs.values())).values())).window:
+            break
     return res
 
 
-def trial_values(res: Results, column: str) -> dict[PointKey, dict[str, np.ndarray]]:
-    """Another per-trial column of trials.parquet (e.g. the guiding task's duration [s]) as
-    {point: {learner: float [seed, trial]}}, seeds in the order of `res.seeds`."""
-    out: dict[PointKey, dict[str, np.ndarray]] = {}
-    for (learner, point), (arr, _, _) in _read_grids(res.folder, res.swept, column, float,
-                                                     np.nan):
-        n_trials = res.success[point][learner].shape[1]
-        out.setdefault(point, {})[learner] = arr[:, :n_trials]
+def summary_window(res: Results) -> int:
+    """The config's summary_window [trials], shortened to the shortest run in the results."""
+    return _window_of(res)(min(r.n_trials for runs in res.runs.values() for r in runs.values()))
+
+
+def _window_of(res: Results):
+    """summary_window given the shortest run [trials]."""
+    return lambda shortest: min(int(res.config.get("summary_window", shortest)), shortest)
+
+
+def _planned_window(res: Results) -> int | None:
+    """summary_window as it will be if the trials are what config.yaml says; None if it does
+    not say (trials swept or missing)."""
+    trials = res.config.get("trials")
+    if "trials" in res.swept or not isinstance(trials, int) or trials < 1:
+        return None
+    return _window_of(res)(trials)
+
+
+def trial_runs(res: Results, column: str) -> dict[PointKey, dict[str, Runs]]:
+    """Another per-trial column of trials.parquet (e.g. the guiding task's duration [s]) reduced
+    as its success was, with the same windows: {point: {learner: Runs}}, whose `on_success`
+    sums the column over the successful trials."""
+    window = summary_window(res)
+    windows = tuple({w for runs in res.runs.values() for r in runs.values() for w in r.curves})
+    out: dict[PointKey, dict[str, Runs]] = {}
+    for (learner, point), runs in read_runs(
+            res.folder, res.swept, column, float, window, windows,
+            lambda point: res.budget(point)[1] if point in res.runs else None):
+        out.setdefault(point, {})[learner] = runs
     return out
 
 
-def _read_grids(folder: Path, swept: list[str], column: str, dtype, fill):
-    """trials.parquet's `column` per (learner, point): yields ((learner, point), (values
-    [seed, trial], seed ids, counts [seed, trial] as bool)), sorted by learner and point.
-    Built part by part: each part's rows are pivoted at once and merged into its group's grid,
-    so no table of all the rows is ever held. No cell may be recorded twice; unrecorded cells
-    hold `fill`."""
+def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
+              windows: tuple[int, ...], expected):
+    """trials.parquet's `column` per (learner, point), reduced (runs.reduce; `window` the
+    summary window, `windows` the figures') part by part: yields ((learner, point), Runs),
+    sorted by learner and point. In a part, the seeds with every one of the `expected(point)`
+    trials are reduced at once; the others (a seed's trials split over parts) wait for their
+    other rows and are merged as grids first. `window` may be a function of the shortest run
+    instead: then every seed waits, as the runs' lengths are known only at the end. No cell may
+    be recorded twice, and every seed must have every trial."""
     keys = ["learner"] + swept
-    columns = keys + ["seed", "trial", column]
+    extra = [] if column == "success" else [column]
+    columns = keys + ["seed", "trial", "success"] + extra
     require_columns(folder, TRIALS, columns)
     path = Path(folder) / TRIALS
-    chunks: dict[tuple, list] = {}
+    done: dict[tuple, list[Runs]] = {}
+    waiting: dict[tuple, list] = {}
     for _, table in read_parts(folder, TRIALS, columns):
         if table.num_rows == 0:
             continue
-        seed, trial, values = (column_array(path, table, c, t) for c, t in
-                               (("seed", np.int64), ("trial", np.int64), (column, dtype)))
+        seed, trial, success = (column_array(path, table, c, t) for c, t in
+                                (("seed", np.int64), ("trial", np.int64), ("success", bool)))
+        cols = [success] + [column_array(path, table, c, dtype) for c in extra]
+        fills = [False] + [np.asarray(np.nan, dtype)] * len(extra)
         for key, idx in _groups(table, keys):
             learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
-            s, t, v = (seed, trial, values) if idx is None else (seed[idx], trial[idx], values[idx])
-            arr, uniq, counts = pivot(path, _what(learner, swept, point), s, t,
-                                      int(t.max()) + 1, v, fill)
-            chunks.setdefault((learner, point), []).append((arr, uniq, counts > 0))
-    for key in sorted(chunks, key=lambda k: (k[0], *k[1])):
-        learner, point = key
-        yield key, _merge(path, _what(learner, swept, point), chunks.pop(key), fill)
+            group = (learner, point)
+            s, t = (seed, trial) if idx is None else (seed[idx], trial[idx])
+            n_index = int(t.max()) + 1
+            flat, uniq, counts = cells(path, _what(learner, swept, point), s, t, n_index)
+            grids = [place(flat, len(uniq), n_index, c if idx is None else c[idx], fill)
+                     for c, fill in zip(cols, fills)]
+            counts = counts > 0
+            whole = counts.all(axis=1) & (isinstance(window, int) and n_index == expected(point))
+            if whole.any():
+                done.setdefault(group, []).append(reduce(
+                    uniq[whole], grids[-1][whole], grids[0][whole], window, windows))
+            if not whole.all():
+                rest = ~whole
+                waiting.setdefault(group, []).append(
+                    ([g[rest] for g in grids], uniq[rest], counts[rest]))
+    groups = sorted(set(done) | set(waiting), key=lambda k: (k[0], *k[1]))
+    if not isinstance(window, int) and groups:
+        window = window(min(max(c[2].shape[1] for c in waiting[g]) for g in groups))
+    for group in groups:
+        what = _what(group[0], swept, group[1])
+        blocks = done.pop(group, [])
+        seen = np.concatenate([b.seeds for b in blocks]) if blocks else np.array([], np.int64)
+        if len(np.unique(seen)) < len(seen):
+            raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
+        if group in waiting:
+            grids, uniq, counts = _merge(path, what, waiting.pop(group))
+            if np.isin(uniq, seen).any():
+                raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index "
+                                   "twice)")
+            n_trials = max([counts.shape[1]] + [b.n_trials for b in blocks])
+            _holes(path, what, uniq, counts.sum(axis=1), n_trials)
+            _holes(path, what, seen, np.full(len(seen), blocks[0].n_trials if blocks else 0),
+                   n_trials)
+            blocks.append(reduce(uniq, grids[-1], grids[0], window, windows))
+        yield group, merge(blocks)
+
+
+def _holes(path: Path, what: str, seeds: np.ndarray, recorded: np.ndarray, n_trials: int):
+    """A seed with fewer than n_trials trials recorded (recorded: [seed]) is an error."""
+    holes = np.flatnonzero(recorded < n_trials)
+    if len(holes):
+        raise ResultsError(f"{path}: {what}, seed {int(seeds[holes[0]])}: "
+                           f"{int(recorded[holes[0]])} of {n_trials} trials recorded (an "
+                           "interrupted run? rerun the same command to finish it)")
 
 
 def _what(learner: str, swept: list[str], point: PointKey) -> str:
@@ -210,21 +296,23 @@ def _groups(table, keys: list[str]):
         yield (key if isinstance(key, tuple) else (key,)), idx
 
 
-def _merge(path: Path, what: str, chunks: list, fill):
-    """The per-part grids of one (learner, point) as one grid over all their seeds."""
+def _merge(path: Path, what: str, chunks: list):
+    """The per-part grids ([columns' grids], seed ids, counts) of one (learner, point) as one
+    grid per column over all their seeds."""
     if len(chunks) == 1:
         return chunks[0]
     uniq = np.unique(np.concatenate([u for _, u, _ in chunks]))
-    n_index = max(a.shape[1] for a, _, _ in chunks)
-    out = np.full((len(uniq), n_index), fill, dtype=chunks[0][0].dtype)
+    n_index = max(g[0].shape[1] for g, _, _ in chunks)
+    out = [np.zeros((len(uniq), n_index), dtype=g.dtype) for g in chunks[0][0]]
     counts = np.zeros((len(uniq), n_index), dtype=bool)
     while chunks:
-        arr, seeds, cnt = chunks.pop()
-        rows, width = np.searchsorted(uniq, seeds), arr.shape[1]
+        grids, seeds, cnt = chunks.pop()
+        rows, width = np.searchsorted(uniq, seeds), cnt.shape[1]
         had = counts[rows, :width]
         if (had & cnt).any():
             raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
-        out[rows, :width] = np.where(cnt, arr, out[rows, :width])
+        for o, g in zip(out, grids):
+            o[rows, :width] = np.where(cnt, g, o[rows, :width])
         counts[rows, :width] = had | cnt
     return out, uniq, counts
 

@@ -5,6 +5,7 @@ scipy.stats.bootstrap, with a fixed random state so that every number is reprodu
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -50,16 +51,53 @@ def moving_average(scores: np.ndarray, window: int) -> np.ndarray:
     return (c[..., window:] - c[..., :-window]) / window
 
 
+@dataclass(frozen=True)
+class Moments:
+    """Over seeds, per position: how many seeds, their mean and the sum of their squared
+    deviations from it; those of two sets of seeds merge into those of both (Chan, Golub and
+    LeVeque 1979), so a mean and its spread need no table of every seed."""
+
+    n: int
+    mean: np.ndarray
+    m2: np.ndarray
+
+    @classmethod
+    def of(cls, values: np.ndarray) -> "Moments":
+        """Of values [seed, ...]; with every seed in one block, mean and std() are numpy's."""
+        mean = values.mean(axis=0)
+        return cls(len(values), mean, ((values - mean) ** 2).sum(axis=0))
+
+    def merge(self, other: "Moments") -> "Moments":
+        n = self.n + other.n
+        delta = other.mean - self.mean
+        return Moments(n, self.mean + delta * (other.n / n),
+                       self.m2 + other.m2 + delta * delta * (self.n * other.n / n))
+
+    def std(self) -> np.ndarray:
+        """The standard deviation over seeds (ddof = 1); NaN with a single seed."""
+        if self.n < 2:
+            return np.full(np.shape(self.mean), np.nan)
+        return np.sqrt(self.m2 / (self.n - 1))
+
+
+def curve_moments(scores: np.ndarray, window: int) -> Moments:
+    """The Moments over seeds of each seed's moving average (moving_average) of `scores`."""
+    return Moments.of(moving_average(scores, window))
+
+
 def learning_curve(scores: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(trials completed, mean over seeds, std over seeds with ddof = 1) of the moving average.
 
     The capture rate of the spec: mean success over runs; band: standard deviation over runs.
     With a single seed the std is NaN (no band).
     """
-    ma = moving_average(scores, window)
-    x = np.arange(window, scores.shape[-1] + 1)
-    std = ma.std(axis=0, ddof=1) if ma.shape[0] > 1 else np.full(ma.shape[1], np.nan)
-    return x, ma.mean(axis=0), std
+    return curve_of(curve_moments(scores, window), window)
+
+
+def curve_of(moments: Moments, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """learning_curve's (trials completed, mean, std) from the Moments of a moving average."""
+    x = np.arange(window, window + len(moments.mean))
+    return x, moments.mean, moments.std()
 
 
 def window_rate(scores: np.ndarray, window: int, where: str) -> np.ndarray:
@@ -133,22 +171,37 @@ def estimate(samples: tuple[np.ndarray, ...], statistic: Callable,
     return (point, *bootstrap_ci(samples, statistic, settings))
 
 
-def end_trend(scores: np.ndarray, window: int,
-              settings: BootstrapSettings = BOOTSTRAP) -> tuple[int, tuple[float, float, float]] | None:
-    """Whether a learner was still improving at the end: per seed, the least-squares slope of its
-    scores against the trial over the last half of the run (at least two windows), as a change
-    per `window` trials -> (trials the slope spans, (mean, low, high) over seeds); None when the
-    run is shorter than two windows. A slope over every trial of the span, not two window means
-    against each other: a rise of a few hundredths per window is seen where two windows' means
-    differ by less than their noise."""
+def trend_slopes(scores: np.ndarray, window: int) -> tuple[int, np.ndarray] | None:
+    """Per seed, the least-squares slope of its scores against the trial over the last half of
+    the run (at least two windows), as a change per `window` trials -> (trials the slope spans,
+    slopes [seed]); None when the run is shorter than two windows."""
     n = scores.shape[1]
     if n < 2 * window:
         return None
     span = max(2 * window, n // 2)
     x = np.arange(span, dtype=float)
     x -= x.mean()
-    slopes = scores[:, -span:].astype(float) @ x / (x @ x) * window
+    return span, scores[:, -span:].astype(float) @ x / (x @ x) * window
+
+
+def trend_estimate(trend: tuple[int, np.ndarray] | None,
+                   settings: BootstrapSettings = BOOTSTRAP
+                   ) -> tuple[int, tuple[float, float, float]] | None:
+    """trend_slopes' (span, slopes) -> (span, (mean, low, high) over seeds); None stays None."""
+    if trend is None:
+        return None
+    span, slopes = trend
     return span, estimate((slopes,), mean, settings)
+
+
+def end_trend(scores: np.ndarray, window: int,
+              settings: BootstrapSettings = BOOTSTRAP) -> tuple[int, tuple[float, float, float]] | None:
+    """Whether a learner was still improving at the end: the mean over seeds of trend_slopes,
+    with its interval -> (trials the slope spans, (mean, low, high)); None when the run is
+    shorter than two windows. A slope over every trial of the span, not two window means
+    against each other: a rise of a few hundredths per window is seen where two windows' means
+    differ by less than their noise."""
+    return trend_estimate(trend_slopes(scores, window), settings)
 
 
 TREND = {1: "still rising", 0: "flat within noise", -1: "falling"}

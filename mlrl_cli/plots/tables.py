@@ -14,7 +14,8 @@ from rich.table import Table
 
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.load import Results, fmt_value, mlrl_learner
+from mlrl_cli.plots.load import Results, fmt_value, mlrl_learner, summary_window
+from mlrl_cli.plots.runs import Runs
 from mlrl_cli.results import has_results
 
 STATS = ("first", "last", "auc")
@@ -42,27 +43,19 @@ def definitions(res: Results, rate: str,
     return out
 
 
-def summary_window(res: Results) -> int:
-    """The config's summary_window [trials], shortened to the shortest run in the results."""
-    shortest = min(a.shape[1] for runs in res.success.values() for a in runs.values())
-    return min(int(res.config.get("summary_window", shortest)), shortest)
-
-
-def learner_summary(runs: dict[str, np.ndarray], window: int, mlrl: str | None,
+def learner_summary(runs: dict[str, Runs], mlrl: str | None,
                     settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
-    """One row per learner of {learner: success[seed, trial]}."""
+    """One row per learner of {learner: Runs of success}, over their summary window."""
     rows = []
-    late = {n: st.window_rate(a, window, "last") for n, a in runs.items()}
-    for name, scores in runs.items():
-        row = {"learner": name, "seeds": scores.shape[0], "trials": scores.shape[1]}
-        per_seed = {"first": st.window_rate(scores, window, "first"), "last": late[name],
-                    "auc": st.area_under_curve(scores)}
+    for name, r in runs.items():
+        row = {"learner": name, "seeds": r.n_seeds, "trials": r.n_trials}
+        per_seed = {"first": r.first, "last": r.last, "auc": r.mean}
         for key in STATS:
             row[key], row[f"{key}_lo"], row[f"{key}_hi"] = st.estimate((per_seed[key],), st.mean,
                                                                        settings)
         if mlrl in runs and name != mlrl:
             row["p_mlrl_better"], row["p_lo"], row["p_hi"] = st.estimate(
-                (late[mlrl], late[name]), st.probability_of_improvement, settings)
+                (runs[mlrl].last, r.last), st.probability_of_improvement, settings)
         else:
             row["p_mlrl_better"] = row["p_lo"] = row["p_hi"] = np.nan
         rows.append(row)
@@ -70,25 +63,24 @@ def learner_summary(runs: dict[str, np.ndarray], window: int, mlrl: str | None,
 
 
 def summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
-    window = summary_window(res)
     mlrl = mlrl_learner(res)
     order = res.learner_names()
     frames = []
-    for point, runs in res.success.items():
+    for point, runs in res.runs.items():
         runs = {n: runs[n] for n in order if n in runs}
-        df = learner_summary(runs, window, mlrl, settings)
+        df = learner_summary(runs, mlrl, settings)
         for k, v in reversed(list(zip(res.swept, point))):
             df.insert(0, k, v)
         frames.append(df)
     return pd.concat(frames, ignore_index=True)
 
 
-def late_rates_at(res: Results, dotted: str, value, learner: str, window: int) -> np.ndarray:
-    """Per seed, the rate over the last `window` trials at every sweep point where the swept
-    field `dotted` has `value`, pooled over the other swept fields -> [seeds x points]."""
+def late_rates_at(res: Results, dotted: str, value, learner: str) -> np.ndarray:
+    """Per seed, the rate over the last summary window of trials at every sweep point where the
+    swept field `dotted` has `value`, pooled over the other swept fields -> [seeds x points]."""
     k = res.swept.index(dotted)
-    rates = [st.window_rate(runs[learner], window, "last")
-             for p, runs in res.success.items() if p[k] == value and learner in runs]
+    rates = [runs[learner].last for p, runs in res.runs.items()
+             if p[k] == value and learner in runs]
     return np.concatenate(rates) if rates else np.array([])
 
 

@@ -43,13 +43,12 @@ def estimate(samples, statistic=st.mean):
 def higher_rate(res: Results, point: PointKey, a: str, b: str, measure: str, claim: str) -> Verdict:
     """Is learner a's `measure` ('last': the late rate; 'auc': the area under the
     learning curve) higher than learner b's? Decided on the difference of the means."""
-    runs = res.success[point]
+    runs = res.runs[point]
     if a not in runs or b not in runs:
         missing = a if a not in runs else b
         return Verdict(claim, UNTESTABLE, f"no learner {missing} in {res.folder}")
     window = summary_window(res)
-    per_seed = {n: (st.window_rate(runs[n], window, "last") if measure == "last"
-                    else st.area_under_curve(runs[n])) for n in (a, b)}
+    per_seed = {n: runs[n].last if measure == "last" else runs[n].mean for n in (a, b)}
     what = f"last {window:,} trials" if measure == "last" else "AUC (mean over all trials)"
     ea, eb = estimate((per_seed[a],)), estimate((per_seed[b],))
     d = estimate((per_seed[a], per_seed[b]), st.mean_difference)

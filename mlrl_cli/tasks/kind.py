@@ -76,6 +76,9 @@ class TaskKind:
     """Swept task fields as figures name them: dotted field -> (short name, axis label)."""
     figure_stems: tuple[str, ...] = ()
     """Glob patterns of the figure files `figures` writes (the report clears stale ones)."""
+    curve_windows: tuple[int, ...] = ()
+    """The moving averages [trials] its figures draw besides the summary window's: the trials
+    are reduced as they are read (mlrl_cli.plots.runs), so their bands are kept then."""
     report_inputs: tuple[ReportInput, ...] = ()
     """The results folders its part of the reproduction report reads, in order."""
     can_render: bool = False

@@ -18,8 +18,8 @@ an agent that approaches it with a noisy, alternating step.
 """
 from __future__ import annotations
 
-from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, RATE, REPORT_INPUTS,
-                                           CaptureTask, OptimalReferenceConfig, ReferenceConfig,
+from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, PAPER_WINDOWS, RATE,
+                                           REPORT_INPUTS, CaptureTask, OptimalReferenceConfig, ReferenceConfig,
                                            robot_cells)
 from mlrl_cli.tasks.kind import TaskKind
 
@@ -31,6 +31,7 @@ class Capture(TaskKind):
     rate = RATE
     field_labels = FIELD_LABELS
     figure_stems = ("capture_rate_ma*", "dominance_*", "d1_trials_*")
+    curve_windows = PAPER_WINDOWS
     report_inputs = REPORT_INPUTS
 
     def components(self, config) -> tuple[str, ...]:

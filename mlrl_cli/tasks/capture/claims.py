@@ -24,15 +24,14 @@ def bounded_by(res: CaptureResults, point: PointKey, learner: str, reference: st
                claim: str) -> Verdict:
     """Does `learner`'s late capture rate stay at or below the reference's rate? Contradicted
     only if it is shown above; otherwise supported, with how close it comes."""
-    runs = res.success[point]
+    runs = res.runs[point]
     if learner not in runs or reference not in runs:
         missing = learner if learner not in runs else reference
         return Verdict(claim, UNTESTABLE, f"no learner {missing} in {res.folder}")
     window = summary_window(res)
-    late = st.window_rate(runs[learner], window, "last")
-    ref = st.area_under_curve(runs[reference])
+    late, ref = runs[learner].last, runs[reference].mean
     d = estimate((late, ref), st.mean_difference)
-    x, curve, _ = st.learning_curve(runs[learner], window)
+    x, curve, _ = runs[learner].curve(window)
     L, R = display_name(learner), display_name(reference)
     verdict = CONTRADICTED if sign(d[1], d[2]) > 0 else SUPPORTED
     evidence = (f"{L} last {window:,} trials {fmt_ci(*estimate((late,)))} vs {R} "
@@ -213,11 +212,11 @@ def difficulty_claim(res: CaptureResults, dotted: str = "task.agent_var") -> lis
     if dotted not in res.swept:
         return [Verdict("The task gets harder as σ² grows (3.1)", UNTESTABLE,
                         f"{dotted} is not swept in {res.folder}")]
-    values = sorted({p[res.swept.index(dotted)] for p in res.success})
+    values = sorted({p[res.swept.index(dotted)] for p in res.runs})
     window = summary_window(res)
     out = []
     for name in res.learner_names():
-        late = {v: r for v in values if len(r := late_rates_at(res, dotted, v, name, window))}
+        late = {v: r for v in values if len(r := late_rates_at(res, dotted, v, name))}
         claim = f"{display_name(name)}: the task gets harder as σ² grows (3.1)"
         if len(late) < 2:
             out.append(Verdict(claim, UNTESTABLE, "fewer than two values of σ²"))
@@ -242,18 +241,17 @@ def difficulty_claim(res: CaptureResults, dotted: str = "task.agent_var") -> lis
 def observations(res: CaptureResults, point: PointKey) -> list[str]:
     """Plain statements of what the numbers show beside the claims: how far each learner is from
     the references at the end, and whether it was still improving then."""
-    runs = res.success[point]
+    runs = res.runs[point]
     window = summary_window(res)
     refs = [r for r in res.references() if r in runs]
-    level = {r: float(runs[r].mean()) for r in refs}
+    level = {r: runs[r].level for r in refs}
     out = []
     for name in (n for n in res.learner_names() if n in runs and n not in refs):
-        scores = runs[name]
-        late = st.window_rate(scores, window, "last")
+        late = runs[name].last
         parts = [f"{display_name(name)} ends at {late.mean():.3f} over the last {window:,} trials"]
         parts += [f"{late.mean() / level[r]:.0%} of {display_name(r)}" for r in refs if level[r] > 0]
         text = ", ".join(parts)
-        trend = st.end_trend(scores, window)
+        trend = st.trend_estimate(runs[name].trend)
         if trend is not None:
             span, d = trend
             text += (f"; over the last {span:,} trials its rate changed by {fmt_ci(*d)} per "

@@ -14,6 +14,8 @@ COMPONENTS = ("x", "y", "ydot")
 """Observation components, in the order of the observation vector o = (x, y, ydot)."""
 
 RATE = "capture rate"
+# The paper's moving-average windows [trials]: Fig. 5 (2,000) and Fig. 6 (200).
+PAPER_WINDOWS = (2000, 200)
 """The mean success of trials (spec: 'capture rate')."""
 
 FIELD_LABELS = {"task.agent_var": ("σ²", "σ², variance of the agent's step [length²]"),

@@ -15,7 +15,7 @@ from matplotlib.patches import Wedge
 from mlrl_cli.plots.figures import (STYLE, Curves, display_name, first_line, learning_curves,
                                     run_title, save)
 from mlrl_cli.plots.load import PointKey
-from mlrl_cli.tasks.capture.config import FIELD_LABELS, RATE
+from mlrl_cli.tasks.capture.config import FIELD_LABELS, PAPER_WINDOWS, RATE
 from mlrl_cli.plots import stats as st
 from mlrl_cli.tasks.capture.dominance import (EDGE_FRACTION, CaptureResults, region_curves,
                                               region_mean, regions_of)
@@ -24,9 +24,6 @@ D1_TRIALS_STEM = "d1_trials_"
 """The stem of "D_1 against trials" (then the learner, then the point's tail)."""
 NEVER_COLOUR = "0.8"
 """Fig. 7's cells no seed ever updated (when the results tell them apart)."""
-
-# The paper's moving-average windows [trials]: Fig. 5 (2,000) and Fig. 6 (200).
-PAPER_WINDOWS = (2000, 200)
 
 
 def title(res: CaptureResults, point: PointKey) -> str:

@@ -15,7 +15,7 @@ from mlrl_cli.plots.tables import (definitions, display_rows, fig_number, figure
 from mlrl_cli.plots.verdicts import Verdict, verdict_table
 from mlrl_cli.tasks.capture.claims import (UNTOUCHED_MAX, capture_claims, difficulty_claim,
                                            dominance_claims, observations)
-from mlrl_cli.tasks.capture.config import FIELD_LABELS, RATE, REPORT_INPUTS
+from mlrl_cli.tasks.capture.config import FIELD_LABELS, PAPER_WINDOWS, RATE, REPORT_INPUTS
 from mlrl_cli.tasks.capture.dominance import (CaptureResults, dominance_definitions,
                                               dominance_rows, dominance_summary)
 from mlrl_cli.tasks.kind import ReportPart
@@ -36,7 +36,7 @@ def load(folders: dict[str, Path | None]) -> dict[str, CaptureResults]:
     results = {}
     for i in REPORT_INPUTS:
         folder = require(folders[i.option], i.producer, i.option)
-        res = CaptureResults.read(read_results(folder))
+        res = CaptureResults.read(read_results(folder, PAPER_WINDOWS))
         if i.option == "sweep" and not res.swept:
             raise ResultsError(f"{folder}: not a sweep (no sweep.yaml); produce it with "
                                f"`{i.producer}`")
@@ -46,7 +46,7 @@ def load(folders: dict[str, Path | None]) -> dict[str, CaptureResults]:
 
 def _setup(res: CaptureResults) -> str:
     t = res.task
-    seeds, trials = res.budget(next(iter(res.success)))
+    seeds, trials = res.budget(next(iter(res.runs)))
     var = t.get("agent_var")
     parts = [f"L = {t.get('sight_radius')}", f"T = {t.get('steps_per_trial')} steps",
              f"R = {t.get('capture_radius')}", f"Δ = {t.get('robot_step')}",
@@ -61,7 +61,7 @@ def _setup(res: CaptureResults) -> str:
 def experiment_section(res: CaptureResults, heading: str, drawn, md_dir: Path
                        ) -> tuple[list[str], list[Verdict]]:
     """The section of one experiment (paper.yaml, sigma015.yaml); `drawn`: its figures."""
-    point = next(iter(res.success))
+    point = next(iter(res.runs))
     mlrl = mlrl_learner(res)
     df, dom = summary(res), dominance_summary(res)
     window = summary_window(res)
@@ -90,7 +90,7 @@ def sweep_section(res: CaptureResults, drawn, md_dir: Path
     md = ["## The σ² sweep", "", _setup(res), "", *[f"*{n}*" for n in res.notes], "",
           *figures_md(drawn, md_dir, sweep_stems)]
     per_point = []
-    for point in res.success:
+    for point in res.runs:
         tail = suffix(res, point)
         links = [f"[{fig_number(f.caption) or f.caption.split(':')[0] or stem.removesuffix(tail)}]"
                  f"({rel(f.paths[0], md_dir)})"
@@ -102,7 +102,7 @@ def sweep_section(res: CaptureResults, drawn, md_dir: Path
            *definitions(res, RATE), ""]
     by_claim: dict[str, list[tuple[str, Verdict]]] = {}   # claim -> [(point label, verdict)]
     rows = []
-    for point in res.success:
+    for point in res.runs:
         verdicts = capture_claims(res, point, mlrl) + dominance_claims(res, point, mlrl)
         for v in verdicts:
             by_claim.setdefault(v.claim, []).append((_values(res, point), v))

@@ -2,8 +2,11 @@
 numbers (the verdicts and the comparison of two learners: mlrl_cli.plots.verdicts)."""
 from __future__ import annotations
 
+import numpy as np
+
 from mlrl_cli.plots.figures import display_name
 from mlrl_cli.plots.load import Results
+from mlrl_cli.plots.runs import Runs
 from mlrl_cli.plots.tables import summary_window
 from mlrl_cli.plots.verdicts import (CONTRADICTED, NOT_SUPPORTED, SUPPORTED, UNTESTABLE, Verdict,
                                      higher_rate)
@@ -23,12 +26,20 @@ def guiding_measure(res: Results, measure: str) -> str:
     return f"last {summary_window(res):,} trials" if measure == "last" else "all trials (AUC)"
 
 
+def successes(runs: Runs, measure: str) -> int:
+    """A learner's successes over the last summary window ('last') or all trials, all seeds:
+    each seed's rate times its trials, a whole number, rounded back to it exactly."""
+    if measure == "last":
+        return int(np.rint(runs.last * runs.window).sum())
+    return int(runs.successes.sum())
+
+
 def guiding_claims(res: Results, mlrl: str | None) -> dict[tuple[str, str], Verdict]:
     """4.2: 'The success rate of the proposed system tended to be higher than those of the other
     systems (Fig. 8)', checked against SARSA1 and SARSA2 on the late window and on the area under
     the curve -> {(other, measure): verdict}. The rule is the capture claims' (higher_rate),
     except that too few successes (MIN_SUCCESSES) make a comparison not testable."""
-    runs = res.success[()]
+    runs = res.runs[()]
     m = mlrl or "mlrl"
     window = summary_window(res)
     out = {}
@@ -38,11 +49,11 @@ def guiding_claims(res: Results, mlrl: str | None) -> dict[tuple[str, str], Verd
                      f"{guiding_measure(res, measure)} (4.2, Fig. 8)")
             v = higher_rate(res, (), m, other, measure, claim)
             if v.verdict != UNTESTABLE:
-                part = {n: runs[n][:, -window:] if measure == "last" else runs[n]
+                counts = {n: successes(runs[n], measure) for n in (m, other)}
+                size = {n: runs[n].n_seeds * window if measure == "last" else runs[n].size
                         for n in (m, other)}
-                counts = {n: int(a.sum()) for n, a in part.items()}
-                told = (f"successes: {display_name(m)} {counts[m]:,} of {part[m].size:,} trials, "
-                        f"{display_name(other)} {counts[other]:,} of {part[other].size:,}")
+                told = (f"successes: {display_name(m)} {counts[m]:,} of {size[m]:,} trials, "
+                        f"{display_name(other)} {counts[other]:,} of {size[other]:,}")
                 if sum(counts.values()) < MIN_SUCCESSES:
                     v = Verdict(claim, UNTESTABLE,
                                 f"{told}: fewer than {MIN_SUCCESSES} together, too few to tell; "

@@ -15,10 +15,10 @@ def guiding_success_rate(res: Results, point: PointKey, window: int, out_base: P
     """Fig. 8: the success rate of the guiding task over trials, moving average, mean over
     seeds with ±1 std as a band; the legend counts each learner's successes, since they may be
     few."""
-    runs = res.success[point]
+    runs = res.runs[point]
 
     def label(name: str) -> str:
-        k = int(runs[name].sum())
+        k = int(runs[name].successes.sum())
         return f"{display_name(name)} ({k:,} success{'' if k == 1 else 'es'})"
     return learning_curves(res, point, window, out_base, formats, RATE, "Fig. 8. ",
                            run_title(res, point), label)

@@ -11,7 +11,8 @@ import pandas as pd
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.figures import display_name
-from mlrl_cli.plots.load import Results, mlrl_learner, read_results, trial_values
+from mlrl_cli.plots.load import Results, mlrl_learner, read_results, trial_runs
+from mlrl_cli.plots.runs import Runs
 from mlrl_cli.plots.tables import (REPORT_COMMAND, definitions, figures_md, fmt_ci,
                                    learner_summary, markdown_table, summary_window)
 from mlrl_cli.plots.verdicts import verdict_table
@@ -125,20 +126,19 @@ def predictor_fit_text(res: Results) -> str:
 def guiding_summary(res: Results, settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
     """The capture table's columns (first, last, auc, P(MLRL > learner)) plus the successes
     counted, the seeds with one, and the mean simulated duration of a trial [s]."""
-    runs = {n: res.success[()][n] for n in res.learner_names()}
-    window = summary_window(res)
-    df = learner_summary(runs, window, mlrl_learner(res), settings)
-    duration = trial_values(res, "duration")[()]
+    runs = {n: res.runs[()][n] for n in res.learner_names()}
+    df = learner_summary(runs, mlrl_learner(res), settings)
+    duration = trial_runs(res, "duration")[()]
     extra = []
-    for name, scores in runs.items():
-        per_seed = np.nanmean(duration[name], axis=1)
-        d, lo, hi = st.estimate((per_seed,), st.mean, settings)
-        wins = duration[name][scores]
-        extra.append({"successes": int(scores.sum()), "trials_run": scores.size,
-                      "seeds_with_success": int(scores.any(axis=1).sum()),
-                      "most_in_one_seed": int(scores.sum(axis=1).max()),
+    for name, r in runs.items():
+        d, lo, hi = st.estimate((duration[name].mean,), st.mean, settings)
+        wins = int(r.successes.sum())
+        extra.append({"successes": wins, "trials_run": r.size,
+                      "seeds_with_success": int((r.successes > 0).sum()),
+                      "most_in_one_seed": int(r.successes.max()),
                       "duration": d, "duration_lo": lo, "duration_hi": hi,
-                      "success_duration": float(wins.mean()) if wins.size else np.nan})
+                      "success_duration": (float(duration[name].on_success.sum() / wins) if wins
+                                           else np.nan)})
     return pd.concat([df, pd.DataFrame(extra)], axis=1)
 
 
@@ -172,14 +172,14 @@ def guiding_definitions(res: Results) -> list[str]:
     ]
 
 
-def _trend(scores: np.ndarray, window: int) -> str:
+def _trend(runs: Runs, window: int) -> str:
     """From the first to the last window, with the per-seed change's interval."""
-    first, last = st.window_rate(scores, window, "first"), st.window_rate(scores, window, "last")
+    first, last = runs.first, runs.last
     d = st.estimate((last - first,), st.mean)
     word = {1: "a rise", -1: "a fall", 0: "within noise"}[st.interval_sign(d[1], d[2])]
     text = (f"its rate went from {first.mean():.3f} over the first {window:,} trials to "
             f"{last.mean():.3f} over the last {window:,}, {word} (change per seed {fmt_ci(*d)})")
-    trend = st.end_trend(scores, window)
+    trend = st.trend_estimate(runs.trend)
     if trend is not None:
         span, e = trend
         text += (f"; over the last {span:,} trials it changed by {fmt_ci(*e)} per {window:,} "
@@ -189,10 +189,9 @@ def _trend(scores: np.ndarray, window: int) -> str:
 
 def still_rising(res: Results) -> list[str]:
     """The learners whose rate is shown rising over the last half of the run."""
-    window = summary_window(res)
     refs = set(res.references())
     return [n for n in res.learner_names()
-            if n not in refs and (t := st.end_trend(res.success[()][n], window)) is not None
+            if n not in refs and (t := st.trend_estimate(res.runs[()][n].trend)) is not None
             and st.interval_sign(t[1][1], t[1][2]) > 0]
 
 
@@ -217,7 +216,7 @@ def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
         out.append(f"- {name} succeeded in {r['successes']:,} of {r['trials_run']:,} trials "
                    f"({r['successes'] / r['trials_run']:.1%}), in {r['seeds_with_success']} of "
                    f"{r['seeds']} seeds, at most {r['most_in_one_seed']} in one seed; "
-                   f"{_trend(res.success[()][r['learner']], window)}{took}{of_oracle}.")
+                   f"{_trend(res.runs[()][r['learner']], window)}{took}{of_oracle}.")
     learners = df[~df["learner"].isin(refs)]
     total, trials = int(learners["successes"].sum()), int(learners["trials_run"].sum())
     rate = total / trials if trials else 0.0

@@ -16,7 +16,7 @@ its methods import the runner, figures and tables when called.
 from __future__ import annotations
 
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.tasks.gymnasium.config import RATE, GymnasiumTask
+from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE, GymnasiumTask
 from mlrl_cli.tasks.kind import TaskKind
 
 
@@ -25,6 +25,7 @@ class Gymnasium(TaskKind):
     config_model = GymnasiumTask
     rate = RATE
     figure_stems = ("episode_return*", "success_rate*")
+    curve_windows = (CURVE_WINDOW,)
 
     def components(self, config) -> tuple[str, ...]:
         return self.binning(config).names

@@ -10,6 +10,9 @@ from mlrl_cli.schema import Strict
 from mlrl_cli.tasks.kind import TaskConfig
 
 RATE = "success rate"
+CURVE_WINDOW = 10
+"""Episodes in the moving average of the curves (choice: Sutton & Barto smooth Fig. 6.4 too;
+short enough to show the first episodes' climb)."""
 """The mean success of episodes (`success` says what a success is)."""
 
 DISCRETE_NAME = "s"

@@ -8,27 +8,22 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, MaxNLocator
-from scipy import stats as sps
-
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.figures import (STYLE, Curves, colour, display_name, first_line,
                                     learning_curves, run_title, save)
 from mlrl_cli.plots.load import PointKey
-from mlrl_cli.tasks.gymnasium.config import RATE
+from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE
 from mlrl_cli.tasks.gymnasium.returns import EpisodeResults
 
-CURVE_WINDOW = 10
-"""Episodes in the moving average of the curves (choice: Sutton & Barto smooth Fig. 6.4 too;
-short enough to show the first episodes' climb)."""
 
-
-def mean_interval(values: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean over seeds (axis 0) and its t interval at `level`, per column; NaN with one seed."""
-    n = values.shape[0]
-    m = values.mean(axis=0)
+def mean_interval(moments: st.Moments, level: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over seeds and its t interval at `level`, per position; NaN with one seed."""
+    n, m = moments.n, moments.mean
     if n < 2:
         return m, np.full_like(m, np.nan), np.full_like(m, np.nan)
-    half = sps.t.ppf(0.5 + level / 2, n - 1) * values.std(axis=0, ddof=1) / np.sqrt(n)
+    from scipy import stats as sps  # a second to import: only the gymnasium figures need it
+
+    half = sps.t.ppf(0.5 + level / 2, n - 1) * moments.std() / np.sqrt(n)
     return m, m - half, m + half
 
 
@@ -39,16 +34,16 @@ def episode_return(res: EpisodeResults, point: PointKey, window: int, out_base: 
     over seeds as a line, the t interval of that mean as a band."""
     runs = res.returns[point]
     order = res.learner_names()
-    n_episodes = min(a.shape[1] for a in runs.values())
+    n_episodes = min(r.n_trials for r in runs.values())
     used = min(window, n_episodes)
     lines, bands = {}, {}
     with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=(6.4, 3.8))
         ax = fig.add_subplot()
         for name in (n for n in order if n in runs):
-            ma = st.moving_average(runs[name][:, :n_episodes], used)
             x = np.arange(used, n_episodes + 1)
-            m, lo, hi = mean_interval(ma, settings.confidence_level)
+            m, lo, hi = (v[:len(x)] for v in mean_interval(runs[name].curves[used],
+                                                           settings.confidence_level))
             c = colour(name, order)
             (line,) = ax.plot(x, m, color=c, label=display_name(name))
             line.set_gid(name)

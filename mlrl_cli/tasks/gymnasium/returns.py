@@ -5,11 +5,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 
-import numpy as np
 import pandas as pd
 
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.load import PointKey, Results, fmt_value, trial_values
+from mlrl_cli.plots.load import PointKey, Results, fmt_value, trial_runs
+from mlrl_cli.plots.runs import Runs
 from mlrl_cli.plots.tables import fmt_ci, markdown_table, rich_table, summary_window
 from mlrl_cli.tasks.kind import SummaryExtra
 
@@ -20,14 +20,14 @@ RETURNS_CSV = "returns.csv"
 class EpisodeResults(Results):
     """A gymnasium results folder: the trials, with each episode's return and length."""
 
-    returns: dict[PointKey, dict[str, np.ndarray]] = field(default_factory=dict)  # [seed, episode]
-    lengths: dict[PointKey, dict[str, np.ndarray]] = field(default_factory=dict)  # [steps]
+    returns: dict[PointKey, dict[str, Runs]] = field(default_factory=dict)  # per episode
+    lengths: dict[PointKey, dict[str, Runs]] = field(default_factory=dict)  # [steps]
 
     @classmethod
     def read(cls, res: Results) -> "EpisodeResults":
         out = cls(**{f.name: getattr(res, f.name) for f in fields(Results)})
-        out.returns = trial_values(res, "return")
-        out.lengths = trial_values(res, "steps")
+        out.returns = trial_runs(res, "return")
+        out.lengths = trial_runs(res, "steps")
         return out
 
 
@@ -35,14 +35,13 @@ def return_table(res: EpisodeResults,
                  settings: st.BootstrapSettings = st.BOOTSTRAP) -> pd.DataFrame:
     """One row per point and learner: mean return and length over the first and the last
     `summary_window` episodes (per seed, then the mean over seeds), with intervals."""
-    window = summary_window(res)
     rows = []
     for point, runs in res.returns.items():
         for name in (n for n in res.learner_names() if n in runs):
-            row = {**dict(zip(res.swept, point)), "learner": name, "seeds": runs[name].shape[0]}
+            row = {**dict(zip(res.swept, point)), "learner": name, "seeds": runs[name].n_seeds}
             for what, values in (("return", runs[name]), ("steps", res.lengths[point][name])):
                 for where in ("first", "last"):
-                    per_seed = st.window_rate(values, window, where)
+                    per_seed = getattr(values, where)
                     key = f"{where}_{what}"
                     row[key], row[f"{key}_lo"], row[f"{key}_hi"] = st.estimate(
                         (per_seed,), st.mean, settings)
