@@ -183,6 +183,42 @@ def test_bootstrap_interval_is_reproducible_and_covers_the_mean():
     assert d[0] == pytest.approx(0.1) and d[1] < 0.1 < d[2]
 
 
+def test_the_percentile_interval_is_scipys_bootstrap_draw_for_draw():
+    """stats.percentile_interval stands in for scipy.stats.bootstrap (not imported by `mlrl
+    plot`): the same interval to the last bit, for every statistic mlrl bootstraps, samples of
+    other sizes, ties, levels, resample counts and random states."""
+    from scipy import stats as sps
+
+    from mlrl_cli.tasks.capture.claims import half_fall_trials
+
+    def scipy_interval(samples, statistic, s):
+        r = sps.bootstrap(samples, statistic, n_resamples=s.n_resamples,
+                          confidence_level=s.confidence_level, method="percentile",
+                          vectorized=True, paired=False, axis=-1, batch=st.BATCH,
+                          rng=np.random.default_rng(s.random_state))
+        return float(r.confidence_interval.low), float(r.confidence_interval.high)
+
+    trials = np.array([10, 100, 1000])
+
+    def earlier(x, axis=-1):                       # a 2-D sample, as in the step-by-step claim
+        m = np.mean(x, axis=axis)
+        return np.log10(half_fall_trials(m[3:], trials) / half_fall_trials(m[:3], trials))
+
+    rng = np.random.default_rng(7)
+    for k in range(40):
+        n, m = rng.integers(2, 60, 2)
+        a = rng.random(n) if k % 2 else rng.integers(0, 3, n) / 2      # ties
+        b = rng.random(m)
+        s = st.BootstrapSettings(n_resamples=int(rng.integers(100, 900)),
+                                 confidence_level=float(rng.uniform(0.5, 0.99)),
+                                 random_state=int(rng.integers(0, 100)))
+        both = np.sort(rng.random((6, n)), axis=0)[::-1]
+        for samples, statistic in (((a,), st.mean), ((a, b), st.mean_difference),
+                                   ((a, b), st.probability_of_improvement), ((both,), earlier)):
+            assert st.percentile_interval(samples, statistic, s) == \
+                scipy_interval(samples, statistic, s)
+
+
 def test_summary_on_synthetic_results_with_known_answers(tmp_path):
     seeds, trials, window = 5, 300, 100
     base = np.zeros((seeds, trials), bool)

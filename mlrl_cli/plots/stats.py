@@ -125,13 +125,47 @@ def bootstrap_ci(samples: tuple[np.ndarray, ...], statistic: Callable,
     point = float(statistic(*samples, axis=-1))
     if all(np.ptp(s) == 0 for s in samples):
         return (point, point)
-    from scipy import stats as sps  # here: a second to import, and `mlrl train` never needs it
+    if settings.method != "percentile":
+        from scipy import stats as sps  # a second to import: only for the other methods
 
-    res = sps.bootstrap(samples, statistic, n_resamples=settings.n_resamples,
-                        confidence_level=settings.confidence_level, method=settings.method,
-                        vectorized=True, paired=False, axis=-1, batch=200,
-                        rng=np.random.default_rng(settings.random_state))
-    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+        res = sps.bootstrap(samples, statistic, n_resamples=settings.n_resamples,
+                            confidence_level=settings.confidence_level, method=settings.method,
+                            vectorized=True, paired=False, axis=-1, batch=BATCH,
+                            rng=np.random.default_rng(settings.random_state))
+        return float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return percentile_interval(samples, statistic, settings)
+
+
+BATCH = 200
+"""Resamples drawn at a time: the order of the draws, so part of every interval's value."""
+
+
+def percentile_interval(samples: tuple[np.ndarray, ...], statistic: Callable,
+                        settings: BootstrapSettings = BOOTSTRAP) -> tuple[float, float]:
+    """scipy.stats.bootstrap's percentile interval (paired=False, vectorized, axis -1, batches
+    of BATCH), draw for draw and quantile for quantile (tests hold the two equal), without
+    importing scipy.stats: a second of every `mlrl plot`. Each batch resamples every sample's
+    seeds in turn from one generator; the bounds are the linear quantiles (type 7) of the
+    resampled statistic."""
+    rng = np.random.default_rng(settings.random_state)
+    theta = []
+    for start in range(0, settings.n_resamples, BATCH):
+        size = min(BATCH, settings.n_resamples - start)
+        resampled = [s[..., rng.integers(0, s.shape[-1], (size, s.shape[-1]))] for s in samples]
+        theta.append(statistic(*resampled, axis=-1))
+    y = np.sort(np.concatenate(theta, axis=-1), axis=-1)
+    alpha = np.asarray((1 - settings.confidence_level) / 2, dtype=y.dtype)
+    p = np.stack([alpha, 1 - alpha])
+    n = np.asarray(y.shape[-1], dtype=y.dtype)
+    jg = p * n + (1 - p)
+    j = jg // 1 - 1
+    g = np.where(j < 0, 0, jg % 1)
+    low = np.clip(j, 0, n - 1).astype(np.int64)
+    high = np.clip(jg // 1, 0, n - 1).astype(np.int64)
+    ci = (1 - g) * y[..., low] + g * y[..., high]
+    if np.isnan(y).any():
+        ci = np.full_like(ci, np.nan)
+    return float(ci[..., 0]), float(ci[..., 1])
 
 
 def mean(x, axis=-1):
