@@ -21,7 +21,7 @@ from mlrl_cli.analysis.load import load_results
 from mlrl_cli.plots import figures as fg
 from mlrl_cli.plots import stats as st
 from mlrl_cli.errors import ResultsError
-from mlrl_cli.plots.load import mlrl_learner, read_results
+from mlrl_cli.plots.load import mlrl_learner, read_results, trial_runs
 from mlrl_cli.plots.runs import PER_SEED, Runs, reduce
 from mlrl_cli.plots.tables import summary, summary_window
 from mlrl_cli.tasks.capture import figures as capture_fig
@@ -98,10 +98,11 @@ def write_results(folder: Path, success: dict[str, np.ndarray], cfg: dict | None
     return folder
 
 
-def assert_runs_of(runs: Runs, success: np.ndarray, window: int, windows=()) -> None:
+def assert_runs_of(runs: Runs, success: np.ndarray, window: int, windows=(), seeds=None) -> None:
     """`runs` is what the whole grid success [seed, trial] reduces to: per seed exactly, the
     moving averages' Moments up to the order of summation."""
-    whole = reduce(np.arange(len(success)), success, success, window, windows)
+    seeds = np.arange(len(success)) if seeds is None else np.asarray(seeds)
+    whole = reduce(seeds, success, success, window, windows)
     for name in PER_SEED + ("seeds", "trial_sums"):
         np.testing.assert_array_equal(getattr(runs, name), getattr(whole, name), err_msg=name)
     assert (runs.n_trials, runs.window, sorted(runs.curves)) == \
@@ -575,4 +576,83 @@ def test_parts_are_merged_whatever_rows_they_hold_and_a_row_twice_is_refused(tmp
     (folder / "extra.parquet" / "part-0000.parquet").rename(
         folder / "trials.parquet" / "part-9999.parquet")
     with pytest.raises(ResultsError, match="duplicate rows"):
+        read_results(folder)
+
+
+def unit_part(folder: Path, name: str, learner: str, seeds, success: np.ndarray,
+              trials=None) -> None:
+    """A part as a unit of mlrl writes it: one learner's block of seeds, seed by seed, each
+    seed's trials in order (`trials`: only those of them)."""
+    trials = np.arange(success.shape[1]) if trials is None else np.asarray(trials)
+    seeds = np.asarray(seeds)
+    s = success[np.ix_(seeds, trials)]
+    folder.mkdir(parents=True, exist_ok=True)
+    pq.write_table(pa.Table.from_pandas(pd.DataFrame({
+        "learner": learner, "seed": np.repeat(seeds, len(trials)).astype(np.int64),
+        "trial": np.tile(trials, len(seeds)).astype(np.int64), "success": s.ravel(),
+        "steps": np.full(s.size, 10, np.int64),
+        "return": np.where(s, 1.0, -1.0).ravel() * (1 + np.tile(trials, len(seeds)) % 3)}),
+        preserve_index=False), folder / f"part-{name}.parquet")
+
+
+def test_reduced_part_by_part_is_the_whole_grid_reduced(tmp_path):
+    """Units of several seeds, a seed's trials split over two parts (read as a grid, merged),
+    a missing unit (a note), results whose config does not give the trials (every seed waits
+    for the window), another column (the returns): each reads back as the reduction of the
+    whole [seed, trial] grid, per seed exactly."""
+    seeds, trials, window = 7, 300, 100
+    rng = np.random.default_rng(11)
+    success = {"sarsa1": rng.random((seeds, trials)) < np.linspace(0.1, 0.6, trials),
+               "mlrl": rng.random((seeds, trials)) < np.linspace(0.2, 0.8, trials)}
+    cfg = config(trials=trials, seeds=seeds, window=window,
+                 learners={n: LEARNERS[n] for n in success})
+    folder = tmp_path / "units"
+    parts = folder / "trials.parquet"
+    unit_part(parts, "a", "mlrl", [0, 1, 2], success["mlrl"])
+    unit_part(parts, "b", "mlrl", [3, 4], success["mlrl"])
+    unit_part(parts, "c", "mlrl", [5], success["mlrl"], trials=range(0, 120))
+    unit_part(parts, "d", "mlrl", [5], success["mlrl"], trials=range(120, trials))
+    unit_part(parts, "e", "mlrl", [6], success["mlrl"])
+    unit_part(parts, "f", "sarsa1", range(seeds), success["sarsa1"])
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    res = read_results(folder, (50, 2000))
+    for name, arr in success.items():
+        assert_runs_of(res.runs[()][name], arr, window, (50, 2000))
+    returns = trial_runs(res, "return")[()]["mlrl"]
+    grid = np.where(success["mlrl"], 1.0, -1.0) * (1 + np.arange(trials) % 3)
+    whole = reduce(np.arange(seeds), grid, success["mlrl"], window, (50,))
+    for name in PER_SEED:
+        np.testing.assert_array_equal(getattr(returns, name), getattr(whole, name))
+    np.testing.assert_allclose(returns.curves[50].mean, whole.curves[50].mean, atol=1e-12)
+    np.testing.assert_allclose(returns.curve(50)[2], st.learning_curve(grid, 50)[2], atol=1e-12)
+
+    (parts / "part-b.parquet").unlink()
+    res = load_results(folder)
+    assert res.runs[()]["mlrl"].seeds.tolist() == [0, 1, 2, 5, 6]
+    kept = [0, 1, 2, 5, 6]
+    assert_runs_of(res.runs[()]["mlrl"], success["mlrl"][kept], window, (2000, 200), kept)
+    assert any("learner mlrl: 5 of 7 seeds recorded" in n for n in res.notes)
+
+    del cfg["trials"]
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    res = read_results(folder)
+    assert_runs_of(res.runs[()]["sarsa1"], success["sarsa1"], window)
+    assert_runs_of(res.runs[()]["mlrl"], success["mlrl"][kept], window, seeds=kept)
+
+
+@pytest.mark.parametrize("again", [dict(seeds=[1, 2]), dict(seeds=[2], trials=range(10, 20)),
+                                   dict(seeds=[4], trials=range(0, 299))])
+def test_a_seed_in_two_parts_twice_or_short_is_one_line(tmp_path, again):
+    """A complete seed again in another part (whole or some of its trials), or a seed short of
+    trials, is refused, however the parts were reduced."""
+    success = random_success(seeds=5, trials=300)["mlrl"]
+    folder = tmp_path / "r"
+    unit_part(folder / "trials.parquet", "a", "mlrl", [0, 1, 2], success)
+    if again["seeds"] != [4]:
+        unit_part(folder / "trials.parquet", "b", "mlrl", [3, 4], success)
+    unit_part(folder / "trials.parquet", "z", "mlrl", **again, success=success)
+    cfg = config(trials=300, seeds=5, learners={"mlrl": LEARNERS["mlrl"]})
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    match = "of 300 trials recorded" if again["seeds"] == [4] else "duplicate rows"
+    with pytest.raises(ResultsError, match=match):
         read_results(folder)

@@ -88,6 +88,11 @@ def cells(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: 
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rows (seed, index) -> (each row's cell in a [seed, index] grid, flat; seed ids; counts
     [seed, index]). No cell may be recorded twice."""
+    n_seeds = len(seeds) // n_index
+    if n_seeds * n_index == len(seeds) and _in_order(seeds, index, n_seeds, n_index):
+        # every seed's every index once, in order, as parts are written: the cells are the rows
+        counts = np.ones((n_seeds, n_index), dtype=np.int64)
+        return np.arange(len(seeds)), seeds[::n_index].copy(), counts
     change = np.flatnonzero(seeds[1:] != seeds[:-1]) + 1
     if len(seeds) and (seeds[change] > seeds[change - 1]).all():
         # rows grouped by seed in increasing order, as parts are written: no sort needed
@@ -105,6 +110,13 @@ def cells(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: 
     if counts.max() > 1:
         raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
     return flat, uniq, counts.reshape(len(uniq), n_index)
+
+
+def _in_order(seeds: np.ndarray, index: np.ndarray, n_seeds: int, n_index: int) -> bool:
+    """Rows seed by seed in increasing order, each seed's indices 0 ... n_index - 1 in turn."""
+    s, i = seeds.reshape(n_seeds, n_index), index.reshape(n_seeds, n_index)
+    return bool((s == s[:, :1]).all() and (np.diff(s[:, 0]) > 0).all()
+                and (i == np.arange(n_index)).all())
 
 
 def place(flat: np.ndarray, n_seeds: int, n_index: int, values: np.ndarray, fill) -> np.ndarray:
@@ -159,21 +171,16 @@ def read_results(folder: Path, curve_windows: tuple[int, ...] = ()) -> Results:
 
 def read_trials(res: Results, curve_windows: tuple[int, ...] = ()) -> Results:
     """res with its trials read, part by part (read_runs): memory grows with the trials of a
-    run, not with its seeds. The summary window is planned from config.yaml before reading;
-    trials that do not match it are read again, the window then taken from what was read."""
-    planned = _planned_window(res)
-    for window in ([planned] if planned is not None else []) + [_window_of(res)]:
-        res.runs, res.notes = {}, []
-        for (learner, point), runs in read_runs(res.folder, res.swept, "success", bool, window,
-                                                curve_windows,
-                                                lambda point: res.value(point, "trials")):
-            res.runs.setdefault(point, {})[learner] = runs
-            _check_budget(res, point, _what(learner, res.swept, point), runs.n_seeds,
-                          runs.n_trials)
-        if not res.runs:
-            raise ResultsError(f"{res.folder / TRIALS}: no trials in it")
-        if summary_window(res) == next(iter(next(iter(res.runs.values())).values())).window:
-            break
+    run, not with its seeds. The summary window is known before reading from config.yaml's
+    trials (trials of another number are an error), else only once every run was read."""
+    window = _planned_window(res) or _window_of(res)
+    for (learner, point), runs in read_runs(res.folder, res.swept, "success", bool, window,
+                                            curve_windows,
+                                            lambda point: res.value(point, "trials")):
+        res.runs.setdefault(point, {})[learner] = runs
+        _check_budget(res, point, _what(learner, res.swept, point), runs.n_seeds, runs.n_trials)
+    if not res.runs:
+        raise ResultsError(f"{res.folder / TRIALS}: no trials in it")
     return res
 
 
@@ -224,7 +231,7 @@ def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
     columns = keys + ["seed", "trial", "success"] + extra
     require_columns(folder, TRIALS, columns)
     path = Path(folder) / TRIALS
-    done: dict[tuple, list[Runs]] = {}
+    done: dict[tuple, Runs] = {}
     waiting: dict[tuple, list] = {}
     for _, table in read_parts(folder, TRIALS, columns):
         if table.num_rows == 0:
@@ -243,9 +250,9 @@ def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
                      for c, fill in zip(cols, fills)]
             counts = counts > 0
             whole = counts.all(axis=1) & (isinstance(window, int) and n_index == expected(point))
-            if whole.any():
-                done.setdefault(group, []).append(reduce(
-                    uniq[whole], grids[-1][whole], grids[0][whole], window, windows))
+            if whole.any():   # merged at once: one Runs a group, however many parts
+                block = reduce(uniq[whole], grids[-1][whole], grids[0][whole], window, windows)
+                done[group] = merge([done[group], block]) if group in done else block
             if not whole.all():
                 rest = ~whole
                 waiting.setdefault(group, []).append(
@@ -255,9 +262,9 @@ def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
         window = window(min(max(c[2].shape[1] for c in waiting[g]) for g in groups))
     for group in groups:
         what = _what(group[0], swept, group[1])
-        blocks = done.pop(group, [])
-        seen = np.concatenate([b.seeds for b in blocks]) if blocks else np.array([], np.int64)
-        if len(np.unique(seen)) < len(seen):
+        blocks = [done.pop(group)] if group in done else []
+        seen = blocks[0].seeds if blocks else np.array([], np.int64)
+        if np.any(seen[1:] == seen[:-1]):     # merge sorts them
             raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
         if group in waiting:
             grids, uniq, counts = _merge(path, what, waiting.pop(group))

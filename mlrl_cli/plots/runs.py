@@ -59,8 +59,7 @@ def reduce(seeds: np.ndarray, values: np.ndarray, success: np.ndarray, window: i
     window, `windows` those of the figures' moving averages (shortened to the run)."""
     n_trials = values.shape[1]
     exact = values.dtype == bool or np.issubdtype(values.dtype, np.integer)
-    curves = {w: st.curve_moments(values, w)
-              for w in sorted({min(w, n_trials) for w in (*windows, window)})}
+    curves = st.curve_moments(values, sorted({min(w, n_trials) for w in (*windows, window)}))
     return Runs(
         seeds=np.asarray(seeds, dtype=np.int64), n_trials=n_trials, window=window,
         first=st.window_rate(values, window, "first"),

@@ -41,14 +41,20 @@ def moving_average(scores: np.ndarray, window: int) -> np.ndarray:
     Out[..., k] averages trials k ... k + window - 1, so it is the rate after trial k + window
     (trials counted from 1); only full windows are kept: [..., trials - window + 1].
     """
+    return moving_averages(scores, (window,))[window]
+
+
+def moving_averages(scores: np.ndarray, windows) -> dict[int, np.ndarray]:
+    """moving_average over each of `windows`, {window: average}, from one cumulative sum."""
     scores = np.asarray(scores)
-    if not 1 <= window <= scores.shape[-1]:
-        raise ValueError(f"window {window} not within 1 ... {scores.shape[-1]} trials")
+    for window in windows:
+        if not 1 <= window <= scores.shape[-1]:
+            raise ValueError(f"window {window} not within 1 ... {scores.shape[-1]} trials")
     # successes sum exactly in integers: no rounding drift along 20,000 trials
     exact = scores.dtype == bool or np.issubdtype(scores.dtype, np.integer)
-    c = np.cumsum(scores, axis=-1, dtype=np.int64 if exact else float)
-    c = np.concatenate([np.zeros(c.shape[:-1] + (1,), c.dtype), c], axis=-1)
-    return (c[..., window:] - c[..., :-window]) / window
+    c = np.zeros(scores.shape[:-1] + (scores.shape[-1] + 1,), np.int64 if exact else float)
+    np.cumsum(scores, axis=-1, out=c[..., 1:])
+    return {w: (c[..., w:] - c[..., :-w]) / w for w in windows}
 
 
 @dataclass(frozen=True)
@@ -80,9 +86,10 @@ class Moments:
         return np.sqrt(self.m2 / (self.n - 1))
 
 
-def curve_moments(scores: np.ndarray, window: int) -> Moments:
-    """The Moments over seeds of each seed's moving average (moving_average) of `scores`."""
-    return Moments.of(moving_average(scores, window))
+def curve_moments(scores: np.ndarray, windows) -> dict[int, Moments]:
+    """The Moments over seeds of each seed's moving average (moving_average) of `scores`, per
+    window of `windows`."""
+    return {w: Moments.of(ma) for w, ma in moving_averages(scores, windows).items()}
 
 
 def learning_curve(scores: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -91,7 +98,7 @@ def learning_curve(scores: np.ndarray, window: int) -> tuple[np.ndarray, np.ndar
     The capture rate of the spec: mean success over runs; band: standard deviation over runs.
     With a single seed the std is NaN (no band).
     """
-    return curve_of(curve_moments(scores, window), window)
+    return curve_of(curve_moments(scores, (window,))[window], window)
 
 
 def curve_of(moments: Moments, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
