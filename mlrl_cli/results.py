@@ -266,6 +266,16 @@ def read_parts(folder: Path, name: str, columns: list[str]):
         yield part, table
 
 
+def dataset_columns(folder: Path, name: str) -> list[str]:
+    """The columns of a dataset's first part ([] if it has none, or it cannot be read: the
+    readers report that in one line)."""
+    parts = sorted((Path(folder) / name).glob("part-*.parquet"))
+    try:
+        return list(pq.read_schema(parts[0]).names) if parts else []
+    except Exception:  # noqa: BLE001 - read_parts reports unreadable parts in one line
+        return []
+
+
 def require_columns(folder: Path, name: str, columns: list[str]) -> None:
     """Name the missing column instead of letting the reader call the file corrupt."""
     parts = sorted((Path(folder) / name).glob("part-*.parquet"))

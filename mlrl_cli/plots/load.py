@@ -240,7 +240,7 @@ def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
                                 (("seed", np.int64), ("trial", np.int64), ("success", bool)))
         cols = [success] + [column_array(path, table, c, dtype) for c in extra]
         fills = [False] + [np.asarray(np.nan, dtype)] * len(extra)
-        for key, idx in _groups(table, keys):
+        for key, idx in groups(table, keys):
             learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
             group = (learner, point)
             s, t = (seed, trial) if idx is None else (seed[idx], trial[idx])
@@ -257,10 +257,10 @@ def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
                 rest = ~whole
                 waiting.setdefault(group, []).append(
                     ([g[rest] for g in grids], uniq[rest], counts[rest]))
-    groups = sorted(set(done) | set(waiting), key=lambda k: (k[0], *k[1]))
-    if not isinstance(window, int) and groups:
-        window = window(min(max(c[2].shape[1] for c in waiting[g]) for g in groups))
-    for group in groups:
+    found = sorted(set(done) | set(waiting), key=lambda k: (k[0], *k[1]))
+    if not isinstance(window, int) and found:
+        window = window(min(max(c[2].shape[1] for c in waiting[g]) for g in found))
+    for group in found:
         what = _what(group[0], swept, group[1])
         blocks = [done.pop(group)] if group in done else []
         seen = blocks[0].seeds if blocks else np.array([], np.int64)
@@ -292,7 +292,7 @@ def _what(learner: str, swept: list[str], point: PointKey) -> str:
     return f"learner {learner}" + "".join(f", {k} = {v}" for k, v in zip(swept, point))
 
 
-def _groups(table, keys: list[str]):
+def groups(table, keys: list[str]):
     """(key values, row indices or None for every row) of each group of `keys` in a part; a
     part that mlrl wrote is one unit's, a single group."""
     if all(len(table.column(k).unique()) == 1 for k in keys):

@@ -10,9 +10,10 @@ import pandas as pd
 
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.load import PointKey, Results, column_array, fmt_value, pivot, plain
+from mlrl_cli.plots.load import (PointKey, Results, column_array, fmt_value, groups, pivot,
+                                 plain)
 from mlrl_cli.plots.tables import fmt_ci, markdown_table, rich_table
-from mlrl_cli.results import CONFIG, DOMINANCE, read_dataset, require_columns
+from mlrl_cli.results import CONFIG, DOMINANCE, dataset_columns, read_parts, require_columns
 from mlrl_cli.tasks.capture.config import UPDATED
 from mlrl_cli.tasks.kind import SummaryExtra
 
@@ -56,7 +57,8 @@ class CaptureResults(Results):
 
 
 def _load(res: CaptureResults) -> None:
-    """dominance.parquet into res.dominance (or why not into res.dominance_note)."""
+    """dominance.parquet into res.dominance (or why not into res.dominance_note), part by part:
+    memory holds D_1 [seed, cell] per snapshot, never a table of the rows."""
     folder = res.folder
     path = folder / DOMINANCE
     if not path.exists():
@@ -65,44 +67,71 @@ def _load(res: CaptureResults) -> None:
     keys = ["learner"] + res.swept
     columns = keys + ["seed", "trial", "i_x", "i_y", "d1"]
     require_columns(folder, DOMINANCE, columns)
-    dom = read_dataset(folder, DOMINANCE)
-    known = UPDATED in dom.columns          # results before it was recorded: D_1 only
-    if dom.empty:
+    known = UPDATED in dataset_columns(folder, DOMINANCE)  # results before it was: D_1 only
+    chunks: dict[tuple, dict[int, list]] = {}     # (learner, point) -> snapshot -> [(seeds, d1)]
+    grids: dict[str, tuple[int, int] | None] = {}
+    for _, table in read_parts(folder, DOMINANCE, columns + ([UPDATED] if known else [])):
+        if table.num_rows == 0:
+            continue
+        seed, trial, i_x, i_y = (column_array(path, table, c, np.int64)
+                                 for c in ("seed", "trial", "i_x", "i_y"))
+        values = column_array(path, table, "d1", float)
+        updated = column_array(path, table, UPDATED, bool) if known else None
+        for key, idx in groups(table, keys):
+            learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
+            if learner not in grids:
+                grids[learner] = _grid(res, learner)
+            if grids[learner] is None:
+                continue
+            n_x, n_y = grids[learner]
+            idx = np.arange(table.num_rows) if idx is None else idx
+            for snap in np.unique(trial[idx]):
+                rows = idx[trial[idx] == snap]
+                snap = int(snap)
+                what = f"learner {learner}, snapshot {snap}"
+                x, y, v = i_x[rows], i_y[rows], values[rows]
+                if x.min() < 0 or x.max() >= n_x or y.min() < 0 or y.max() >= n_y:
+                    raise ResultsError(f"{path}: {what}: cell indices outside the {n_x} x {n_y} "
+                                       "grid of the first layer in config.yaml")
+                if not np.all((v >= 0) & (v <= 1)):   # NaN fails too
+                    raise ResultsError(f"{path}: {what}: d1 outside [0, 1]")
+                if known:    # a cell never updated is D_1 = 1 by the spec's rule: not a decision
+                    v = np.where(updated[rows], v, np.nan)
+                arr, uniq, _ = pivot(path, what, seed[rows], x * n_y + y, n_x * n_y, v, np.nan)
+                chunks.setdefault((learner, point), {}).setdefault(snap, []).append((uniq, arr))
+    if not chunks and not any(g is None for g in grids.values()):
         res.dominance_note = f"{path} holds no rows: no dominance figure"
         return
-    for key, idx in dom.groupby(keys, sort=True, observed=True).indices.items():
-        key = key if isinstance(key, tuple) else (key,)
-        learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
-        inputs = (res.layers(learner) or [{}])[0].get("inputs", {})
-        if not isinstance(inputs, dict) or not all(isinstance(inputs.get(c), int) for c in "xy"):
-            res.dominance_note = (f"{res.folder / CONFIG}: learner {learner}'s first layer "
-                                  "has no (x, y) grid: no dominance figure")
-            continue
-        n_x, n_y = int(inputs["x"]), int(inputs["y"])
-        part = dom.iloc[idx]
+    for learner, point in sorted(chunks, key=lambda k: (k[0], *k[1])):
+        n_x, n_y = grids[learner]
+        by_snap = chunks.pop((learner, point))
+        snaps = sorted(by_snap)
+        seeds = np.unique(np.concatenate([u for parts in by_snap.values() for u, _ in parts]))
         d1 = {}
-        snaps = sorted(int(t) for t in part["trial"].unique())
-        seeds = np.unique(part["seed"].to_numpy(np.int64))
         for snap in snaps:
-            rows = part[part["trial"].to_numpy() == snap]
-            i_x, i_y = (column_array(path, rows, c, np.int64) for c in ("i_x", "i_y"))
-            what = f"learner {learner}, snapshot {snap}"
-            if i_x.min() < 0 or i_x.max() >= n_x or i_y.min() < 0 or i_y.max() >= n_y:
-                raise ResultsError(f"{path}: {what}: cell indices outside the {n_x} x {n_y} grid "
-                                   "of the first layer in config.yaml")
-            values = column_array(path, rows, "d1", float)
-            if not np.all((values >= 0) & (values <= 1)):   # NaN fails too
-                raise ResultsError(f"{path}: {what}: d1 outside [0, 1]")
-            if known:    # a cell never updated is D_1 = 1 by the spec's rule: not a decision
-                values = np.where(column_array(path, rows, UPDATED, bool), values, np.nan)
-            arr, uniq, _ = pivot(path, what, rows["seed"].to_numpy(np.int64), i_x * n_y + i_y,
-                                  n_x * n_y, values, np.nan)
             full = np.full((len(seeds), n_x * n_y), np.nan)
-            full[np.searchsorted(seeds, uniq)] = arr
+            seen = np.zeros(len(seeds), dtype=bool)
+            for uniq, arr in by_snap[snap]:
+                rows = np.searchsorted(seeds, uniq)
+                if seen[rows].any():
+                    raise ResultsError(f"{path}: learner {learner}, snapshot {snap}: duplicate "
+                                       "rows (the same seed and index twice)")
+                seen[rows] = True
+                full[rows] = arr
             d1[snap] = full.reshape(len(seeds), n_x, n_y)
         maps = [t for t in _maps(res, point) if t in snaps] or sorted({snaps[0], snaps[-1]})
         res.dominance.setdefault(point, {})[learner] = Dominance(n_x, n_y, snaps, d1, seeds,
                                                                  maps, known)
+
+
+def _grid(res: CaptureResults, learner: str) -> tuple[int, int] | None:
+    """(n_x, n_y) of a learner's first layer; None, and why in dominance_note, if it has none."""
+    inputs = (res.layers(learner) or [{}])[0].get("inputs", {})
+    if not isinstance(inputs, dict) or not all(isinstance(inputs.get(c), int) for c in "xy"):
+        res.dominance_note = (f"{res.folder / CONFIG}: learner {learner}'s first layer "
+                              "has no (x, y) grid: no dominance figure")
+        return None
+    return int(inputs["x"]), int(inputs["y"])
 
 
 def _maps(res: CaptureResults, point: PointKey) -> list[int]:
