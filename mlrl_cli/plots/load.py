@@ -10,12 +10,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow as pa
 
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.runs import Runs, merge, reduce
-from mlrl_cli.results import CONFIG, TRIALS, read_config, read_grid, read_parts, require_columns
+from mlrl_cli.plots.parts import describe, pivot, read_runs
+from mlrl_cli.plots.runs import Runs
+from mlrl_cli.results import CONFIG, TRIALS, read_config, read_grid
 
 PointKey = tuple  # the swept values of one sweep point, in the order of `Results.swept`; () if no sweep
 
@@ -84,58 +84,6 @@ def mlrl_learner(results: Results) -> str | None:
     return multi[0] if multi else None
 
 
-def cells(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows (seed, index) -> (each row's cell in a [seed, index] grid, flat; seed ids; counts
-    [seed, index]). No cell may be recorded twice."""
-    n_seeds = len(seeds) // n_index
-    if n_seeds * n_index == len(seeds) and _in_order(seeds, index, n_seeds, n_index):
-        # every seed's every index once, in order, as parts are written: the cells are the rows
-        counts = np.ones((n_seeds, n_index), dtype=np.int64)
-        return np.arange(len(seeds)), seeds[::n_index].copy(), counts
-    change = np.flatnonzero(seeds[1:] != seeds[:-1]) + 1
-    if len(seeds) and (seeds[change] > seeds[change - 1]).all():
-        # rows grouped by seed in increasing order, as parts are written: no sort needed
-        uniq = seeds[np.concatenate([[0], change])]
-        inv = np.zeros(len(seeds), dtype=np.int64)
-        inv[change] = 1
-        inv = np.cumsum(inv)
-    else:
-        uniq, inv = np.unique(seeds, return_inverse=True)
-    if index.min() < 0 or index.max() >= n_index:
-        raise ResultsError(f"{path}: {what}: index {int(index.min())} ... {int(index.max())} "
-                           f"outside 0 ... {n_index - 1}")
-    flat = inv * n_index + index
-    counts = np.bincount(flat, minlength=len(uniq) * n_index)
-    if counts.max() > 1:
-        raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
-    return flat, uniq, counts.reshape(len(uniq), n_index)
-
-
-def _in_order(seeds: np.ndarray, index: np.ndarray, n_seeds: int, n_index: int) -> bool:
-    """Rows seed by seed in increasing order, each seed's indices 0 ... n_index - 1 in turn."""
-    s, i = seeds.reshape(n_seeds, n_index), index.reshape(n_seeds, n_index)
-    return bool((s == s[:, :1]).all() and (np.diff(s[:, 0]) > 0).all()
-                and (i == np.arange(n_index)).all())
-
-
-def place(flat: np.ndarray, n_seeds: int, n_index: int, values: np.ndarray, fill) -> np.ndarray:
-    """Values of rows at their cells (cells) of a [seed, index] grid; the others hold `fill`."""
-    out = np.full(n_seeds * n_index, fill, dtype=np.asarray(fill).dtype)
-    out[flat] = values
-    return out.reshape(n_seeds, n_index)
-
-
-def pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int,
-          values: np.ndarray, fill) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows (seed, index, value) -> (array [seed, index], seed ids, counts [seed, index]).
-
-    No cell may be recorded twice; unrecorded cells hold `fill`.
-    """
-    flat, uniq, counts = cells(path, what, seeds, index, n_index)
-    return place(flat, len(uniq), n_index, values, fill), uniq, counts
-
-
 def seed_window_rates(path: Path, what: str, seeds: np.ndarray, trials: np.ndarray,
                       success: np.ndarray, window: int,
                       n_trials: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -178,7 +126,8 @@ def read_trials(res: Results, curve_windows: tuple[int, ...] = ()) -> Results:
                                             curve_windows,
                                             lambda point: res.value(point, "trials")):
         res.runs.setdefault(point, {})[learner] = runs
-        _check_budget(res, point, _what(learner, res.swept, point), runs.n_seeds, runs.n_trials)
+        _check_budget(res, point, describe(learner, res.swept, point), runs.n_seeds,
+                      runs.n_trials)
     if not res.runs:
         raise ResultsError(f"{res.folder / TRIALS}: no trials in it")
     return res
@@ -217,127 +166,6 @@ def trial_runs(res: Results, column: str) -> dict[PointKey, dict[str, Runs]]:
     return out
 
 
-def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
-              windows: tuple[int, ...], expected):
-    """trials.parquet's `column` per (learner, point), reduced (runs.reduce; `window` the
-    summary window, `windows` the figures') part by part: yields ((learner, point), Runs),
-    sorted by learner and point. In a part, the seeds with every one of the `expected(point)`
-    trials are reduced at once; the others (a seed's trials split over parts) wait for their
-    other rows and are merged as grids first. `window` may be a function of the shortest run
-    instead: then every seed waits, as the runs' lengths are known only at the end. No cell may
-    be recorded twice, and every seed must have every trial."""
-    keys = ["learner"] + swept
-    extra = [] if column == "success" else [column]
-    columns = keys + ["seed", "trial", "success"] + extra
-    require_columns(folder, TRIALS, columns)
-    path = Path(folder) / TRIALS
-    done: dict[tuple, Runs] = {}
-    waiting: dict[tuple, list] = {}
-    for _, table in read_parts(folder, TRIALS, columns):
-        if table.num_rows == 0:
-            continue
-        seed, trial, success = (column_array(path, table, c, t) for c, t in
-                                (("seed", np.int64), ("trial", np.int64), ("success", bool)))
-        cols = [success] + [column_array(path, table, c, dtype) for c in extra]
-        fills = [False] + [np.asarray(np.nan, dtype)] * len(extra)
-        for key, idx in groups(table, keys):
-            learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
-            group = (learner, point)
-            s, t = (seed, trial) if idx is None else (seed[idx], trial[idx])
-            n_index = int(t.max()) + 1
-            flat, uniq, counts = cells(path, _what(learner, swept, point), s, t, n_index)
-            grids = [place(flat, len(uniq), n_index, c if idx is None else c[idx], fill)
-                     for c, fill in zip(cols, fills)]
-            counts = counts > 0
-            whole = counts.all(axis=1) & (isinstance(window, int) and n_index == expected(point))
-            if whole.any():   # merged at once: one Runs a group, however many parts
-                block = reduce(uniq[whole], grids[-1][whole], grids[0][whole], window, windows)
-                done[group] = merge([done[group], block]) if group in done else block
-            if not whole.all():
-                rest = ~whole
-                waiting.setdefault(group, []).append(
-                    ([g[rest] for g in grids], uniq[rest], counts[rest]))
-    found = sorted(set(done) | set(waiting), key=lambda k: (k[0], *k[1]))
-    if not isinstance(window, int) and found:
-        window = window(min(max(c[2].shape[1] for c in waiting[g]) for g in found))
-    for group in found:
-        what = _what(group[0], swept, group[1])
-        blocks = [done.pop(group)] if group in done else []
-        seen = blocks[0].seeds if blocks else np.array([], np.int64)
-        if np.any(seen[1:] == seen[:-1]):     # merge sorts them
-            raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
-        if group in waiting:
-            grids, uniq, counts = _merge(path, what, waiting.pop(group))
-            if np.isin(uniq, seen).any():
-                raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index "
-                                   "twice)")
-            n_trials = max([counts.shape[1]] + [b.n_trials for b in blocks])
-            _holes(path, what, uniq, counts.sum(axis=1), n_trials)
-            _holes(path, what, seen, np.full(len(seen), blocks[0].n_trials if blocks else 0),
-                   n_trials)
-            blocks.append(reduce(uniq, grids[-1], grids[0], window, windows))
-        yield group, merge(blocks)
-
-
-def _holes(path: Path, what: str, seeds: np.ndarray, recorded: np.ndarray, n_trials: int):
-    """A seed with fewer than n_trials trials recorded (recorded: [seed]) is an error."""
-    holes = np.flatnonzero(recorded < n_trials)
-    if len(holes):
-        raise ResultsError(f"{path}: {what}, seed {int(seeds[holes[0]])}: "
-                           f"{int(recorded[holes[0]])} of {n_trials} trials recorded (an "
-                           "interrupted run? rerun the same command to finish it)")
-
-
-def _what(learner: str, swept: list[str], point: PointKey) -> str:
-    return f"learner {learner}" + "".join(f", {k} = {v}" for k, v in zip(swept, point))
-
-
-def groups(table, keys: list[str]):
-    """(key values, row indices or None for every row) of each group of `keys` in a part; a
-    part that mlrl wrote is one unit's, a single group."""
-    if all(len(table.column(k).unique()) == 1 for k in keys):
-        yield tuple(table.column(k)[0].as_py() for k in keys), None
-        return
-    frame = table.select(keys).to_pandas()
-    for key, idx in frame.groupby(keys, sort=True, observed=True).indices.items():
-        yield (key if isinstance(key, tuple) else (key,)), idx
-
-
-def _merge(path: Path, what: str, chunks: list):
-    """The per-part grids ([columns' grids], seed ids, counts) of one (learner, point) as one
-    grid per column over all their seeds."""
-    if len(chunks) == 1:
-        return chunks[0]
-    uniq = np.unique(np.concatenate([u for _, u, _ in chunks]))
-    n_index = max(g[0].shape[1] for g, _, _ in chunks)
-    out = [np.zeros((len(uniq), n_index), dtype=g.dtype) for g in chunks[0][0]]
-    counts = np.zeros((len(uniq), n_index), dtype=bool)
-    while chunks:
-        grids, seeds, cnt = chunks.pop()
-        rows, width = np.searchsorted(uniq, seeds), cnt.shape[1]
-        had = counts[rows, :width]
-        if (had & cnt).any():
-            raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
-        for o, g in zip(out, grids):
-            o[rows, :width] = np.where(cnt, g, o[rows, :width])
-        counts[rows, :width] = had | cnt
-    return out, uniq, counts
-
-
-def column_array(path: Path, table, name: str, dtype) -> np.ndarray:
-    """A column of a pandas or pyarrow table as a numpy array of `dtype`; nulls would silently
-    become False or 0."""
-    try:
-        col = table[name]
-        nulls = col.null_count if isinstance(col, pa.ChunkedArray) else int(col.isna().sum())
-        if nulls:
-            raise ValueError
-        return np.asarray(col.to_numpy()).astype(dtype, copy=False)
-    except (TypeError, ValueError, pa.ArrowException):
-        raise ResultsError(f"{path}: column {name}: missing or non-{np.dtype(dtype).name} "
-                           "values") from None
-
-
 def _check_budget(res: Results, point: PointKey, what: str, n_seeds: int, n_trials: int) -> None:
     """Fewer seeds than configured: an unfinished run, worth a note (its figures still draw);
     a different number of trials than configured: results that do not belong to config.yaml."""
@@ -355,8 +183,3 @@ def _check_budget(res: Results, point: PointKey, what: str, n_seeds: int, n_tria
 def fmt_value(v) -> str:
     """A swept value as text: 0.0225, not 0.022500000000000003."""
     return f"{v:g}" if isinstance(v, float) else str(v)
-
-
-def plain(v):
-    """numpy scalars to Python ones, so points print and compare plainly."""
-    return v.item() if hasattr(v, "item") else v
