@@ -25,13 +25,13 @@ def plain(v):
 
 def cells(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows (seed, index) -> (each row's cell in a [seed, index] grid, flat; seed ids; counts
-    [seed, index]). No cell may be recorded twice."""
+    """Rows (seed, index) -> (each row's cell in a [seed, index] grid, flat, or None when the
+    rows are the cells in order; seed ids; counts [seed, index]). No cell may be recorded
+    twice."""
     n_seeds = len(seeds) // n_index
     if n_seeds * n_index == len(seeds) and _in_order(seeds, index, n_seeds, n_index):
         # every seed's every index once, in order, as parts are written: the cells are the rows
-        counts = np.ones((n_seeds, n_index), dtype=np.int64)
-        return np.arange(len(seeds)), seeds[::n_index].copy(), counts
+        return None, seeds[::n_index].copy(), np.ones((n_seeds, n_index), dtype=np.int64)
     change = np.flatnonzero(seeds[1:] != seeds[:-1]) + 1
     if len(seeds) and (seeds[change] > seeds[change - 1]).all():
         # rows grouped by seed in increasing order, as parts are written: no sort needed
@@ -60,6 +60,8 @@ def _in_order(seeds: np.ndarray, index: np.ndarray, n_seeds: int, n_index: int) 
 
 def place(flat: np.ndarray, n_seeds: int, n_index: int, values: np.ndarray, fill) -> np.ndarray:
     """Values of rows at their cells (cells) of a [seed, index] grid; the others hold `fill`."""
+    if flat is None:
+        return np.asarray(values, dtype=np.asarray(fill).dtype).reshape(n_seeds, n_index)
     out = np.full(n_seeds * n_index, fill, dtype=np.asarray(fill).dtype)
     out[flat] = values
     return out.reshape(n_seeds, n_index)

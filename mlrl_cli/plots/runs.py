@@ -66,7 +66,8 @@ def reduce(seeds: np.ndarray, values: np.ndarray, success: np.ndarray, window: i
         last=st.window_rate(values, window, "last"),
         mean=st.area_under_curve(values),
         successes=success.sum(axis=1, dtype=np.int64),
-        on_success=np.where(success, values, 0).sum(axis=1, dtype=np.int64 if exact else float),
+        on_success=((values & success) if values.dtype == bool else np.where(success, values, 0)
+                    ).sum(axis=1, dtype=np.int64 if exact else float),
         trial_sums=values.sum(axis=0, dtype=np.int64 if exact else float),
         curves=curves, trend=st.trend_slopes(values, window))
 

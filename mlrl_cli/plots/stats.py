@@ -54,7 +54,11 @@ def moving_averages(scores: np.ndarray, windows) -> dict[int, np.ndarray]:
     exact = scores.dtype == bool or np.issubdtype(scores.dtype, np.integer)
     c = np.zeros(scores.shape[:-1] + (scores.shape[-1] + 1,), np.int64 if exact else float)
     np.cumsum(scores, axis=-1, out=c[..., 1:])
-    return {w: (c[..., w:] - c[..., :-w]) / w for w in windows}
+    out = {}
+    for w in windows:   # in place: a temporary the size of the scores is a page fault a page
+        out[w] = np.subtract(c[..., w:], c[..., :-w], dtype=float)
+        out[w] /= w
+    return out
 
 
 @dataclass(frozen=True)
@@ -68,10 +72,13 @@ class Moments:
     m2: np.ndarray
 
     @classmethod
-    def of(cls, values: np.ndarray) -> "Moments":
-        """Of values [seed, ...]; with every seed in one block, mean and std() are numpy's."""
+    def of(cls, values: np.ndarray, scratch: bool = False) -> "Moments":
+        """Of values [seed, ...] (overwritten if `scratch`); with every seed in one block, mean
+        and std() are numpy's."""
         mean = values.mean(axis=0)
-        return cls(len(values), mean, ((values - mean) ** 2).sum(axis=0))
+        deviations = np.subtract(values, mean, out=values if scratch else None)
+        return cls(len(values), mean, np.multiply(deviations, deviations,
+                                                  out=deviations).sum(axis=0))
 
     def merge(self, other: "Moments") -> "Moments":
         n = self.n + other.n
@@ -89,7 +96,7 @@ class Moments:
 def curve_moments(scores: np.ndarray, windows) -> dict[int, Moments]:
     """The Moments over seeds of each seed's moving average (moving_average) of `scores`, per
     window of `windows`."""
-    return {w: Moments.of(ma) for w, ma in moving_averages(scores, windows).items()}
+    return {w: Moments.of(ma, scratch=True) for w, ma in moving_averages(scores, windows).items()}
 
 
 def learning_curve(scores: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
