@@ -21,7 +21,8 @@ from mlrl_cli.analysis.load import load_results
 from mlrl_cli.plots import figures as fg
 from mlrl_cli.plots import stats as st
 from mlrl_cli.errors import ResultsError
-from mlrl_cli.plots.load import mlrl_learner, read_results
+from mlrl_cli.plots.load import mlrl_learner, read_results, trial_runs
+from mlrl_cli.plots.runs import PER_SEED, Runs, reduce
 from mlrl_cli.plots.tables import summary, summary_window
 from mlrl_cli.tasks.capture import figures as capture_fig
 from mlrl_cli.tasks.capture.config import FIELD_LABELS
@@ -97,6 +98,27 @@ def write_results(folder: Path, success: dict[str, np.ndarray], cfg: dict | None
     return folder
 
 
+def assert_runs_of(runs: Runs, success: np.ndarray, window: int, windows=(), seeds=None) -> None:
+    """`runs` is what the whole grid success [seed, trial] reduces to: per seed exactly, the
+    moving averages' Moments up to the order of summation."""
+    seeds = np.arange(len(success)) if seeds is None else np.asarray(seeds)
+    whole = reduce(seeds, success, success, window, windows)
+    for name in PER_SEED + ("seeds", "trial_sums"):
+        np.testing.assert_array_equal(getattr(runs, name), getattr(whole, name), err_msg=name)
+    assert (runs.n_trials, runs.window, sorted(runs.curves)) == \
+        (whole.n_trials, whole.window, sorted(whole.curves))
+    for w, m in whole.curves.items():
+        assert runs.curves[w].n == m.n
+        np.testing.assert_allclose(runs.curves[w].mean, m.mean, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(runs.curves[w].m2, m.m2, rtol=1e-9, atol=1e-9)
+        x, mean, std = st.learning_curve(success, w)
+        np.testing.assert_allclose(runs.curve(w)[2], std, rtol=1e-9, atol=1e-12)
+    assert (runs.trend is None) == (whole.trend is None)
+    if whole.trend is not None:
+        assert runs.trend[0] == whole.trend[0]
+        np.testing.assert_allclose(runs.trend[1], whole.trend[1], rtol=1e-12, atol=1e-15)
+
+
 def random_success(seeds=6, trials=600, rates=None, seed=0) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
     rates = rates or {"sarsa1": 0.2, "sarsa2": 0.3, "mlrl": 0.4, "reference1": 0.25,
@@ -160,6 +182,42 @@ def test_bootstrap_interval_is_reproducible_and_covers_the_mean():
     assert np.isnan(st.estimate((np.array([0.3]),), st.mean)[1])           # one seed: no CI
     d = st.estimate((x + 0.1, x), st.mean_difference)
     assert d[0] == pytest.approx(0.1) and d[1] < 0.1 < d[2]
+
+
+def test_the_percentile_interval_is_scipys_bootstrap_draw_for_draw():
+    """stats.percentile_interval stands in for scipy.stats.bootstrap (not imported by `mlrl
+    plot`): the same interval to the last bit, for every statistic mlrl bootstraps, samples of
+    other sizes, ties, levels, resample counts and random states."""
+    from scipy import stats as sps
+
+    from mlrl_cli.tasks.capture.claims import half_fall_trials
+
+    def scipy_interval(samples, statistic, s):
+        r = sps.bootstrap(samples, statistic, n_resamples=s.n_resamples,
+                          confidence_level=s.confidence_level, method="percentile",
+                          vectorized=True, paired=False, axis=-1, batch=st.BATCH,
+                          rng=np.random.default_rng(s.random_state))
+        return float(r.confidence_interval.low), float(r.confidence_interval.high)
+
+    trials = np.array([10, 100, 1000])
+
+    def earlier(x, axis=-1):                       # a 2-D sample, as in the step-by-step claim
+        m = np.mean(x, axis=axis)
+        return np.log10(half_fall_trials(m[3:], trials) / half_fall_trials(m[:3], trials))
+
+    rng = np.random.default_rng(7)
+    for k in range(40):
+        n, m = rng.integers(2, 60, 2)
+        a = rng.random(n) if k % 2 else rng.integers(0, 3, n) / 2      # ties
+        b = rng.random(m)
+        s = st.BootstrapSettings(n_resamples=int(rng.integers(100, 900)),
+                                 confidence_level=float(rng.uniform(0.5, 0.99)),
+                                 random_state=int(rng.integers(0, 100)))
+        both = np.sort(rng.random((6, n)), axis=0)[::-1]
+        for samples, statistic in (((a,), st.mean), ((a, b), st.mean_difference),
+                                   ((a, b), st.probability_of_improvement), ((both,), earlier)):
+            assert st.percentile_interval(samples, statistic, s) == \
+                scipy_interval(samples, statistic, s)
 
 
 def test_summary_on_synthetic_results_with_known_answers(tmp_path):
@@ -255,7 +313,7 @@ def test_sweep_figure_plots_the_late_rate_per_swept_value(tmp_path):
             late.setdefault(n, []).append(a[:, -100:].mean())
     write_parts(folder / "trials.parquet", pd.concat(frames, ignore_index=True), 3)
     res = load_results(folder)
-    assert res.swept == ["task.agent_var"] and set(res.success) == {(0.01,), (0.15,)}
+    assert res.swept == ["task.agent_var"] and set(res.runs) == {(0.01,), (0.15,)}
     drawn = fg.late_rate_sweep(res, "task.agent_var", 100, tmp_path / "sweep_fig",
                                rate="capture rate", labels=FIELD_LABELS)
     for name, (x, y) in drawn.lines.items():
@@ -435,7 +493,7 @@ def test_a_two_field_sweep_pools_the_other_field_and_places_text_values(tmp_path
         late.setdefault(target, []).append(success["mlrl"][:, -100:].mean(axis=1))
     write_parts(folder / "trials.parquet", pd.concat(frames, ignore_index=True))
     res = load_results(folder)
-    assert len(res.success) == 4
+    assert len(res.runs) == 4
     drawn = fg.late_rate_sweep(res, "learners.mlrl.target", 100, tmp_path / "f",
                                rate="capture rate", labels=FIELD_LABELS)
     x, y = drawn.lines["mlrl"]
@@ -508,14 +566,93 @@ def test_parts_are_merged_whatever_rows_they_hold_and_a_row_twice_is_refused(tmp
     (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     (folder / "sweep.yaml").write_text("name: s\ngrid: {task.agent_var: [0.0225, 0.15]}\n")
     write_parts(folder / "trials.parquet", df, n_parts=7)
-    res = read_results(folder)
-    assert list(res.success) == [(0.0225,), (0.15,)]
-    for point in res.success:
+    res = read_results(folder, (50,))
+    assert list(res.runs) == [(0.0225,), (0.15,)]
+    for point in res.runs:
         for name, arr in success.items():
-            np.testing.assert_array_equal(res.success[point][name], arr)
-            assert res.seeds[point][name].tolist() == list(range(5))
+            assert_runs_of(res.runs[point][name], arr, 100, (50,))
+            assert res.runs[point][name].seeds.tolist() == list(range(5))
     write_parts(folder / "extra.parquet", df.iloc[:1], n_parts=1)
     (folder / "extra.parquet" / "part-0000.parquet").rename(
         folder / "trials.parquet" / "part-9999.parquet")
     with pytest.raises(ResultsError, match="duplicate rows"):
+        read_results(folder)
+
+
+def unit_part(folder: Path, name: str, learner: str, seeds, success: np.ndarray,
+              trials=None) -> None:
+    """A part as a unit of mlrl writes it: one learner's block of seeds, seed by seed, each
+    seed's trials in order (`trials`: only those of them)."""
+    trials = np.arange(success.shape[1]) if trials is None else np.asarray(trials)
+    seeds = np.asarray(seeds)
+    s = success[np.ix_(seeds, trials)]
+    folder.mkdir(parents=True, exist_ok=True)
+    pq.write_table(pa.Table.from_pandas(pd.DataFrame({
+        "learner": learner, "seed": np.repeat(seeds, len(trials)).astype(np.int64),
+        "trial": np.tile(trials, len(seeds)).astype(np.int64), "success": s.ravel(),
+        "steps": np.full(s.size, 10, np.int64),
+        "return": np.where(s, 1.0, -1.0).ravel() * (1 + np.tile(trials, len(seeds)) % 3)}),
+        preserve_index=False), folder / f"part-{name}.parquet")
+
+
+def test_reduced_part_by_part_is_the_whole_grid_reduced(tmp_path):
+    """Units of several seeds, a seed's trials split over two parts (read as a grid, merged),
+    a missing unit (a note), results whose config does not give the trials (every seed waits
+    for the window), another column (the returns): each reads back as the reduction of the
+    whole [seed, trial] grid, per seed exactly."""
+    seeds, trials, window = 7, 300, 100
+    rng = np.random.default_rng(11)
+    success = {"sarsa1": rng.random((seeds, trials)) < np.linspace(0.1, 0.6, trials),
+               "mlrl": rng.random((seeds, trials)) < np.linspace(0.2, 0.8, trials)}
+    cfg = config(trials=trials, seeds=seeds, window=window,
+                 learners={n: LEARNERS[n] for n in success})
+    folder = tmp_path / "units"
+    parts = folder / "trials.parquet"
+    unit_part(parts, "a", "mlrl", [0, 1, 2], success["mlrl"])
+    unit_part(parts, "b", "mlrl", [3, 4], success["mlrl"])
+    unit_part(parts, "c", "mlrl", [5], success["mlrl"], trials=range(0, 120))
+    unit_part(parts, "d", "mlrl", [5], success["mlrl"], trials=range(120, trials))
+    unit_part(parts, "e", "mlrl", [6], success["mlrl"])
+    unit_part(parts, "f", "sarsa1", range(seeds), success["sarsa1"])
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    res = read_results(folder, (50, 2000))
+    for name, arr in success.items():
+        assert_runs_of(res.runs[()][name], arr, window, (50, 2000))
+    returns = trial_runs(res, "return")[()]["mlrl"]
+    grid = np.where(success["mlrl"], 1.0, -1.0) * (1 + np.arange(trials) % 3)
+    whole = reduce(np.arange(seeds), grid, success["mlrl"], window, (50,))
+    for name in PER_SEED:
+        np.testing.assert_array_equal(getattr(returns, name), getattr(whole, name))
+    np.testing.assert_allclose(returns.curves[50].mean, whole.curves[50].mean, atol=1e-12)
+    np.testing.assert_allclose(returns.curve(50)[2], st.learning_curve(grid, 50)[2], atol=1e-12)
+
+    (parts / "part-b.parquet").unlink()
+    res = load_results(folder)
+    assert res.runs[()]["mlrl"].seeds.tolist() == [0, 1, 2, 5, 6]
+    kept = [0, 1, 2, 5, 6]
+    assert_runs_of(res.runs[()]["mlrl"], success["mlrl"][kept], window, (2000, 200), kept)
+    assert any("learner mlrl: 5 of 7 seeds recorded" in n for n in res.notes)
+
+    del cfg["trials"]
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    res = read_results(folder)
+    assert_runs_of(res.runs[()]["sarsa1"], success["sarsa1"], window)
+    assert_runs_of(res.runs[()]["mlrl"], success["mlrl"][kept], window, seeds=kept)
+
+
+@pytest.mark.parametrize("again", [dict(seeds=[1, 2]), dict(seeds=[2], trials=range(10, 20)),
+                                   dict(seeds=[4], trials=range(0, 299))])
+def test_a_seed_in_two_parts_twice_or_short_is_one_line(tmp_path, again):
+    """A complete seed again in another part (whole or some of its trials), or a seed short of
+    trials, is refused, however the parts were reduced."""
+    success = random_success(seeds=5, trials=300)["mlrl"]
+    folder = tmp_path / "r"
+    unit_part(folder / "trials.parquet", "a", "mlrl", [0, 1, 2], success)
+    if again["seeds"] != [4]:
+        unit_part(folder / "trials.parquet", "b", "mlrl", [3, 4], success)
+    unit_part(folder / "trials.parquet", "z", "mlrl", **again, success=success)
+    cfg = config(trials=300, seeds=5, learners={"mlrl": LEARNERS["mlrl"]})
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    match = "of 300 trials recorded" if again["seeds"] == [4] else "duplicate rows"
+    with pytest.raises(ResultsError, match=match):
         read_results(folder)

@@ -5,6 +5,7 @@ scipy.stats.bootstrap, with a fixed random state so that every number is reprodu
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -40,14 +41,62 @@ def moving_average(scores: np.ndarray, window: int) -> np.ndarray:
     Out[..., k] averages trials k ... k + window - 1, so it is the rate after trial k + window
     (trials counted from 1); only full windows are kept: [..., trials - window + 1].
     """
+    return moving_averages(scores, (window,))[window]
+
+
+def moving_averages(scores: np.ndarray, windows) -> dict[int, np.ndarray]:
+    """moving_average over each of `windows`, {window: average}, from one cumulative sum."""
     scores = np.asarray(scores)
-    if not 1 <= window <= scores.shape[-1]:
-        raise ValueError(f"window {window} not within 1 ... {scores.shape[-1]} trials")
+    for window in windows:
+        if not 1 <= window <= scores.shape[-1]:
+            raise ValueError(f"window {window} not within 1 ... {scores.shape[-1]} trials")
     # successes sum exactly in integers: no rounding drift along 20,000 trials
     exact = scores.dtype == bool or np.issubdtype(scores.dtype, np.integer)
-    c = np.cumsum(scores, axis=-1, dtype=np.int64 if exact else float)
-    c = np.concatenate([np.zeros(c.shape[:-1] + (1,), c.dtype), c], axis=-1)
-    return (c[..., window:] - c[..., :-window]) / window
+    c = np.zeros(scores.shape[:-1] + (scores.shape[-1] + 1,), np.int64 if exact else float)
+    np.cumsum(scores, axis=-1, out=c[..., 1:])
+    out = {}
+    for w in windows:   # in place: a temporary the size of the scores is a page fault a page
+        out[w] = np.subtract(c[..., w:], c[..., :-w], dtype=float)
+        out[w] /= w
+    return out
+
+
+@dataclass(frozen=True)
+class Moments:
+    """Over seeds, per position: how many seeds, their mean and the sum of their squared
+    deviations from it; those of two sets of seeds merge into those of both (Chan, Golub and
+    LeVeque 1979), so a mean and its spread need no table of every seed."""
+
+    n: int
+    mean: np.ndarray
+    m2: np.ndarray
+
+    @classmethod
+    def of(cls, values: np.ndarray, scratch: bool = False) -> "Moments":
+        """Of values [seed, ...] (overwritten if `scratch`); with every seed in one block, mean
+        and std() are numpy's."""
+        mean = values.mean(axis=0)
+        deviations = np.subtract(values, mean, out=values if scratch else None)
+        return cls(len(values), mean, np.multiply(deviations, deviations,
+                                                  out=deviations).sum(axis=0))
+
+    def merge(self, other: "Moments") -> "Moments":
+        n = self.n + other.n
+        delta = other.mean - self.mean
+        return Moments(n, self.mean + delta * (other.n / n),
+                       self.m2 + other.m2 + delta * delta * (self.n * other.n / n))
+
+    def std(self) -> np.ndarray:
+        """The standard deviation over seeds (ddof = 1); NaN with a single seed."""
+        if self.n < 2:
+            return np.full(np.shape(self.mean), np.nan)
+        return np.sqrt(self.m2 / (self.n - 1))
+
+
+def curve_moments(scores: np.ndarray, windows) -> dict[int, Moments]:
+    """The Moments over seeds of each seed's moving average (moving_average) of `scores`, per
+    window of `windows`."""
+    return {w: Moments.of(ma, scratch=True) for w, ma in moving_averages(scores, windows).items()}
 
 
 def learning_curve(scores: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -56,10 +105,13 @@ def learning_curve(scores: np.ndarray, window: int) -> tuple[np.ndarray, np.ndar
     The capture rate of the spec: mean success over runs; band: standard deviation over runs.
     With a single seed the std is NaN (no band).
     """
-    ma = moving_average(scores, window)
-    x = np.arange(window, scores.shape[-1] + 1)
-    std = ma.std(axis=0, ddof=1) if ma.shape[0] > 1 else np.full(ma.shape[1], np.nan)
-    return x, ma.mean(axis=0), std
+    return curve_of(curve_moments(scores, (window,))[window], window)
+
+
+def curve_of(moments: Moments, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """learning_curve's (trials completed, mean, std) from the Moments of a moving average."""
+    x = np.arange(window, window + len(moments.mean))
+    return x, moments.mean, moments.std()
 
 
 def window_rate(scores: np.ndarray, window: int, where: str) -> np.ndarray:
@@ -87,13 +139,47 @@ def bootstrap_ci(samples: tuple[np.ndarray, ...], statistic: Callable,
     point = float(statistic(*samples, axis=-1))
     if all(np.ptp(s) == 0 for s in samples):
         return (point, point)
-    from scipy import stats as sps  # here: a second to import, and `mlrl train` never needs it
+    if settings.method != "percentile":
+        from scipy import stats as sps  # a second to import: only for the other methods
 
-    res = sps.bootstrap(samples, statistic, n_resamples=settings.n_resamples,
-                        confidence_level=settings.confidence_level, method=settings.method,
-                        vectorized=True, paired=False, axis=-1, batch=200,
-                        rng=np.random.default_rng(settings.random_state))
-    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+        res = sps.bootstrap(samples, statistic, n_resamples=settings.n_resamples,
+                            confidence_level=settings.confidence_level, method=settings.method,
+                            vectorized=True, paired=False, axis=-1, batch=BATCH,
+                            rng=np.random.default_rng(settings.random_state))
+        return float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return percentile_interval(samples, statistic, settings)
+
+
+BATCH = 200
+"""Resamples drawn at a time: the order of the draws, so part of every interval's value."""
+
+
+def percentile_interval(samples: tuple[np.ndarray, ...], statistic: Callable,
+                        settings: BootstrapSettings = BOOTSTRAP) -> tuple[float, float]:
+    """scipy.stats.bootstrap's percentile interval (paired=False, vectorized, axis -1, batches
+    of BATCH), draw for draw and quantile for quantile (tests hold the two equal), without
+    importing scipy.stats: a second of every `mlrl plot`. Each batch resamples every sample's
+    seeds in turn from one generator; the bounds are the linear quantiles (type 7) of the
+    resampled statistic."""
+    rng = np.random.default_rng(settings.random_state)
+    theta = []
+    for start in range(0, settings.n_resamples, BATCH):
+        size = min(BATCH, settings.n_resamples - start)
+        resampled = [s[..., rng.integers(0, s.shape[-1], (size, s.shape[-1]))] for s in samples]
+        theta.append(statistic(*resampled, axis=-1))
+    y = np.sort(np.concatenate(theta, axis=-1), axis=-1)
+    alpha = np.asarray((1 - settings.confidence_level) / 2, dtype=y.dtype)
+    p = np.stack([alpha, 1 - alpha])
+    n = np.asarray(y.shape[-1], dtype=y.dtype)
+    jg = p * n + (1 - p)
+    j = jg // 1 - 1
+    g = np.where(j < 0, 0, jg % 1)
+    low = np.clip(j, 0, n - 1).astype(np.int64)
+    high = np.clip(jg // 1, 0, n - 1).astype(np.int64)
+    ci = (1 - g) * y[..., low] + g * y[..., high]
+    if np.isnan(y).any():
+        ci = np.full_like(ci, np.nan)
+    return float(ci[..., 0]), float(ci[..., 1])
 
 
 def mean(x, axis=-1):
@@ -133,22 +219,37 @@ def estimate(samples: tuple[np.ndarray, ...], statistic: Callable,
     return (point, *bootstrap_ci(samples, statistic, settings))
 
 
-def end_trend(scores: np.ndarray, window: int,
-              settings: BootstrapSettings = BOOTSTRAP) -> tuple[int, tuple[float, float, float]] | None:
-    """Whether a learner was still improving at the end: per seed, the least-squares slope of its
-    scores against the trial over the last half of the run (at least two windows), as a change
-    per `window` trials -> (trials the slope spans, (mean, low, high) over seeds); None when the
-    run is shorter than two windows. A slope over every trial of the span, not two window means
-    against each other: a rise of a few hundredths per window is seen where two windows' means
-    differ by less than their noise."""
+def trend_slopes(scores: np.ndarray, window: int) -> tuple[int, np.ndarray] | None:
+    """Per seed, the least-squares slope of its scores against the trial over the last half of
+    the run (at least two windows), as a change per `window` trials -> (trials the slope spans,
+    slopes [seed]); None when the run is shorter than two windows."""
     n = scores.shape[1]
     if n < 2 * window:
         return None
     span = max(2 * window, n // 2)
     x = np.arange(span, dtype=float)
     x -= x.mean()
-    slopes = scores[:, -span:].astype(float) @ x / (x @ x) * window
+    return span, scores[:, -span:].astype(float) @ x / (x @ x) * window
+
+
+def trend_estimate(trend: tuple[int, np.ndarray] | None,
+                   settings: BootstrapSettings = BOOTSTRAP
+                   ) -> tuple[int, tuple[float, float, float]] | None:
+    """trend_slopes' (span, slopes) -> (span, (mean, low, high) over seeds); None stays None."""
+    if trend is None:
+        return None
+    span, slopes = trend
     return span, estimate((slopes,), mean, settings)
+
+
+def end_trend(scores: np.ndarray, window: int,
+              settings: BootstrapSettings = BOOTSTRAP) -> tuple[int, tuple[float, float, float]] | None:
+    """Whether a learner was still improving at the end: the mean over seeds of trend_slopes,
+    with its interval -> (trials the slope spans, (mean, low, high)); None when the run is
+    shorter than two windows. A slope over every trial of the span, not two window means
+    against each other: a rise of a few hundredths per window is seen where two windows' means
+    differ by less than their noise."""
+    return trend_estimate(trend_slopes(scores, window), settings)
 
 
 TREND = {1: "still rising", 0: "flat within noise", -1: "falling"}
