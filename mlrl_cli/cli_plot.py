@@ -71,13 +71,17 @@ def report(
     guiding: Path = typer.Option(Path("results/guiding-paper"), "--guiding",
                                  help="Results of configs/guiding/paper.yaml; if absent, the "
                                  "report says so and goes on."),
+    guiding_long: Path = typer.Option(Path("results/guiding-long"), "--guiding-long",
+                                      help="Results of configs/guiding/long.yaml (SARSA1 and "
+                                      "MLRL for more trials); if absent, the report says so."),
     out: Path = typer.Option(Path("docs/reproduction.md"), "--out",
                              help="The report; its figures go to figures/ beside it."),
 ):
     """Build the reproduction report (figures, tables, the paper's claims checked) from results."""
     from mlrl_cli.analysis.report import build_report
 
-    folders = dict(paper=paper, sigma015=sigma015, sweep=sweep, guiding=guiding)
+    folders = dict(paper=paper, sigma015=sigma015, sweep=sweep, guiding=guiding,
+                   guiding_long=guiding_long)
     with writable(out):
         path = build_report(folders, out, console)
     console.print(f"report in [bold]{path}[/]", highlight=False, soft_wrap=True)

@@ -326,3 +326,36 @@ def test_the_end_trend_is_the_slope_over_the_last_half_per_window():
     # two windows at least: a 150-trial run with 50-trial windows spans 100 trials
     assert st.end_trend(ramp[:, :150], window)[0] == 100
     assert st.end_trend(ramp[:, :99], window) is None
+
+
+def test_the_longer_run_is_a_subsection_comparing_the_sarsas_it_holds(tmp_path,
+                                                                      capture_folders):
+    """configs/guiding/long.yaml's results (SARSA1 and MLRL only): a subsection of the guiding
+    section with its own Fig. 8 and the claim against SARSA1 alone; its folder is in the
+    rebuild command; without it, one sentence naming the config that produces it."""
+    guiding, _ = write_guiding(tmp_path / "g", rates({"sarsa1": 0.1, "sarsa2": 0.15,
+                                                      "mlrl": 0.4}, seed=1))
+    long, _ = write_guiding(tmp_path / "l", rates({"sarsa1": 0.3, "mlrl": 0.3}, seed=1))
+    cfg = yaml.safe_load((long / "config.yaml").read_text())
+    cfg["name"] = "guiding-long"
+    cfg["learners"] = {k: v for k, v in cfg["learners"].items() if k != "sarsa2"}
+    (long / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    folders = dict(zip(("paper", "sigma015", "sweep"), capture_folders), guiding=guiding,
+                   guiding_long=long)
+    md = build_report(folders, tmp_path / "a" / "reproduction.md").read_text()
+    body = md.split("### A longer run of SARSA1 and MLRL")[1].split("\n## ")[0]
+    assert "#### Statistics" in body and "#### The paper's claim" in body
+    assert re.findall(r"\]\((figures/[^)]+)\)", body) == ["figures/guiding-long/success_rate.png"]
+    assert body.count("MLRL's success rate is higher than SARSA1's") == 2
+    assert "higher than SARSA2's," not in body
+    assert len(re.findall(r"\| \*\*[a-z ]+\*\* \|", body)) == 2     # two verdicts
+    assert f"--guiding-long {long}" in md
+    # the paper's section keeps its own figure and both SARSAs
+    paper = section(md, "The guiding task (paper 4.2, Fig. 8)").split("### A longer run")[0]
+    assert paper.count("| **supported** |") == 4
+
+    folders.pop("guiding_long")
+    md = build_report(folders, tmp_path / "b" / "reproduction.md").read_text()
+    body = md.split("### A longer run of SARSA1 and MLRL")[1].split("\n## ")[0].strip()
+    assert body == ("No guiding results were given (--guiding-long FOLDER); `mlrl train "
+                    "configs/guiding/long.yaml` produces them (then rerun `mlrl report`).")

@@ -42,7 +42,7 @@ def build_report(folders: dict[str, Path | None], out: Path, console=None) -> Pa
     fig_root = md_dir / "figures"
     parts = [kind.report(data, fig_root, md_dir, redraw, console)
              for kind, data in zip(kinds, loaded)]
-    rebuild = "".join(f" --{i.option} {folders[i.option]}" for i in report_inputs()
+    rebuild = "".join(f" {i.flag} {folders[i.option]}" for i in report_inputs()
                       if folders.get(i.option) is not None)
     head = [
         "# Reproduction of “Decoupling MDPs Step by Step from a POMDP”: the capture and guiding "

@@ -39,6 +39,11 @@ class ReportInput:
     producer: str        # the command that writes those results
     required: bool = True
 
+    @property
+    def flag(self) -> str:
+        """The command-line option, `--` and the name with dashes."""
+        return "--" + self.option.replace("_", "-")
+
 
 @dataclass
 class ReportPart:

@@ -122,7 +122,7 @@ class Guiding(TaskKind):
     def load_report(self, folders):
         from mlrl_cli.tasks.guiding.report import guiding_results
 
-        return guiding_results(folders.get(REPORT_INPUTS[0].option))
+        return tuple(guiding_results(folders.get(i.option), i) for i in REPORT_INPUTS)
 
     def report(self, loaded, fig_root, md_dir, draw, console=None):
         from mlrl_cli.tasks.guiding.report import report

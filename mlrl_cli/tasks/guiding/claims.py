@@ -34,16 +34,18 @@ def successes(runs: Runs, measure: str) -> int:
     return int(runs.successes.sum())
 
 
-def guiding_claims(res: Results, mlrl: str | None) -> dict[tuple[str, str], Verdict]:
+def guiding_claims(res: Results, mlrl: str | None, others: tuple[str, ...] = ("sarsa1", "sarsa2")
+                   ) -> dict[tuple[str, str], Verdict]:
     """4.2: 'The success rate of the proposed system tended to be higher than those of the other
     systems (Fig. 8)', checked against SARSA1 and SARSA2 on the late window and on the area under
     the curve -> {(other, measure): verdict}. The rule is the capture claims' (higher_rate),
-    except that too few successes (MIN_SUCCESSES) make a comparison not testable."""
+    except that too few successes (MIN_SUCCESSES) make a comparison not testable. `others`: the
+    SARSAs compared (a results folder that lacks one gets 'not testable' for it)."""
     runs = res.runs[()]
     m = mlrl or "mlrl"
     window = summary_window(res)
     out = {}
-    for other in ("sarsa1", "sarsa2"):
+    for other in others:
         for measure in GUIDING_MEASURES:
             claim = (f"MLRL's success rate is higher than {display_name(other)}'s, "
                      f"{guiding_measure(res, measure)} (4.2, Fig. 8)")

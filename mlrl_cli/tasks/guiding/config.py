@@ -23,8 +23,11 @@ PREDICTED = "predicted"
 """The learners' extra component: the mesh predictor's output (paper, 3.2)."""
 RATE = "success rate"
 """The mean success of trials (paper, Fig. 8)."""
-REPORT_INPUTS = (ReportInput("guiding", "mlrl train configs/guiding/paper.yaml", required=False),)
-"""The results the reproduction report reads (`mlrl report --guiding ...`), if present."""
+REPORT_INPUTS = (ReportInput("guiding", "mlrl train configs/guiding/paper.yaml", required=False),
+                 ReportInput("guiding_long", "mlrl train configs/guiding/long.yaml",
+                             required=False))
+"""The results the reproduction report reads (`mlrl report --guiding ... --guiding-long ...`),
+if present: the paper's experiment, and the longer run of its SARSA1 and MLRL."""
 
 Channel = Annotated[int, Field(ge=0, le=255)]
 RGB = tuple[Channel, Channel, Channel]

@@ -19,10 +19,11 @@ from mlrl_cli.plots.verdicts import verdict_table
 from mlrl_cli.results import has_results, read_predictor_fit
 from mlrl_cli.tasks.guiding import claims as cl
 from mlrl_cli.tasks.guiding.config import RATE, REPORT_INPUTS
-from mlrl_cli.tasks.kind import ReportPart
+from mlrl_cli.tasks.kind import ReportInput, ReportPart
 
 PRODUCER = REPORT_INPUTS[0].producer
 GUIDING_HEADING = "The guiding task (paper 4.2, Fig. 8)"
+LONG_HEADING = "A longer run of SARSA1 and MLRL"
 JUDGING = ("In the guiding task, where successes can be rare, a comparison with fewer than "
            f"{cl.MIN_SUCCESSES} successes in the compared trials of both learners together is "
            "not testable: a bootstrap over a handful of seeds is too narrow for so few events.")
@@ -232,12 +233,14 @@ def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
     return out
 
 
-def guiding_results(folder: Path | None) -> tuple[Results | None, str]:
-    """The guiding results, or None and the one sentence that says what produces them: the
-    report is whole without them (the capture folders, by contrast, are required)."""
-    make = f"`{PRODUCER}` produces them (then rerun `{REPORT_COMMAND}`)"
+def guiding_results(folder: Path | None, given: ReportInput = REPORT_INPUTS[0]
+                    ) -> tuple[Results | None, str]:
+    """The guiding results of a report input (the paper's experiment by default), or None and
+    the one sentence that says what produces them: the report is whole without them (the
+    capture folders, by contrast, are required)."""
+    make = f"`{given.producer}` produces them (then rerun `{REPORT_COMMAND}`)"
     if folder is None:
-        return None, f"No guiding results were given (--guiding FOLDER); {make}."
+        return None, f"No guiding results were given ({given.flag} FOLDER); {make}."
     folder = Path(folder)
     if not folder.is_dir():
         return None, f"No guiding results in `{folder}`: {make}."
@@ -248,27 +251,31 @@ def guiding_results(folder: Path | None) -> tuple[Results | None, str]:
     if res.kind != "guiding" or res.swept:
         raise ResultsError(f"{folder}: not the results of one guiding experiment (task.kind "
                            f"{res.kind!r}{', a sweep' if res.swept else ''}); produce them with "
-                           f"`{PRODUCER}` (or pass --guiding FOLDER)")
+                           f"`{given.producer}` (or pass {given.flag} FOLDER)")
     return res, ""
 
 
-def guiding_section(res: Results | None, why: str, drawn, md_dir: Path
+def guiding_section(res: Results | None, why: str, drawn, md_dir: Path,
+                    heading: str = GUIDING_HEADING, level: int = 2
                     ) -> tuple[list[str], dict[tuple[str, str], cl.Verdict]]:
     """Fig. 8, the statistics per learner and the 4.2 claim; one sentence if not run. `drawn`:
-    the figures of `res`."""
-    md = [f"## {GUIDING_HEADING}", ""]
+    the figures of `res`; `level`: the heading's (its parts one below). The claim compares MLRL
+    with each SARSA the results hold (with both, or with neither, as the paper's run has)."""
+    h = "#" * level
+    md = [f"{h} {heading}", ""]
     if res is None:
         return md + [why, ""], {}
     mlrl = mlrl_learner(res)
     df = guiding_summary(res)
     window = summary_window(res)
-    verdicts = cl.guiding_claims(res, mlrl)
+    sarsas = tuple(n for n in ("sarsa1", "sarsa2") if n in res.learner_names())
+    verdicts = cl.guiding_claims(res, mlrl, sarsas or ("sarsa1", "sarsa2"))
     head, rows = guiding_rows(df, window, mlrl)
     md += [guiding_setup(res), "", *guiding_observations(res, df), "",
            *figures_md(drawn, md_dir, ["success_rate"]),
-           *[f"*{n}*" for n in res.notes], "", "### Statistics", "", markdown_table(head, rows),
-           "", *definitions(res, RATE), *guiding_definitions(res), "",
-           f"### The paper's claim: {cl.GUIDING_CLAIM}", "",
+           *[f"*{n}*" for n in res.notes], "", f"{h}# Statistics", "",
+           markdown_table(head, rows), "", *definitions(res, RATE), *guiding_definitions(res),
+           "", f"{h}# The paper's claim: {cl.GUIDING_CLAIM}", "",
            verdict_table(list(verdicts.values())), "", *_guiding_conclusion(res, verdicts), ""]
     return md, verdicts
 
@@ -313,13 +320,20 @@ def _guiding_glance(res: Results | None, verdicts: dict[tuple[str, str], cl.Verd
             markdown_table(["measure"] + [f"vs {display_name(o)}" for o in others], rows), ""]
 
 
-def report(loaded: tuple[Results | None, str], fig_root: Path, md_dir: Path, draw,
-           console=None) -> ReportPart:
-    res, why = loaded
-    drawn = None
+def _drawn(res: Results | None, fig_root: Path, draw, console):
+    if res is None:
+        return None
+    if console:
+        console.print(f"report: {res.folder}", highlight=False)
+    return draw(res, fig_root / str(res.config.get("name", "guiding")))
+
+
+def report(loaded: tuple[tuple[Results | None, str], tuple[Results | None, str]],
+           fig_root: Path, md_dir: Path, draw, console=None) -> ReportPart:
+    """The paper's experiment, then the longer run of its learners (a subsection of it)."""
+    (res, why), (long, long_why) = loaded
+    md, verdicts = guiding_section(res, why, _drawn(res, fig_root, draw, console), md_dir)
     if res is not None:
-        if console:
-            console.print(f"report: {res.folder}", highlight=False)
-        drawn = draw(res, fig_root / str(res.config.get("name", "guiding")))
-    md, verdicts = guiding_section(res, why, drawn, md_dir)
+        md += guiding_section(long, long_why, _drawn(long, fig_root, draw, console), md_dir,
+                              LONG_HEADING, level=3)[0]
     return ReportPart(JUDGING, _guiding_glance(res, verdicts), md)
