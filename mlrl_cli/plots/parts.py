@@ -23,6 +23,11 @@ def plain(v):
     return v.item() if hasattr(v, "item") else v
 
 
+def duplicate(path: Path, what: str) -> ResultsError:
+    """The error of a (learner, point) group with a cell recorded twice."""
+    return ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
+
+
 def cells(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: int
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rows (seed, index) -> (each row's cell in a [seed, index] grid, flat, or None when the
@@ -47,7 +52,7 @@ def cells(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: 
     flat = inv * n_index + index
     counts = np.bincount(flat, minlength=len(uniq) * n_index)
     if counts.max() > 1:
-        raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
+        raise duplicate(path, what)
     return flat, uniq, counts.reshape(len(uniq), n_index)
 
 
@@ -125,12 +130,11 @@ def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
         blocks = [done.pop(group)] if group in done else []
         seen = blocks[0].seeds if blocks else np.array([], np.int64)
         if np.any(seen[1:] == seen[:-1]):     # merge sorts them
-            raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
+            raise duplicate(path, what)
         if group in waiting:
             grids, uniq, counts = _merge(path, what, waiting.pop(group))
             if np.isin(uniq, seen).any():
-                raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index "
-                                   "twice)")
+                raise duplicate(path, what)
             n_trials = max([counts.shape[1]] + [b.n_trials for b in blocks])
             _holes(path, what, uniq, counts.sum(axis=1), n_trials)
             _holes(path, what, seen, np.full(len(seen), blocks[0].n_trials if blocks else 0),
@@ -173,7 +177,7 @@ def _merge(path: Path, what: str, chunks: list):
         rows, width = np.searchsorted(uniq, seeds), cnt.shape[1]
         had = counts[rows, :width]
         if (had & cnt).any():
-            raise ResultsError(f"{path}: {what}: duplicate rows (the same seed and index twice)")
+            raise duplicate(path, what)
         for o, g in zip(out, grids):
             o[rows, :width] = np.where(cnt, g, o[rows, :width])
         counts[rows, :width] = had | cnt
