@@ -21,7 +21,6 @@ from mlrl_cli.tasks.guiding import claims as cl
 from mlrl_cli.tasks.guiding.config import RATE, REPORT_INPUTS
 from mlrl_cli.tasks.kind import ReportInput, ReportPart
 
-PRODUCER = REPORT_INPUTS[0].producer
 GUIDING_HEADING = "The guiding task (paper 4.2, Fig. 8)"
 LONG_HEADING = "A longer run of SARSA1 and MLRL"
 JUDGING = ("In the guiding task, where successes can be rare, a comparison with fewer than "
