@@ -17,6 +17,7 @@ from mlrl_cli import tasks
 from mlrl_cli.cli_plot import plot, report
 from mlrl_cli.cli_render import render
 from mlrl_cli.errors import ConfigError
+from mlrl_cli.experiments import heap
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Multi-layered reinforcement learning (MLRL): train, sweep, plot.")
@@ -53,6 +54,7 @@ def train(
     workers: int = typer.Option(2, help="Local worker processes."),
 ):
     """Run every learner of one config on every seed; write parquet results."""
+    heap.pause()  # until the first unit runs (mlrl_cli.experiments.heap)
     from mlrl_cli.config import load_experiment
     from mlrl_cli.experiments.runner import Point
     from mlrl_cli.schema import to_yaml
@@ -71,6 +73,7 @@ def sweep(
     set_: Optional[list[str]] = SetOption,
 ):
     """Run a grid of configs x learners x seeds, in parallel and resumable."""
+    heap.pause()  # until the first unit runs (mlrl_cli.experiments.heap)
     from mlrl_cli.experiments.sweep import load_sweep, sweep_yaml
     from mlrl_cli.results import SWEEP
     from mlrl_cli.schema import to_yaml

@@ -1,0 +1,34 @@
+"""The cyclic garbage collector during a run's start-up: paused, then what start-up built frozen.
+
+Start-up (imports of pandas and numba, numba's registries, planning, the warm-up) builds a few
+hundred thousand long-lived objects and next to no garbage. With the collector on, it walks
+them again and again as they pile up: about 0.2 s of the 1.5 s before `mlrl train` forks its
+workers (issue 12). So `mlrl train` and `mlrl sweep` pause it (`pause`), and `resume`, just
+before the first unit runs, freezes what start-up built (`gc.freeze`: the collector never walks
+those objects again, so neither it nor forked workers' collections touch their pages, which a
+copy-on-write fork would otherwise copy) and turns it back on. This is the pattern the `gc`
+module's documentation gives for a process that forks workers. Outside the CLI (a Python
+caller of `execute`), nothing here changes the collector.
+"""
+from __future__ import annotations
+
+import gc
+
+_paused = False
+
+
+def pause() -> None:
+    """Pause the collector (if it is on) until `resume`."""
+    global _paused
+    if gc.isenabled():
+        gc.disable()
+        _paused = True
+
+
+def resume() -> None:
+    """Freeze what was built while paused and turn the collector back on; else nothing."""
+    global _paused
+    if _paused:
+        gc.freeze()
+        gc.enable()
+        _paused = False
