@@ -54,14 +54,14 @@ def train(
     workers: int = typer.Option(2, help="Local worker processes."),
 ):
     """Run every learner of one config on every seed; write parquet results."""
-    heap.pause()  # until the first unit runs (mlrl_cli.experiments.heap)
-    from mlrl_cli.config import load_experiment
-    from mlrl_cli.experiments.runner import Point
-    from mlrl_cli.schema import to_yaml
+    with heap.start_up():  # the collector paused until the first unit runs
+        from mlrl_cli.config import load_experiment
+        from mlrl_cli.experiments.runner import Point
+        from mlrl_cli.schema import to_yaml
 
-    cfg = load_experiment(config, set_ or [])
-    out = out or Path("results") / cfg.name
-    _run([Point(cfg)], out, "train", to_yaml(cfg), workers, None, ["learner"])
+        cfg = load_experiment(config, set_ or [])
+        out = out or Path("results") / cfg.name
+        _run([Point(cfg)], out, "train", to_yaml(cfg), workers, None, ["learner"])
 
 
 def sweep(
@@ -73,15 +73,15 @@ def sweep(
     set_: Optional[list[str]] = SetOption,
 ):
     """Run a grid of configs x learners x seeds, in parallel and resumable."""
-    heap.pause()  # until the first unit runs (mlrl_cli.experiments.heap)
-    from mlrl_cli.experiments.sweep import load_sweep, sweep_yaml
-    from mlrl_cli.results import SWEEP
-    from mlrl_cli.schema import to_yaml
+    with heap.start_up():  # the collector paused until the first unit runs
+        from mlrl_cli.experiments.sweep import load_sweep, sweep_yaml
+        from mlrl_cli.results import SWEEP
+        from mlrl_cli.schema import to_yaml
 
-    spec, base, points = load_sweep(sweep_file, set_ or [])
-    out = out or Path("results") / spec.name
-    _run(points, out, "sweep", to_yaml(base), workers, scheduler, list(spec.grid) + ["learner"],
-         extra_files={SWEEP: sweep_yaml(spec, base)})
+        spec, base, points = load_sweep(sweep_file, set_ or [])
+        out = out or Path("results") / spec.name
+        _run(points, out, "sweep", to_yaml(base), workers, scheduler,
+             list(spec.grid) + ["learner"], extra_files={SWEEP: sweep_yaml(spec, base)})
 
 
 def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,

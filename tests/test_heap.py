@@ -37,3 +37,12 @@ def test_without_a_pause_resume_leaves_a_callers_collector_alone(collector):
     gc.enable()
     heap.resume()
     assert gc.isenabled() and gc.get_freeze_count() == frozen
+
+
+def test_start_up_never_leaves_the_collector_off(collector):
+    gc.enable()
+    with pytest.raises(ValueError):
+        with heap.start_up():
+            assert not gc.isenabled()
+            raise ValueError("a bad config, before any unit ran")
+    assert gc.isenabled()

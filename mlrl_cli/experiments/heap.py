@@ -3,7 +3,7 @@
 Start-up (imports of pandas and numba, numba's registries, planning, the warm-up) builds a few
 hundred thousand long-lived objects and next to no garbage. With the collector on, it walks
 them again and again as they pile up: about 0.2 s of the 1.5 s before `mlrl train` forks its
-workers (issue 12). So `mlrl train` and `mlrl sweep` pause it (`pause`), and `resume`, just
+workers (issue 12). So `mlrl train` and `mlrl sweep` pause it (`start_up`), and `resume`, just
 before the first unit runs, freezes what start-up built (`gc.freeze`: the collector never walks
 those objects again, so neither it nor forked workers' collections touch their pages, which a
 copy-on-write fork would otherwise copy) and turns it back on. This is the pattern the `gc`
@@ -13,8 +13,20 @@ caller of `execute`), nothing here changes the collector.
 from __future__ import annotations
 
 import gc
+from contextlib import contextmanager
 
 _paused = False
+
+
+@contextmanager
+def start_up():
+    """The collector paused for the block, unless `resume` ended the pause sooner (as a run
+    does when its first unit starts); never left off after the block, whatever ends it."""
+    pause()
+    try:
+        yield
+    finally:
+        resume()
 
 
 def pause() -> None:
