@@ -11,9 +11,13 @@ and prints ns per step and the ratios against the plain loop, each timed in this
 time (other processes on a shared machine inflate wall time, not that). With --paper it also
 times `mlrl train` end to end (100 seeds x 20,000 trials) of paper.yaml's five learners of the
 target (without optimal_full and optimal_belief) and of paper.yaml itself (seven), on 2 workers
-and on 1: wall time, and the CPU time (user + system) of the run's processes.
+and on 1: wall time, and the CPU time (user + system) of the run's processes. With
+--baseline DIR (a checkout of another commit, e.g. `git archive main | tar -x -C DIR`) it times
+the same runs with that code, alternating with this one, and prints the ratio of the medians:
+the machine is shared and noisy, so compare in one run. (The baseline's first run fills its own
+numba cache: run it once before, or look at the medians of several.)
 
-    python benchmarks/bench_core.py [--repeats 5] [--paper]
+    python benchmarks/bench_core.py [--repeats 5] [--paper [--baseline DIR]]
 
 Targets (issue 12): the kernel with its draws <= 60 ns per step; paper.yaml (five learners)
 <= 4.0 s wall on 2 workers and <= 6.5 s on 1 (on an idle 2-core machine).
@@ -85,13 +89,13 @@ def plain_rate(trials: int) -> float:
     return steps / (time.thread_time() - start)
 
 
-def train_time(config: Path, workers: int) -> tuple[float, float]:
-    """(wall s, CPU s of the run's processes) of `mlrl train config`."""
+def train_time(config: Path, workers: int, code: Path = ROOT) -> tuple[float, float]:
+    """(wall s, CPU s of the run's processes) of `mlrl train config` by the code in `code`."""
     with tempfile.TemporaryDirectory() as out:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         subprocess.run([sys.executable, "-m", "mlrl_cli.cli", "train", str(config), "--out", out,
-                        "--workers", str(workers)], check=True, capture_output=True, cwd=ROOT)
+                        "--workers", str(workers)], check=True, capture_output=True, cwd=code)
         wall = time.perf_counter() - start
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -110,6 +114,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--paper", action="store_true", help="also time mlrl train paper.yaml")
+    parser.add_argument("--baseline", type=Path, default=None,
+                        help="with --paper: a checkout of the code to compare with")
     args = parser.parse_args()
 
     run.run_capture(TASK, MLRL, [0], 10, [], "numba")  # compile, or load numba's cache
@@ -131,17 +137,25 @@ def main() -> None:
     print("target: kernel + draws <= 60 ns per step")
     if args.paper:
         n = max(1, args.repeats // 2)
+        codes = {"this": ROOT} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
         with tempfile.TemporaryDirectory() as folder:
             five = paper_without_optimal(Path(folder))
             for workers, target in ((2, 4.0), (1, 6.5)):
                 for config, what in ((five, f"{n_learners - len(OPTIMAL)} learners (target)"),
                                      (PAPER, f"{n_learners} learners")):
-                    runs = [train_time(config, workers) for _ in range(n)]
-                    wall = statistics.median(w for w, _ in runs)
-                    cpu = statistics.median(c for _, c in runs)
+                    runs = {c: [] for c in codes}
+                    for _ in range(n):
+                        for name, code in codes.items():
+                            runs[name].append(train_time(config, workers, code))
+                    wall = {c: statistics.median(w for w, _ in r) for c, r in runs.items()}
+                    cpu = {c: statistics.median(u for _, u in r) for c, r in runs.items()}
                     goal = f"; target <= {target} s" if config == five else ""
+                    versus = (f"; baseline {wall['baseline']:.2f} s wall, {cpu['baseline']:.1f} s "
+                              f"CPU, ratio {wall['this'] / wall['baseline']:.3f}"
+                              if "baseline" in wall else "")
                     print(f"mlrl train paper.yaml, {what}, {workers} worker{'s' * (workers > 1)}: "
-                          f"{wall:.1f} s wall, {cpu:.1f} s CPU (median of {n}{goal})")
+                          f"{wall['this']:.2f} s wall, {cpu['this']:.1f} s CPU (median of {n}"
+                          f"{goal}){versus}")
 
 
 if __name__ == "__main__":
