@@ -1,14 +1,15 @@
-"""What every figure of `mlrl plot` shares: the style, learners' names and colours, saving, the
-learning curves a kind's figures are made of, and the one figure every sweep gets (the late rate
-against a swept field). A task kind's own figures (tasks/<kind>/figures.py) are one function
-per figure, named after what it shows, that computes its data, draws it, saves it and returns
-what was plotted (read back from the axes).
+"""What every figure of `mlrl plot` shares: the style, learners' colours, saving, the learning
+curves a kind's figures are made of, and the one figure every sweep gets (the late rate against
+a swept field). A task kind's own figures (tasks/<kind>/figures.py) are one function per figure,
+named after what it shows, that computes its data, draws it, saves it and returns what was
+plotted (read back from the axes: mlrl_cli.plots.drawn), named and titled by
+mlrl_cli.plots.names.
 
 Figures are built on matplotlib.figure.Figure (no pyplot state); they read Results, never run.
+Only the processes that draw import this module (and matplotlib): mlrl_cli.analysis.workers.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib
@@ -17,10 +18,10 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.load import PointKey, Results, fmt_value
+from mlrl_cli.plots.drawn import Curves, SweepCurves
+from mlrl_cli.plots.load import PointKey, Results
+from mlrl_cli.plots.names import Labels, display_name, field_label, first_line, short_name
 from mlrl_cli.plots.tables import late_rates_at
-
-FORMATS = ("png", "pdf", "svg")
 
 STYLE = {
     "font.size": 9, "axes.titlesize": 9.5, "axes.labelsize": 9, "legend.fontsize": 8,
@@ -28,23 +29,10 @@ STYLE = {
     "grid.alpha": 0.25, "grid.linewidth": 0.6, "legend.frameon": False,
     "savefig.dpi": 300, "savefig.bbox": "tight", "lines.linewidth": 1.4,
 }
-NAMES = {"sarsa1": "SARSA1", "sarsa2": "SARSA2", "mlrl": "MLRL",
-         "reference1": "Reference 1", "reference2": "Reference 2",
-         "oracle": "Oracle", "random": "Random",
-         "optimal_full": "Optimum told s", "optimal_belief": "Bayes optimum"}
 COLOURS = {"sarsa1": "#1f77b4", "sarsa2": "#2ca02c", "mlrl": "#d62728",
            "reference1": "#404040", "reference2": "#8c564b",
            "oracle": "#404040", "random": "#8c564b",
            "optimal_full": "#000000", "optimal_belief": "#9467bd"}
-SWEEP_STEM = "late_capture_rate_vs_"
-"""The stem of a sweep's figure against a swept field (`late_rate_sweep`), whatever the task
-(named when the capture task was the only one)."""
-Labels = dict[str, tuple[str, str]]
-"""Swept fields as a kind's figures name them: dotted field -> (short name, axis label)."""
-
-
-def display_name(learner: str) -> str:
-    return NAMES.get(learner, learner)
 
 
 def colour(learner: str, order: list[str]) -> str:
@@ -52,39 +40,6 @@ def colour(learner: str, order: list[str]) -> str:
         return COLOURS[learner]
     cycle = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     return cycle[order.index(learner) % len(cycle)] if learner in order else cycle[0]
-
-
-def field_label(dotted: str, labels: Labels) -> str:
-    return labels.get(dotted, (dotted, dotted))[1]
-
-
-def short_name(dotted: str, labels: Labels) -> str:
-    """A swept field as the paper writes it (the capture task's task.agent_var -> σ²)."""
-    return labels.get(dotted, (dotted, dotted))[0]
-
-
-def point_label(res: Results, point: PointKey, labels: Labels) -> str:
-    return ", ".join(f"{short_name(k, labels)} = {fmt_value(v)}" for k, v in zip(res.swept, point))
-
-
-def suffix(res: Results, point: PointKey) -> str:
-    """What ends the stem of a sweep point's figures ('' without a sweep)."""
-    return "".join(f"__{k}={fmt_value(v)}" for k, v in zip(res.swept, point))
-
-
-def run_title(res: Results, point: PointKey, parts: list[str] = (), shown=(),
-              labels: Labels | None = None) -> str:
-    """What was run: task, a kind's `parts` (the capture task's σ²), seeds, trials, and the
-    sweep point's other fields (those not `shown` in the parts)."""
-    seeds, trials = res.budget(point)
-    out = [f"{res.kind} task", *parts, f"{seeds} seeds", f"{trials:,} trials"]
-    extra = [f"{short_name(k, labels or {})} = {fmt_value(v)}" for k, v in zip(res.swept, point)
-             if k not in shown]
-    return ", ".join(out + extra)
-
-
-def first_line(title: str) -> str:
-    return title.splitlines()[0] if title else ""
 
 
 def _plotted(ax, names) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -101,19 +56,6 @@ def save(fig: Figure, out_base: Path, formats: tuple[str, ...]) -> list[Path]:
         fig.savefig(path, format=fmt)
         paths.append(path)
     return paths
-
-
-@dataclass
-class Curves:
-    """What a learning-curve figure shows, read back from its axes."""
-
-    paths: list[Path]
-    window: int
-    lines: dict[str, tuple[np.ndarray, np.ndarray]]       # learner -> (trials, rate) as plotted
-    bands: dict[str, tuple[np.ndarray, np.ndarray]]       # learner -> (low, high) of the band
-    references: dict[str, float] = field(default_factory=dict)  # reference -> its dotted level
-    caption: str = ""                                     # the title's first line
-    labels: dict[str, str] = field(default_factory=dict)  # learner -> its legend entry
 
 
 def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
@@ -169,15 +111,6 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
         labels = {ln.get_gid(): ln.get_label() for ln in ax.get_lines() if ln.get_gid() in runs}
         paths = save(fig, out_base, formats)
     return Curves(paths, used, lines, bands, references, first_line(ax.get_title()), labels)
-
-
-@dataclass
-class SweepCurves:
-    paths: list[Path]
-    field: str
-    lines: dict[str, tuple[np.ndarray, np.ndarray]]          # learner -> (values, late rate)
-    intervals: dict[str, tuple[np.ndarray, np.ndarray]]      # learner -> (low, high)
-    caption: str = ""
 
 
 def late_rate_sweep(res: Results, dotted: str, window: int, out_base: Path,

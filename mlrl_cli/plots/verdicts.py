@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.figures import display_name
+from mlrl_cli.plots.names import display_name
 from mlrl_cli.plots.load import PointKey, Results
 from mlrl_cli.plots.tables import fmt_ci, markdown_table, summary_window
 

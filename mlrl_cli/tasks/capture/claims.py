@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.figures import display_name
+from mlrl_cli.plots.names import display_name
 from mlrl_cli.plots.load import PointKey
 from mlrl_cli.plots.tables import fmt_ci, late_rates_at, summary_window
 from mlrl_cli.plots.verdicts import (CONTRADICTED, NOT_SUPPORTED, SUPPORTED, UNTESTABLE, Verdict,

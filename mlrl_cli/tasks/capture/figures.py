@@ -4,7 +4,6 @@ a sweep point's figures to `mlrl plot`."""
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -12,13 +11,15 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Wedge
 
-from mlrl_cli.plots.figures import (STYLE, Curves, display_name, first_line, learning_curves,
-                                    run_title, save)
+from mlrl_cli.plots.drawn import Curves
+from mlrl_cli.plots.figures import STYLE, learning_curves, save
 from mlrl_cli.plots.load import PointKey
+from mlrl_cli.plots.names import display_name, first_line, run_title
 from mlrl_cli.tasks.capture.config import FIELD_LABELS, PAPER_WINDOWS, RATE
 from mlrl_cli.plots import stats as st
 from mlrl_cli.tasks.capture.dominance import (EDGE_FRACTION, CaptureResults, region_curves,
                                               region_mean, regions_of)
+from mlrl_cli.tasks.capture.drawn import DominanceImage, RegionCurves
 
 D1_TRIALS_STEM = "d1_trials_"
 """The stem of "D_1 against trials" (then the learner, then the point's tail)."""
@@ -39,14 +40,6 @@ def capture_rate_moving_average(res: CaptureResults, point: PointKey, window: in
     average per learner, ±1 std over seeds as a band, references as dotted levels."""
     fig = {2000: "Fig. 5. ", 200: "Fig. 6. "}.get(window, "")
     return learning_curves(res, point, window, out_base, formats, RATE, fig, title(res, point))
-
-
-@dataclass
-class DominanceImage:
-    paths: list[Path]
-    images: dict[int, np.ma.MaskedArray]     # snapshot -> D_1 [n_x, n_y] as drawn, masked outside
-    means: dict[int, float]                  # snapshot -> mean over cells inside, then seeds
-    caption: str = ""
 
 
 def first_layer_dominance(res: CaptureResults, point: PointKey, learner: str, out_base: Path,
@@ -105,17 +98,6 @@ def first_layer_dominance(res: CaptureResults, point: PointKey, learner: str, ou
                      fontsize=9.5)
         paths = save(fig, out_base, formats)
     return DominanceImage(paths, images, means, first_line(fig.get_suptitle()))
-
-
-@dataclass
-class RegionCurves:
-    """What "D_1 against trials" shows: per region, the mean over seeds and its band."""
-
-    paths: list[Path]
-    trials: np.ndarray
-    means: dict[str, np.ndarray]                        # region -> [snapshot]
-    bands: dict[str, tuple[np.ndarray, np.ndarray]]     # region -> (low, high) [snapshot]
-    caption: str = ""
 
 
 REGION_STYLE = {"near robot": ("#d62728", "-"), "middle": ("#1f77b4", "-"),

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from mlrl_cli.errors import ResultsError
-from mlrl_cli.plots.figures import SWEEP_STEM, display_name, point_label, short_name, suffix
+from mlrl_cli.plots.names import SWEEP_STEM, display_name, point_label, short_name, suffix
 from mlrl_cli.plots.load import fmt_value, mlrl_learner, read_results
 from mlrl_cli.plots.tables import (definitions, display_rows, fig_number, figures_md,
                                    markdown_table, rel, require, summary, summary_window)

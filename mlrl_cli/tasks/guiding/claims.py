@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mlrl_cli.plots.figures import display_name
+from mlrl_cli.plots.names import display_name
 from mlrl_cli.plots.load import Results
 from mlrl_cli.plots.runs import Runs
 from mlrl_cli.plots.tables import summary_window

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mlrl_cli.plots.figures import Curves, display_name, learning_curves, run_title
+from mlrl_cli.plots.drawn import Curves
+from mlrl_cli.plots.figures import learning_curves
 from mlrl_cli.plots.load import PointKey, Results
+from mlrl_cli.plots.names import display_name, run_title
 from mlrl_cli.plots.tables import summary_window
 from mlrl_cli.tasks.guiding.config import RATE
 

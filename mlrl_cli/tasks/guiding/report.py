@@ -10,7 +10,7 @@ import pandas as pd
 
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.figures import display_name
+from mlrl_cli.plots.names import display_name
 from mlrl_cli.plots.load import Results, mlrl_learner, read_results, trial_runs
 from mlrl_cli.plots.runs import Runs
 from mlrl_cli.plots.tables import (REPORT_COMMAND, definitions, figures_md, fmt_ci,

@@ -9,9 +9,10 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.figures import (STYLE, Curves, colour, display_name, first_line,
-                                    learning_curves, run_title, save)
+from mlrl_cli.plots.drawn import Curves
+from mlrl_cli.plots.figures import STYLE, colour, learning_curves, save
 from mlrl_cli.plots.load import PointKey
+from mlrl_cli.plots.names import display_name, first_line, run_title
 from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE
 from mlrl_cli.tasks.gymnasium.returns import EpisodeResults
 
