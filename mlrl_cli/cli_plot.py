@@ -28,27 +28,36 @@ def writable(out: Path):
         raise ConfigError(f"--out {out}: cannot write there ({e.strerror or e})") from None
 
 
+WORKERS_HELP = ("Processes that draw the figures, started before the results are read; 1 draws "
+                "them in this process, one after another.")
+
+
 def plot(
     results: Path = typer.Argument(..., help="Results folder written by `mlrl train` or `mlrl sweep`."),
     out: Optional[Path] = typer.Option(None, "--out", help="Figures folder; default RESULTS/figures."),
     format: str = typer.Option("png", "--format", help="Comma-separated formats: png, pdf, svg."),
+    workers: Optional[int] = typer.Option(None, "--workers", help=WORKERS_HELP,
+                                           show_default="the machine's cores"),
 ):
     """Draw the figures (Figs. 5-8, sweep) and the statistics table of a results folder."""
-    from mlrl_cli.analysis.draw import draw_results, parse_formats
+    from mlrl_cli.analysis.draw import parse_formats, start_drawing
     from mlrl_cli.analysis.load import load_results
+    from mlrl_cli.analysis.workers import FigureWorkers
     from mlrl_cli.plots.load import mlrl_learner
     from mlrl_cli.plots.tables import (display_rows, rich_table, summary, summary_window,
                                        write_summary)
 
     formats = parse_formats(format)
-    res = load_results(results)
-    kind = tasks.get(res.kind)
-    out = out or Path(results) / "figures"
-    df, extras = summary(res), kind.summary_extras(res)
-    title = f"{res.config.get('name', Path(results).name)}: {res.kind} task"
-    with writable(out):
-        drawn = draw_results(res, out, formats)
-        files = write_summary(res, df, extras, out, title, kind.rate)
+    with FigureWorkers(workers) as pool:     # they import matplotlib while the results are read
+        res = load_results(results)
+        kind = tasks.get(res.kind)
+        out = out or Path(results) / "figures"
+        drawing = start_drawing(res, out, formats, pool)
+        df, extras = summary(res), kind.summary_extras(res)     # while the figures are drawn
+        title = f"{res.config.get('name', Path(results).name)}: {res.kind} task"
+        with writable(out):
+            drawn = drawing.result()
+            files = write_summary(res, df, extras, out, title, kind.rate)
     head, rows = display_rows(df, res.swept, mlrl_learner(res), summary_window(res))
     out_console.print(rich_table(head, rows, f"{title}: mean over seeds [95% bootstrap CI]",
                                  len(res.swept) + 1))
@@ -76,6 +85,8 @@ def report(
                                       "MLRL for more trials); if absent, the report says so."),
     out: Path = typer.Option(Path("docs/reproduction.md"), "--out",
                              help="The report; its figures go to figures/ beside it."),
+    workers: Optional[int] = typer.Option(None, "--workers", help=WORKERS_HELP,
+                                           show_default="the machine's cores"),
 ):
     """Build the reproduction report (figures, tables, the paper's claims checked) from results."""
     from mlrl_cli.analysis.report import build_report
@@ -83,5 +94,5 @@ def report(
     folders = dict(paper=paper, sigma015=sigma015, sweep=sweep, guiding=guiding,
                    guiding_long=guiding_long)
     with writable(out):
-        path = build_report(folders, out, console)
+        path = build_report(folders, out, console, workers)
     console.print(f"report in [bold]{path}[/]", highlight=False, soft_wrap=True)

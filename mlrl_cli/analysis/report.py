@@ -4,10 +4,12 @@ sections, claims at a glance: TaskKind.load_report and .report); this module put
 together, in registry order, and draws their figures."""
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 from mlrl_cli import tasks
 from mlrl_cli.analysis.draw import Drawn, draw_results, figure_stems
+from mlrl_cli.analysis.workers import FigureWorkers
 from mlrl_cli.plots.load import Results
 from mlrl_cli.plots.tables import REPORT_COMMAND
 
@@ -17,13 +19,14 @@ JUDGING = ("How a claim is judged: **supported** when the bootstrap interval (95
            "testable** when the results lack what the claim needs.")
 
 
-def redraw(res: Results, fig_dir: Path) -> Drawn:
-    """Draw into fig_dir after removing the figures an earlier build left there, so that a
-    figure of results no longer present cannot linger beside the new ones."""
+def redraw(res: Results, fig_dir: Path, workers: FigureWorkers | None = None) -> Drawn:
+    """Draw into fig_dir (by `workers`, default here) after removing the figures an earlier
+    build left there, so that a figure of results no longer present cannot linger beside the
+    new ones."""
     for pattern in figure_stems():
         for old in fig_dir.glob(f"{pattern}.png"):
             old.unlink()
-    return draw_results(res, fig_dir, ("png",))
+    return draw_results(res, fig_dir, ("png",), workers)
 
 
 def report_inputs() -> list:
@@ -31,17 +34,21 @@ def report_inputs() -> list:
     return [i for kind in tasks.all_kinds() for i in kind.report_inputs]
 
 
-def build_report(folders: dict[str, Path | None], out: Path, console=None) -> Path:
+def build_report(folders: dict[str, Path | None], out: Path, console=None,
+                 workers: int | None = None) -> Path:
     """Write the report `out` and its figures into figures/ beside it; return `out`. `folders`:
     a results folder per report input ({option: folder}); an optional one may be None or
-    absent (its kind says so in one sentence)."""
+    absent (its kind says so in one sentence). `workers`: the processes that draw the figures
+    (FigureWorkers; default the machine's cores)."""
     kinds = [k for k in tasks.all_kinds() if k.report_inputs]
-    loaded = [kind.load_report(folders) for kind in kinds]     # every error before any drawing
-    out = Path(out)
-    md_dir = out.parent
-    fig_root = md_dir / "figures"
-    parts = [kind.report(data, fig_root, md_dir, redraw, console)
-             for kind, data in zip(kinds, loaded)]
+    with FigureWorkers(workers) as pool:          # started before the results are read
+        loaded = [kind.load_report(folders) for kind in kinds]  # every error before any drawing
+        out = Path(out)
+        md_dir = out.parent
+        fig_root = md_dir / "figures"
+        draw = partial(redraw, workers=pool)
+        parts = [kind.report(data, fig_root, md_dir, draw, console)
+                 for kind, data in zip(kinds, loaded)]
     rebuild = "".join(f" {i.flag} {folders[i.option]}" for i in report_inputs()
                       if folders.get(i.option) is not None)
     head = [

@@ -10,8 +10,8 @@ Who calls what:
 
     config       config_model, references, sections, components, check (binning: its runner's)
     experiments  warm_up, prepare, run_unit, run_units
-    analysis     rate, results, figures, figure_stems, figure_notes, field_labels,
-                 summary_extras, report_inputs, load_report, report
+    analysis     rate, results, figures, draw_figure, figure_stems, figure_notes,
+                 field_labels, summary_extras, report_inputs, load_report, report
     cli          rate, render (optional: `can_render`)
 """
 from __future__ import annotations
@@ -127,8 +127,16 @@ class TaskKind:
         return res
 
     def figures(self, res, point: tuple, tail: str, out: Path, formats: tuple[str, ...]) -> dict:
-        """Its figures of one sweep point, {stem: figure}; `tail` ends every stem."""
+        """Its figures of one sweep point as jobs, {stem: job}; `tail` ends every stem. A job is
+        a picklable call, `functools.partial(self.draw_figure, name, ...)`, that draws and saves
+        one figure and returns what it shows; the jobs run where mlrl_cli.analysis.workers
+        puts them (a worker process), so planning them imports no matplotlib."""
         return {}
+
+    def draw_figure(self, name: str, *args):
+        """The figure function `name` of its figures module called with `args` (a job of
+        `figures`): imports that module, and matplotlib, in the process that draws."""
+        raise NotImplementedError
 
     def figure_notes(self, res) -> list[str]:
         """Why a figure it would draw is missing from these results."""

@@ -10,7 +10,8 @@ an agent that approaches it with a noisy, alternating step.
     kernel     that compiled loop (numba), the numpy reference's bit-for-bit twin
     warmup     compiling it once before workers fork
     dominance  D_1 in the results: read back, by region of the half disc of sight
-    figures    Figs. 5, 6 and 7
+    figures    Figs. 5, 6 and 7 (drawn by worker processes: `Capture.figures` plans them)
+    drawn      what Fig. 7 and D_1 against trials show, as the figures return it
     claims     the paper's claims on the capture task, judged from the results
     report     its part of the reproduction report
 
@@ -18,10 +19,15 @@ an agent that approaches it with a noisy, alternating step.
 """
 from __future__ import annotations
 
+from functools import partial
+
 from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, PAPER_WINDOWS, RATE,
                                            REPORT_INPUTS, CaptureTask, OptimalReferenceConfig, ReferenceConfig,
                                            robot_cells)
 from mlrl_cli.tasks.kind import TaskKind
+
+D1_TRIALS_STEM = "d1_trials_"
+"""The stem of "D_1 against trials" (then the learner, then the point's tail)."""
 
 
 class Capture(TaskKind):
@@ -30,7 +36,7 @@ class Capture(TaskKind):
     references = (ReferenceConfig, OptimalReferenceConfig)
     rate = RATE
     field_labels = FIELD_LABELS
-    figure_stems = ("capture_rate_ma*", "dominance_*", "d1_trials_*")
+    figure_stems = ("capture_rate_ma*", "dominance_*", f"{D1_TRIALS_STEM}*")
     curve_windows = PAPER_WINDOWS
     report_inputs = REPORT_INPUTS
 
@@ -75,14 +81,30 @@ class Capture(TaskKind):
         return CaptureResults.read(res)
 
     def figures(self, res, point, tail, out, formats):
-        from mlrl_cli.tasks.capture.figures import draw
+        """Figs. 5 and 6, and Fig. 7 of each multi-layer learner (with D_1 against trials when
+        it has three snapshots or more)."""
+        jobs = {}
 
-        return draw(res, point, tail, out, formats)
+        def job(stem: str, figure: str, *args) -> None:
+            jobs[stem] = partial(self.draw_figure, figure, res, point, *args, out / stem, formats)
+
+        for window in PAPER_WINDOWS:
+            job(f"capture_rate_ma{window}{tail}", "capture_rate_moving_average", window)
+        for learner, dom in res.dominance.get(point, {}).items():
+            job(f"dominance_{learner}{tail}", "first_layer_dominance", learner)
+            if len(dom.snapshots) >= 3:
+                job(f"{D1_TRIALS_STEM}{learner}{tail}", "dominance_against_trials", learner)
+        return jobs
+
+    def draw_figure(self, name, *args):
+        from mlrl_cli.tasks.capture import figures
+
+        return getattr(figures, name)(*args)
 
     def figure_notes(self, res):
-        from mlrl_cli.tasks.capture.figures import notes
-
-        return notes(res)
+        if res.dominance:
+            return []
+        return [res.dominance_note or "no learner with >= 2 layers: no dominance figure"]
 
     def summary_extras(self, res):
         from mlrl_cli.tasks.capture.dominance import summary_extras

@@ -1,6 +1,6 @@
 """The capture task's figures: Figs. 5 and 6 (the capture rate's learning curves) and Fig. 7
-(the first layer's dominance over the half disc of sight), one function per figure; `draw` gives
-a sweep point's figures to `mlrl plot`."""
+(the first layer's dominance over the half disc of sight), one function per figure; the kind's `figures`
+(tasks/capture/__init__.py) makes a sweep point's figures jobs of them for `mlrl plot`."""
 from __future__ import annotations
 
 import warnings
@@ -15,14 +15,12 @@ from mlrl_cli.plots.drawn import Curves
 from mlrl_cli.plots.figures import STYLE, learning_curves, save
 from mlrl_cli.plots.load import PointKey
 from mlrl_cli.plots.names import display_name, first_line, run_title
-from mlrl_cli.tasks.capture.config import FIELD_LABELS, PAPER_WINDOWS, RATE
+from mlrl_cli.tasks.capture.config import FIELD_LABELS, RATE
 from mlrl_cli.plots import stats as st
 from mlrl_cli.tasks.capture.dominance import (EDGE_FRACTION, CaptureResults, region_curves,
                                               region_mean, regions_of)
 from mlrl_cli.tasks.capture.drawn import DominanceImage, RegionCurves
 
-D1_TRIALS_STEM = "d1_trials_"
-"""The stem of "D_1 against trials" (then the learner, then the point's tail)."""
 NEVER_COLOUR = "0.8"
 """Fig. 7's cells no seed ever updated (when the results tell them apart)."""
 
@@ -154,25 +152,3 @@ def _draw_region_bounds(ax, L: float, n_x: int) -> None:
     for cx, cy in curves:   # a white halo keeps the dashes visible on dark and light cells
         ax.plot(cx, cy, color="white", linewidth=1.6, alpha=0.8)
         ax.plot(cx, cy, color="black", linestyle=(0, (3, 2)), linewidth=0.8)
-
-
-def draw(res: CaptureResults, point: PointKey, tail: str, out: Path,
-         formats: tuple[str, ...]) -> dict:
-    """A sweep point's figures: Figs. 5 and 6, and Fig. 7 of each multi-layer learner."""
-    figures = {}
-    for window in PAPER_WINDOWS:
-        stem = f"capture_rate_ma{window}{tail}"
-        figures[stem] = capture_rate_moving_average(res, point, window, out / stem, formats)
-    for learner in res.dominance.get(point, {}):
-        stem = f"dominance_{learner}{tail}"
-        figures[stem] = first_layer_dominance(res, point, learner, out / stem, formats)
-        if len(res.dominance[point][learner].snapshots) >= 3:
-            stem = f"{D1_TRIALS_STEM}{learner}{tail}"
-            figures[stem] = dominance_against_trials(res, point, learner, out / stem, formats)
-    return figures
-
-
-def notes(res: CaptureResults) -> list[str]:
-    if res.dominance:
-        return []
-    return [res.dominance_note or "no learner with >= 2 layers: no dominance figure"]

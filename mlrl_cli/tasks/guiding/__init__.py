@@ -58,6 +58,8 @@ Where the paper is silent, these are the choices (each also in its field's descr
 """
 from __future__ import annotations
 
+from functools import partial
+
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, RATE, REPORT_INPUTS,
                                            GuidingTask, OracleReference, PredictorConfig,
@@ -110,14 +112,21 @@ class Guiding(TaskKind):
         return run_unit(config, learner, seeds, on_trials)
 
     def figures(self, res, point, tail, out, formats):
-        from mlrl_cli.tasks.guiding.figures import draw
+        """Fig. 8, with the summary window's moving average."""
+        from mlrl_cli.plots.tables import summary_window
 
-        return draw(res, point, tail, out, formats)
+        stem = f"success_rate{tail}"
+        return {stem: partial(self.draw_figure, "guiding_success_rate", res, point,
+                              summary_window(res), out / stem, formats)}
+
+    def draw_figure(self, name, *args):
+        from mlrl_cli.tasks.guiding import figures
+
+        return getattr(figures, name)(*args)
 
     def figure_notes(self, res):
-        from mlrl_cli.tasks.guiding.figures import notes
-
-        return notes(res)
+        return [f"{res.kind} task: the dominance figure (half disc of sight) is drawn for the "
+                "capture task only"]
 
     def load_report(self, folders):
         from mlrl_cli.tasks.guiding.report import guiding_results

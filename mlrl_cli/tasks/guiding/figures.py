@@ -1,5 +1,5 @@
-"""The guiding task's figure: Fig. 8, the success rate's learning curves; `draw` gives it to
-`mlrl plot`."""
+"""The guiding task's figure: Fig. 8, the success rate's learning curves; the kind's `figures`
+(tasks/guiding/__init__.py) makes it a job for `mlrl plot`."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,7 +8,6 @@ from mlrl_cli.plots.drawn import Curves
 from mlrl_cli.plots.figures import learning_curves
 from mlrl_cli.plots.load import PointKey, Results
 from mlrl_cli.plots.names import display_name, run_title
-from mlrl_cli.plots.tables import summary_window
 from mlrl_cli.tasks.guiding.config import RATE
 
 
@@ -24,13 +23,3 @@ def guiding_success_rate(res: Results, point: PointKey, window: int, out_base: P
         return f"{display_name(name)} ({k:,} success{'' if k == 1 else 'es'})"
     return learning_curves(res, point, window, out_base, formats, RATE, "Fig. 8. ",
                            run_title(res, point), label)
-
-
-def draw(res: Results, point: PointKey, tail: str, out: Path, formats: tuple[str, ...]) -> dict:
-    stem = f"success_rate{tail}"
-    return {stem: guiding_success_rate(res, point, summary_window(res), out / stem, formats)}
-
-
-def notes(res: Results) -> list[str]:
-    return [f"{res.kind} task: the dominance figure (half disc of sight) is drawn for the "
-            "capture task only"]

@@ -15,6 +15,8 @@ its methods import the runner, figures and tables when called.
 """
 from __future__ import annotations
 
+from functools import partial
+
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE, GymnasiumTask
 from mlrl_cli.tasks.kind import TaskKind
@@ -71,9 +73,15 @@ class Gymnasium(TaskKind):
         return EpisodeResults.read(res)
 
     def figures(self, res, point, tail, out, formats):
-        from mlrl_cli.tasks.gymnasium.figures import draw
+        """The return per episode and the success rate, CURVE_WINDOW-episode moving averages."""
+        return {f"{stem}{tail}": partial(self.draw_figure, stem, res, point, CURVE_WINDOW,
+                                         out / f"{stem}{tail}", formats)
+                for stem in ("episode_return", "success_rate")}
 
-        return draw(res, point, tail, out, formats)
+    def draw_figure(self, name, *args):
+        from mlrl_cli.tasks.gymnasium import figures
+
+        return getattr(figures, name)(*args)
 
     def summary_extras(self, res):
         from mlrl_cli.tasks.gymnasium.returns import summary_extras

@@ -1,5 +1,6 @@
 """A Gymnasium experiment's figures, one function each: the return per episode (Sutton & Barto's
-Fig. 6.4 for the cliff walk) and the success rate; `draw` gives a sweep point's to `mlrl plot`."""
+Fig. 6.4 for the cliff walk) and the success rate; the kind's `figures` (the package's
+__init__.py) makes a sweep point's jobs of them for `mlrl plot`."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -13,7 +14,7 @@ from mlrl_cli.plots.drawn import Curves
 from mlrl_cli.plots.figures import STYLE, colour, learning_curves, save
 from mlrl_cli.plots.load import PointKey
 from mlrl_cli.plots.names import display_name, first_line, run_title
-from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE
+from mlrl_cli.tasks.gymnasium.config import RATE
 from mlrl_cli.tasks.gymnasium.returns import EpisodeResults
 
 
@@ -75,11 +76,3 @@ def success_rate(res: EpisodeResults, point: PointKey, window: int, out_base: Pa
         f", return >= {success['min_return']:g}" if success.get("min_return") is not None else "")
     return learning_curves(res, point, window, out_base, formats, RATE, "",
                            f"{run_title(res, point)}; {what}")
-
-
-def draw(res: EpisodeResults, point: PointKey, tail: str, out: Path,
-         formats: tuple[str, ...]) -> dict:
-    figures = {}
-    for stem, figure in (("episode_return", episode_return), ("success_rate", success_rate)):
-        figures[f"{stem}{tail}"] = figure(res, point, CURVE_WINDOW, out / f"{stem}{tail}", formats)
-    return figures
