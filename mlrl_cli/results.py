@@ -266,18 +266,27 @@ def read_dataset(folder: Path, name: str, columns: list[str] | None = None,
 def read_parts(folder: Path, name: str, columns: list[str]):
     """A results dataset one part at a time: yields (part path, pyarrow Table of `columns`), so
     that a reader holds one part's rows, never the whole dataset's."""
+    for part in part_paths(folder, name):
+        yield part, read_part(part, columns)
+
+
+def part_paths(folder: Path, name: str) -> list[Path]:
+    """The parts of a results dataset, in the order readers take them."""
     path = Path(folder) / name
     if not path.exists():
         raise ResultsError(f"{path}: missing (is {folder} an mlrl results folder?)")
     parts = sorted(path.glob("part-*.parquet")) if path.is_dir() else [path]
     if not parts:
         raise ResultsError(f"{path}: no result parts in it")
-    for part in parts:
-        try:
-            table = pq.read_table(part, columns=columns, read_dictionary=["learner"])
-        except (pa.ArrowException, OSError) as e:
-            raise ResultsError(f"{part}: corrupt or unreadable parquet ({str(e).splitlines()[0]})") from None
-        yield part, table
+    return parts
+
+
+def read_part(part: Path, columns: list[str]):
+    """One part of a results dataset as a pyarrow Table of `columns`."""
+    try:
+        return pq.read_table(part, columns=columns, read_dictionary=["learner"])
+    except (pa.ArrowException, OSError) as e:
+        raise ResultsError(f"{part}: corrupt or unreadable parquet ({str(e).splitlines()[0]})") from None
 
 
 def dataset_columns(folder: Path, name: str) -> list[str]:

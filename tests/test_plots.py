@@ -640,6 +640,37 @@ def test_reduced_part_by_part_is_the_whole_grid_reduced(tmp_path):
     assert_runs_of(res.runs[()]["mlrl"], success["mlrl"][kept], window, seeds=kept)
 
 
+def test_the_reader_threads_change_nothing(tmp_path, monkeypatch):
+    """Parts read READ_THREADS at a time are merged in their order: every Runs, its per-trial
+    Moments included, is the one a single thread reads, bit for bit (split seeds too)."""
+    from mlrl_cli.plots import parts
+
+    seeds, trials = 7, 300
+    rng = np.random.default_rng(5)
+    success = {n: rng.random((seeds, trials)) < 0.4 for n in ("sarsa1", "mlrl")}
+    folder = tmp_path / "units"
+    for k, seed in enumerate(range(seeds)):
+        unit_part(folder / "trials.parquet", f"m{k}", "mlrl", [seed], success["mlrl"])
+    unit_part(folder / "trials.parquet", "s0", "sarsa1", range(seeds), success["sarsa1"],
+              trials=range(0, 100))
+    unit_part(folder / "trials.parquet", "s1", "sarsa1", range(seeds), success["sarsa1"],
+              trials=range(100, trials))
+    (folder / "config.yaml").write_text(yaml.safe_dump(config(trials=trials, seeds=seeds),
+                                                       sort_keys=False))
+    read = {}
+    for threads in (1, 3):
+        monkeypatch.setattr(parts, "READ_THREADS", threads)
+        read[threads] = read_results(folder, (50,)).runs[()]
+    for name in success:
+        a, b = read[1][name], read[3][name]
+        for field in PER_SEED + ("seeds", "trial_sums"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+        for w, m in a.curves.items():
+            np.testing.assert_array_equal(m.mean, b.curves[w].mean)
+            np.testing.assert_array_equal(m.m2, b.curves[w].m2)
+        np.testing.assert_array_equal(a.trend[1], b.trend[1])
+
+
 @pytest.mark.parametrize("again", [dict(seeds=[1, 2]), dict(seeds=[2], trials=range(10, 20)),
                                    dict(seeds=[4], trials=range(0, 299))])
 def test_a_seed_in_two_parts_twice_or_short_is_one_line(tmp_path, again):

@@ -3,6 +3,9 @@ group (plots.runs) as each part is read: one part's rows in memory at a time. Ev
 a one-line ResultsError naming the file. Knows no task kind."""
 from __future__ import annotations
 
+import concurrent.futures as cf
+from collections import deque
+from itertools import islice
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +13,7 @@ import pyarrow as pa
 
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots.runs import Runs, merge, reduce
-from mlrl_cli.results import TRIALS, read_parts, require_columns
+from mlrl_cli.results import TRIALS, part_paths, read_part, require_columns
 
 
 def describe(learner: str, swept: list[str], point: tuple) -> str:
@@ -82,6 +85,11 @@ def pivot(path: Path, what: str, seeds: np.ndarray, index: np.ndarray, n_index: 
     return place(flat, len(uniq), n_index, values, fill), uniq, counts
 
 
+READ_THREADS = 2
+"""Parts read and reduced side by side (parquet's decoding and numpy's loops release the GIL),
+the reader merging them in order: what they give does not depend on it."""
+
+
 def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
               windows: tuple[int, ...], expected):
     """trials.parquet's `column` per (learner, point), reduced (runs.reduce; `window` the
@@ -90,7 +98,8 @@ def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
     trials are reduced at once; the others (a seed's trials split over parts) wait for their
     other rows and are merged as grids first. `window` may be a function of the shortest run
     instead: then every seed waits, as the runs' lengths are known only at the end. No cell may
-    be recorded twice, and every seed must have every trial."""
+    be recorded twice, and every seed must have every trial. Parts are read READ_THREADS at a
+    time, and merged in their order."""
     keys = ["learner"] + swept
     extra = [] if column == "success" else [column]
     columns = keys + ["seed", "trial", "success"] + extra
@@ -98,16 +107,19 @@ def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
     path = Path(folder) / TRIALS
     done: dict[tuple, Runs] = {}
     waiting: dict[tuple, list] = {}
-    for _, table in read_parts(folder, TRIALS, columns):
+
+    def part_groups(part: Path) -> list:
+        """(group, Runs of its whole seeds or None, the rest's grids or None) per group."""
+        table = read_part(part, columns)
         if table.num_rows == 0:
-            continue
+            return []
         seed, trial, success = (column_array(path, table, c, t) for c, t in
                                 (("seed", np.int64), ("trial", np.int64), ("success", bool)))
         cols = [success] + [column_array(path, table, c, dtype) for c in extra]
         fills = [False] + [np.asarray(np.nan, dtype)] * len(extra)
+        found = []
         for key, idx in groups(table, keys):
             learner, point = str(key[0]), tuple(plain(v) for v in key[1:])
-            group = (learner, point)
             s, t = (seed, trial) if idx is None else (seed[idx], trial[idx])
             n_index = int(t.max()) + 1
             flat, uniq, counts = cells(path, describe(learner, swept, point), s, t, n_index)
@@ -115,13 +127,19 @@ def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
                      for c, fill in zip(cols, fills)]
             counts = counts > 0
             whole = counts.all(axis=1) & (isinstance(window, int) and n_index == expected(point))
-            if whole.any():   # merged at once: one Runs a group, however many parts
-                block = reduce(uniq[whole], grids[-1][whole], grids[0][whole], window, windows)
+            block = reduce(uniq[whole], grids[-1][whole], grids[0][whole], window, windows) \
+                if whole.any() else None
+            rest = None if whole.all() else \
+                ([g[~whole] for g in grids], uniq[~whole], counts[~whole])
+            found.append(((learner, point), block, rest))
+        return found
+
+    for found in in_order(part_groups, part_paths(folder, TRIALS), READ_THREADS):
+        for group, block, rest in found:
+            if block is not None:    # merged at once: one Runs a group, however many parts
                 done[group] = merge([done[group], block]) if group in done else block
-            if not whole.all():
-                rest = ~whole
-                waiting.setdefault(group, []).append(
-                    ([g[rest] for g in grids], uniq[rest], counts[rest]))
+            if rest is not None:
+                waiting.setdefault(group, []).append(rest)
     found = sorted(set(done) | set(waiting), key=lambda k: (k[0], *k[1]))
     if not isinstance(window, int) and found:
         window = window(min(max(c[2].shape[1] for c in waiting[g]) for g in found))
@@ -141,6 +159,26 @@ def read_runs(folder: Path, swept: list[str], column: str, dtype, window,
                    n_trials)
             blocks.append(reduce(uniq, grids[-1], grids[0], window, windows))
         yield group, merge(blocks)
+
+
+def in_order(fn, items, threads: int):
+    """fn of each item, in the items' order, computed by `threads` threads at most `threads`
+    items ahead of the one taken (so that memory holds a few parts, never all)."""
+    if threads <= 1:
+        yield from map(fn, items)
+        return
+    items = iter(items)
+    with cf.ThreadPoolExecutor(threads) as pool:
+        ahead = deque(pool.submit(fn, item) for item in islice(items, threads))
+        try:
+            while ahead:
+                result = ahead.popleft().result()
+                for item in islice(items, 1):
+                    ahead.append(pool.submit(fn, item))
+                yield result
+        finally:
+            for future in ahead:
+                future.cancel()
 
 
 def _holes(path: Path, what: str, seeds: np.ndarray, recorded: np.ndarray, n_trials: int):
