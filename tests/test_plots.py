@@ -163,6 +163,31 @@ def test_window_rates_and_area_under_curve_known_answers():
     assert m[50] == 0.0 and x[59] == 69 and m[59] == pytest.approx(0.9) and m[60] == 1.0
 
 
+def pairwise_improvement(x, y, axis=-1):
+    """The definition: every pair of a seed of X and a seed of Y compared."""
+    x, y = (np.moveaxis(np.asarray(a, dtype=float), axis, -1) for a in (x, y))
+    gt = (x[..., :, None] > y[..., None, :]).mean(axis=(-2, -1))
+    eq = (x[..., :, None] == y[..., None, :]).mean(axis=(-2, -1))
+    return gt + 0.5 * eq
+
+
+def test_probability_of_improvement_counts_are_the_pairwise_comparison_bit_for_bit():
+    rng = np.random.default_rng(3)
+    x0, y0 = rng.integers(0, 41, 30) / 40, rng.integers(0, 41, 25) / 40   # rates: many ties
+    x0[:5] = y0[:5]
+    cases = [(x0, y0), (x0[rng.integers(0, 30, (200, 30))], y0[rng.integers(0, 25, (200, 25))]),
+             (x0[rng.integers(0, 30, (4, 3, 30))], y0),                      # broadcast
+             (np.append(x0, np.nan), np.append(y0, [np.nan, -0.0, 0.0])),     # NaN, signed 0
+             (rng.normal(size=(7, 11)), rng.normal(size=(7, 13)))]
+    for x, y in cases:
+        want, got = pairwise_improvement(x, y), st.probability_of_improvement(x, y)
+        assert np.shape(got) == np.shape(want)
+        np.testing.assert_array_equal(got, want)
+    x, y = rng.normal(size=(9, 6)), rng.normal(size=(8, 6))
+    np.testing.assert_array_equal(st.probability_of_improvement(x, y, axis=0),
+                                  pairwise_improvement(x, y, axis=0))
+
+
 def test_probability_of_improvement_known_answers():
     assert st.probability_of_improvement(np.array([2.0, 3.0]), np.array([0.0, 1.0])) == 1.0
     assert st.probability_of_improvement(np.array([0.0, 1.0]), np.array([2.0, 3.0])) == 0.0
