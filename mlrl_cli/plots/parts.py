@@ -193,12 +193,22 @@ def _holes(path: Path, what: str, seeds: np.ndarray, recorded: np.ndarray, n_tri
 def groups(table, keys: list[str]):
     """(key values, row indices or None for every row) of each group of `keys` in a part; a
     part that mlrl wrote is one unit's, a single group."""
-    if all(len(table.column(k).unique()) == 1 for k in keys):
+    if all(_one_value(table.column(k)) for k in keys):
         yield tuple(table.column(k)[0].as_py() for k in keys), None
         return
     frame = table.select(keys).to_pandas()
     for key, idx in frame.groupby(keys, sort=True, observed=True).indices.items():
         yield (key if isinstance(key, tuple) else (key,)), idx
+
+
+def _one_value(column) -> bool:
+    """Whether every row of a column holds the same value. A dictionary column (the learner)
+    whose chunks' dictionaries are that one value tells without a pass over its rows."""
+    if pa.types.is_dictionary(column.type) and column.null_count == 0 and column.num_chunks:
+        first = column.chunk(0).dictionary
+        if all(len(c.dictionary) == 1 and c.dictionary.equals(first) for c in column.chunks):
+            return True
+    return len(column.unique()) == 1
 
 
 def _merge(path: Path, what: str, chunks: list):
