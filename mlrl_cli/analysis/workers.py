@@ -20,6 +20,7 @@ import concurrent.futures as cf
 import gc
 import multiprocessing as mp
 import os
+import pickle
 import queue
 import signal
 import sys
@@ -55,12 +56,33 @@ class RemoteTraceback(Exception):
         return self.args[0]
 
 
+def send(conn, obj) -> None:
+    """`obj` through `conn`, its arrays' bytes out of band (pickle protocol 5): the Results a
+    job carries are a few MB of arrays, so they are written from where they lie, with the GIL
+    released, not first copied into the pickle while this process's other threads wait."""
+    buffers: list[pickle.PickleBuffer] = []
+    head = pickle.dumps(obj, protocol=5, buffer_callback=buffers.append)
+    views = [b.raw() for b in buffers]
+    conn.send_bytes(pickle.dumps((head, [v.nbytes for v in views]), protocol=5))
+    for view in views:
+        conn.send_bytes(view)
+
+
+def receive(conn):
+    """What `send` sent; its arrays in buffers of their own, writable."""
+    head, sizes = pickle.loads(conn.recv_bytes())
+    buffers = [bytearray(n) for n in sizes]
+    for buffer in buffers:
+        conn.recv_bytes_into(buffer)
+    return pickle.loads(head, buffers=buffers)
+
+
 def _serve(conn) -> None:
     """A worker: run the jobs that come through `conn` until it closes (or sends None);
     answer (True, result, None) or (False, error, its traceback)."""
     while True:
         try:
-            job = conn.recv()
+            job = receive(conn)
         except (EOFError, OSError):
             return
         if job is None:
@@ -70,9 +92,9 @@ def _serve(conn) -> None:
         except BaseException as e:  # noqa: BLE001 - raised again in the parent
             answer = (False, e, traceback.format_exc())
         try:
-            conn.send(answer)
+            send(conn, answer)
         except Exception as e:  # noqa: BLE001 - e.g. a result that does not pickle
-            conn.send((False, RuntimeError(f"{type(e).__name__}: {e}"), traceback.format_exc()))
+            send(conn, (False, RuntimeError(f"{type(e).__name__}: {e}"), traceback.format_exc()))
 
 
 def _own_group(pid: int) -> None:
@@ -150,7 +172,7 @@ class FigureWorkers:
                 if not future.set_running_or_notify_cancel():
                     continue
                 try:
-                    conn.send(job)
+                    send(conn, job)
                 except (EOFError, OSError):
                     future.set_exception(WorkerLost("a figure worker ended"))
                     return
@@ -158,7 +180,7 @@ class FigureWorkers:
                     future.set_exception(e)
                     continue
                 try:
-                    ok, value, where = conn.recv()
+                    ok, value, where = receive(conn)
                 except (EOFError, OSError):
                     future.set_exception(WorkerLost("a figure worker ended"))
                     return
@@ -167,7 +189,7 @@ class FigureWorkers:
                 else:
                     value.__cause__ = RemoteTraceback(where)
                     future.set_exception(value)
-            conn.send(None)
+            send(conn, None)
         except (EOFError, OSError):
             pass
         finally:
