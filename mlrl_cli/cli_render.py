@@ -8,7 +8,6 @@ from typing import Optional
 import typer
 
 from mlrl_cli import tasks
-from mlrl_cli.config import load_experiment
 from mlrl_cli.errors import ConfigError
 
 FORMATS = (".gif", ".mp4", ".png")
@@ -23,6 +22,8 @@ def render(
     max_time: Optional[float] = typer.Option(None, "--max-time", help="Stop after this much simulated time [s] (default: the whole episode)."),
 ) -> None:
     """Animate one episode of the guiding task: the arena from above beside the camera image."""
+    from mlrl_cli.config import load_experiment   # as train does: not for every command
+
     out = Path(out)
     if out.suffix.lower() not in FORMATS:
         raise ConfigError(f"--out {out}: unknown extension {out.suffix!r} (use {', '.join(FORMATS)})")
