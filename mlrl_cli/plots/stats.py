@@ -6,6 +6,7 @@ scipy.stats.bootstrap, with a fixed random state so that every number is reprodu
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Callable
 
 import numpy as np
@@ -161,12 +162,8 @@ def percentile_interval(samples: tuple[np.ndarray, ...], statistic: Callable,
     importing scipy.stats: a second of every `mlrl plot`. Each batch resamples every sample's
     seeds in turn from one generator; the bounds are the linear quantiles (type 7) of the
     resampled statistic."""
-    rng = np.random.default_rng(settings.random_state)
-    theta = []
-    for start in range(0, settings.n_resamples, BATCH):
-        size = min(BATCH, settings.n_resamples - start)
-        resampled = [s[..., rng.integers(0, s.shape[-1], (size, s.shape[-1]))] for s in samples]
-        theta.append(statistic(*resampled, axis=-1))
+    theta = [statistic(*(s[..., i] for s, i in zip(samples, batch)), axis=-1)
+             for batch in resample_indices(tuple(s.shape[-1] for s in samples), settings)]
     y = np.sort(np.concatenate(theta, axis=-1), axis=-1)
     alpha = np.asarray((1 - settings.confidence_level) / 2, dtype=y.dtype)
     p = np.stack([alpha, 1 - alpha])
@@ -180,6 +177,24 @@ def percentile_interval(samples: tuple[np.ndarray, ...], statistic: Callable,
     if np.isnan(y).any():
         ci = np.full_like(ci, np.nan)
     return float(ci[..., 0]), float(ci[..., 1])
+
+
+@lru_cache(maxsize=8)
+def resample_indices(sizes: tuple[int, ...], settings: BootstrapSettings
+                     ) -> tuple[tuple[np.ndarray, ...], ...]:
+    """percentile_interval's draws: per batch of BATCH resamples, for each sample in turn the
+    indices of its seeds [resample, seed], from one generator seeded by the settings. They
+    depend only on the samples' sizes, so every interval over samples of these sizes draws the
+    same ones: drawn once (read-only) for all the statistics of `mlrl plot`."""
+    rng = np.random.default_rng(settings.random_state)
+    out = []
+    for start in range(0, settings.n_resamples, BATCH):
+        size = min(BATCH, settings.n_resamples - start)
+        batch = tuple(rng.integers(0, n, (size, n)) for n in sizes)
+        for indices in batch:
+            indices.flags.writeable = False
+        out.append(batch)
+    return tuple(out)
 
 
 def mean(x, axis=-1):
