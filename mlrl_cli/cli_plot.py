@@ -56,17 +56,22 @@ def plot(
             kind = tasks.get(res.kind)
             out = out or Path(results) / "figures"
             drawing = start_drawing(res, out, formats, pool)
-            df, extras = summary(res), kind.summary_extras(res)     # while the figures are drawn
+            # while the figures are drawn: the statistics, computed and rendered (printed once
+            # the figures are there: an error drawing them is the only output)
+            df, extras = summary(res), kind.summary_extras(res)
             title = f"{res.config.get('name', Path(results).name)}: {res.kind} task"
+            head, rows = display_rows(df, res.swept, mlrl_learner(res), summary_window(res))
+            with out_console.capture() as tables:
+                out_console.print(rich_table(head, rows,
+                                             f"{title}: mean over seeds [95% bootstrap CI]",
+                                             len(res.swept) + 1))
+                for extra in extras:
+                    if extra.console is not None:
+                        out_console.print(extra.console)
             with writable(out):
                 drawn = drawing.result()
                 files = write_summary(res, df, extras, out, title, kind.rate)
-    head, rows = display_rows(df, res.swept, mlrl_learner(res), summary_window(res))
-    out_console.print(rich_table(head, rows, f"{title}: mean over seeds [95% bootstrap CI]",
-                                 len(res.swept) + 1))
-    for extra in extras:
-        if extra.console is not None:
-            out_console.print(extra.console)
+    out_console.file.write(tables.get())
     for note in res.notes + drawn.notes:
         console.print(f"[yellow]note[/]: {note}", highlight=False, soft_wrap=True)
     console.print(f"{len(drawn.paths)} figure files and {len(files)} tables in [bold]{out}[/]",
