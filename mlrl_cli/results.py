@@ -283,11 +283,13 @@ def part_paths(folder: Path, name: str) -> list[Path]:
 
 def read_part(part: Path, columns: list[str]):
     """One part of a results dataset as a pyarrow Table of `columns` (memory-mapped and read
-    as one file: a quarter faster than pq.read_table's dataset, in one chunk a column)."""
+    as one file: a quarter faster than pq.read_table's dataset, in one chunk a column; in the
+    calling thread, as readers read parts side by side: pyarrow's threads for a part's few
+    columns only cost)."""
     try:
         with pq.ParquetFile(part, memory_map=True,
                             read_dictionary=[c for c in ("learner",) if c in columns]) as f:
-            return f.read(columns=columns)
+            return f.read(columns=columns, use_threads=False)
     except (pa.ArrowException, OSError, KeyError) as e:
         raise ResultsError(f"{part}: corrupt or unreadable parquet ({str(e).splitlines()[0]})") from None
 
