@@ -52,7 +52,7 @@ def plot(
         formats = parse_formats(format)
         with FigureWorkers(workers) as pool:   # they import matplotlib while the results are read
             res = load_results(results)
-            heap.resume()
+            heap.resume()   # start-up is over: what it built frozen, the collector back on
             kind = tasks.get(res.kind)
             out = out or Path(results) / "figures"
             drawing = start_drawing(res, out, formats, pool)
@@ -72,6 +72,7 @@ def plot(
                 drawn = drawing.result()
                 files = write_summary(res, df, extras, out, title, kind.rate)
     out_console.file.write(tables.get())
+    out_console.file.flush()
     for note in res.notes + drawn.notes:
         console.print(f"[yellow]note[/]: {note}", highlight=False, soft_wrap=True)
     console.print(f"{len(drawn.paths)} figure files and {len(files)} tables in [bold]{out}[/]",
