@@ -17,7 +17,7 @@ from mlrl_cli import tasks
 from mlrl_cli.cli_plot import plot, report
 from mlrl_cli.cli_render import render
 from mlrl_cli.errors import ConfigError
-from mlrl_cli.experiments import heap
+from mlrl_cli import heap
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Multi-layered reinforcement learning (MLRL): train, sweep, plot.")

@@ -14,7 +14,7 @@ from rich.console import Console
 
 from mlrl_cli import tasks
 from mlrl_cli.errors import ConfigError
-from mlrl_cli.experiments import heap
+from mlrl_cli import heap
 
 console = Console(stderr=True)
 out_console = Console()

@@ -1,9 +1,9 @@
-"""The collector's pause during a CLI run's start-up (mlrl_cli.experiments.heap)."""
+"""The collector's pause during a CLI run's start-up (mlrl_cli.heap)."""
 import gc
 
 import pytest
 
-from mlrl_cli.experiments import heap
+from mlrl_cli import heap
 
 
 @pytest.fixture

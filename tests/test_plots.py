@@ -575,8 +575,7 @@ def test_the_plot_layer_does_not_import_the_experiment_runner():
             "mlrl_cli.tasks.capture.report, mlrl_cli.tasks.guiding.report; "
             "print([m for m in sys.modules if m.startswith('mlrl_cli.experiments')])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    # the collector's pause during start-up (experiments.heap) is every command's, not the runner
-    assert out.stdout.strip() == "['mlrl_cli.experiments', 'mlrl_cli.experiments.heap']"
+    assert out.stdout.strip() == "[]"
 
 
 def test_parts_are_merged_whatever_rows_they_hold_and_a_row_twice_is_refused(tmp_path):

@@ -17,7 +17,6 @@ they read the end of their pipes and exit.
 from __future__ import annotations
 
 import concurrent.futures as cf
-import gc
 import multiprocessing as mp
 import os
 import pickle
@@ -28,6 +27,7 @@ import threading
 import traceback
 from typing import Callable
 
+from mlrl_cli import heap
 from mlrl_cli.errors import ConfigError
 
 
@@ -112,11 +112,9 @@ def _first_worker(pipes) -> None:
     for here, _ in pipes:
         here.close()       # the parent's ends: when the parent is gone, recv() ends
     from mlrl_cli.plots import figures  # noqa: F401
-    # What the imports built is frozen: the workers' collections never walk it (nor touch its
-    # pages, which they share); the collector runs from here on, though the parent may have
-    # paused it for its own start-up (mlrl_cli.experiments.heap).
-    gc.freeze()
-    gc.enable()
+    # The parent's pause (if it paused) ends here for the workers: what the imports built is
+    # frozen, so their collections never walk it (nor touch its pages, which they share)
+    heap.resume()
     children = []
     for k, (_, there) in enumerate(pipes[1:], start=1):
         pid = os.fork()

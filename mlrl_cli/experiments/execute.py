@@ -15,7 +15,7 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
 
 from mlrl_cli.errors import ConfigError
 from mlrl_cli import tasks
-from mlrl_cli.experiments import heap
+from mlrl_cli import heap
 from mlrl_cli.experiments.runner import (Job, Unit, by_kind, compute_job, plan_jobs, run_job,
                                          write_job)
 from mlrl_cli.results import is_complete, remove_stale_temporaries
