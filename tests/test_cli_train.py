@@ -12,7 +12,8 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "configs/capture/smoke.yaml"
-MLRL = [sys.executable, "-m", "mlrl_cli.cli"]
+MLRL = [sys.executable, "-X", "faulthandler", "-m", "mlrl_cli.cli"]
+"""`mlrl` as the tests run it; a crash of the interpreter prints its Python stack to stderr."""
 
 
 def mlrl(*args, cwd=None, timeout=300):
