@@ -19,6 +19,7 @@ def __getattr__(name: str):
         return MLRLAgent
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
+
 for _id, _entry_point in gym_envs().items():
     if _id not in registry:
         register(id=_id, entry_point=_entry_point)
