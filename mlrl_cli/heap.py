@@ -1,15 +1,16 @@
 """The cyclic garbage collector during a command's start-up: paused, then what start-up built frozen.
 
-Start-up (imports of pandas, numba and matplotlib, numba's registries, planning, the warm-up,
-reading results) builds a few hundred thousand long-lived objects and next to no garbage. With
-the collector on, it walks them again and again as they pile up: about 0.2 s of the 1.5 s
-before `mlrl train` forks its workers (issue 12). So `mlrl train`, `sweep` and `plot` pause it
-(`start_up`), and `resume`, once start-up is over (the first unit runs, the figures are
-drawn, a worker has made its imports), freezes what start-up built (`gc.freeze`: the collector never walks
-those objects again, so neither it nor forked workers' collections touch their pages, which a
-copy-on-write fork would otherwise copy) and turns it back on. This is the pattern the `gc`
-module's documentation gives for a process that forks workers. Outside the CLI (a Python
-caller of `execute`), nothing here changes the collector.
+Start-up (the imports of pandas, numba and matplotlib, the config, the plan, reading results)
+builds a few hundred thousand long-lived objects and next to no garbage. With the collector on,
+it walks them again and again as they pile up: about 0.2 s of the 1.5 s before `mlrl train`
+forks its workers (issue 12). So `mlrl train`, `sweep` and `plot` pause it (`start_up`), and
+`resume`, once start-up is over (before any task kind works: its preparation, the warm-up, the
+units; once a figure worker has made its imports), freezes what start-up built (`gc.freeze`:
+the collector never walks those objects again, so neither it nor forked workers' collections
+touch their pages, which a copy-on-write fork would otherwise copy) and turns it back on.
+No physics, images or compiling runs with the collector paused: only imports, planning and
+reading. This is the pattern the `gc` module's documentation gives for a process that forks
+workers. Outside the CLI (a Python caller of `run_plan`), nothing here changes the collector.
 """
 from __future__ import annotations
 

@@ -15,7 +15,6 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
 
 from mlrl_cli.errors import ConfigError
 from mlrl_cli import tasks
-from mlrl_cli import heap
 from mlrl_cli.experiments.runner import (Job, Unit, by_kind, compute_job, plan_jobs, run_job,
                                          write_job)
 from mlrl_cli.results import is_complete, remove_stale_temporaries
@@ -163,7 +162,6 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
     if not todo:
         return outcome
     _warm_up(todo)
-    heap.resume()  # start-up is over: workers fork, units run
     jobs = plan_jobs(todo)
     columns = [TextColumn("[progress.description]{task.description}"), BarColumn(),
                MofNCompleteColumn(), TextColumn("trials"), TimeElapsedColumn(),
