@@ -17,6 +17,7 @@ Who calls what:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from importlib import import_module
 from pathlib import Path
 from typing import Any, Callable
 
@@ -134,9 +135,10 @@ class TaskKind:
         return {}
 
     def draw_figure(self, name: str, *args):
-        """The figure function `name` of its figures module called with `args` (a job of
+        """The figure function `name` of its figures module (the `figures` module of the
+        package that defines the kind: tasks/<kind>/figures.py) called with `args` (a job of
         `figures`): imports that module, and matplotlib, in the process that draws."""
-        raise NotImplementedError
+        return getattr(import_module(f"{type(self).__module__}.figures"), name)(*args)
 
     def figure_notes(self, res) -> list[str]:
         """Why a figure it would draw is missing from these results."""

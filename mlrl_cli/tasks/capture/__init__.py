@@ -22,8 +22,8 @@ from __future__ import annotations
 from functools import partial
 
 from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, PAPER_WINDOWS, RATE,
-                                           REPORT_INPUTS, CaptureTask, OptimalReferenceConfig, ReferenceConfig,
-                                           robot_cells)
+                                           REPORT_INPUTS, CaptureTask, OptimalReferenceConfig,
+                                           ReferenceConfig, robot_cells)
 from mlrl_cli.tasks.kind import TaskKind
 
 D1_TRIALS_STEM = "d1_trials_"
@@ -95,11 +95,6 @@ class Capture(TaskKind):
             if len(dom.snapshots) >= 3:
                 job(f"{D1_TRIALS_STEM}{learner}{tail}", "dominance_against_trials", learner)
         return jobs
-
-    def draw_figure(self, name, *args):
-        from mlrl_cli.tasks.capture import figures
-
-        return getattr(figures, name)(*args)
 
     def figure_notes(self, res):
         if res.dominance:

@@ -119,11 +119,6 @@ class Guiding(TaskKind):
         return {stem: partial(self.draw_figure, "guiding_success_rate", res, point,
                               summary_window(res), out / stem, formats)}
 
-    def draw_figure(self, name, *args):
-        from mlrl_cli.tasks.guiding import figures
-
-        return getattr(figures, name)(*args)
-
     def figure_notes(self, res):
         return [f"{res.kind} task: the dominance figure (half disc of sight) is drawn for the "
                 "capture task only"]

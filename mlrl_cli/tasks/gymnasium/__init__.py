@@ -78,11 +78,6 @@ class Gymnasium(TaskKind):
                                          out / f"{stem}{tail}", formats)
                 for stem in ("episode_return", "success_rate")}
 
-    def draw_figure(self, name, *args):
-        from mlrl_cli.tasks.gymnasium import figures
-
-        return getattr(figures, name)(*args)
-
     def summary_extras(self, res):
         from mlrl_cli.tasks.gymnasium.returns import summary_extras
 
