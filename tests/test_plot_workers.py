@@ -192,3 +192,11 @@ def test_the_commands_process_never_imports_matplotlib(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr.strip().splitlines()[-1] == "False", proc.stderr
     assert (tmp_path / "o" / "late_capture_rate_vs_task.agent_var.png").is_file()
+
+
+def test_workers_out_of_range_is_one_line_and_exit_2(tmp_path):
+    folder = sweep_folder(tmp_path / "sweep")
+    result = CliRunner().invoke(plot_app(), [str(folder), "--workers", "0"])
+    assert result.exit_code == 2, result.output
+    assert result.output.strip() == "error: --workers 0: expected 1 or more"
+    assert not (folder / "figures").exists()   # refused before anything was drawn
