@@ -113,20 +113,19 @@ def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
 
 def print_summary(out: Path, window: int, n_trials: int, by: list[str], learners,
                   what: str, outcome) -> None:
-    from mlrl_cli.analysis.rates import fmt_mean_std, train_summary
+    from mlrl_cli.analysis.rates import fmt_mean_std, sort_key, train_summary
 
     summary = train_summary(out, window, n_trials, by, outcome.rates, outcome.skipped_units)
-    order = list(learners)
-    summary = summary.sort_values(
-        by, key=lambda col: col.astype(str).map(order.index) if col.name == "learner" else col,
-        kind="stable")
+    order = list(learners)  # by the swept values, then the learners in the config's order
+    summary.sort(key=lambda row: sort_key(tuple(order.index(row[c]) if c == "learner" else row[c]
+                                                for c in by)))
     table = Table(title=f"{what}, mean ± std over seeds (first / last {window:,} trials)")
     for col in by:
         table.add_column(col)
     table.add_column("seeds", justify="right")
     table.add_column(f"first {window:,}", justify="right")
     table.add_column(f"last {window:,}", justify="right")
-    for d in summary.to_dict("records"):
+    for d in summary:
         table.add_row(*[str(d[c]) for c in by], str(d["seeds"]),
                       fmt_mean_std(d["early_mean"], d["early_std"]),
                       fmt_mean_std(d["late_mean"], d["late_std"]))

@@ -20,13 +20,18 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
 from mlrl_cli.errors import ConfigError, ResultsError
+from mlrl_cli.plain_parts import Columns, plain_table
+
+if TYPE_CHECKING:  # pandas is imported where a DataFrame is made: a run of plain columns skips it
+    import pandas as pd
 
 CONFIG = "config.yaml"
 MANIFEST = "manifest.json"
@@ -125,44 +130,21 @@ def is_complete(out: Path, unit: str) -> bool:
     return part_path(out, TRIALS, unit).is_file()
 
 
-Columns = dict  # a table as plain columns: {name: numpy array of its rows, or one value for all}
-
-
 def arrow_table(table: pd.DataFrame | Columns) -> pa.Table:
     """A part's table in Arrow, from a pandas DataFrame or from plain columns.
 
     Plain columns get the schema (pandas metadata included) that pandas would give the same
-    columns, taken from a one-row template: a part has the same bytes whichever way it was
-    built, and building it directly costs a fraction of going through pandas.
+    columns (plain_parts): a part has the same bytes whichever way it was built, and building
+    it directly costs a fraction of going through pandas.
     """
-    if isinstance(table, pd.DataFrame):
+    if not isinstance(table, dict):
         return pa.Table.from_pandas(table, preserve_index=False)
-    n_rows = next(len(v) for v in table.values() if np.ndim(v) == 1)
-    schema = _template_schema(tuple(
-        (k, v.dtype.str, type(v[0]) if v.dtype == object else None) if np.ndim(v) == 1
-        else (k, None, type(v)) for k, v in table.items()), table)
-    arrays = [pa.array(v, type=f.type) if np.ndim(v) == 1
-              else pa.repeat(pa.scalar(v, type=f.type), n_rows)
-              for f, v in zip(schema, table.values())]
-    return pa.Table.from_arrays(arrays, schema=schema)
-
-
-_SCHEMAS: dict[tuple, pa.Schema] = {}
-
-
-def _template_schema(key: tuple, table: Columns) -> pa.Schema:
-    """The schema pandas gives a one-row template of `table`: it depends only on the columns'
-    names and dtypes (for objects and single values, their Python types), which `key` holds, so
-    it is built once per key (2 ms a part otherwise)."""
-    if key not in _SCHEMAS:
-        template = pd.DataFrame({k: v[:1] if np.ndim(v) == 1 else [v] for k, v in table.items()})
-        _SCHEMAS[key] = pa.Table.from_pandas(template, preserve_index=False).schema
-    return _SCHEMAS[key]
+    return plain_table(table)
 
 
 def with_columns(table: pd.DataFrame | Columns, values: dict) -> pd.DataFrame | Columns:
     """`table` with a column per item of `values` holding that value in every row."""
-    if isinstance(table, pd.DataFrame):
+    if not isinstance(table, dict):
         for key, value in values.items():
             table[key] = value
         return table
@@ -226,6 +208,8 @@ def trial_columns(learner: str, seeds, success, steps, returns) -> Columns:
 
 def trials_table(learner: str, seeds, success, steps, returns) -> pd.DataFrame:
     """The per-trial table (trial_columns) as a DataFrame, for a task that adds its own columns."""
+    import pandas as pd
+
     columns = trial_columns(learner, seeds, success, steps, returns)
     n_rows = len(columns["seed"])
     columns["learner"] = np.repeat(np.array([learner], dtype=object), n_rows)
@@ -233,35 +217,6 @@ def trials_table(learner: str, seeds, success, steps, returns) -> pd.DataFrame:
 
 
 # -- reading ---------------------------------------------------------------------------------------
-
-def read_dataset(folder: Path, name: str, columns: list[str] | None = None,
-                 filters=None, units: list[str] | None = None) -> pd.DataFrame:
-    """A results dataset as one table; `filters` (pyarrow's DNF form) drop rows while reading;
-    `units` names the units whose parts to read (None: all)."""
-    path = Path(folder) / name
-    if not path.exists():
-        raise ResultsError(f"{path}: missing (is {folder} an mlrl results folder?)")
-    parts = sorted(path.glob("part-*.parquet")) if path.is_dir() else [path]
-    if units is not None:
-        parts = [p for p in parts if p.stem.removeprefix("part-") in set(units)]
-    if not parts:
-        raise ResultsError(f"{path}: no result parts in it")
-    tables = []
-    for part in parts:
-        try:
-            # learner as a dictionary column: 10M rows of a handful of names cost bytes, not GB
-            tables.append(pq.read_table(part, columns=columns, read_dictionary=["learner"],
-                                        filters=filters))
-        except (pa.ArrowException, OSError) as e:
-            raise ResultsError(f"{part}: corrupt or unreadable parquet ({str(e).splitlines()[0]})") from None
-    try:
-        table = pa.concat_tables(tables, promote_options="default")
-        del tables
-        # free each Arrow column as it is converted: peak memory one copy, not two
-        return table.to_pandas(split_blocks=True, self_destruct=True)
-    except pa.ArrowException as e:
-        raise ResultsError(f"{path}: parts do not fit together ({str(e).splitlines()[0]})") from None
-
 
 def read_parts(folder: Path, name: str, columns: list[str]):
     """A results dataset one part at a time: yields (part path, pyarrow Table of `columns`), so
@@ -310,7 +265,7 @@ def require_columns(folder: Path, name: str, columns: list[str]) -> None:
     for part in parts:
         try:
             have = set(pq.read_schema(part).names)
-        except Exception:  # noqa: BLE001 - read_dataset reports unreadable parts in one line
+        except Exception:  # noqa: BLE001 - read_part reports unreadable parts in one line
             return
         missing = [c for c in columns if c not in have]
         if missing:

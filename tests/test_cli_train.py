@@ -1,6 +1,7 @@
 """`mlrl train` through the real console entry point."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -161,3 +162,49 @@ def test_the_summary_of_a_resumed_run_is_the_summary_of_a_fresh_one(tmp_path):
     assert f"{len(parts) - len(parts[::3])} of {len(parts)} units already complete" in resumed.stderr
     assert resumed.stdout == fresh.stdout and "reference2" in fresh.stdout
     assert mlrl("train", SMOKE, "--out", out).stdout == fresh.stdout  # every unit read back
+
+
+def test_the_summary_is_the_mean_and_std_over_seeds_of_the_written_trials(tmp_path):
+    """The summary (numpy, from the units' rates or read back) against pandas on the parts:
+    per learner and seed the success rate of the first and the last window, then mean and
+    std (ddof 1) over seeds. Tolerance 1e-12: only the order of a sum may differ."""
+    from mlrl_cli.analysis.rates import train_summary
+
+    out = tmp_path / "s"
+    assert mlrl("train", SMOKE, "--out", out, "--set", "summary_window=150").returncode == 0
+    trials = pd.read_parquet(out / "trials.parquet")
+    early = trials[trials["trial"] < 150].groupby(["learner", "seed"])["success"].mean()
+    late = trials[trials["trial"] >= 250].groupby(["learner", "seed"])["success"].mean()
+    units = [p.stem.removeprefix("part-") for p in (out / "trials.parquet").glob("part-*")]
+    rows = train_summary(out, 150, 400, ["learner"], read_units=units)
+    assert [r["learner"] for r in rows] == sorted(trials["learner"].unique())
+    for row in rows:
+        for what, rates in (("early", early), ("late", late)):
+            seeds = rates.loc[row["learner"]]
+            assert row["seeds"] == len(seeds) == 4
+            assert row[f"{what}_mean"] == pytest.approx(seeds.mean(), abs=1e-12)
+            assert row[f"{what}_std"] == pytest.approx(seeds.std(ddof=1), abs=1e-12)
+
+
+RUN_IN_PROCESS = """
+import runpy, sys
+sys.argv = ["mlrl", *sys.argv[1:]]
+try:
+    runpy.run_module("mlrl_cli.cli", run_name="__main__")
+except SystemExit as e:
+    assert not e.code, e.code
+print("imported pandas:", "pandas" in sys.modules)
+"""
+
+
+def test_a_run_never_imports_pandas_once_its_part_schemas_are_cached(tmp_path):
+    """pandas costs every run 0.3 s of start-up: a capture run (its units in this process
+    with one worker) writes its parts and summary without it, from the second run on."""
+    env = {**os.environ, "MLRL_CACHE_DIR": str(tmp_path / "cache")}
+    for run, expected in (("first", "True"), ("second", "False")):
+        res = subprocess.run([sys.executable, "-c", RUN_IN_PROCESS, "train", str(SMOKE),
+                              "--out", str(tmp_path / run), "--workers", "1"],
+                             capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+        assert res.returncode == 0, res.stderr
+        assert res.stdout.strip().endswith(f"imported pandas: {expected}"), run
+    assert tree_bytes(tmp_path / "first") == tree_bytes(tmp_path / "second")

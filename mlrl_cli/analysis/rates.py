@@ -1,69 +1,63 @@
 """The summary `mlrl train` and `mlrl sweep` print: per learner (and sweep point), the rate over
 the first and the last `window` trials, mean and std over seeds. From the per-seed rates the
-units of the run returned; units skipped as already complete are read back, only those trials."""
+units of the run returned; units skipped as already complete are read back, only those trials.
+In numpy: a run's start-up never imports pandas (plain_parts)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from mlrl_cli.plots.load import seed_window_rates
-from mlrl_cli.results import TRIALS, read_dataset
+from mlrl_cli.results import TRIALS, Columns, part_path, read_part
 
 
-def window_filter(window: int, n_trials: int):
-    """Rows of the first and the last `window` trials, as a read filter (pyarrow DNF)."""
-    return [[("trial", "<", window)], [("trial", ">=", n_trials - window)]]
+def part_rates(part: Path, window: int, by: list[str], n_trials: int) -> Columns:
+    """A unit's per-seed rates over its first and its last `window` of `n_trials` trials
+    (plots.load.seed_window_rates), read back from its trials part, with its values of `by`
+    (one of each in a part: a unit is one learner at one point)."""
+    table = read_part(part, by + ["seed", "trial", "success"])
+    key = {c: table.column(c)[0].as_py() for c in by}
+    seeds, early, late = seed_window_rates(
+        part, ", ".join(f"{k} {v}" for k, v in key.items()),
+        table.column("seed").to_numpy(), table.column("trial").to_numpy(),
+        table.column("success").to_numpy(zero_copy_only=False), window, n_trials)
+    return {**key, "seed": seeds, "early": early, "late": late}
 
 
-def per_seed_rates(trials: pd.DataFrame, window: int, by: list[str],
-                   n_trials: int) -> pd.DataFrame:
-    """Per group of `by` and seed: the rate over its first and its last `window` trials of
-    `n_trials` (plots.load.seed_window_rates), from the rows of those trials."""
-    frames = []
-    for key, part in trials.groupby(by, observed=True, sort=True):
-        key = key if isinstance(key, tuple) else (key,)
-        seeds, early, late = seed_window_rates(
-            TRIALS, ", ".join(f"{k} {v}" for k, v in zip(by, key)),
-            part["seed"].to_numpy(np.int64), part["trial"].to_numpy(np.int64),
-            part["success"].to_numpy(bool), window, n_trials)
-        frames.append(pd.DataFrame({**dict(zip(by, key)), "seed": seeds, "early": early,
-                                    "late": late}))
-    return pd.concat(frames, ignore_index=True)
+def sort_key(values: tuple) -> tuple:
+    """Numbers in their order, any other value (a string, a list a grid sweeps) by its text."""
+    return tuple((0, v, "") if isinstance(v, (int, float)) else (1, 0, repr(v)) for v in values)
 
 
-def summarize_rates(rates: pd.DataFrame, by: list[str]) -> pd.DataFrame:
-    """Mean and standard deviation (ddof = 1) over seeds of the early and late rates."""
-    g = rates.groupby(by, observed=True, sort=False)
-    out = pd.DataFrame({
-        "seeds": g["seed"].count(),
-        "early_mean": g["early"].mean(), "early_std": g["early"].std(ddof=1),
-        "late_mean": g["late"].mean(), "late_std": g["late"].std(ddof=1),
-    })
-    return out.reset_index()
-
-
-def rate_summary(trials: pd.DataFrame, window: int, by: list[str],
-                 n_trials: int) -> pd.DataFrame:
-    """summarize_rates of the per-seed rates of a trials table."""
-    return summarize_rates(per_seed_rates(trials, window, by, n_trials), by)
+def summarize_rates(rates: list[Columns], by: list[str]) -> list[dict]:
+    """Per value of `by` (sort_key's order): the number of seeds and the mean and standard
+    deviation (ddof = 1; NaN for one seed) over seeds of the early and late rates. Each group's
+    seeds are taken in seed order whatever order its units finished in: the same sums, the
+    same last digit."""
+    groups: dict[str, list[Columns]] = {}
+    for r in rates:
+        groups.setdefault(repr([r[c] for c in by]), []).append(r)
+    rows = []
+    for group in sorted(groups.values(), key=lambda g: sort_key(tuple(g[0][c] for c in by))):
+        seeds = np.concatenate([r["seed"] for r in group])
+        order = np.argsort(seeds, kind="stable")
+        row = {**{c: group[0][c] for c in by}, "seeds": len(seeds)}
+        for what in ("early", "late"):
+            values = np.concatenate([r[what] for r in group])[order]
+            row[f"{what}_mean"] = float(values.mean())
+            row[f"{what}_std"] = float(values.std(ddof=1)) if len(values) > 1 else float("nan")
+        rows.append(row)
+    return rows
 
 
 def train_summary(out: Path, window: int, n_trials: int, by: list[str],
-                  rates: list[pd.DataFrame] = (), read_units: list[str] | None = None
-                  ) -> pd.DataFrame:
-    """The summary of a run: the per-seed `rates` its units returned, with those of the units
-    named `read_units` (skipped, already complete; None: every unit) read from the folder,
-    only their first and last `window` trials."""
-    frames = list(rates)
-    if read_units is None or read_units:
-        trials = read_dataset(out, TRIALS, columns=by + ["seed", "trial", "success"],
-                              filters=window_filter(window, n_trials), units=read_units)
-        frames.append(per_seed_rates(trials, window, by, n_trials))
-    # in seed order whatever order the units finished in: the same sums, the same last digit
-    rates = pd.concat(frames, ignore_index=True).sort_values(by + ["seed"], kind="stable")
-    return summarize_rates(rates, by)
+                  rates: list[Columns] = (), read_units: list[str] = ()) -> list[dict]:
+    """The summary of a run (summarize_rates): from the per-seed `rates` its units returned,
+    with those of the units named `read_units` (skipped, already complete) read back from the
+    folder."""
+    read = [part_rates(part_path(out, TRIALS, unit), window, by, n_trials) for unit in read_units]
+    return summarize_rates([*rates, *read], by)
 
 
 def fmt_mean_std(mean: float, std: float) -> str:

@@ -28,7 +28,7 @@ class Outcome:
     failed: list[tuple[Unit, str]] = field(default_factory=list)
     interrupted: bool = False
     skipped_units: list[str] = field(default_factory=list)   # names, already complete on disk
-    rates: list = field(default_factory=list)   # per-seed window rates of the units run (frames)
+    rates: list = field(default_factory=list)   # per-seed window rates of the units run (columns)
 
 
 def _warm_up(units: list[Unit]) -> None:

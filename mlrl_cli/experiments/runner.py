@@ -15,12 +15,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from mlrl_cli import tasks
 from mlrl_cli.config import ExperimentConfig
 from mlrl_cli.plots.load import seed_window_rates
-from mlrl_cli.results import TRIALS, with_columns, write_parts
+from mlrl_cli.results import TRIALS, Columns, with_columns, write_parts
 
 
 @dataclass(frozen=True)
@@ -115,7 +114,7 @@ def plan_jobs(units: list[Unit]) -> list[Job]:
     return [Job(tuple(group)) for group in jobs.values()]
 
 
-def window_rates(unit: Unit, trials) -> pd.DataFrame:
+def window_rates(unit: Unit, trials) -> Columns:
     """Per seed of a unit: its rates over the first and the last `summary_window` trials (what
     `mlrl train` and `mlrl sweep` summarise), with the unit's learner and swept values."""
     cfg = unit.point.config
@@ -123,8 +122,8 @@ def window_rates(unit: Unit, trials) -> pd.DataFrame:
     seeds, early, late = seed_window_rates(TRIALS, f"learner {unit.learner}",
                                            np.asarray(trials["seed"]), np.asarray(trials["trial"]),
                                            np.asarray(trials["success"]), window, cfg.trials)
-    return pd.DataFrame({"learner": unit.learner, **unit.point.columns, "seed": seeds,
-                         "early": early, "late": late})
+    return {"learner": unit.learner, **unit.point.columns, "seed": seeds, "early": early,
+            "late": late}
 
 
 def compute_job(job: Job, on_trials=None) -> dict[str, dict[str, Any]]:
@@ -137,7 +136,7 @@ def compute_job(job: Job, on_trials=None) -> dict[str, dict[str, Any]]:
 
 
 def write_job(job: Job, out: str, by_learner: dict[str, dict[str, Any]]
-              ) -> list[tuple[pd.DataFrame | None, Exception | None]]:
+              ) -> list[tuple[Columns | None, Exception | None]]:
     """Write each of a job's units' parts; returns per unit its per-seed window rates, or the
     error that kept its parts from being written (the others are written all the same)."""
     done = []
