@@ -138,8 +138,14 @@ for _command in COMMANDS:
     app.command(name=_command.__name__)(user_errors(_command))
 
 
-def main():  # pragma: no cover - console entry for `python -m mlrl_cli`
-    app()
+def main():
+    """The `mlrl` command (console script, `python -m mlrl_cli`): the app, then an exit that
+    skips the interpreter's teardown of the heap (heap.exit_now)."""
+    try:
+        app()
+    except SystemExit as e:
+        heap.exit_now(e.code)
+    heap.exit_now(0)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,4 +1,5 @@
-"""The cyclic garbage collector during a command's start-up: paused, then what start-up built frozen.
+"""The heap of a command: the cyclic garbage collector paused during start-up, then what
+start-up built frozen; and at the end, an exit that does not tear the heap down.
 
 Start-up (the imports of pandas, numba and matplotlib, the config, the plan, reading results)
 builds a few hundred thousand long-lived objects and next to no garbage. With the collector on,
@@ -11,10 +12,20 @@ touch their pages, which a copy-on-write fork would otherwise copy) and turns it
 No physics, images or compiling runs with the collector paused: only imports, planning and
 reading. This is the pattern the `gc` module's documentation gives for a process that forks
 workers. Outside the CLI (a Python caller of `run_plan`), nothing here changes the collector.
+
+At exit, the interpreter frees its objects one by one (numba's and llvmlite's types, pyarrow,
+the config): 0.1-0.15 s after every command has done its work. `exit_now`, which only the
+`mlrl` entry point calls, ends the process as the interpreter would, threads joined and exit
+handlers run, but without that teardown (Instagram's `atexit.register(os._exit, 0)`, made to
+keep the exit code and every other handler).
 """
 from __future__ import annotations
 
+import atexit
 import gc
+import os
+import sys
+import threading
 from contextlib import contextmanager
 
 _paused = False
@@ -46,3 +57,23 @@ def resume() -> None:
         gc.freeze()
         gc.enable()
         _paused = False
+
+
+def exit_now(code=0):
+    """End the process with `code` (as SystemExit reads it: None is 0, a number itself, any
+    other value printed to stderr and 1) the way the interpreter would, without freeing its
+    objects: threads that are not daemons are joined, every exit handler runs (pools, Dask
+    clients, coverage), stdout and stderr are flushed, then os._exit."""
+    if code is not None and not isinstance(code, int):
+        print(code, file=sys.stderr)
+        code = 1
+    for thread in threading.enumerate():
+        if thread is not threading.current_thread() and not thread.daemon:
+            thread.join()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more can reach it
+            pass
+    os._exit(code or 0)

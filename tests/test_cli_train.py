@@ -187,13 +187,10 @@ def test_the_summary_is_the_mean_and_std_over_seeds_of_the_written_trials(tmp_pa
 
 
 RUN_IN_PROCESS = """
-import runpy, sys
+import atexit, runpy, sys
+atexit.register(lambda: print("imported pandas:", "pandas" in sys.modules))
 sys.argv = ["mlrl", *sys.argv[1:]]
-try:
-    runpy.run_module("mlrl_cli.cli", run_name="__main__")
-except SystemExit as e:
-    assert not e.code, e.code
-print("imported pandas:", "pandas" in sys.modules)
+runpy.run_module("mlrl_cli.cli", run_name="__main__")
 """
 
 

@@ -1,5 +1,8 @@
-"""The collector's pause during a CLI run's start-up (mlrl_cli.heap)."""
+"""The collector's pause during a CLI run's start-up, and the exit without teardown
+(mlrl_cli.heap)."""
 import gc
+import subprocess
+import sys
 
 import pytest
 
@@ -46,3 +49,36 @@ def test_start_up_never_leaves_the_collector_off(collector):
             assert not gc.isenabled()
             raise ValueError("a bad config, before any unit ran")
     assert gc.isenabled()
+
+
+EXIT = """
+import atexit, sys, threading, time
+from mlrl_cli import heap
+atexit.register(lambda: print("handler ran", flush=False))
+def late():
+    time.sleep(0.3)
+    print("thread done")
+threading.Thread(target=late).start()   # not a daemon: joined before the exit
+print("x" * 200_000)                    # more than a pipe's buffer, still buffered at exit
+heap.exit_now(CODE)
+"""
+
+
+@pytest.mark.parametrize("code, expected", [(None, 0), (0, 0), (2, 2), ("a message", 1)])
+def test_exit_now_keeps_the_code_the_threads_the_handlers_and_the_output(code, expected):
+    res = subprocess.run([sys.executable, "-c", EXIT.replace("CODE", repr(code))],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == expected
+    assert res.stdout.splitlines() == ["x" * 200_000, "thread done", "handler ran"]
+    assert res.stderr == ("a message\n" if expected == 1 else "")
+
+
+def test_the_mlrl_entry_point_exits_with_the_commands_code():
+    """main() is the console script: its exit is heap.exit_now with the app's code."""
+    run = lambda *args: subprocess.run(  # noqa: E731
+        [sys.executable, "-c", "import sys; from mlrl_cli.cli import main; "
+         "sys.argv = ['mlrl', *sys.argv[1:]]; main()", *args],
+        capture_output=True, text=True, timeout=120)
+    ok, bad = run("--help"), run("train", "no-such.yaml")
+    assert ok.returncode == 0 and "train" in ok.stdout
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "no-such.yaml" in bad.stderr
