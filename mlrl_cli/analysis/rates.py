@@ -4,6 +4,7 @@ units of the run returned; units skipped as already complete are read back, only
 In numpy: a run's start-up never imports pandas (plain_parts)."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -32,21 +33,24 @@ def sort_key(values: tuple) -> tuple:
 
 def summarize_rates(rates: list[Columns], by: list[str]) -> list[dict]:
     """Per value of `by` (sort_key's order): the number of seeds and the mean and standard
-    deviation (ddof = 1; NaN for one seed) over seeds of the early and late rates. Each group's
-    seeds are taken in seed order whatever order its units finished in: the same sums, the
-    same last digit."""
+    deviation (ddof = 1; NaN for one seed) over seeds of the early and late rates.
+
+    Sums are exact (math.fsum, then one rounding): the rates are fractions of a window, so
+    their means often fall on a printed digit's halfway point, and a sum rounded at each step
+    would print either neighbour depending on the order of the seeds (and its library)."""
     groups: dict[str, list[Columns]] = {}
     for r in rates:
         groups.setdefault(repr([r[c] for c in by]), []).append(r)
     rows = []
     for group in sorted(groups.values(), key=lambda g: sort_key(tuple(g[0][c] for c in by))):
-        seeds = np.concatenate([r["seed"] for r in group])
-        order = np.argsort(seeds, kind="stable")
-        row = {**{c: group[0][c] for c in by}, "seeds": len(seeds)}
+        row = {**{c: group[0][c] for c in by}, "seeds": sum(len(r["seed"]) for r in group)}
         for what in ("early", "late"):
-            values = np.concatenate([r[what] for r in group])[order]
-            row[f"{what}_mean"] = float(values.mean())
-            row[f"{what}_std"] = float(values.std(ddof=1)) if len(values) > 1 else float("nan")
+            values = np.concatenate([r[what] for r in group]).tolist()
+            mean = math.fsum(values) / len(values)
+            row[f"{what}_mean"] = mean
+            row[f"{what}_std"] = (math.sqrt(math.fsum((v - mean) ** 2 for v in values)
+                                            / (len(values) - 1))
+                                  if len(values) > 1 else float("nan"))
         rows.append(row)
     return rows
 
