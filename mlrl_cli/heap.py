@@ -61,15 +61,15 @@ def resume() -> None:
 
 def exit_now(code=0):
     """End the process with `code` (as SystemExit reads it: None is 0, a number itself, any
-    other value printed to stderr and 1) the way the interpreter would, without freeing its
-    objects: threads that are not daemons are joined, every exit handler runs (pools, Dask
-    clients, coverage), stdout and stderr are flushed, then os._exit."""
+    other value printed to stderr and 1) the way the interpreter's finalisation begins, then
+    stop before it frees the objects: threading's own shutdown (its exit callbacks, such as
+    concurrent.futures', then every thread that is not a daemon joined), every exit handler
+    (pools, Dask clients, coverage), stdout and stderr flushed, then os._exit. The two private
+    calls are the ones Py_FinalizeEx makes, in its order."""
     if code is not None and not isinstance(code, int):
         print(code, file=sys.stderr)
         code = 1
-    for thread in threading.enumerate():
-        if thread is not threading.current_thread() and not thread.daemon:
-            thread.join()
+    threading._shutdown()
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         try:

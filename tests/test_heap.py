@@ -82,3 +82,13 @@ def test_the_mlrl_entry_point_exits_with_the_commands_code():
     ok, bad = run("--help"), run("train", "no-such.yaml")
     assert ok.returncode == 0 and "train" in ok.stdout
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "no-such.yaml" in bad.stderr
+
+
+def test_exit_now_shuts_down_an_executor_left_open_as_the_interpreter_would():
+    """concurrent.futures joins its idle workers through threading's exit callbacks: without
+    them, joining the (non-daemon) worker threads would wait forever."""
+    code = ("import concurrent.futures as cf; from mlrl_cli import heap; "
+            "pool = cf.ThreadPoolExecutor(2); print(pool.submit(sum, [1, 2]).result()); "
+            "heap.exit_now(0)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and res.stdout == "3\n"
