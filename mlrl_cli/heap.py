@@ -65,12 +65,18 @@ def exit_now(code=0):
     stop before it frees the objects: threading's own shutdown (its exit callbacks, such as
     concurrent.futures', then every thread that is not a daemon joined), every exit handler
     (pools, Dask clients, coverage), stdout and stderr flushed, then os._exit. The two private
-    calls are the ones Py_FinalizeEx makes, in its order."""
+    calls are the ones Py_FinalizeEx makes, in its order. (What it skips is the freeing: a file
+    object left open and unflushed loses its buffer, where the interpreter would flush it on
+    freeing it; mlrl writes every file in a `with`.) Ctrl-C while threads are joined ends the
+    process with 130, as an interrupted run does."""
     if code is not None and not isinstance(code, int):
         print(code, file=sys.stderr)
         code = 1
-    threading._shutdown()
-    atexit._run_exitfuncs()
+    try:
+        threading._shutdown()
+        atexit._run_exitfuncs()
+    except KeyboardInterrupt:
+        code = 130
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

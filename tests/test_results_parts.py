@@ -33,6 +33,7 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import pyarrow as pa  # noqa: E402
+import pyarrow.parquet as pq  # noqa: E402
 import pytest  # noqa: E402
 
 from mlrl_cli import plain_parts  # noqa: E402
@@ -43,7 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.mark.parametrize("values, type", [
     (np.arange(13, dtype=np.int64) * 7 - 40, pa.int64()),
-    (np.array([0.5, np.nan, -np.inf, 1e-300]), pa.float64()),
+    (np.array([0.5, -np.inf, 1e-300, 2.0]), pa.float64()),
     (np.arange(5, dtype=np.int32), pa.int32()),
     (np.random.default_rng(1).random(21) < 0.5, pa.bool_()),   # not a multiple of 8 bits
     (np.array(["mlrl", "", "sarsa1", "é"], dtype=object), pa.large_string()),
@@ -51,19 +52,21 @@ ROOT = Path(__file__).resolve().parents[1]
     ("reference2", pa.large_string()),
     ("", pa.large_string()),
     (0.15, pa.float64()),
+    (np.float32(0.5), pa.float32()),
     (10, pa.int64()),
     (True, pa.bool_()),
-    (np.array(["2026-12-13"], dtype="datetime64[s]"), pa.timestamp("s")),  # any other type:
-    # through pyarrow's own conversion
+    (np.arange(12, dtype=np.int64)[::3], pa.int64()),   # a strided view
+    (np.arange(12, dtype=np.uint8), pa.uint8()),
 ])
 def test_an_array_from_buffers_holds_what_pyarrow_would_make(values, type):
     n = len(values) if np.ndim(values) == 1 else 11
+    assert plain_parts.is_plain(values)
     made = array_of(values, type, n)
     expected = (pa.array(values, type=type) if np.ndim(values) == 1
                 else pa.repeat(pa.scalar(values, type=type), n))
     made.validate(full=True)
     assert made.type == type and made.null_count == expected.null_count == 0
-    assert repr(made.to_pylist()) == repr(expected.to_pylist())  # NaN as NaN (never equal)
+    assert made.equals(expected)
 
 
 def test_a_plain_table_is_the_table_pandas_would_give(tmp_path):
@@ -74,6 +77,50 @@ def test_a_plain_table_is_the_table_pandas_would_give(tmp_path):
     frame = pd.DataFrame({k: v if np.ndim(v) else [v] * 12 for k, v in columns.items()})
     assert plain_table(columns).equals(pa.Table.from_pandas(frame, preserve_index=False),
                                        check_metadata=True)
+
+
+def _bytes(table: pa.Table) -> bytes:
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd")
+    return sink.getvalue().to_pybytes()
+
+
+@pytest.mark.parametrize("column", [
+    {"a": 1, "b": [2, 3]},                          # a dict a grid sweeps: a struct in Arrow
+    None,
+    2**63,                                          # beyond int64: pandas makes it uint64
+    np.array([0.5, np.nan, 0.25, 1.0]),             # pandas writes NaN as a null
+    float("nan"),
+    np.array([1, 2.5, 3.5, 4], dtype=object),       # not all strings: pandas decides
+    np.array([True, None, False, True], dtype=object),
+    np.array(["2026-12-13"] * 4, dtype="datetime64[s]"),
+])
+def test_a_table_with_any_other_column_is_the_one_pandas_writes(column, monkeypatch, tmp_path):
+    monkeypatch.setenv("MLRL_CACHE_DIR", str(tmp_path))
+    table = {"learner": "mlrl", "seed": np.arange(4), "x": column}
+    assert not plain_parts.is_plain(column)
+    frame = pd.DataFrame({k: v if np.ndim(v) == 1 else [v] * 4 for k, v in table.items()})
+    assert _bytes(plain_table(table)) == _bytes(pa.Table.from_pandas(frame, preserve_index=False))
+    assert not list(tmp_path.iterdir())  # nothing cached: its type depends on its values
+
+
+def test_columns_of_different_lengths_are_refused():
+    with pytest.raises(ValueError, match=r"one number of rows, not \[3, 10\]"):
+        plain_table({"a": np.arange(3), "b": np.arange(10), "learner": "x"})
+
+
+def test_without_a_home_the_parts_are_written_and_nothing_is_cached(monkeypatch):
+    monkeypatch.delenv("MLRL_CACHE_DIR", raising=False)
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+
+    def no_home():
+        raise RuntimeError("Could not determine home directory.")
+
+    monkeypatch.setattr(Path, "home", staticmethod(no_home))
+    monkeypatch.setattr(plain_parts, "_SCHEMAS", {})
+    assert plain_parts.cache_dir() is None
+    table = plain_table({"learner": "mlrl", "seed": np.arange(3), "hit": np.ones(3, bool)})
+    assert table.column("seed").to_pylist() == [0, 1, 2]
 
 
 WRITE_A_PART = f"""

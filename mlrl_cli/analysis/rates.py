@@ -27,8 +27,10 @@ def part_rates(part: Path, window: int, by: list[str], n_trials: int) -> Columns
 
 
 def sort_key(values: tuple) -> tuple:
-    """Numbers in their order, any other value (a string, a list a grid sweeps) by its text."""
-    return tuple((0, v, "") if isinstance(v, (int, float)) else (1, 0, repr(v)) for v in values)
+    """Numbers in their order, then strings in theirs, then any other value a grid sweeps (a
+    dict, None) by its text."""
+    return tuple((0, v, "") if isinstance(v, (int, float)) else
+                 (1, 0, v) if isinstance(v, str) else (2, 0, repr(v)) for v in values)
 
 
 def summarize_rates(rates: list[Columns], by: list[str]) -> list[dict]:
