@@ -106,16 +106,15 @@ def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
         console.print("rerun the same command to retry only the failed units")
         raise typer.Exit(1)
     cfg = points[0].config
-    print_summary(out, min(cfg.summary_window, cfg.trials), cfg.trials, by, cfg.learners,
+    print_summary(min(cfg.summary_window, cfg.trials), by, cfg.learners,
                   tasks.get(cfg.task.kind).rate, outcome)
     console.print(f"results in [bold]{out}[/]")
 
 
-def print_summary(out: Path, window: int, n_trials: int, by: list[str], learners,
-                  what: str, outcome) -> None:
-    from mlrl_cli.analysis.rates import fmt_mean_std, sort_key, train_summary
+def print_summary(window: int, by: list[str], learners, what: str, outcome) -> None:
+    from mlrl_cli.analysis.rates import fmt_mean_std, sort_key, summarize_rates
 
-    summary = train_summary(out, window, n_trials, by, outcome.rates, outcome.skipped_units)
+    summary = summarize_rates(outcome.rates, by)
     order = list(learners)  # by the swept values, then the learners in the config's order
     summary.sort(key=lambda row: sort_key(tuple(order.index(row[c]) if c == "learner" else row[c]
                                                 for c in by)))

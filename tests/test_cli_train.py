@@ -165,18 +165,22 @@ def test_the_summary_of_a_resumed_run_is_the_summary_of_a_fresh_one(tmp_path):
 
 
 def test_the_summary_is_the_mean_and_std_over_seeds_of_the_written_trials(tmp_path):
-    """The summary (numpy, from the units' rates or read back) against pandas on the parts:
-    per learner and seed the success rate of the first and the last window, then mean and
-    std (ddof 1) over seeds. Tolerance 1e-12: only the order of a sum may differ."""
-    from mlrl_cli.analysis.rates import train_summary
+    """The summary (numpy, from the units' rates, as a resumed run reads them back) against
+    pandas on the parts: per learner and seed the success rate of the first and the last
+    window, then mean and std (ddof 1) over seeds. Tolerance 1e-12: only the rounding of a
+    sum may differ."""
+    from mlrl_cli.analysis.rates import summarize_rates
+    from mlrl_cli.config import load_experiment
+    from mlrl_cli.experiments.runner import Point, plan_units, read_window_rates
 
     out = tmp_path / "s"
-    assert mlrl("train", SMOKE, "--out", out, "--set", "summary_window=150").returncode == 0
+    window = ["--set", "summary_window=150"]
+    assert mlrl("train", SMOKE, "--out", out, *window).returncode == 0
     trials = pd.read_parquet(out / "trials.parquet")
     early = trials[trials["trial"] < 150].groupby(["learner", "seed"])["success"].mean()
     late = trials[trials["trial"] >= 250].groupby(["learner", "seed"])["success"].mean()
-    units = [p.stem.removeprefix("part-") for p in (out / "trials.parquet").glob("part-*")]
-    rows = train_summary(out, 150, 400, ["learner"], read_units=units)
+    units = plan_units([Point(load_experiment(SMOKE, ["summary_window=150"]))])
+    rows = summarize_rates([read_window_rates(u, out) for u in units], ["learner"])
     assert [r["learner"] for r in rows] == sorted(trials["learner"].unique())
     for row in rows:
         for what, rates in (("early", early), ("late", late)):
@@ -184,6 +188,21 @@ def test_the_summary_is_the_mean_and_std_over_seeds_of_the_written_trials(tmp_pa
             assert row["seeds"] == len(seeds) == 4
             assert row[f"{what}_mean"] == pytest.approx(seeds.mean(), abs=1e-12)
             assert row[f"{what}_std"] == pytest.approx(seeds.std(ddof=1), abs=1e-12)
+
+
+def test_a_resumed_sweep_over_trials_summarises_each_point_over_its_own_trials(tmp_path):
+    """Units read back take their own point's window and trials, not the first point's."""
+    sweep = tmp_path / "trials-sweep.yaml"
+    sweep.write_text(yaml.safe_dump({"name": "t", "base": str(SMOKE), "grid": {"trials": [400, 600]},
+                                     "learners": ["sarsa1", "reference1"]}))
+    out = tmp_path / "t"
+    fresh = mlrl("sweep", sweep, "--out", out, "--set", "summary_window=100")
+    assert fresh.returncode == 0, fresh.stderr
+    for part in sorted((out / "trials.parquet").glob("part-*.parquet"))[::2]:
+        part.unlink()
+    resumed = mlrl("sweep", sweep, "--out", out, "--set", "summary_window=100")
+    assert resumed.returncode == 0, resumed.stderr
+    assert "already complete" in resumed.stderr and resumed.stdout == fresh.stdout
 
 
 RUN_IN_PROCESS = """

@@ -1,29 +1,14 @@
 """The summary `mlrl train` and `mlrl sweep` print: per learner (and sweep point), the rate over
-the first and the last `window` trials, mean and std over seeds. From the per-seed rates the
-units of the run returned; units skipped as already complete are read back, only those trials.
-In numpy: a run's start-up never imports pandas (plain_parts)."""
+the first and the last `summary_window` trials, mean and std over seeds, from the per-seed
+rates of every unit (experiments.runner.window_rates: returned by the units run, read back for
+those skipped as complete). In numpy: a run never imports pandas for it (plain_parts)."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
-from mlrl_cli.plots.load import seed_window_rates
-from mlrl_cli.results import TRIALS, Columns, part_path, read_part
-
-
-def part_rates(part: Path, window: int, by: list[str], n_trials: int) -> Columns:
-    """A unit's per-seed rates over its first and its last `window` of `n_trials` trials
-    (plots.load.seed_window_rates), read back from its trials part, with its values of `by`
-    (one of each in a part: a unit is one learner at one point)."""
-    table = read_part(part, by + ["seed", "trial", "success"])
-    key = {c: table.column(c)[0].as_py() for c in by}
-    seeds, early, late = seed_window_rates(
-        part, ", ".join(f"{k} {v}" for k, v in key.items()),
-        table.column("seed").to_numpy(), table.column("trial").to_numpy(),
-        table.column("success").to_numpy(zero_copy_only=False), window, n_trials)
-    return {**key, "seed": seeds, "early": early, "late": late}
+from mlrl_cli.results import Columns
 
 
 def sort_key(values: tuple) -> tuple:
@@ -55,15 +40,6 @@ def summarize_rates(rates: list[Columns], by: list[str]) -> list[dict]:
                                   if len(values) > 1 else float("nan"))
         rows.append(row)
     return rows
-
-
-def train_summary(out: Path, window: int, n_trials: int, by: list[str],
-                  rates: list[Columns] = (), read_units: list[str] = ()) -> list[dict]:
-    """The summary of a run (summarize_rates): from the per-seed `rates` its units returned,
-    with those of the units named `read_units` (skipped, already complete) read back from the
-    folder."""
-    read = [part_rates(part_path(out, TRIALS, unit), window, by, n_trials) for unit in read_units]
-    return summarize_rates([*rates, *read], by)
 
 
 def fmt_mean_std(mean: float, std: float) -> str:

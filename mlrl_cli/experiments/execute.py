@@ -15,8 +15,8 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
 
 from mlrl_cli.errors import ConfigError
 from mlrl_cli import tasks
-from mlrl_cli.experiments.runner import (Job, Unit, by_kind, compute_job, plan_jobs, run_job,
-                                         write_job)
+from mlrl_cli.experiments.runner import (Job, Unit, by_kind, compute_job, plan_jobs,
+                                         read_window_rates, run_job, write_job)
 from mlrl_cli.results import is_complete, remove_stale_temporaries
 
 
@@ -27,8 +27,8 @@ class Outcome:
     done: int = 0
     failed: list[tuple[Unit, str]] = field(default_factory=list)
     interrupted: bool = False
-    skipped_units: list[str] = field(default_factory=list)   # names, already complete on disk
-    rates: list = field(default_factory=list)   # per-seed window rates of the units run (columns)
+    rates: list = field(default_factory=list)   # per-seed window rates of the units (columns):
+    # those run, as they return them; those skipped, read back from their parts
 
 
 def _warm_up(units: list[Unit]) -> None:
@@ -156,7 +156,7 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
     todo = [u for u in units if not is_complete(out, u.name)]
     names = {u.name for u in todo}
     outcome = Outcome(total=len(units), skipped=len(units) - len(todo),
-                      skipped_units=[u.name for u in units if u.name not in names])
+                      rates=[read_window_rates(u, out) for u in units if u.name not in names])
     if outcome.skipped:
         console.print(f"[dim]{outcome.skipped} of {len(units)} units already complete, skipped[/]")
     if not todo:

@@ -19,7 +19,7 @@ import numpy as np
 from mlrl_cli import tasks
 from mlrl_cli.config import ExperimentConfig
 from mlrl_cli.plots.load import seed_window_rates
-from mlrl_cli.results import TRIALS, Columns, with_columns, write_parts
+from mlrl_cli.results import TRIALS, Columns, part_path, read_part, with_columns, write_parts
 
 
 @dataclass(frozen=True)
@@ -124,6 +124,12 @@ def window_rates(unit: Unit, trials) -> Columns:
                                            np.asarray(trials["success"]), window, cfg.trials)
     return {"learner": unit.learner, **unit.point.columns, "seed": seeds, "early": early,
             "late": late}
+
+
+def read_window_rates(unit: Unit, out: Path) -> Columns:
+    """window_rates of a unit already on disk (skipped as complete), from its trials part."""
+    part = read_part(part_path(out, TRIALS, unit.name), ["seed", "trial", "success"])
+    return window_rates(unit, {c: part.column(c).to_numpy() for c in part.column_names})
 
 
 def compute_job(job: Job, on_trials=None) -> dict[str, dict[str, Any]]:
