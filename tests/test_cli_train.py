@@ -224,3 +224,19 @@ def test_a_run_never_imports_pandas_once_its_part_schemas_are_cached(tmp_path):
         assert res.returncode == 0, res.stderr
         assert res.stdout.strip().endswith(f"imported pandas: {expected}"), run
     assert tree_bytes(tmp_path / "first") == tree_bytes(tmp_path / "second")
+
+
+def test_a_resumed_run_names_a_skipped_part_with_bad_values_in_one_line(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "s"
+    assert mlrl("train", SMOKE, "--out", out).returncode == 0
+    part = sorted((out / "trials.parquet").glob("part-*.parquet"))[0]
+    table = pq.read_table(part)
+    success = pa.array([None] + table.column("success").to_pylist()[1:], pa.bool_())
+    pq.write_table(table.set_column(table.schema.get_field_index("success"), "success", success),
+                   part)
+    res = mlrl("train", SMOKE, "--out", out)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1
+    assert f"{part}: column success: missing or non-bool values" in res.stderr.replace("\n", "")

@@ -19,6 +19,7 @@ import numpy as np
 from mlrl_cli import tasks
 from mlrl_cli.config import ExperimentConfig
 from mlrl_cli.plots.load import seed_window_rates
+from mlrl_cli.plots.parts import column_array
 from mlrl_cli.results import TRIALS, Columns, part_path, read_part, with_columns, write_parts
 
 
@@ -128,8 +129,10 @@ def window_rates(unit: Unit, trials) -> Columns:
 
 def read_window_rates(unit: Unit, out: Path) -> Columns:
     """window_rates of a unit already on disk (skipped as complete), from its trials part."""
-    part = read_part(part_path(out, TRIALS, unit.name), ["seed", "trial", "success"])
-    return window_rates(unit, {c: part.column(c).to_numpy() for c in part.column_names})
+    path = part_path(out, TRIALS, unit.name)
+    part = read_part(path, ["seed", "trial", "success"])
+    return window_rates(unit, {c: column_array(path, part, c, t) for c, t in
+                               (("seed", np.int64), ("trial", np.int64), ("success", bool))})
 
 
 def compute_job(job: Job, on_trials=None) -> dict[str, dict[str, Any]]:
