@@ -33,8 +33,8 @@ _paused = False
 
 @contextmanager
 def start_up():
-    """The collector paused for the block, unless `resume` ended the pause sooner (as a run
-    does when its first unit starts); never left off after the block, whatever ends it."""
+    """The collector paused for the block, unless `resume` ended the pause sooner (as run_plan
+    does before any task kind works); never left off after the block, whatever ends it."""
     pause()
     try:
         yield

@@ -19,7 +19,6 @@ import socket
 import sys
 from contextlib import contextmanager
 from pathlib import Path
-
 from typing import TYPE_CHECKING
 
 import numpy as np

@@ -1,9 +1,19 @@
 """A part built from plain columns is the part pandas would have written, byte for byte."""
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
 
+from mlrl_cli import plain_parts
+from mlrl_cli.plain_parts import array_of, plain_table
 from mlrl_cli.results import TRIALS, part_path, trial_columns, trials_table, with_columns, \
     write_parts
 
@@ -26,18 +36,6 @@ def test_plain_columns_and_a_dataframe_write_the_same_bytes(tmp_path):
 
 
 # -- without pandas: arrays from numpy's buffers, the schema from a cache ------------------------
-
-import os  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import pyarrow as pa  # noqa: E402
-import pyarrow.parquet as pq  # noqa: E402
-import pytest  # noqa: E402
-
-from mlrl_cli import plain_parts  # noqa: E402
-from mlrl_cli.plain_parts import array_of, plain_table  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
