@@ -103,10 +103,20 @@ class Chipmunk:
                                  put[BodyFields.VELOCITY][0], put[BodyFields.ANGULAR_VELOCITY][0],
                                  0, 0], dtype=np.int64)
         self._rng = None
+        self.closed = False
         self._check(guided, guided_control)
+
+    def close(self) -> None:
+        """Forget every address (the world's space is going): `use` refuses from now on, so no
+        compiled call can reach freed memory."""
+        self.handles[:] = 0
+        self._rng = None
+        self.closed = True
 
     def use(self, rng: np.random.Generator) -> np.ndarray:
         """The handles, drawing from rng (its `random_source`, looked up when rng changes)."""
+        if self.closed:
+            raise RuntimeError("this world is closed: its chipmunk space is gone")
         if rng is not self._rng:
             self.handles[NEXT_DOUBLE], self.handles[RANDOM_STATE] = random_source(rng)
             self._rng = rng       # held: the handles point into its bit generator

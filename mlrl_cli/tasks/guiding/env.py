@@ -87,6 +87,7 @@ class GuidingEnv(gym.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         guided, guiding = self._start_poses()
+        self._close_world()
         self.world = GuidingWorld(self.task, guided, guiding)
         self.estimates = Estimates()
         obs = self._look()
@@ -97,6 +98,7 @@ class GuidingEnv(gym.Env):
         returns (observation, info) like reset. Seed first with reset(seed=...)."""
         if self.world is None:
             self.reset()
+        self._close_world()
         self.world = GuidingWorld(self.task, guided, guiding, neck)
         self.estimates = Estimates()
         obs = self._look()
@@ -162,6 +164,17 @@ class GuidingEnv(gym.Env):
 
     def _info(self, dt: float, success: bool, given: dict) -> dict:
         return {"dt": dt, "time": self.world.time, "success": success, "rewards": given}
+
+    def _close_world(self) -> None:
+        """The last trial's world torn down here, by the thread stepping this env, never left
+        to the collector (GuidingWorld.close says why)."""
+        if self.world is not None:
+            self.world.close()
+            self.world = None
+
+    def close(self):
+        self._close_world()
+        super().close()
 
     def render(self):
         if self.render_mode == "rgb_array":

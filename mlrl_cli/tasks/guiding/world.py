@@ -200,16 +200,16 @@ class _Robot:
         gear.max_bias = 0.0
         gear.max_force = r.drive_torque
         space.add(self.body, self.shape, self.control, pivot, gear)
-        # the chipmunk bodies, for the C calls pymunk's own properties make (position, angle,
-        # velocity, angular_velocity) without their Python wrappers: same values, read and
-        # written every physics step (GuidingWorld.step_driven)
-        self._body, self._control = self.body._body, self.control._body
         self.sync()
 
     def sync(self) -> None:
-        """Read the pose once after each physics step (the controllers read it many times)."""
-        p = _cp.cpBodyGetPosition(self._body)
-        self.pose = _new_tuple(Pose, (p.x, p.y, _cp.cpBodyGetAngle(self._body)))
+        """Read the pose once after each physics step (the controllers read it many times),
+        by the C calls pymunk's own properties make, without their Python wrappers. The
+        chipmunk body is read through its pymunk Body each time, never kept apart from it:
+        see `GuidingWorld.close`."""
+        body = self.body._body
+        p = _cp.cpBodyGetPosition(body)
+        self.pose = _new_tuple(Pose, (p.x, p.y, _cp.cpBodyGetAngle(body)))
 
 
 class GuidingWorld:
@@ -240,7 +240,6 @@ class GuidingWorld:
                              self._static_a, self._static_b)
         self._steering = (r.top_speed, r.track_gauge, r.heading_gain)
         self._dt, self._neck_speed, self._neck_max = task.physics_dt, cam.neck_speed, cam.neck_max
-        self._space = self.space._space     # the chipmunk space, stepped directly (step_driven)
         # the compiled steps' view (Controller.run): the state and its constants
         self.chipmunk = Chipmunk(self.space, self.guided.body, self.guided.control,
                                  self.guiding.body, self.guiding.control)
@@ -316,17 +315,43 @@ class GuidingWorld:
         guided, guiding = self.guided, self.guiding
         v, w = self.guided_command(rng)
         a = guided.pose[2]
-        _cp.cpBodySetVelocity(guided._control, (v * cos(a), v * sin(a)))
-        _cp.cpBodySetAngularVelocity(guided._control, w)
-        _cp.cpBodySetVelocity(guiding._control, (vx, vy))
-        _cp.cpBodySetAngularVelocity(guiding._control, omega)
+        # the C calls of pymunk's velocity properties, without their wrappers
+        guided_control, guiding_control = guided.control._body, guiding.control._body
+        _cp.cpBodySetVelocity(guided_control, (v * cos(a), v * sin(a)))
+        _cp.cpBodySetAngularVelocity(guided_control, w)
+        _cp.cpBodySetVelocity(guiding_control, (vx, vy))
+        _cp.cpBodySetAngularVelocity(guiding_control, omega)
         self.neck = neck
         # Space.step without its wrapper: the world adds no callbacks and removes nothing
         # during a step, so the wrapper's bookkeeping around this call has nothing to do
-        _cp.cpSpaceStep(self._space, self._dt)
+        _cp.cpSpaceStep(self.space._space, self._dt)
         guided.sync()
         guiding.sync()
         self.steps += 1
+
+    def close(self) -> None:
+        """Tear the world down now, in order, in the calling thread (the one that owns it):
+        the joints, shapes and bodies leave the space through pymunk's public API, then the
+        compiled step's addresses are forgotten. Idempotent.
+
+        Why: pymunk frees a space's chipmunk objects from finalizers. Every pymunk Body, Shape
+        and joint is in a reference cycle (its cffi handle), so it is freed by the cyclic
+        collector, in any thread that happens to collect (cffi releases the GIL around each
+        chipmunk call), while the space's own finalizer lists its bodies and then removes them
+        one by one. A world that kept a chipmunk pointer apart from its pymunk wrapper (as it
+        once kept the space's, for the per-step calls) let that finalizer run after the
+        wrappers had become garbage: a collection in another thread freed bodies still in the
+        list, and the finalizer removed freed memory from the space (SIGSEGV at reset, issue
+        20). A world torn down here leaves the space with nothing to free but its static body,
+        which the Space itself holds; and no pointer of the world outlives its wrapper."""
+        if self.chipmunk is None:
+            return
+        self.chipmunk.close()
+        self.chipmunk = None
+        space = self.space
+        space.remove(*space.constraints)
+        space.remove(*space.shapes)
+        space.remove(*space.bodies)
 
     def save_state(self) -> np.ndarray:
         """`state` from the world's attributes, for compiled steps (`load_state` after them)."""
