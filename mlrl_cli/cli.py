@@ -4,7 +4,6 @@ work is done below it (experiments, analysis, the task kinds). `python -m mlrl_c
 from __future__ import annotations
 
 import functools
-import os
 import sys
 from pathlib import Path
 from typing import Optional
@@ -93,22 +92,29 @@ def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
     if outcome.interrupted:
         console.print(f"[yellow]interrupted[/]: {outcome.done} units finished in this run are kept; "
                       "rerun the same command to resume")
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(130)  # skip the pool's orderly shutdown: its workers are already stopped
+        raise typer.Exit(130)    # the workers are already stopped
     if outcome.failed:
-        table = Table(title=f"{len(outcome.failed)} of {outcome.total} units failed")
-        table.add_column("unit")
-        table.add_column("error")
-        for unit, err in outcome.failed:
-            table.add_row(unit.describe(), err)
-        console.print(table)
+        console.print(failure_table(outcome.failed, outcome.total))
         console.print("rerun the same command to retry only the failed units")
         raise typer.Exit(1)
     cfg = points[0].config
     print_summary(min(cfg.summary_window, cfg.trials), by, cfg.learners,
                   tasks.get(cfg.task.kind).rate, outcome)
     console.print(f"results in [bold]{out}[/]")
+
+
+def failure_table(failed, total: int) -> Table:
+    """The failed units, one row per distinct error with the units it hit."""
+    by_error: dict[str, list] = {}
+    for unit, err in failed:
+        by_error.setdefault(err, []).append(unit.describe())
+    table = Table(title=f"{len(failed)} of {total} units failed")
+    table.add_column("error")
+    table.add_column("units")
+    for err, units in by_error.items():
+        shown = "; ".join(units[:10]) + (f"; and {len(units) - 10} more" if len(units) > 10 else "")
+        table.add_row(err, shown)
+    return table
 
 
 def print_summary(window: int, by: list[str], learners, what: str, outcome) -> None:

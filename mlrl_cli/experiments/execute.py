@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
-import signal
-import sys
 import threading
 import traceback
 from dataclasses import dataclass, field
@@ -15,6 +13,7 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
 
 from mlrl_cli.errors import ConfigError
 from mlrl_cli import tasks
+from mlrl_cli.experiments.pool import WorkerKilled, WorkerPool
 from mlrl_cli.experiments.runner import (Job, Unit, by_kind, compute_job, plan_jobs,
                                          read_window_rates, run_job, write_job)
 from mlrl_cli.results import is_complete, remove_stale_temporaries
@@ -38,6 +37,8 @@ def _warm_up(units: list[Unit]) -> None:
 
 
 def _last_line(exc: BaseException) -> str:
+    if isinstance(exc, WorkerKilled):    # says all there is: "worker killed by SIGSEGV"
+        return str(exc)
     text = "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()
     return text[-1] if text else type(exc).__name__
 
@@ -53,36 +54,6 @@ def connect(scheduler: str):
     except (OSError, TimeoutError, ValueError) as e:
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise ConfigError(f"--scheduler {scheduler}: cannot reach a Dask scheduler ({reason})") from None
-
-
-def make_executor(workers: int, client, queue=None):
-    """Local processes, or the same units on a Dask cluster via its concurrent.futures API."""
-    if client is not None:
-        return client.get_executor(pure=False)
-    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(),
-                                  initializer=_init_local_worker, initargs=(queue,))
-
-
-def _mp_context():
-    """fork on Linux: workers inherit the compiled kernels (elsewhere fork is unsafe, and
-    spawned workers load the kernels from numba's cache)."""
-    import multiprocessing as mp
-
-    return mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-
-
-_PROGRESS = None  # in a local worker: the queue its units report finished trials to
-
-
-def _init_local_worker(queue) -> None:
-    global _PROGRESS
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    _PROGRESS = queue
-
-
-def _run_reporting(job: Job, out: str):
-    """run_job in a local worker, telling the parent of trials as they finish."""
-    return run_job(job, out, on_trials=lambda n: _PROGRESS.put((job.name, n)))
 
 
 class _TrialCounter:
@@ -108,15 +79,6 @@ class _TrialCounter:
             rest = job.n_trials - self.reported.pop(job.name, 0)
         self.progress.advance(self.bar, rest)
 
-    def drain(self, queue) -> None:
-        while (item := queue.get()) is not None:
-            self.report(*item)
-
-
-def _stop_now(executor) -> None:
-    """Ctrl-C: end the local workers mid-unit (their unfinished parts were never renamed)."""
-    for process in list((getattr(executor, "_processes", None) or {}).values()):
-        process.terminate()
 
 
 def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outcome: Outcome):
@@ -146,6 +108,37 @@ def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outc
             outcome.interrupted = True
         for job, write in pending:
             report(job, write)
+
+
+def _run_local(jobs: list[Job], out: Path, workers: int, counter: _TrialCounter, finished,
+               outcome: Outcome) -> None:
+    """The jobs on local worker processes (WorkerPool: a dead worker costs only its own job,
+    retried once). Ctrl-C ends the workers at once: finished units are on disk, unfinished
+    parts were never renamed."""
+    pool = WorkerPool(workers, run_job, (str(out.resolve()),))
+    try:
+        pool.run(jobs, lambda job, n: counter.report(job.name, n), finished)
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+
+
+def _run_dask(jobs: list[Job], out: Path, client, finished, outcome: Outcome) -> None:
+    """The jobs on a Dask cluster, through its concurrent.futures API: a lost worker's tasks
+    are distributed's to retry."""
+    executor = client.get_executor(pure=False)
+    futures = {executor.submit(run_job, job, str(out.resolve())): job for job in jobs}
+    try:
+        for fut in cf.as_completed(futures):
+            try:
+                finished(futures[fut], fut.result(), None)
+            except Exception as e:  # noqa: BLE001 - a failing job must not stop the others
+                finished(futures[fut], None, e)
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+        for fut in futures:
+            fut.cancel()
+        return
+    executor.shutdown(wait=True)
 
 
 def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
@@ -179,38 +172,17 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
                     outcome.done += 1
                     outcome.rates.append(rates)
                 else:
-                    outcome.failed.append((unit, _last_line(unit_error)))
-                    progress.console.print(f"[red]failed:[/] {unit.describe()}: "
-                                           f"{_last_line(unit_error)}")
+                    message = _last_line(unit_error)
+                    if all(message != m for _, m in outcome.failed):  # each error said once
+                        progress.console.print(f"[red]failed:[/] {unit.describe()}: {message}")
+                    outcome.failed.append((unit, message))
             counter.end(job)
             progress.update(bar, description=f"units {outcome.done + len(outcome.failed)}/{len(todo)}")
 
         if workers == 1 and client is None:
             _run_here(jobs, out, counter, finished, outcome)
-            return outcome
-
-        queue = None
-        if client is None:  # local workers report trials as they go; Dask ones per job
-            queue = _mp_context().Queue()
-            threading.Thread(target=counter.drain, args=(queue,), daemon=True).start()
-        executor = make_executor(workers, client, queue)
-        task = run_job if client is not None else _run_reporting
-        futures = {executor.submit(task, job, str(out.resolve())): job for job in jobs}
-        try:
-            for fut in cf.as_completed(futures):
-                job = futures[fut]
-                try:
-                    finished(job, fut.result(), None)
-                except Exception as e:
-                    finished(job, None, e)
-        except KeyboardInterrupt:
-            # Stop at once: completed units are on disk, unfinished parts were never renamed.
-            # The pool is not shut down gracefully; the caller exits the process right away.
-            outcome.interrupted = True
-            if client is None:
-                _stop_now(executor)
-            return outcome
-        executor.shutdown(wait=True)
-        if queue is not None:
-            queue.put(None)  # ends the drain thread
+        elif client is None:
+            _run_local(jobs, out, workers, counter, finished, outcome)
+        else:
+            _run_dask(jobs, out, client, finished, outcome)
     return outcome
