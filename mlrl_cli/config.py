@@ -128,7 +128,8 @@ class ExperimentConfig(Strict):
     trials: int = Field(20000, ge=1, description="Trials per run. Default 20,000 (paper: one set).")
     dominance_snapshots: list[int] = Field(
         [2000, 20000],
-        description="Take D_1 (eq. 15) after these many trials [trials]. Default 2,000 and "
+        description="Take D_1 (eq. 15) after these many trials [trials]; those past `trials` "
+        "are taken when a continued run gets there. Default 2,000 and "
         "20,000 (spec: early and late); the paper configs take a log grid from 50 trials on, "
         "for D_1 against trials.",
     )

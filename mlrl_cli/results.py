@@ -7,9 +7,14 @@ one plan, atomic writes, and the readers (every problem with a folder is one lin
     DIR/trials.parquet/       one part per unit of work, part-<unit>.parquet (written last)
     DIR/dominance.parquet/    D_1 snapshots, one part per unit (learners with two or more layers)
     DIR/predictor.json        the guiding predictor's fit
+    DIR/agents/<unit>.npz     each unit's saved agent: what its learner learned and all it
+                              needs to go on (SavedAgent; numpy alone reads it); written last,
+                              it marks the unit done, to the trials it holds
     DIR/.lock                 held (an OS lock) by the one run writing the folder; says its process
 
 A part is written to a hidden temporary name and renamed, so a part present is a part complete.
+A unit's agent is written after its parts: a unit is done to the trials its agent says, and a
+run with more trials continues it from there (its parts rewritten whole, old rows and new).
 """
 from __future__ import annotations
 
@@ -17,7 +22,9 @@ import json
 import os
 import socket
 import sys
+import zipfile
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -38,6 +45,8 @@ SWEEP = "sweep.yaml"
 TRIALS = "trials.parquet"
 DOMINANCE = "dominance.parquet"
 PREDICTOR = "predictor.json"
+AGENTS = "agents"
+AGENT = "agent"     # a unit's saved agent beside its tables, as a task kind's runner returns them
 LOCK = ".lock"
 
 if sys.platform == "win32":  # pragma: no cover - the same lock through the C runtime
@@ -124,9 +133,85 @@ def part_path(out: Path, dataset: str, unit: str) -> Path:
     return out / dataset / f"part-{unit}.parquet"
 
 
-def is_complete(out: Path, unit: str) -> bool:
-    # the trials part is written last: its presence means the whole unit is on disk
-    return part_path(out, TRIALS, unit).is_file()
+def is_complete(out: Path, unit: str, trials: int) -> bool:
+    """Whether the unit is on disk to `trials` trials (its agent, written last, says so)."""
+    return unit_trials(out, unit) == trials
+
+
+# -- saved agents ----------------------------------------------------------------------------------
+
+@dataclass
+class SavedAgent:
+    """A unit's learner at the end of its trials, one row per seed, and all it needs to go on
+    exactly: its tables, how often each value was updated, each seed's random streams (the
+    states of their bit generators, by stream name) and the trials done.
+
+    `q` and `updates` are [seed, cell, action] (float64, int64), all layers in one table as
+    the learner lays them out (`meta["layers"]`: each layer's inputs, weight, step size, first
+    cell and number of cells); a reference policy has neither. `meta` holds what the task kind
+    needs besides (the number of actions; the guiding task: which predictor)."""
+
+    learner: str
+    seeds: list[int]
+    trials: int
+    streams: list[dict]
+    q: np.ndarray | None = None
+    updates: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+
+    def seed_row(self, seed: int) -> int:
+        if seed not in self.seeds:
+            raise ResultsError(f"learner {self.learner}: no saved agent of seed {seed} "
+                               f"(seeds {', '.join(map(str, self.seeds))})")
+        return self.seeds.index(seed)
+
+
+def agent_path(out: Path, unit: str) -> Path:
+    return Path(out) / AGENTS / f"{unit}.npz"
+
+
+def agent_paths(out: Path) -> list[Path]:
+    return sorted((Path(out) / AGENTS).glob("*.npz"))
+
+
+def write_agent(path: Path, agent: SavedAgent) -> None:
+    """The agent as an .npz (numpy alone reads it), written atomically."""
+    arrays = {"learner": np.array(agent.learner), "seeds": np.asarray(agent.seeds, np.int64),
+              "trials": np.array(agent.trials, np.int64),
+              "streams": np.array(json.dumps(agent.streams)),
+              "meta": np.array(json.dumps(agent.meta, sort_keys=True))}
+    if agent.q is not None:
+        arrays["q"], arrays["updates"] = agent.q, agent.updates
+    with atomic_path(Path(path)) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+
+
+def read_agent(path: Path) -> SavedAgent:
+    """A saved agent, or a ResultsError naming the file."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            q = z["q"] if "q" in z.files else None
+            return SavedAgent(str(z["learner"]), z["seeds"].tolist(), int(z["trials"]),
+                              json.loads(str(z["streams"])), q,
+                              z["updates"] if q is not None else None, json.loads(str(z["meta"])))
+    except FileNotFoundError:
+        raise ResultsError(f"{path}: missing") from None
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as e:
+        raise ResultsError(f"{path}: corrupt saved agent ({str(e).splitlines()[0]})") from None
+
+
+def unit_trials(out: Path, unit: str) -> int:
+    """The trials a unit has on disk (0: none), as its agent says; a unit whose trials part
+    is gone has none (it runs again from its first trial)."""
+    path = agent_path(out, unit)
+    if not path.is_file() or not part_path(out, TRIALS, unit).is_file():
+        return 0
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return int(z["trials"])
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as e:
+        raise ResultsError(f"{path}: corrupt saved agent ({str(e).splitlines()[0]})") from None
 
 
 def arrow_table(table: pd.DataFrame | Columns) -> pa.Table:
@@ -136,6 +221,8 @@ def arrow_table(table: pd.DataFrame | Columns) -> pa.Table:
     columns (plain_parts): a part has the same bytes whichever way it was built, and building
     it directly costs a fraction of going through pandas.
     """
+    if isinstance(table, pa.Table):
+        return table
     if not isinstance(table, dict):
         return pa.Table.from_pandas(table, preserve_index=False)
     return plain_table(table)
@@ -148,6 +235,38 @@ def with_columns(table: pd.DataFrame | Columns, values: dict) -> pd.DataFrame | 
             table[key] = value
         return table
     return {**table, **values}
+
+
+def continued_part(out: Path, dataset: str, unit: str, new, start: int, seeds) -> pa.Table:
+    """A continued unit's part of `dataset`: its rows on disk from before trial `start` (the
+    trials before it; the snapshots taken at or before it), then `new`'s, in the order an
+    uninterrupted run writes them: by seed as listed, then trial, for the trials; snapshot
+    after snapshot for the others. Rows a killed continuation left past `start` are dropped."""
+    path = part_path(out, dataset, unit)
+    if new is None:
+        new_table = None
+    else:
+        new_table = arrow_table(new)
+    if not path.is_file():
+        return new_table
+    try:
+        old = pq.read_table(path)
+    except (pa.ArrowException, OSError) as e:
+        raise ResultsError(f"{path}: corrupt or unreadable parquet ({str(e).splitlines()[0]})") from None
+    trial = old["trial"].to_numpy()
+    old = old.filter(pa.array(trial < start if dataset == TRIALS else trial <= start))
+    table = old if new_table is None else pa.concat_tables([old, new_table.cast(old.schema)])
+    if dataset == TRIALS:
+        position = {s: i for i, s in enumerate(seeds)}
+        order = np.lexsort((table["trial"].to_numpy(),
+                            np.array([position[s] for s in table["seed"].to_numpy()])))
+        table = table.take(pa.array(order))
+    return table.combine_chunks()
+
+
+def unit_datasets(out: Path, unit: str) -> list[str]:
+    """The datasets that hold a part of this unit."""
+    return sorted(p.parent.name for p in Path(out).glob(f"*.parquet/part-{unit}.parquet"))
 
 
 def write_parts(out: Path, unit: str, tables: dict[str, pd.DataFrame | Columns]) -> None:
@@ -191,25 +310,25 @@ def claim(out: Path, plan: str, run: str, name: str, units: int, resolved_yaml: 
                                                 "units": units}, indent=1))
 
 
-def trial_columns(learner: str, seeds, success, steps, returns) -> Columns:
+def trial_columns(learner: str, seeds, success, steps, returns, first: int = 0) -> Columns:
     """The per-trial table as plain columns: one row per (seed, trial), the columns every task
-    writes, from outcomes [run, trial]."""
+    writes, from outcomes [run, trial] of trials first, first + 1, ..."""
     n_runs, n_trials = success.shape
     return {
         "learner": learner,
         "seed": np.repeat(np.asarray(seeds, dtype=np.int64), n_trials),
-        "trial": np.tile(np.arange(n_trials, dtype=np.int64), n_runs),
+        "trial": np.tile(np.arange(first, first + n_trials, dtype=np.int64), n_runs),
         "success": success.reshape(-1),
         "steps": steps.reshape(-1).astype(np.int64),
         "return": returns.reshape(-1).astype(np.float64),
     }
 
 
-def trials_table(learner: str, seeds, success, steps, returns) -> pd.DataFrame:
+def trials_table(learner: str, seeds, success, steps, returns, first: int = 0) -> pd.DataFrame:
     """The per-trial table (trial_columns) as a DataFrame, for a task that adds its own columns."""
     import pandas as pd
 
-    columns = trial_columns(learner, seeds, success, steps, returns)
+    columns = trial_columns(learner, seeds, success, steps, returns, first)
     n_rows = len(columns["seed"])
     columns["learner"] = np.repeat(np.array([learner], dtype=object), n_rows)
     return pd.DataFrame(columns)

@@ -101,7 +101,7 @@ BAD = [
     (["--set", "seeds=[1, 2"], "not valid YAML"),
     (["--set", "learners.mlrl.layers.7.weight=1"], "has no item 7"),
     (["--set", "learners.mlrl.layers.0.inputs.z=3"], "unknown component 'z'"),
-    (["--set", "dominance_snapshots=[99999]"], "dominance_snapshots"),
+    (["--set", "dominance_snapshots=[0]"], "dominance_snapshots: 0"),
     (["--workers", "0"], "--workers"),
 ]
 

@@ -23,6 +23,10 @@ class ScriptedEnv:
 
     def __init__(self, task):
         self.k = 0
+        self.np_random = np.random.default_rng(0)   # a real env's stream, saved with the agent
+
+    def close(self):
+        pass
 
     def reset(self, seed=None):
         self.k = 0

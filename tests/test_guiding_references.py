@@ -23,8 +23,9 @@ CX, CY = TASK.centre
 
 
 class ObservationOnly:
-    """A real GuidingEnv behind a wall: reset and step, nothing else. Whoever reaches for the
-    simulator (`world`, `estimates`, ...) through it fails."""
+    """A real GuidingEnv behind a wall: reset, step, close and its random stream (saved with
+    the agent, so that a run can go on), what every Gymnasium env offers; nothing else.
+    Whoever reaches for the simulator (`world`, `estimates`, ...) through it fails."""
 
     def __init__(self, task):
         self._env = GuidingEnv(task)
@@ -34,6 +35,13 @@ class ObservationOnly:
 
     def step(self, action):
         return self._env.step(action)
+
+    def close(self):
+        self._env.close()
+
+    @property
+    def np_random(self):
+        return self._env.np_random
 
     def __getattr__(self, name):
         raise AttributeError(f"the learner reached for env.{name}")

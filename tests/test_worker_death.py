@@ -35,12 +35,12 @@ def _killing(monkeypatch, marker=None):
     """compute_job that kills its worker on the victim's seeds (only once, with `marker`)."""
     real = runner.compute_job
 
-    def compute_job(job, on_trials=None):
+    def compute_job(job, out, on_trials=None):
         if job.units[0].seeds == VICTIM and (marker is None or not marker.exists()):
             if marker is not None:
                 marker.touch()
             os.kill(os.getpid(), signal.SIGKILL)
-        return real(job, on_trials)
+        return real(job, out, on_trials)
 
     monkeypatch.setattr(runner, "compute_job", compute_job)
 

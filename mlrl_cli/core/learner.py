@@ -11,7 +11,8 @@ handed the per-component bin indices. This module is the reference the compiled 
 here is written in the same order as there.
 
 Arrays are batch-first: `[run, ...]`. All layers of all runs live in one table
-`q[run, cell, action]`, layer k owning the cells `offset_k ... offset_k + n_cells_k - 1`.
+`q[run, cell, action]`, layer k owning the cells `offset_k ... offset_k + n_cells_k - 1`;
+`updates`, of the same shape (int64), counts how often each value was updated (eq. 13).
 """
 from __future__ import annotations
 
@@ -63,6 +64,27 @@ def components(layers: list[Layer]) -> dict[str, int]:
     return out
 
 
+def layout(layers: list[Layer]) -> list[dict]:
+    """Where each layer lives in the one table: its inputs {component: bins}, weight, step
+    size, first cell and number of cells (a saved agent's description of its `q`)."""
+    out, offset = [], 0
+    for layer in layers:
+        out.append({"inputs": dict(zip(layer.components, layer.bins)), "weight": layer.weight,
+                    "step_size": layer.step_size, "offset": offset, "cells": layer.n_cells})
+        offset += layer.n_cells
+    return out
+
+
+def restore_tables(learner, q: np.ndarray, updates: np.ndarray) -> None:
+    """A learner's tables set to saved ones (a continued run, a loaded agent); the shapes
+    must be the learner's own."""
+    if q.shape != learner.q.shape or updates.shape != learner.q.shape:
+        raise ValueError(f"saved tables of shape {q.shape} do not fit this learner's "
+                         f"{learner.q.shape} (another config's agent?)")
+    learner.q[...] = q
+    learner.updates[...] = updates
+
+
 def layers_from_config(cfg: TDLearnerConfig) -> list[Layer]:
     return [
         Layer(tuple(spec.inputs), tuple(spec.inputs.values()), spec.weight, spec.step_size)
@@ -98,6 +120,7 @@ class MLRL:
         self._bins = components(layers)
         self.offsets = np.cumsum([0] + [layer.n_cells for layer in layers])[:-1]
         self.q = np.zeros((n_runs, sum(layer.n_cells for layer in layers), n_actions))
+        self.updates = np.zeros(self.q.shape, dtype=np.int64)
         self._runs = np.arange(n_runs)
 
     @classmethod
@@ -113,6 +136,10 @@ class MLRL:
             n_runs=n_runs,
             n_actions=n_actions,
         )
+
+    def restore(self, q: np.ndarray, updates: np.ndarray) -> None:
+        """The tables [run, cell, action] set to saved ones (restore_tables)."""
+        restore_tables(self, q, updates)
 
     def cells(self, bin_index: dict[tuple[str, int], np.ndarray]) -> list[np.ndarray]:
         """Absolute rows of `q`, one array [run] per layer; every index is checked against its
@@ -153,6 +180,7 @@ class MLRL:
         runs = self._runs[active]
         for layer, cell in zip(self.layers, cells):
             self.q[runs, cell[active], actions[active]] += layer.step_size * delta[active]
+            self.updates[runs, cell[active], actions[active]] += 1
 
     def learn(self, cells, action, reward, cells_next, discount, terminal, u_next, active):
         """One step of learning: the TD error, eq. 13 on every layer, and the next action.
@@ -199,11 +227,16 @@ class SingleMLRL:
                        layer.step_size) for off, layer in zip(offsets, layers)]
         self._bins = [dict(zip(layer.components, layer.bins)) for layer in layers]
         self.q = np.zeros((sum(layer.n_cells for layer in layers), n_actions))
+        self.updates = np.zeros(self.q.shape, dtype=np.int64)
 
     @classmethod
     def from_config(cls, cfg: TDLearnerConfig, n_actions: int):
         return cls(layers_from_config(cfg), bias=cfg.bias, epsilon=cfg.epsilon, gamma=cfg.gamma,
                    target=cfg.target, n_actions=n_actions)
+
+    def restore(self, q: np.ndarray, updates: np.ndarray) -> None:
+        """The tables [cell, action] set to saved ones (restore_tables)."""
+        restore_tables(self, q, updates)
 
     def cells(self, bin_index: dict[str, int]) -> list[int]:
         """Absolute rows of `q`, one per layer; every index is checked against its bins."""
@@ -253,3 +286,4 @@ class SingleMLRL:
     def _update(self, cells: list[int], action: int, delta: float) -> None:
         for (_, _, _, step), c in zip(self._plan, cells):
             self.q[c, action] += step * delta
+            self.updates[c, action] += 1

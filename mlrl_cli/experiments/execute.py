@@ -16,7 +16,7 @@ from mlrl_cli import tasks
 from mlrl_cli.experiments.pool import WorkerKilled, WorkerPool
 from mlrl_cli.experiments.runner import (Job, Unit, by_kind, compute_job, plan_jobs,
                                          read_window_rates, run_job, write_job)
-from mlrl_cli.results import is_complete, remove_stale_temporaries
+from mlrl_cli.results import remove_stale_temporaries, unit_trials
 
 
 @dataclass
@@ -26,6 +26,7 @@ class Outcome:
     done: int = 0
     failed: list[tuple[Unit, str]] = field(default_factory=list)
     interrupted: bool = False
+    continued: int = 0       # units continued from their saved agents
     rates: list = field(default_factory=list)   # per-seed window rates of the units (columns):
     # those run, as they return them; those skipped, read back from their parts
 
@@ -97,7 +98,8 @@ def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outc
         try:
             for job in jobs:
                 try:
-                    tables = compute_job(job, lambda n, name=job.name: counter.report(name, n))
+                    tables = compute_job(job, str(out),
+                                         lambda n, name=job.name: counter.report(name, n))
                 except Exception as e:  # a failing job must not stop the others
                     finished(job, None, e)
                     continue
@@ -141,26 +143,49 @@ def _run_dask(jobs: list[Job], out: Path, client, finished, outcome: Outcome) ->
     executor.shutdown(wait=True)
 
 
+def trials_on_disk(units: list[Unit], out: Path) -> dict[str, int]:
+    """The trials each unit has done already (by name; absent: none). A unit done to more
+    trials than its config asks is refused in one line: a run only ever adds trials."""
+    done = {}
+    for unit in units:
+        n = unit_trials(out, unit.name)
+        if n > unit.point.config.trials:
+            raise ConfigError(f"trials: {unit.point.config.trials} is fewer than the {n} already "
+                              f"in {out} ({unit.describe()}); a run only adds trials: use "
+                              "another --out")
+        if n:
+            done[unit.name] = n
+    return done
+
+
 def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
-            console: Console | None = None) -> Outcome:
-    """Run the units not yet on disk; `client`, a Dask client, runs them on its cluster."""
+            console: Console | None = None, done: dict[str, int] | None = None) -> Outcome:
+    """Run the units not yet on disk to their config's trials, continuing those done to fewer
+    (`done`, trials_on_disk's, read before the folder was claimed); `client`, a Dask client,
+    runs them on its cluster."""
     console = console or Console(stderr=True)
     remove_stale_temporaries(out)
-    todo = [u for u in units if not is_complete(out, u.name)]
+    done = trials_on_disk(units, out) if done is None else done
+    todo = [u for u in units if done.get(u.name, 0) != u.point.config.trials]
     names = {u.name for u in todo}
     outcome = Outcome(total=len(units), skipped=len(units) - len(todo),
                       rates=[read_window_rates(u, out) for u in units if u.name not in names])
     if outcome.skipped:
         console.print(f"[dim]{outcome.skipped} of {len(units)} units already complete, skipped[/]")
+    continued = sorted({done[u.name] for u in todo if u.name in done})
+    outcome.continued = sum(u.name in done for u in todo)
+    if outcome.continued:
+        console.print(f"{outcome.continued} of {len(units)} units continued from their saved "
+                      f"agents (from {', '.join(f'{n:,}' for n in continued)} trials)")
     if not todo:
         return outcome
     _warm_up(todo)
-    jobs = plan_jobs(todo)
+    jobs = plan_jobs(todo, done)
     columns = [TextColumn("[progress.description]{task.description}"), BarColumn(),
                MofNCompleteColumn(), TextColumn("trials"), TimeElapsedColumn(),
                TextColumn("ETA"), TimeRemainingColumn()]
     with Progress(*columns, console=console, transient=False) as progress:
-        bar = progress.add_task(f"units 0/{len(todo)}", total=sum(u.n_trials for u in todo))
+        bar = progress.add_task(f"units 0/{len(todo)}", total=sum(j.n_trials for j in jobs))
         counter = _TrialCounter(progress, bar)
 
         def finished(job: Job, done, error: BaseException | None):

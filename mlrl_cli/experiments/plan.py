@@ -9,7 +9,7 @@ from rich.console import Console
 
 from mlrl_cli import heap, tasks
 from mlrl_cli.errors import ConfigError
-from mlrl_cli.experiments.execute import Outcome, connect, execute
+from mlrl_cli.experiments.execute import Outcome, connect, execute, trials_on_disk
 from mlrl_cli.experiments.runner import Point, by_kind, plan_hash, plan_units
 from mlrl_cli.results import claim, hold
 
@@ -25,6 +25,7 @@ def run_plan(points: list[Point], out: Path, run: str, resolved_yaml: str, worke
     client = connect(scheduler) if scheduler else None  # before anything is written
     try:
         with hold(out):  # one run at a time: a second one is refused before it writes anything
+            done = trials_on_disk(units, out)   # fewer trials than on disk: refused, unwritten
             claim(out, plan_hash(units), run, units[0].point.config.name if units else "",
                   len(units), resolved_yaml, extra_files)
             # start-up (imports, config, plan) is over: the collector is back on before any
@@ -32,7 +33,7 @@ def run_plan(points: list[Point], out: Path, run: str, resolved_yaml: str, worke
             heap.resume()
             for kind, of_kind in by_kind(points).items():
                 tasks.get(kind).prepare(of_kind, out, console)
-            return execute(units, out, workers=workers, client=client, console=console)
+            return execute(units, out, workers=workers, client=client, console=console, done=done)
     finally:
         if client is not None:
             client.close()

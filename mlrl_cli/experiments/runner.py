@@ -2,9 +2,11 @@
 
 A plan is a list of points (a resolved config plus the values of the swept fields); a unit is
 (point, learner, block of seeds). Each unit is named by a hash of everything that determines
-its results and writes its own parquet parts atomically (a temporary hidden name, then rename),
-so a part present is a part complete, and a rerun skips it. The units of a point that share
-their seeds run together in one worker, a job, on the same draws.
+its results but the number of trials, and writes its own parquet parts atomically (a temporary
+hidden name, then rename), then its saved agent, which says to how many trials it is done: a
+rerun skips the units done to the config's trials and continues those done to fewer, from
+their saved agents. The units of a point that share their seeds (and their trials done) run
+together in one worker, a job, on the same draws.
 """
 from __future__ import annotations
 
@@ -20,7 +22,9 @@ from mlrl_cli import tasks
 from mlrl_cli.config import ExperimentConfig
 from mlrl_cli.plots.load import seed_window_rates
 from mlrl_cli.plots.parts import column_array
-from mlrl_cli.results import TRIALS, Columns, part_path, read_part, with_columns, write_parts
+from mlrl_cli.results import (AGENT, TRIALS, Columns, agent_path, continued_part, part_path,
+                              read_agent, read_part, unit_datasets, with_columns, write_agent,
+                              write_parts)
 
 
 @dataclass(frozen=True)
@@ -45,7 +49,6 @@ class Unit:
             "learner": self.learner,
             "learner_config": cfg.learners[self.learner].model_dump(mode="json"),
             "seeds": list(self.seeds),
-            "trials": cfg.trials,
             "dominance_snapshots": sorted(cfg.dominance_snapshots),
             "columns": self.point.columns,
             **{name: section.model_dump(mode="json") for name, section in cfg.sections().items()},
@@ -97,6 +100,7 @@ class Job:
     kind can), and each unit still writes its own parts."""
 
     units: tuple[Unit, ...]
+    start: int = 0     # trials its units have done already (continued from their agents)
 
     @property
     def name(self) -> str:
@@ -104,15 +108,18 @@ class Job:
 
     @property
     def n_trials(self) -> int:
-        return sum(u.n_trials for u in self.units)
+        """The trials it runs (those after `start`)."""
+        return sum(len(u.seeds) * (u.point.config.trials - self.start) for u in self.units)
 
 
-def plan_jobs(units: list[Unit]) -> list[Job]:
-    """The units grouped into jobs (same point, same seeds), in the order of their first unit."""
+def plan_jobs(units: list[Unit], done: dict[str, int] | None = None) -> list[Job]:
+    """The units grouped into jobs (same point, same seeds, same trials done: `done`, by unit
+    name), in the order of their first unit."""
+    done = done or {}
     jobs: dict[tuple, list[Unit]] = {}
     for unit in units:
-        jobs.setdefault((id(unit.point), unit.seeds), []).append(unit)
-    return [Job(tuple(group)) for group in jobs.values()]
+        jobs.setdefault((id(unit.point), unit.seeds, done.get(unit.name, 0)), []).append(unit)
+    return [Job(tuple(group), start) for (_, _, start), group in jobs.items()]
 
 
 def window_rates(unit: Unit, trials) -> Columns:
@@ -135,25 +142,36 @@ def read_window_rates(unit: Unit, out: Path) -> Columns:
                                (("seed", np.int64), ("trial", np.int64), ("success", bool))})
 
 
-def compute_job(job: Job, on_trials=None) -> dict[str, dict[str, Any]]:
-    """Run a job's units in this process: {learner: {dataset: table}}. `on_trials(n)` is told
-    as trials complete (progress only)."""
+def compute_job(job: Job, out: str, on_trials=None) -> dict[str, dict[str, Any]]:
+    """Run a job's units in this process, continued from their saved agents in `out` if the
+    job starts after trial 0: {learner: {dataset: table, AGENT: saved agent}}. `on_trials(n)`
+    is told as trials complete (progress only)."""
     first = job.units[0]
     cfg = first.point.config
+    start = ({u.learner: read_agent(agent_path(Path(out), u.name)) for u in job.units}
+             if job.start else None)
     return tasks.get(cfg.task.kind).run_units(cfg, [u.learner for u in job.units],
-                                              list(first.seeds), on_trials)
+                                              list(first.seeds), on_trials, start)
 
 
 def write_job(job: Job, out: str, by_learner: dict[str, dict[str, Any]]
               ) -> list[tuple[Columns | None, Exception | None]]:
-    """Write each of a job's units' parts; returns per unit its per-seed window rates, or the
-    error that kept its parts from being written (the others are written all the same)."""
+    """Write each of a job's units' parts (a continued unit's: its rows on disk before the
+    job's start, then the new ones), then its agent; returns per unit its per-seed window
+    rates, or the error that kept its parts from being written (the others are written all
+    the same)."""
     done = []
     for unit in job.units:
-        tables = by_learner[unit.learner]
+        tables = dict(by_learner[unit.learner])
+        agent = tables.pop(AGENT)
         try:
-            write_parts(Path(out), unit.name, {k: with_columns(t, unit.point.columns)
-                                               for k, t in tables.items()})
+            tables = {k: with_columns(t, unit.point.columns) for k, t in tables.items()}
+            if job.start:   # every dataset on disk too: a killed continuation's rows go
+                tables = {k: continued_part(Path(out), k, unit.name, tables.get(k), job.start,
+                                            unit.seeds)
+                          for k in sorted(set(tables) | set(unit_datasets(Path(out), unit.name)))}
+            write_parts(Path(out), unit.name, tables)
+            write_agent(agent_path(Path(out), unit.name), agent)
         except Exception as e:  # noqa: BLE001 - one unit's failure is reported as that unit's
             done.append((None, e))
             continue
@@ -163,9 +181,4 @@ def write_job(job: Job, out: str, by_learner: dict[str, dict[str, Any]]
 
 def run_job(job: Job, out: str, on_trials=None):
     """compute_job, then write_job: a job run and written in this process."""
-    return write_job(job, out, compute_job(job, on_trials))
-
-
-def run_unit(unit: Unit, out: str, on_trials=None):
-    """One unit alone: run_job of a job of one."""
-    return run_job(Job((unit,)), out, on_trials)
+    return write_job(job, out, compute_job(job, out, on_trials))

@@ -111,16 +111,22 @@ class TaskKind:
         """Work its units share, done once in this process before they run (a predictor)."""
 
     def run_unit(self, config, learner: str, seeds: list[int],
-                 on_trials: Callable[[int], None] | None = None) -> dict[str, Any]:
-        """One learner on some seeds: {dataset name: pandas DataFrame}, `trials.parquet` (the
-        results module's TRIALS) among them; `on_trials(n)` is told as trials complete."""
+                 on_trials: Callable[[int], None] | None = None, start=None) -> dict[str, Any]:
+        """One learner on some seeds: {dataset name: table}, `trials.parquet` (the results
+        module's TRIALS) among them, and under AGENT the SavedAgent it leaves; `on_trials(n)`
+        is told as trials complete. `start`, a SavedAgent of fewer trials, continues it: the
+        tables then hold the trials from start.trials on."""
         raise NotImplementedError
 
     def run_units(self, config, learners: list[str], seeds: list[int],
-                  on_trials: Callable[[int], None] | None = None) -> dict[str, dict[str, Any]]:
-        """Several learners on the same seeds, {learner: what run_unit returns}; a kind whose
-        learners can share work on the same seeds (their random draws) overrides it."""
-        return {learner: self.run_unit(config, learner, seeds, on_trials) for learner in learners}
+                  on_trials: Callable[[int], None] | None = None,
+                  start: dict | None = None) -> dict[str, dict[str, Any]]:
+        """Several learners on the same seeds, {learner: what run_unit returns}, each continued
+        from start[learner] if given; a kind whose learners can share work on the same seeds
+        (their random draws) overrides it."""
+        return {learner: self.run_unit(config, learner, seeds, on_trials,
+                                       start[learner] if start else None)
+                for learner in learners}
 
     # -- reading results (mlrl_cli.analysis) -------------------------------------------------------
     def results(self, res):

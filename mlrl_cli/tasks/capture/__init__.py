@@ -49,9 +49,9 @@ class Capture(TaskKind):
         return Binning(config.task)
 
     def check(self, config) -> None:
-        for s in config.dominance_snapshots:
-            if not 1 <= s <= config.trials:
-                raise ValueError(f"dominance_snapshots: {s} is not within 1 ... trials ({config.trials})")
+        for s in config.dominance_snapshots:    # those past `trials`: taken if a run continues there
+            if s < 1:
+                raise ValueError(f"dominance_snapshots: {s} is not a number of trials (>= 1)")
         step = config.task.robot_step
         for name, learner in config.learners.items():
             if (isinstance(learner, OptimalReferenceConfig)
@@ -65,15 +65,15 @@ class Capture(TaskKind):
         warm_up([c for c in configs if c.engine == "numba"])
         solve_optimal(configs)
 
-    def run_unit(self, config, learner, seeds, on_trials=None):
+    def run_unit(self, config, learner, seeds, on_trials=None, start=None):
         from mlrl_cli.tasks.capture.run import run_unit
 
-        return run_unit(config, learner, seeds, on_trials)
+        return run_unit(config, learner, seeds, on_trials, start)
 
-    def run_units(self, config, learners, seeds, on_trials=None):
+    def run_units(self, config, learners, seeds, on_trials=None, start=None):
         from mlrl_cli.tasks.capture.run import run_units
 
-        return run_units(config, learners, seeds, on_trials)
+        return run_units(config, learners, seeds, on_trials, start)
 
     def results(self, res):
         from mlrl_cli.tasks.capture.dominance import CaptureResults

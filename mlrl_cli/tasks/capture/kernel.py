@@ -55,10 +55,11 @@ def _step(t, y, sign, action, z, L, T, R, delta_robot, u, sigma):
 
 @njit(cache=True, nogil=True)
 def run_td_block(
-    q, task, feat_comp, feat_bins, strides, offsets, weights, step_sizes, bias, epsilon, gamma,
+    q, updates, task, feat_comp, feat_bins, strides, offsets, weights, step_sizes, bias, epsilon, gamma,
     q_learning, sign_u, noise, policy, success, steps, returns,
 ):
-    """Run K trials of every run; q [run, cell, action] (three actions) is updated in place.
+    """Run K trials of every run; q [run, cell, action] (three actions) is updated in place,
+    and updates (int64, the same shape) counts the updates of each of its values.
 
     task = (L, T, R, Delta, u, sigma, ydot_max) as float64. Per step: bin the observation,
     phi_k(o) for every layer, Q(o, .) = b + sum_k w_k Q_k(phi_k(o), .) (eq. 12), epsilon-greedy
@@ -88,7 +89,7 @@ def run_td_block(
     cells = np.zeros(n_layers, dtype=np.int64)
     cells_next = np.zeros(n_layers, dtype=np.int64)
     for r in range(q.shape[0]):
-        qr = q[r]
+        qr, nr = q[r], updates[r]
         for k in range(sign_u.shape[1]):
             sign = 1.0 if sign_u[r, k] < 0.5 else -1.0
             y = 0.0
@@ -120,6 +121,7 @@ def run_td_block(
                     delta = reward + gamma * best - q_now
                     for j in range(n_layers):
                         qr[cells[j], a] += step_sizes[j] * delta
+                        nr[cells[j], a] += 1
                     q0, q1, q2 = bias, bias, bias  # the update may have touched o_{t+1}'s cells
                     for j in range(n_layers):
                         cell, w = cells_next[j], weights[j]
@@ -145,6 +147,7 @@ def run_td_block(
                     delta = reward + gamma * q_next - q_now
                     for j in range(n_layers):
                         qr[cells[j], a] += step_sizes[j] * delta
+                        nr[cells[j], a] += 1
                 a = a_next
                 for j in range(n_layers):
                     cells[j] = cells_next[j]
@@ -158,6 +161,7 @@ def run_td_block(
                 if done:
                     for j in range(n_layers):
                         qr[cells[j], a] += step_sizes[j] * (reward - q_now)
+                        nr[cells[j], a] += 1
                     success[r, k] = reward == 1.0
                     steps[r, k] = t + 1
                     returns[r, k] = total

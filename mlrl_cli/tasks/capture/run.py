@@ -15,9 +15,9 @@ import numpy as np
 
 from mlrl_cli.core.dominance import dominance, updated
 from mlrl_cli.core.kernels import feature_strides, layer_tables
-from mlrl_cli.core.learner import MLRL, components
+from mlrl_cli.core.learner import MLRL, components, layout
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.results import DOMINANCE, TRIALS, Columns, trial_columns
+from mlrl_cli.results import AGENT, DOMINANCE, TRIALS, Columns, SavedAgent, trial_columns
 from mlrl_cli.tasks.capture import env, optimal
 from mlrl_cli.tasks.capture.binning import Binning
 from mlrl_cli.tasks.capture.config import (COMPONENTS, UPDATED, CaptureTask,
@@ -42,6 +42,17 @@ class CaptureResult:
     first_layer: tuple[str, ...] = ()
     q: np.ndarray | None = None  # the learner's final tables [run, cell, action]
     updated: dict[int, np.ndarray] | None = None
+    streams: list[dict] | None = None   # each run's bit generators' states at the end
+    trials: int = 0                     # trials done, counting those before a continuation
+    learner: MLRL | None = None
+    first_trial: int = 0
+
+    def agent(self, name: str) -> SavedAgent:
+        """What the run leaves to go on from, or to evaluate."""
+        lr = self.learner
+        return SavedAgent(name, list(self.seeds), self.trials, self.streams,
+                          lr.q if lr else None, lr.updates if lr else None,
+                          {"n_actions": env.N_ACTIONS, **({"layers": layout(lr.layers)} if lr else {})})
 
 
 def run_block_numpy(task: CaptureTask, learner: MLRL | None, reference: str | None,
@@ -92,8 +103,10 @@ def run_block_numpy(task: CaptureTask, learner: MLRL | None, reference: str | No
     return success, steps, returns
 
 
-def _block_edges(n_trials: int, snapshots: list[int]) -> list[int]:
-    edges = set(range(0, n_trials, BLOCK_TRIALS)) | {n_trials} | {s for s in snapshots if s <= n_trials}
+def _block_edges(first: int, n_trials: int, snapshots: list[int]) -> list[int]:
+    """Where blocks of trials end, from trial `first` (a continued run's) to n_trials."""
+    edges = set(range(first, n_trials, BLOCK_TRIALS)) | {first, n_trials} | \
+        {s for s in snapshots if first < s <= n_trials}
     return sorted(edges)
 
 
@@ -119,32 +132,52 @@ def run_captures(
     snapshots: list[int],
     engine: str = "numba",
     on_trials: Callable[[int], None] | None = None,
+    start: dict[str, SavedAgent] | None = None,
 ) -> dict[str, CaptureResult]:
     """Run several learners (or references), {name: config}, on the same seeds: each block of
     trials is drawn once and every learner steps through it, as it would through its own copy
-    of the seeds' streams (the draws do not depend on the learner)."""
+    of the seeds' streams (the draws do not depend on the learner).
+
+    `start`, {name: saved agent} for every learner, continues them from their saved trials
+    (all the same) and streams: the results then hold the trials from there to n_trials."""
     n_runs = len(seeds)
     generators = [run_generators(s) for s in seeds]
-    runs = {name: _LearnerRun(task, cfg, n_runs, n_trials, engine)
+    first = 0
+    if start:
+        saved = next(iter(start.values()))
+        first = saved.trials
+        for streams, state in zip(generators, saved.streams):
+            for name, generator in streams.items():
+                generator.bit_generator.state = state[name]
+    runs = {name: _LearnerRun(task, cfg, n_runs, n_trials - first, engine,
+                              start[name] if start else None)
             for name, cfg in learner_cfgs.items()}
-    edges = _block_edges(n_trials, snapshots)
-    for start, stop in zip(edges[:-1], edges[1:]):
-        draws = draw_block(generators, stop - start, task.steps_per_trial)
+    edges = _block_edges(first, n_trials, snapshots)
+    for begin, stop in zip(edges[:-1], edges[1:]):
+        draws = draw_block(generators, stop - begin, task.steps_per_trial)
         for run in runs.values():
-            run.step_block(task, draws, start, stop, snapshots)
+            run.step_block(task, draws, begin - first, stop - first, stop, snapshots)
             if on_trials:
-                on_trials((stop - start) * n_runs)
-    return {name: run.result(seeds) for name, run in runs.items()}
+                on_trials((stop - begin) * n_runs)
+    streams = [{name: g.bit_generator.state for name, g in run_streams.items()}
+               for run_streams in generators]
+    out = {name: run.result(seeds, streams, n_trials) for name, run in runs.items()}
+    for result in out.values():
+        result.first_trial = first
+    return out
 
 
 class _LearnerRun:
     """One learner's state and outcomes across the blocks of a run_captures."""
 
-    def __init__(self, task: CaptureTask, cfg, n_runs: int, n_trials: int, engine: str):
+    def __init__(self, task: CaptureTask, cfg, n_runs: int, n_trials: int, engine: str,
+                 saved: SavedAgent | None = None):
         self.engine = engine
         self.success, self.steps, self.returns = _outcome_arrays((n_runs, n_trials))
         self.is_td = isinstance(cfg, TDLearnerConfig)
         self.learner = MLRL.from_config(cfg, n_runs, env.N_ACTIONS) if self.is_td else None
+        if self.is_td and saved is not None:
+            self.learner.restore(saved.q, saved.updates)
         self.reference = None if self.is_td else cfg.target
         self.optimum = (optimal.solved(task, cfg) if isinstance(cfg, OptimalReferenceConfig)
                         else None)
@@ -153,8 +186,10 @@ class _LearnerRun:
         self.snaps: dict[int, np.ndarray] = {}
         self.updated: dict[int, np.ndarray] = {}
 
-    def step_block(self, task: CaptureTask, draws: Draws, start: int, stop: int,
+    def step_block(self, task: CaptureTask, draws: Draws, start: int, stop: int, done: int,
                    snapshots: list[int]) -> None:
+        """Trials start ... stop - 1 of this run's arrays; `done`: the trials completed after
+        them (the run's own count, which names the snapshots)."""
         learner = self.learner
         if self.engine == "numpy":
             block = run_block_numpy(task, learner, self.reference, draws, self.optimum)
@@ -167,14 +202,15 @@ class _LearnerRun:
             block = _run_reference_numba(task, self.reference, draws)
         for dst, src in zip((self.success, self.steps, self.returns), block):
             dst[:, start:stop] = src
-        if self.is_td and len(learner.layers) > 1 and stop in snapshots:
-            self.snaps[stop] = dominance(learner.q, learner.layers, learner.bias)
-            self.updated[stop] = updated(learner.q, learner.layers)
+        if self.is_td and len(learner.layers) > 1 and done in snapshots:
+            self.snaps[done] = dominance(learner.q, learner.layers, learner.bias)
+            self.updated[done] = updated(learner.q, learner.layers)
 
-    def result(self, seeds) -> CaptureResult:
+    def result(self, seeds, streams: list[dict], trials: int) -> CaptureResult:
         first = self.learner.layers[0].components if self.is_td else ()
         return CaptureResult(list(seeds), self.success, self.steps, self.returns, self.snaps,
-                             first, self.learner.q if self.is_td else None, self.updated)
+                             first, self.learner.q if self.is_td else None, self.updated,
+                             streams, trials, self.learner)
 
 
 def _compiled_arguments(task, learner: MLRL):
@@ -196,7 +232,7 @@ def _outcome_arrays(shape):
 
 def _run_td_numba(learner: MLRL, compiled, draws: Draws):
     out = _outcome_arrays(draws.sign_u.shape)
-    run_td_block(learner.q, *compiled, learner.bias, learner.epsilon, learner.gamma,
+    run_td_block(learner.q, learner.updates, *compiled, learner.bias, learner.epsilon, learner.gamma,
                  learner.target == "q_learning", draws.sign_u, draws.noise, draws.policy, *out)
     return out
 
@@ -229,26 +265,29 @@ def dominance_table(learner: str, result: CaptureResult) -> Columns | None:
     return columns
 
 
-def run_units(config, learners: list[str], seeds: list[int],
-              on_trials=None) -> dict[str, dict[str, Columns]]:
+def run_units(config, learners: list[str], seeds: list[int], on_trials=None,
+              start: dict[str, SavedAgent] | None = None) -> dict[str, dict]:
     """Units of an experiment config that share their seeds, one per learner, run on the
-    same draws: {learner: {dataset: columns}}, their trials and, for learners of two or more
-    layers, their dominance snapshots."""
+    same draws (continued from `start`, their saved agents, if given): {learner: {dataset:
+    columns, AGENT: saved agent}}, their trials, for learners of two or more layers their
+    dominance snapshots, and the agent each leaves."""
     results = run_captures(config.task, {name: config.learners[name] for name in learners},
                            list(seeds), config.trials, config.dominance_snapshots,
-                           config.engine, on_trials)
+                           config.engine, on_trials, start)
     out = {}
     for learner, result in results.items():
         tables = {TRIALS: trial_columns(learner, result.seeds, result.success, result.steps,
-                                        result.returns)}
+                                        result.returns, result.first_trial)}
         dom = dominance_table(learner, result)
         if dom is not None:
             tables[DOMINANCE] = dom
+        tables[AGENT] = result.agent(learner)
         out[learner] = tables
     return out
 
 
-def run_unit(config, learner: str, seeds: list[int], on_trials=None) -> dict[str, Columns]:
-    """One unit of an experiment config: its trials and, for learners of two or more layers,
-    their dominance snapshots."""
-    return run_units(config, [learner], seeds, on_trials)[learner]
+def run_unit(config, learner: str, seeds: list[int], on_trials=None,
+             start: SavedAgent | None = None) -> dict:
+    """One unit of an experiment config: run_units of one learner."""
+    return run_units(config, [learner], seeds, on_trials,
+                     {learner: start} if start else None)[learner]

@@ -106,10 +106,10 @@ class Guiding(TaskKind):
 
         prepare(points, out, console)
 
-    def run_unit(self, config, learner, seeds, on_trials=None):
+    def run_unit(self, config, learner, seeds, on_trials=None, start=None):
         from mlrl_cli.tasks.guiding.run import run_unit
 
-        return run_unit(config, learner, seeds, on_trials)
+        return run_unit(config, learner, seeds, on_trials, start)
 
     def figures(self, res, point, tail, out, formats):
         """Fig. 8, with the summary window's moving average."""

@@ -13,10 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from mlrl_cli.core.learner import SingleMLRL, components
+from mlrl_cli.core.generators import generator_from, state_of
+from mlrl_cli.core.learner import SingleMLRL, components, layout
 from mlrl_cli.core.predictor import MeshPredictor
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.results import TRIALS, trials_table
+from mlrl_cli.results import AGENT, TRIALS, SavedAgent, trials_table
 from mlrl_cli.tasks.guiding.binning import Binning
 from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, GuidingTask, OracleReference,
                                            PredictorConfig, RandomReference)
@@ -32,6 +33,8 @@ class GuidingResult:
     steps: np.ndarray  # primitives taken
     returns: np.ndarray  # undiscounted sum of rewards
     duration: np.ndarray  # simulated seconds
+    agent: SavedAgent | None = None   # what each run leaves to go on from (its name unset)
+    first: int = 0                    # the first trial's number (a continued run's before)
 
 
 class LearnerAgent:
@@ -93,24 +96,34 @@ class ReferenceAgent:
 
 def run_guiding(task: GuidingTask, learner_cfg, seeds: list[int], n_trials: int,
                 predictor: MeshPredictor | None = None, pcfg: PredictorConfig | None = None,
-                on_trials=None) -> GuidingResult:
+                on_trials=None, start: SavedAgent | None = None) -> GuidingResult:
     """Each seed: one learner (or reference), n_trials trials. A learner learns by eq. 13 with
     gamma ** dt per primitive (eq. 14); a trial cut by the time limit bootstraps from Q(o', a')
-    like any other step (the limit is not part of the task)."""
-    shape = (len(seeds), n_trials)
+    like any other step (the limit is not part of the task). From `start` (a saved agent of
+    fewer trials) if given: the outcomes then hold the trials from start.trials on."""
+    first = start.trials if start else 0
+    shape = (len(seeds), n_trials - first)
     success = np.zeros(shape, dtype=bool)
     steps = np.zeros(shape, dtype=np.int64)
     returns = np.zeros(shape)
     duration = np.zeros(shape)
     learns = isinstance(learner_cfg, TDLearnerConfig)
+    streams, tables = [], []
     for r, seed in enumerate(seeds):
         env_ss, policy_ss = np.random.SeedSequence(seed).spawn(2)
-        policy = np.random.Generator(np.random.PCG64(policy_ss))
         env = GuidingEnv(task)
+        if start:
+            policy = generator_from(start.streams[r]["policy"])
+            env.np_random = generator_from(start.streams[r]["env"])
+        else:
+            policy = np.random.Generator(np.random.PCG64(policy_ss))
         agent = LearnerAgent(learner_cfg, policy, predictor, pcfg) if learns \
             else ReferenceAgent(learner_cfg, policy)
-        for k in range(n_trials):
-            obs, _ = env.reset(seed=int(env_ss.generate_state(1)[0]) if k == 0 else None)
+        if learns and start:
+            agent.learner.restore(start.q[r], start.updates[r])
+        for k in range(n_trials - first):
+            obs, _ = env.reset(seed=int(env_ss.generate_state(1)[0]) if k == 0 and not start
+                               else None)
             action = agent.begin(obs) if learns else agent.begin(env)
             total, n = 0.0, 0
             while True:
@@ -128,17 +141,34 @@ def run_guiding(task: GuidingTask, learner_cfg, seeds: list[int], n_trials: int,
             duration[r, k] = info["time"]
             if on_trials:
                 on_trials(1)
-    return GuidingResult(list(seeds), success, steps, returns, duration)
+        streams.append({"env": state_of(env.np_random), "policy": state_of(policy)})
+        if learns:
+            tables.append((agent.learner.q, agent.learner.updates))
+        env.close()
+    meta = {"n_actions": N_ACTIONS}
+    if learns:
+        meta["layers"] = layout(agent.learner.layers)
+    saved = SavedAgent("", list(seeds), n_trials, streams,
+                       np.stack([q for q, _ in tables]) if learns else None,
+                       np.stack([n for _, n in tables]) if learns else None, meta)
+    return GuidingResult(list(seeds), success, steps, returns, duration, saved, first)
 
 
-def run_unit(config, learner: str, seeds: list[int], on_trials=None) -> dict[str, pd.DataFrame]:
-    """One unit of an experiment config: its trials, with each trial's simulated duration."""
+def run_unit(config, learner: str, seeds: list[int], on_trials=None,
+             start: SavedAgent | None = None) -> dict:
+    """One unit of an experiment config: its trials, with each trial's simulated duration,
+    and the agent it leaves (with which predictor it saw); continued from `start` if given."""
     trained = get_predictor(config.task, config.predictor) if config.predictor else None
     result = run_guiding(config.task, config.learners[learner], list(seeds), config.trials,
-                         trained.predictor if trained else None, config.predictor, on_trials)
-    trials = trials_table(learner, result.seeds, result.success, result.steps, result.returns)
+                         trained.predictor if trained else None, config.predictor, on_trials,
+                         start)
+    trials = trials_table(learner, result.seeds, result.success, result.steps, result.returns,
+                          result.first)
     trials["duration"] = result.duration.reshape(-1)
-    return {TRIALS: trials}
+    result.agent.learner = learner
+    if trained is not None:
+        result.agent.meta["predictor"] = trained.path.name
+    return {TRIALS: trials, AGENT: result.agent}
 
 
 def warm_up(task: GuidingTask) -> None:

@@ -62,10 +62,10 @@ class Gymnasium(TaskKind):
 
             warm_up()
 
-    def run_unit(self, config, learner, seeds, on_trials=None):
+    def run_unit(self, config, learner, seeds, on_trials=None, start=None):
         from mlrl_cli.tasks.gymnasium.run import run_unit
 
-        return run_unit(config, learner, seeds, on_trials)
+        return run_unit(config, learner, seeds, on_trials, start)
 
     def results(self, res):
         from mlrl_cli.tasks.gymnasium.returns import EpisodeResults

@@ -16,6 +16,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
+from mlrl_cli.core.generators import generator_from, state_of
 from mlrl_cli.tasks.gymnasium.config import GymnasiumTask
 
 DRAWS_PER_BLOCK = 1024
@@ -127,6 +128,17 @@ class LiveEnvs:
         """Every run's first reset, seeding its env; the observations [run, ...]."""
         return self.vec.reset(seed=seeds)[0]
 
+    def resume(self, states: list[dict]):
+        """Every run's env's stream set to a saved one and reset from it (a continued run's
+        next episode, as an uninterrupted run resets it); the observations [run, ...]."""
+        for env, state in zip(self._envs, states):
+            env.np_random = generator_from(state)
+        return self.vec.reset()[0]
+
+    def states(self) -> list[dict]:
+        """Each run's env's stream, where its episodes left it."""
+        return [state_of(env.np_random) for env in self._envs]
+
     def step(self, actions: np.ndarray):
         """A step of the runs in the vector env with their actions (`actions` of every run):
         (observations, rewards, terminated, truncated), each of those runs only."""
@@ -162,17 +174,26 @@ class Draws:
     """The learner's uniforms of a batch of runs: a decision of run r takes the next pair
     (u_explore, u_choice) of r's own stream, whichever runs decide beside it."""
 
-    def __init__(self, generators: list[np.random.Generator], block: int = DRAWS_PER_BLOCK):
+    def __init__(self, generators: list[np.random.Generator], block: int = DRAWS_PER_BLOCK,
+                 taken: list[int] | None = None):
+        """`taken`: how many pairs of each generator's first block are used up already (a
+        continued run's; the generators then stand where that block was drawn)."""
         self.generators, self.block = generators, block
+        self.drawn_from = [state_of(g) for g in generators]   # each block's start, to go on
         self.buffer = np.stack([g.random((block, 2)) for g in generators])
-        self.next = np.zeros(len(generators), dtype=np.int64)
+        self.next = np.asarray(taken or [0] * len(generators), dtype=np.int64)
         self._runs = np.arange(len(generators))
+
+    def states(self) -> list[dict]:
+        """Each run's stream as a continued run takes it up: {"policy", "taken"}."""
+        return [{"policy": s, "taken": int(n)} for s, n in zip(self.drawn_from, self.next)]
 
     def take(self, deciding: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A pair for every run, arrays [run]; only the `deciding` runs use theirs up."""
         u = self.buffer[self._runs, self.next]
         self.next += deciding
         for r in np.flatnonzero(self.next == self.block):
+            self.drawn_from[r] = state_of(self.generators[r])
             self.buffer[r] = self.generators[r].random((self.block, 2))
             self.next[r] = 0
         return u[:, 0], u[:, 1]

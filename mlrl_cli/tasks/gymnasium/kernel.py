@@ -23,11 +23,11 @@ def layer_arrays(learner: MLRL, features: list[tuple[str, int]]):
 
 
 @njit(cache=True)
-def learn_step(q, bins, feature, stride, ncomp, offsets, weights, step_sizes, bias, epsilon,
+def learn_step(q, updates, bins, feature, stride, ncomp, offsets, weights, step_sizes, bias, epsilon,
                gamma, q_learning, reward, terminated, u_explore, u_choice, live, cells, action):
     """Every live run's step: eq. 13 on every layer from (o, a, r, o'), then a' at o' (SARSA
     before the update, Q-learning after); `cells` [run, layer] and `action` [run] become o'
-    and a'. `bins` [run, feature] are o''s."""
+    and a'. `bins` [run, feature] are o''s; `updates` counts each value's updates."""
     n_layers, n_actions = offsets.shape[0], q.shape[2]
     nxt = np.empty(n_layers, dtype=np.int64)
     qv = np.empty(n_actions)
@@ -60,6 +60,7 @@ def learn_step(q, bins, feature, stride, ncomp, offsets, weights, step_sizes, bi
         delta = target - q_now
         for k in range(n_layers):
             q[r, cells[r, k], a] += step_sizes[k] * delta
+            updates[r, cells[r, k], a] += 1
         if q_learning:
             for b in range(n_actions):
                 total = bias
@@ -128,5 +129,5 @@ def warm_up() -> None:
     cells, action = np.zeros((1, 1), np.int64), np.zeros(1, np.int64)
     choose(q, bins, table, table, one, zero, floats, 0.0, 0.0, floats, floats, flags, cells, action)
     for q_learning in (False, True):
-        learn_step(q, bins, table, table, one, zero, floats, floats, 0.0, 0.0, 1.0, q_learning,
+        learn_step(q, np.zeros(q.shape, np.int64), bins, table, table, one, zero, floats, floats, 0.0, 0.0, 1.0, q_learning,
                    floats, ~flags, floats, floats, flags, cells, action)

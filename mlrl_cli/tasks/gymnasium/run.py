@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from mlrl_cli.core.learner import MLRL, components
-from mlrl_cli.results import TRIALS, trials_table
+from mlrl_cli.core.generators import generator_from
+from mlrl_cli.core.learner import MLRL, components, layout
+from mlrl_cli.results import AGENT, TRIALS, SavedAgent, trials_table
 from mlrl_cli.tasks.gymnasium import kernel
 from mlrl_cli.tasks.gymnasium.binning import Observation
 from mlrl_cli.tasks.gymnasium.config import GymnasiumTask, Success
@@ -33,6 +34,8 @@ class EpisodeResult:
     returns: np.ndarray
     q: np.ndarray
     env_steps: int = 0          # steps of the vector env, times its runs (the benchmark's unit)
+    agent: SavedAgent | None = None   # what the learner leaves to go on from (its name unset)
+    first: int = 0              # the first episode's number (a continued run's trials before)
 
 
 def is_success(success: Success, terminated, truncated, total) -> np.ndarray:
@@ -89,7 +92,7 @@ class Compiled(Reference):
 
     def learn(self, bins, reward, terminated, u, live) -> None:
         lr = self.learner
-        kernel.learn_step(lr.q, self._bins(bins), *self.layers, lr.bias, lr.epsilon, lr.gamma,
+        kernel.learn_step(lr.q, lr.updates, self._bins(bins), *self.layers, lr.bias, lr.epsilon, lr.gamma,
                           lr.target == "q_learning", reward, terminated, *u, live, self.cells,
                           self.action)
 
@@ -98,22 +101,31 @@ ENGINES = {"numpy": Reference, "numba": Compiled}
 
 
 def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: int,
-                 on_trials=None, engine: str = "numba") -> EpisodeResult:
-    """Each seed: `n_trials` episodes of one learner, all seeds stepping in one vector env."""
+                 on_trials=None, engine: str = "numba",
+                 start: SavedAgent | None = None) -> EpisodeResult:
+    """Each seed: `n_trials` episodes of one learner, all seeds stepping in one vector env;
+    from `start` (a saved agent of fewer episodes) if given: the outcomes then hold the
+    episodes from start.trials on."""
     n_runs = len(seeds)
     envs = LiveEnvs(task, n_runs)
     try:
         space = envs.vec.single_action_space
         observation = Observation(envs.vec.single_observation_space, task.observation)
         learner = MLRL.from_config(learner_cfg, n_runs, n_actions(space))
-        start = int(space.start)
+        first_action = int(space.start)
         features = list(components(learner.layers).items())
         agent = ENGINES[engine](learner, features)
         streams = [run_streams(s) for s in seeds]
-        draws = Draws([g for _, g in streams])
-        shape = (n_runs, n_trials)
+        first = start.trials if start else 0
+        if start:
+            learner.restore(start.q, start.updates)
+            draws = Draws([generator_from(s["policy"]) for s in start.streams],
+                          taken=[s["taken"] for s in start.streams])
+        else:
+            draws = Draws([g for _, g in streams])
+        shape = (n_runs, n_trials - first)
         success, steps, returns = np.zeros(shape, bool), np.zeros(shape, np.int64), np.zeros(shape)
-        episode = np.zeros(n_runs, dtype=np.int64)
+        episode = np.full(n_runs, first, dtype=np.int64)
         length = np.zeros(n_runs, dtype=np.int64)
         total = np.zeros(n_runs)
         live = np.ones(n_runs, dtype=bool)         # runs still in their episodes
@@ -124,13 +136,14 @@ def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: i
             cols[envs.runs] = observation.columns(obs, len(envs.runs))
             return observation.bins(cols, features)
 
-        obs = envs.reset([env_seed for env_seed, _ in streams])
+        obs = (envs.resume([s["env"] for s in start.streams]) if start
+               else envs.reset([env_seed for env_seed, _ in streams]))
         cols = observation.columns(obs, n_runs)
         agent.choose(bins_of(obs), live, draws.take(live))
         n_steps, reported = 0, 0
         while live.any():
             obs, reward[envs.runs], terminated[envs.runs], truncated[envs.runs] = \
-                envs.step(agent.action + start)
+                envs.step(agent.action + first_action)
             n_steps += len(envs.runs)
             agent.learn(bins_of(obs), reward, terminated, draws.take(live), live)
             length += live
@@ -138,7 +151,7 @@ def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: i
             ended = live & (terminated | truncated)
             if not ended.any():
                 continue
-            r, k = np.flatnonzero(ended), episode[ended]
+            r, k = np.flatnonzero(ended), episode[ended] - first
             success[r, k] = is_success(task.success, terminated[r], truncated[r], total[r])
             steps[r, k], returns[r, k] = length[r], total[r]
             episode[r] += 1
@@ -148,21 +161,28 @@ def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: i
             if again.any():   # the next episode's first action, from its first observation
                 agent.choose(bins_of(envs.restart(again)), again, draws.take(again))
             envs.keep(live)
-            done = int(episode.sum())
+            done = int(episode.sum()) - first * n_runs
             if on_trials and done - reported >= n_runs:
                 on_trials(done - reported)
                 reported = done
-        if on_trials and int(episode.sum()) > reported:
-            on_trials(int(episode.sum()) - reported)
-        return EpisodeResult(list(seeds), success, steps, returns, learner.q, n_steps)
+        done = int(episode.sum()) - first * n_runs
+        if on_trials and done > reported:
+            on_trials(done - reported)
+        streams = [{"env": e, **p} for e, p in zip(envs.states(), draws.states())]
+        saved = SavedAgent("", list(seeds), n_trials, streams, learner.q, learner.updates,
+                           {"n_actions": learner.n_actions, "layers": layout(learner.layers)})
+        return EpisodeResult(list(seeds), success, steps, returns, learner.q, n_steps, saved,
+                             first)
     finally:
         envs.close()
 
 
-def run_unit(config, learner: str, seeds: list[int], on_trials=None) -> dict[str, pd.DataFrame]:
+def run_unit(config, learner: str, seeds: list[int], on_trials=None,
+             start: SavedAgent | None = None) -> dict:
     """One unit of an experiment config: its episodes as trials (steps and return are the
-    episode's)."""
+    episode's), and the agent it leaves; continued from `start` if given."""
     result = run_episodes(config.task, config.learners[learner], list(seeds), config.trials,
-                          on_trials, config.engine)
+                          on_trials, config.engine, start)
+    result.agent.learner = learner
     return {TRIALS: trials_table(learner, result.seeds, result.success, result.steps,
-                                 result.returns)}
+                                 result.returns, result.first), AGENT: result.agent}
