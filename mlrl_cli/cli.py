@@ -4,7 +4,6 @@ work is done below it (experiments, analysis, the task kinds). `python -m mlrl_c
 from __future__ import annotations
 
 import functools
-import os
 import sys
 from pathlib import Path
 from typing import Optional
@@ -17,7 +16,6 @@ from mlrl_cli import tasks
 from mlrl_cli.cli_plot import plot, report
 from mlrl_cli.cli_render import render
 from mlrl_cli.errors import ConfigError
-from mlrl_cli import heap
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Multi-layered reinforcement learning (MLRL): train, sweep, plot.")
@@ -54,14 +52,13 @@ def train(
     workers: int = typer.Option(2, help="Local worker processes."),
 ):
     """Run every learner of one config on every seed; write parquet results."""
-    with heap.start_up():  # the collector paused until the first unit runs
-        from mlrl_cli.config import load_experiment
-        from mlrl_cli.experiments.runner import Point
-        from mlrl_cli.schema import to_yaml
+    from mlrl_cli.config import load_experiment
+    from mlrl_cli.experiments.runner import Point
+    from mlrl_cli.schema import to_yaml
 
-        cfg = load_experiment(config, set_ or [])
-        out = out or Path("results") / cfg.name
-        _run([Point(cfg)], out, "train", to_yaml(cfg), workers, None, ["learner"])
+    cfg = load_experiment(config, set_ or [])
+    out = out or Path("results") / cfg.name
+    _run([Point(cfg)], out, "train", to_yaml(cfg), workers, None, ["learner"])
 
 
 def sweep(
@@ -73,15 +70,14 @@ def sweep(
     set_: Optional[list[str]] = SetOption,
 ):
     """Run a grid of configs x learners x seeds, in parallel and resumable."""
-    with heap.start_up():  # the collector paused until the first unit runs
-        from mlrl_cli.experiments.sweep import load_sweep, sweep_yaml
-        from mlrl_cli.results import SWEEP
-        from mlrl_cli.schema import to_yaml
+    from mlrl_cli.experiments.sweep import load_sweep, sweep_yaml
+    from mlrl_cli.results import SWEEP
+    from mlrl_cli.schema import to_yaml
 
-        spec, base, points = load_sweep(sweep_file, set_ or [])
-        out = out or Path("results") / spec.name
-        _run(points, out, "sweep", to_yaml(base), workers, scheduler,
-             list(spec.grid) + ["learner"], extra_files={SWEEP: sweep_yaml(spec, base)})
+    spec, base, points = load_sweep(sweep_file, set_ or [])
+    out = out or Path("results") / spec.name
+    _run(points, out, "sweep", to_yaml(base), workers, scheduler,
+         list(spec.grid) + ["learner"], extra_files={SWEEP: sweep_yaml(spec, base)})
 
 
 def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
@@ -93,9 +89,7 @@ def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
     if outcome.interrupted:
         console.print(f"[yellow]interrupted[/]: {outcome.done} units finished in this run are kept; "
                       "rerun the same command to resume")
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(130)  # skip the pool's orderly shutdown: its workers are already stopped
+        raise typer.Exit(130)
     if outcome.failed:
         table = Table(title=f"{len(outcome.failed)} of {outcome.total} units failed")
         table.add_column("unit")
@@ -138,13 +132,8 @@ for _command in COMMANDS:
 
 
 def main():
-    """The `mlrl` command (console script, `python -m mlrl_cli`): the app, then an exit that
-    skips the interpreter's teardown of the heap (heap.exit_now)."""
-    try:
-        app()
-    except SystemExit as e:
-        heap.exit_now(e.code)
-    heap.exit_now(0)
+    """The `mlrl` command (console script, `python -m mlrl_cli`)."""
+    app()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -14,7 +14,6 @@ from rich.console import Console
 
 from mlrl_cli import tasks
 from mlrl_cli.errors import ConfigError
-from mlrl_cli import heap
 
 console = Console(stderr=True)
 out_console = Console()
@@ -41,36 +40,34 @@ def plot(
                                            show_default="the machine's cores"),
 ):
     """Draw the figures (Figs. 5-8, sweep) and the statistics table of a results folder."""
-    with heap.start_up():   # the collector paused while imports and the read build what lasts
-        from mlrl_cli.analysis.draw import parse_formats, start_drawing
-        from mlrl_cli.analysis.load import load_results
-        from mlrl_cli.analysis.workers import FigureWorkers
-        from mlrl_cli.plots.load import mlrl_learner
-        from mlrl_cli.plots.tables import (display_rows, rich_table, summary, summary_window,
-                                           write_summary)
+    from mlrl_cli.analysis.draw import parse_formats, start_drawing
+    from mlrl_cli.analysis.load import load_results
+    from mlrl_cli.analysis.workers import FigureWorkers
+    from mlrl_cli.plots.load import mlrl_learner
+    from mlrl_cli.plots.tables import (display_rows, rich_table, summary, summary_window,
+                                       write_summary)
 
-        formats = parse_formats(format)
-        with FigureWorkers(workers) as pool:   # they import matplotlib while the results are read
-            res = load_results(results)
-            heap.resume()   # start-up is over: what it built frozen, the collector back on
-            kind = tasks.get(res.kind)
-            out = out or Path(results) / "figures"
-            drawing = start_drawing(res, out, formats, pool)
-            # while the figures are drawn: the statistics, computed and rendered (printed once
-            # the figures are there: an error drawing them is the only output)
-            df, extras = summary(res), kind.summary_extras(res)
-            title = f"{res.config.get('name', Path(results).name)}: {res.kind} task"
-            head, rows = display_rows(df, res.swept, mlrl_learner(res), summary_window(res))
-            with out_console.capture() as tables:
-                out_console.print(rich_table(head, rows,
-                                             f"{title}: mean over seeds [95% bootstrap CI]",
-                                             len(res.swept) + 1))
-                for extra in extras:
-                    if extra.console is not None:
-                        out_console.print(extra.console)
-            with writable(out):
-                drawn = drawing.result()
-                files = write_summary(res, df, extras, out, title, kind.rate)
+    formats = parse_formats(format)
+    with FigureWorkers(workers) as pool:   # they import matplotlib while the results are read
+        res = load_results(results)
+        kind = tasks.get(res.kind)
+        out = out or Path(results) / "figures"
+        drawing = start_drawing(res, out, formats, pool)
+        # while the figures are drawn: the statistics, computed and rendered (printed once
+        # the figures are there: an error drawing them is the only output)
+        df, extras = summary(res), kind.summary_extras(res)
+        title = f"{res.config.get('name', Path(results).name)}: {res.kind} task"
+        head, rows = display_rows(df, res.swept, mlrl_learner(res), summary_window(res))
+        with out_console.capture() as tables:
+            out_console.print(rich_table(head, rows,
+                                         f"{title}: mean over seeds [95% bootstrap CI]",
+                                         len(res.swept) + 1))
+            for extra in extras:
+                if extra.console is not None:
+                    out_console.print(extra.console)
+        with writable(out):
+            drawn = drawing.result()
+            files = write_summary(res, df, extras, out, title, kind.rate)
     out_console.file.write(tables.get())
     out_console.file.flush()
     for note in res.notes + drawn.notes:

@@ -1,80 +1,73 @@
-"""A part's table from plain columns, without pandas: the schema pandas gives the same columns,
-so that a part has the same bytes whether it was built through pandas or not, and arrays made
-from numpy's buffers (pyarrow's own conversions, pa.array and pa.scalar, import pandas to ask
-whether their input is one of its objects).
+"""A part's table in Arrow, from columns: a schema of its own (one Arrow type per numpy dtype,
+no pandas metadata) and arrays made from numpy's buffers, so that a capture run, whose parts
+are plain columns, never imports pandas. pandas reads such a part as it reads any parquet file:
+a column per field, the index a RangeIndex.
 
-This holds for plain columns (`is_plain`): arrays of numbers, booleans or strings, and single
-numbers (within int64), booleans or strings, with no NaN (pandas writes NaN as a null). Their
-schema (pandas' metadata included) depends only on the columns' names and types and on the
-versions of pandas and pyarrow installed. It is computed once, from a one-row template through
-pandas, and kept in a small cache on disk keyed by all of those, so that a run whose parts are
-all plain columns never imports pandas (0.3 s of every `mlrl train`'s start-up). A table with
-any other column (a dict a grid sweeps, a column with NaN) goes through pandas as a whole. The
-cache is only a cache: a missing, unreadable or unwritable one costs that import, never a result.
-
-    $MLRL_CACHE_DIR, else $XDG_CACHE_HOME/mlrl, else ~/.cache/mlrl (LOCALAPPDATA on Windows)
-        part-schema-<digest>.arrow     one schema, as Arrow IPC bytes
+A column is an array of the table's rows or one value for every row. Plain columns (`is_plain`:
+numbers, booleans and strings) are built here; any other (a dict a grid sweeps, a column
+holding None) is left to pyarrow's own conversion of its values. A DataFrame (a task
+that adds its own columns) is its columns, taken the same way: the same columns give the same
+bytes whichever way they came.
 """
 from __future__ import annotations
-
-import hashlib
-import importlib.metadata
-import os
-import sys
-import threading
-from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 
 Columns = dict  # a table as plain columns: {name: numpy array of its rows, or one value for all}
 
-_SCHEMAS: dict[tuple, pa.Schema] = {}
 _INT64 = np.iinfo(np.int64)
 
 
-def cache_dir() -> Path | None:
-    """Where schemas are cached (None: nowhere, as for a user with no home)."""
-    if os.environ.get("MLRL_CACHE_DIR"):
-        return Path(os.environ["MLRL_CACHE_DIR"])
-    try:
-        if sys.platform == "win32":  # pragma: no cover
-            return Path(os.environ.get("LOCALAPPDATA") or Path.home()) / "mlrl" / "Cache"
-        return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mlrl"
-    except RuntimeError:  # no home directory to be found
-        return None
-
-
 def plain_table(table: Columns) -> pa.Table:
-    """`table` in Arrow, as pandas would make it: a column per array, a single value repeated
-    in every row; every array must have the table's number of rows."""
+    """`table` in Arrow: a column per array, a single value repeated in every row; every array
+    must have the table's number of rows."""
     lengths = {len(v) for v in table.values() if np.ndim(v) == 1}
     if len(lengths) != 1:
         raise ValueError(f"a part's columns must have one number of rows, not {sorted(lengths)}")
     (n_rows,) = lengths
-    if not (n_rows and all(map(is_plain, table.values()))):
-        return _through_pandas(table, n_rows)
-    schema = schema_of(table)
-    return pa.Table.from_arrays([array_of(v, f.type, n_rows) for f, v in zip(schema, table.values())],
-                                schema=schema)
+    return pa.Table.from_arrays([column(v, n_rows) for v in table.values()], names=list(table))
+
+
+def frame_columns(frame) -> Columns:
+    """A DataFrame's columns as numpy arrays (strings as objects), for `plain_table`."""
+    return {str(name): frame[name].to_numpy() for name in frame.columns}
+
+
+def column(values, n_rows: int) -> pa.Array:
+    """One column of `n_rows`: from numpy's buffers if it is plain, else by pyarrow."""
+    if is_plain(values):
+        return array_of(values, type_of(values), n_rows)
+    return pa.array(values if np.ndim(values) == 1 else [values] * n_rows)
 
 
 def is_plain(values) -> bool:
-    """Whether a column (an array, or one value for every row) takes the same type and values
-    in Arrow for every value of its kind: numbers (ints within int64), booleans or strings,
-    with no NaN."""
+    """Whether a column (an array, or one value for every row) is numbers (ints within int64),
+    booleans or strings."""
     if np.ndim(values) == 0:
         if isinstance(values, (bool, np.bool_, str)):
             return True
         if isinstance(values, (int, np.integer)):
             return _INT64.min <= values <= _INT64.max
-        return isinstance(values, (float, np.floating)) and not np.isnan(values)
+        return isinstance(values, (float, np.floating))
     values = np.asarray(values)
-    if values.dtype.kind in "biuU":
+    if values.dtype.kind in "biufU":
         return True
-    if values.dtype.kind == "f":
-        return not np.isnan(values).any()
     return values.dtype == object and all(isinstance(v, str) for v in values)
+
+
+def type_of(values) -> pa.DataType:
+    """The Arrow type of a plain column: its numpy dtype's; a Python int int64, a float float64,
+    text a string."""
+    if isinstance(values, str) or np.asarray(values).dtype.kind in "UO":
+        return pa.string()
+    if isinstance(values, (bool, np.bool_)):
+        return pa.bool_()
+    if isinstance(values, int):
+        return pa.int64()
+    if isinstance(values, float):
+        return pa.float64()
+    return pa.from_numpy_dtype(np.asarray(values).dtype)
 
 
 def array_of(values, type: pa.DataType, n_rows: int) -> pa.Array:
@@ -95,72 +88,3 @@ def array_of(values, type: pa.DataType, n_rows: int) -> pa.Array:
     if column.dtype == bool:
         column = np.packbits(column, bitorder="little")
     return pa.Array.from_buffers(type, n_rows, [None, pa.py_buffer(column)])
-
-
-def column_key(table: Columns) -> tuple:
-    """What the schema of a plain `table` depends on: each column's name and dtype (for
-    objects and single values, their Python types)."""
-    return tuple((k, v.dtype.str, type(v[0]) if v.dtype == object else None) if np.ndim(v) == 1
-                 else (k, None, type(v)) for k, v in table.items())
-
-
-def schema_of(table: Columns) -> pa.Schema:
-    """The schema pandas gives a plain `table`'s columns (from memory, the disk cache, or
-    pandas)."""
-    key = column_key(table)
-    if key not in _SCHEMAS:
-        path = _cache_path(key)
-        _SCHEMAS[key] = ((path and _read(path, key))
-                         or _write(path, _through_pandas({k: v[:1] if np.ndim(v) == 1 else v
-                                                          for k, v in table.items()}, 1).schema))
-    return _SCHEMAS[key]
-
-
-def _through_pandas(table: Columns, n_rows: int) -> pa.Table:
-    import pandas as pd
-
-    frame = pd.DataFrame({k: v if np.ndim(v) == 1 else [v] * n_rows for k, v in table.items()})
-    return pa.Table.from_pandas(frame, preserve_index=False)
-
-
-def _versions() -> str:
-    try:
-        pandas = importlib.metadata.version("pandas")
-    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - a dependency
-        pandas = "?"
-    return f"pandas {pandas}, pyarrow {pa.__version__}"
-
-
-def _cache_path(key: tuple) -> Path | None:
-    folder = cache_dir()
-    if folder is None:
-        return None
-    text = repr((_versions(), [(name, dtype, t and f"{t.__module__}.{t.__qualname__}")
-                               for name, dtype, t in key]))
-    return folder / f"part-schema-{hashlib.sha256(text.encode()).hexdigest()[:20]}.arrow"
-
-
-def _read(path: Path, key: tuple) -> pa.Schema | None:
-    """The cached schema, if it is there, readable and names the key's columns."""
-    try:
-        schema = pa.ipc.read_schema(pa.py_buffer(path.read_bytes()))
-    except (OSError, pa.ArrowException):
-        return None
-    return schema if schema.names == [name for name, _, _ in key] else None
-
-
-def _write(path: Path | None, schema: pa.Schema) -> pa.Schema:
-    """Cache `schema` at `path` (renamed into place: a reader sees all of it or nothing)."""
-    if path is None:
-        return schema
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp.write_bytes(schema.serialize().to_pybytes())
-        os.replace(tmp, path)
-    except OSError:  # an unwritable cache: pandas again next run, the same bytes
-        try:
-            tmp.unlink(missing_ok=True)
-        except OSError:
-            pass
-    return schema

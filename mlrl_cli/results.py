@@ -27,7 +27,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from mlrl_cli.errors import ConfigError, ResultsError
-from mlrl_cli.plain_parts import Columns, plain_table
+from mlrl_cli.plain_parts import Columns, frame_columns, plain_table
 
 if TYPE_CHECKING:  # pandas is imported where a DataFrame is made: a run of plain columns skips it
     import pandas as pd
@@ -130,15 +130,9 @@ def is_complete(out: Path, unit: str) -> bool:
 
 
 def arrow_table(table: pd.DataFrame | Columns) -> pa.Table:
-    """A part's table in Arrow, from a pandas DataFrame or from plain columns.
-
-    Plain columns get the schema (pandas metadata included) that pandas would give the same
-    columns (plain_parts): a part has the same bytes whichever way it was built, and building
-    it directly costs a fraction of going through pandas.
-    """
-    if not isinstance(table, dict):
-        return pa.Table.from_pandas(table, preserve_index=False)
-    return plain_table(table)
+    """A part's table in Arrow, from a pandas DataFrame or from plain columns: the same columns
+    give the same table either way (plain_parts: numpy's buffers, a schema of its own)."""
+    return plain_table(table if isinstance(table, dict) else frame_columns(table))
 
 
 def with_columns(table: pd.DataFrame | Columns, values: dict) -> pd.DataFrame | Columns:

@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "mlrl_cli"
 # Layers, lowest first: a module imports its own group or a group of a lower rank; groups of
 # one rank (core and the plot kit; experiments and analysis) do not import each other.
 GROUPS = {
-    "foundations": (0, ("mlrl_cli.errors", "mlrl_cli.schema", "mlrl_cli.results", "mlrl_cli.heap",
+    "foundations": (0, ("mlrl_cli.errors", "mlrl_cli.schema", "mlrl_cli.results",
                         "mlrl_cli.plain_parts")),
     "core": (1, ("mlrl_cli.core",)),
     "plot kit": (1, ("mlrl_cli.plots",)),

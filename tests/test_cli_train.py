@@ -213,16 +213,15 @@ runpy.run_module("mlrl_cli.cli", run_name="__main__")
 """
 
 
-def test_a_run_never_imports_pandas_once_its_part_schemas_are_cached(tmp_path):
-    """pandas costs every run 0.3 s of start-up: a capture run (its units in this process
-    with one worker) writes its parts and summary without it, from the second run on."""
-    env = {**os.environ, "MLRL_CACHE_DIR": str(tmp_path / "cache")}
-    for run, expected in (("first", "True"), ("second", "False")):
+def test_a_capture_run_never_imports_pandas(tmp_path):
+    """pandas costs a run 0.3 s of start-up: a capture run (its units in this process with one
+    worker) writes its parts and summary without it, the first time as every other."""
+    for run in ("first", "second"):
         res = subprocess.run([sys.executable, "-c", RUN_IN_PROCESS, "train", str(SMOKE),
                               "--out", str(tmp_path / run), "--workers", "1"],
-                             capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+                             capture_output=True, text=True, cwd=ROOT, timeout=300)
         assert res.returncode == 0, res.stderr
-        assert res.stdout.strip().endswith(f"imported pandas: {expected}"), run
+        assert res.stdout.strip().endswith("imported pandas: False"), run
     assert tree_bytes(tmp_path / "first") == tree_bytes(tmp_path / "second")
 
 

@@ -27,7 +27,6 @@ import threading
 import traceback
 from typing import Callable
 
-from mlrl_cli import heap
 from mlrl_cli.errors import ConfigError
 
 
@@ -112,9 +111,6 @@ def _first_worker(pipes) -> None:
     for here, _ in pipes:
         here.close()       # the parent's ends: when the parent is gone, recv() ends
     from mlrl_cli.plots import figures  # noqa: F401
-    # The parent's pause (if it paused) ends here for the workers: what the imports built is
-    # frozen, so their collections never walk it (nor touch its pages, which they share)
-    heap.resume()
     children = []
     for k, (_, there) in enumerate(pipes[1:], start=1):
         pid = os.fork()

@@ -3,11 +3,12 @@ results folder (one run at a time) and claim it for the plan, let each task kind
 not yet on disk."""
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 
 from rich.console import Console
 
-from mlrl_cli import heap, tasks
+from mlrl_cli import tasks
 from mlrl_cli.errors import ConfigError
 from mlrl_cli.experiments.execute import Outcome, connect, execute
 from mlrl_cli.experiments.runner import Point, by_kind, plan_hash, plan_units
@@ -27,9 +28,9 @@ def run_plan(points: list[Point], out: Path, run: str, resolved_yaml: str, worke
         with hold(out):  # one run at a time: a second one is refused before it writes anything
             claim(out, plan_hash(units), run, units[0].point.config.name if units else "",
                   len(units), resolved_yaml, extra_files)
-            # start-up (imports, config, plan) is over: the collector is back on before any
-            # task kind works (a kind's preparation, the warm-up, the units)
-            heap.resume()
+            # what start-up built (imports, config, plan) lives as long as the process: frozen,
+            # the collections of forked workers never walk it nor copy its pages
+            gc.freeze()
             for kind, of_kind in by_kind(points).items():
                 tasks.get(kind).prepare(of_kind, out, console)
             return execute(units, out, workers=workers, client=client, console=console)
