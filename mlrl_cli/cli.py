@@ -125,7 +125,18 @@ def print_summary(window: int, by: list[str], learners, what: str, outcome) -> N
     out_console.print(table)
 
 
-COMMANDS = (train, sweep, plot, report, render)
+def schema(
+    sweep: bool = typer.Option(False, "--sweep", help="The schema of a sweep file instead."),
+):
+    """Print the JSON Schema of an experiment config (or of a sweep file), for editors."""
+    import json
+
+    from mlrl_cli.config import json_schema
+
+    out_console.file.write(json.dumps(json_schema(sweep), indent=1) + "\n")
+
+
+COMMANDS = (train, sweep, plot, report, render, schema)
 """Every command, registered the one way: by its function's name, user errors exit with code 2."""
 for _command in COMMANDS:
     app.command(name=_command.__name__)(user_errors(_command))

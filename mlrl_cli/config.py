@@ -6,10 +6,10 @@ cause is a one-line `ConfigError` naming the file and the field.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal, get_args
+from typing import Annotated, Any, Literal, Union, get_args
 
-from pydantic import (BeforeValidator, Field, SerializeAsAny, ValidationInfo, field_validator,
-                      model_validator)
+from pydantic import (BeforeValidator, Field, SerializeAsAny, ValidationInfo, create_model,
+                      field_validator, model_validator)
 from pydantic_core import PydanticCustomError, PydanticKnownError
 
 from mlrl_cli import tasks
@@ -237,3 +237,28 @@ class SweepConfig(Strict):
 def load_experiment(path: Path, overrides: list[str] = ()) -> ExperimentConfig:
     data = apply_overrides(read_yaml(path), list(overrides), str(path))
     return validate(ExperimentConfig, data, str(path))
+
+
+# -- JSON Schema (`mlrl schema`, docs/schema/) ------------------------------------------------------
+
+def json_schema(sweep: bool = False) -> dict:
+    """The JSON Schema of an experiment config (of a sweep file with `sweep`), from pydantic's
+    model_json_schema. ExperimentConfig reads `task`, the learners and the sections through
+    their kinds' models (BeforeValidators, invisible to a schema); the schema's model names those
+    models instead: the task one of every kind's, chosen by `kind`; a learner `td` or one of
+    every kind's references; a section the models of the kinds that own it."""
+    if sweep:
+        return SweepConfig.model_json_schema()
+    kinds = tasks.all_kinds()
+    learner = Union[(TDLearnerConfig, *(m for k in kinds for m in k.references))]
+    fields = ExperimentConfig.model_fields
+    sections = {name: (Union[tuple(k.sections[name] for k in kinds if name in k.sections)] | None,
+                       Field(None, description=fields[name].description)) for name in SECTIONS}
+    own = {"task": (Union[tuple(k.config_model for k in kinds)],
+                    Field(discriminator="kind", description=fields["task"].description)),
+           "learners": (dict[str, learner],
+                        Field(min_length=1, description=fields["learners"].description)),
+           **sections}
+    model = create_model("ExperimentConfig", __base__=Strict, __doc__=ExperimentConfig.__doc__,
+                         **{name: own.get(name, (f.annotation, f)) for name, f in fields.items()})
+    return model.model_json_schema()

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/experiment.json
 # The paper's capture experiment (section 3.1), with the spec's defaults and sigma^2 = 0.15 as
 # the paper writes it. `mlrl train configs/capture/paper.yaml` writes results/capture-paper/.
 name: capture-paper

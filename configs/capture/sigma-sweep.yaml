@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/sweep.json
 # sigma^2 from well below to the paper's literal 0.15: all five learners, 100 seeds each.
 # `mlrl sweep configs/capture/sigma-sweep.yaml` writes results/capture-sigma-sweep/.
 name: capture-sigma-sweep

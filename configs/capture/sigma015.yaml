@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/experiment.json
 # The capture experiment with sigma = 0.15 (sigma^2 = 0.0225): the reading of the paper
 # in which the noise is smaller than the sign information u. Otherwise as paper.yaml.
 name: capture-sigma015

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/experiment.json
 # A few seconds: every learner of paper.yaml on 4 seeds for 400 trials.
 name: capture-smoke
 task:

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/sweep.json
 # The world's calibration (issue 9): the references of configs/guiding/references.yaml across
 # the flee reach (guided.approach_radius, body to body), the lever of guidability. The default
 # (0.3 m) is the smallest reach on this grid where the true-state oracle succeeds in >= 85% of

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/experiment.json
 # How far the guiding learners go (issue 9, item 5): SARSA1 and MLRL of paper.yaml, the same
 # world, predictor, inputs and parameters, run for 1,000 trials instead of 400, to see whether
 # the best learner stops rising and whether the comparison of paper.yaml changes. SARSA2

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/experiment.json
 # The paper's guiding experiment (sections 3.2, 4.2): SARSA1, SARSA2 and MLRL with the capture
 # task's learning parameters (alpha 0.08, epsilon 0.05, gamma 0.95 per second, b 0.007), each
 # primitive discounted by gamma ** dt (eq. 14), beside the references of references.yaml

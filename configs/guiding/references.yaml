@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/experiment.json
 # The guiding task's references alone (issue 9), the counterparts of the capture task's
 # References 1 and 2: `oracle` herds by the simulator's true poses (which no learner sees),
 # choosing one of the primitives A0 ... A7 per decision: the upper bound of what the primitives

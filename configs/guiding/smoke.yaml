@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/experiment.json
 # A few seconds: the guiding task at its defaults with 60 s trials, a short predictor training,
 # the three learners of the paper (4.2) and the two references on 2 seeds.
 # `mlrl render configs/guiding/smoke.yaml --seed 0 --out smoke.gif` animates one 60 s trial;

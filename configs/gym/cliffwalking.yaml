@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/experiment.json
 # Sutton & Barto's cliff walking (Example 6.6, Fig. 6.4) on Gymnasium's CliffWalking-v1:
 # SARSA and Q-learning with the book's parameters (epsilon 0.1, alpha 0.5, gamma 1, tables
 # starting at 0), and MLRL with a coarse layer (the column alone) beside the full one.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/experiment.json
 # FrozenLake-v1, the slippery 4x4 lake (Discrete(16) observation, s = 4 row + col; 4 actions;
 # reward 1 at the goal, 0 elsewhere; a hole ends the episode; 100-step limit).
 # `mlrl train configs/gym/frozenlake.yaml && mlrl plot results/gym-frozenlake`

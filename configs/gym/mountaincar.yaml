@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../docs/schema/experiment.json
 # MountainCar-v0 (Box observation: position, velocity; 3 actions; -1 a step, 200-step limit):
 # one fine layer against MLRL with a coarse and a fine layer over position and velocity.
 # A truncated episode (the limit) bootstraps; reaching the flag terminates.
