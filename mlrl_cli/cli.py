@@ -100,6 +100,10 @@ def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
         console.print("rerun the same command to retry only the failed units")
         raise typer.Exit(1)
     cfg = points[0].config
+    if cfg.summary_window > cfg.trials:
+        console.print(f"[yellow]note[/]: summary_window {cfg.summary_window:,} is longer than the "
+                      f"run's {cfg.trials:,} trials: its first and last windows are the whole run",
+                      highlight=False, soft_wrap=True)
     print_summary(min(cfg.summary_window, cfg.trials), by, cfg.learners,
                   tasks.get(cfg.task.kind).rate, outcome)
     console.print(f"results in [bold]{out}[/]")

@@ -18,6 +18,8 @@ from mlrl_cli.schema import Strict, apply_overrides, read_yaml, validate
 from mlrl_cli.tasks.kind import TaskConfig
 
 LEARNER_KINDS = ("td", "reference")
+KIND_DEFAULT = (" (TaskKind.defaults, listed in docs/configs.md with their sources: the paper's "
+                "for the capture task, choices for the others)")
 SECTIONS = ("predictor",)
 """The top-level fields that belong to a task kind (`TaskKind.sections`)."""
 
@@ -121,11 +123,12 @@ class ExperimentConfig(Strict):
         "shipped configs); each runs on every seed.",
     )
     seeds: int | list[int] = Field(
-        100,
+        None,
         description="N means the seeds 0 ... N-1; a list gives the seeds themselves (each >= 0). "
-        "Default 100 (paper: 100 runs per learner).",
+        f"Default: the task kind's{KIND_DEFAULT}.",
     )
-    trials: int = Field(20000, ge=1, description="Trials per run. Default 20,000 (paper: one set).")
+    trials: int = Field(None, ge=1, description="Trials (episodes) per run. Default: the task "
+                        f"kind's{KIND_DEFAULT}.")
     dominance_snapshots: list[int] = Field(
         [2000, 20000],
         description="Take D_1 (eq. 15) after these many trials [trials]. Default 2,000 and "
@@ -139,9 +142,9 @@ class ExperimentConfig(Strict):
         "left out). Default 2,000 and 20,000 (spec: early and late).",
     )
     summary_window: int = Field(
-        2000, ge=1,
-        description="Trials at the start and at the end over which the summary's capture rate "
-        "is taken [trials]. Default 2,000 (paper's moving-average window).",
+        None, ge=1,
+        description="Trials at the start and at the end over which the summary's rates are "
+        f"taken [trials]. Default: the task kind's{KIND_DEFAULT}.",
     )
     seeds_per_unit: int = Field(
         10, ge=1,
@@ -157,6 +160,17 @@ class ExperimentConfig(Strict):
         description="'numba': the compiled loop; 'numpy': the reference implementation it is "
         "tested against (same results, slower). Default numba (choice).",
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _kind_defaults(cls, data):
+        """The task-dependent fields a config leaves out: its task kind's `defaults`."""
+        if isinstance(data, dict):
+            task = data.get("task")
+            kind = task.get("kind") if isinstance(task, dict) else getattr(task, "kind", None)
+            if kind in tasks.names():
+                return {**tasks.get(kind).defaults, **data}
+        return data
 
     @field_validator("seeds")
     @classmethod

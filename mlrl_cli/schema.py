@@ -3,11 +3,13 @@ overrides, and one-line messages for validation errors (`ConfigError`, naming th
 field). Knows no model in particular."""
 from __future__ import annotations
 
+import difflib
 from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
+from pydantic_core import PydanticCustomError
 
 from mlrl_cli.errors import ConfigError
 
@@ -16,6 +18,25 @@ class Strict(BaseModel):
     """Base of every config model: unknown keys are errors, never silently ignored."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _unknown_keys(cls, data):
+        """Unknown keys, each with the nearest known field (difflib), before pydantic's own
+        check would name them without one."""
+        if isinstance(data, dict) and cls.model_config.get("extra") == "forbid":
+            unknown = [k for k in data if k not in cls.model_fields]
+            if unknown:
+                raise PydanticCustomError("unknown_fields", "unknown field",
+                                          {"fields": [(str(k), nearest(str(k), cls.model_fields))
+                                                      for k in unknown]})
+        return data
+
+
+def nearest(word: str, known) -> str | None:
+    """The known name closest to `word`, if one is close enough to be what was meant."""
+    close = difflib.get_close_matches(word, list(known), n=1, cutoff=0.6)
+    return close[0] if close else None
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
@@ -92,7 +113,7 @@ def _describe(error: dict, data) -> str:
     loc = _field_path([p for p in error["loc"] if not str(p).startswith("function-")], data)
     msg = error["msg"].removeprefix("Value error, ")
     got = error.get("input")
-    shown = "" if error["type"] in ("missing", "extra_forbidden") or isinstance(got, (dict, list)) \
+    shown = "" if error["type"] in ("missing", "extra_forbidden", "unknown_fields") or isinstance(got, (dict, list)) \
         else f" (got {got!r})"
     if error["type"] in ("union_tag_invalid", "union_tag_not_found"):
         # a discriminated union's tag (kind, target): name the field and the values it takes
@@ -104,7 +125,11 @@ def _describe(error: dict, data) -> str:
         shown = ""
     if error["type"] == "extra_forbidden":
         msg = "unknown field"
-    return f"{loc or '(top level)'}: {msg}{shown}"
+    if error["type"] == "unknown_fields":
+        return "; ".join(f"{loc + '.' if loc else ''}{field}: unknown field"
+                         + (f" (did you mean {near}?)" if near else "")
+                         for field, near in error["ctx"]["fields"])
+    return f"{loc}: {msg}{shown}" if loc else f"{msg}{shown}"
 
 
 def format_validation_error(source: str, err: ValidationError, data=None) -> str:

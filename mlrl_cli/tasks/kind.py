@@ -76,6 +76,9 @@ class TaskKind:
     """Its reference policies' models: `kind: reference` learners, told apart by `target`."""
     sections: dict[str, type[Strict]] = {}
     """Top-level config sections it owns, by field name (the guiding task: `predictor`)."""
+    defaults: dict[str, int] = {}
+    """The experiment fields a config may leave out that depend on the task (`seeds`, `trials`,
+    `summary_window`), with the values it then gets."""
     rate: str = "success rate"
     """What the mean success of trials is called in tables and figures."""
     field_labels: dict[str, tuple[str, str]] = {}

@@ -73,6 +73,7 @@ class Guiding(TaskKind):
     references = (OracleReference, RandomReference)
     sections = {"predictor": PredictorConfig}
     rate = RATE
+    defaults = {"seeds": 20, "trials": 400, "summary_window": 50}  # configs/guiding/paper.yaml's
     figure_stems = ("success_rate*",)
     report_inputs = REPORT_INPUTS
     can_render = True

@@ -26,6 +26,7 @@ class Gymnasium(TaskKind):
     name = "gymnasium"
     config_model = GymnasiumTask
     rate = RATE
+    defaults = {"seeds": 10, "trials": 500, "summary_window": 50}  # choice: a quick first run
     figure_stems = ("episode_return*", "success_rate*")
     curve_windows = (CURVE_WINDOW,)
 
