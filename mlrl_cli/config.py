@@ -18,7 +18,7 @@ from mlrl_cli.schema import Strict, apply_overrides, read_yaml, validate
 from mlrl_cli.tasks.kind import TaskConfig
 
 LEARNER_KINDS = ("td", "reference")
-KIND_DEFAULT = (" (TaskKind.defaults, listed in docs/configs.md with their sources: the paper's "
+KIND_DEFAULT = (" (TaskKind.defaults, listed in docs/config-reference.md with their sources: the paper's "
                 "for the capture task, choices for the others)")
 SECTIONS = ("predictor",)
 """The top-level fields that belong to a task kind (`TaskKind.sections`)."""
