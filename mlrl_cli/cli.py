@@ -16,7 +16,6 @@ from mlrl_cli import tasks
 from mlrl_cli.cli_plot import plot, report
 from mlrl_cli.cli_render import render
 from mlrl_cli.errors import ConfigError
-from mlrl_cli import heap
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Multi-layered reinforcement learning (MLRL): train, sweep, plot.")
@@ -53,14 +52,13 @@ def train(
     workers: int = typer.Option(2, help="Local worker processes."),
 ):
     """Run every learner of one config on every seed; write parquet results."""
-    with heap.start_up():  # the collector paused until the first unit runs
-        from mlrl_cli.config import load_experiment
-        from mlrl_cli.experiments.runner import Point
-        from mlrl_cli.schema import to_yaml
+    from mlrl_cli.config import load_experiment
+    from mlrl_cli.experiments.runner import Point
+    from mlrl_cli.schema import to_yaml
 
-        cfg = load_experiment(config, set_ or [])
-        out = out or Path("results") / cfg.name
-        _run([Point(cfg)], out, "train", to_yaml(cfg), workers, None, ["learner"])
+    cfg = load_experiment(config, set_ or [])
+    out = out or Path("results") / cfg.name
+    _run([Point(cfg)], out, "train", to_yaml(cfg), workers, None, ["learner"])
 
 
 def sweep(
@@ -72,15 +70,14 @@ def sweep(
     set_: Optional[list[str]] = SetOption,
 ):
     """Run a grid of configs x learners x seeds, in parallel and resumable."""
-    with heap.start_up():  # the collector paused until the first unit runs
-        from mlrl_cli.experiments.sweep import load_sweep, sweep_yaml
-        from mlrl_cli.results import SWEEP
-        from mlrl_cli.schema import to_yaml
+    from mlrl_cli.experiments.sweep import load_sweep, sweep_yaml
+    from mlrl_cli.results import SWEEP
+    from mlrl_cli.schema import to_yaml
 
-        spec, base, points = load_sweep(sweep_file, set_ or [])
-        out = out or Path("results") / spec.name
-        _run(points, out, "sweep", to_yaml(base), workers, scheduler,
-             list(spec.grid) + ["learner"], extra_files={SWEEP: sweep_yaml(spec, base)})
+    spec, base, points = load_sweep(sweep_file, set_ or [])
+    out = out or Path("results") / spec.name
+    _run(points, out, "sweep", to_yaml(base), workers, scheduler,
+         list(spec.grid) + ["learner"], extra_files={SWEEP: sweep_yaml(spec, base)})
 
 
 def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
@@ -98,6 +95,10 @@ def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
         console.print("rerun the same command to retry only the failed units")
         raise typer.Exit(1)
     cfg = points[0].config
+    if cfg.summary_window > cfg.trials:
+        console.print(f"[yellow]note[/]: summary_window {cfg.summary_window:,} is longer than the "
+                      f"run's {cfg.trials:,} trials: its first and last windows are the whole run",
+                      highlight=False, soft_wrap=True)
     print_summary(min(cfg.summary_window, cfg.trials), by, cfg.learners,
                   tasks.get(cfg.task.kind).rate, outcome)
     console.print(f"results in [bold]{out}[/]")
@@ -137,20 +138,26 @@ def print_summary(window: int, by: list[str], learners, what: str, outcome) -> N
     out_console.print(table)
 
 
-COMMANDS = (train, sweep, plot, report, render)
+def schema(
+    sweep: bool = typer.Option(False, "--sweep", help="The schema of a sweep file instead."),
+):
+    """Print the JSON Schema of an experiment config (or of a sweep file), for editors."""
+    import json
+
+    from mlrl_cli.config import json_schema
+
+    out_console.file.write(json.dumps(json_schema(sweep), indent=1) + "\n")
+
+
+COMMANDS = (train, sweep, plot, report, render, schema)
 """Every command, registered the one way: by its function's name, user errors exit with code 2."""
 for _command in COMMANDS:
     app.command(name=_command.__name__)(user_errors(_command))
 
 
 def main():
-    """The `mlrl` command (console script, `python -m mlrl_cli`): the app, then an exit that
-    skips the interpreter's teardown of the heap (heap.exit_now)."""
-    try:
-        app()
-    except SystemExit as e:
-        heap.exit_now(e.code)
-    heap.exit_now(0)
+    """The `mlrl` command (console script, `python -m mlrl_cli`)."""
+    app()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -6,10 +6,10 @@ cause is a one-line `ConfigError` naming the file and the field.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal, get_args
+from typing import Annotated, Any, Literal, Union, get_args
 
-from pydantic import (BeforeValidator, Field, SerializeAsAny, ValidationInfo, field_validator,
-                      model_validator)
+from pydantic import (BeforeValidator, Field, SerializeAsAny, ValidationInfo, create_model,
+                      field_validator, model_validator)
 from pydantic_core import PydanticCustomError, PydanticKnownError
 
 from mlrl_cli import tasks
@@ -18,6 +18,8 @@ from mlrl_cli.schema import Strict, apply_overrides, read_yaml, validate
 from mlrl_cli.tasks.kind import TaskConfig
 
 LEARNER_KINDS = ("td", "reference")
+KIND_DEFAULT = (" (TaskKind.defaults, listed in docs/config-reference.md with their sources: the paper's "
+                "for the capture task, choices for the others)")
 SECTIONS = ("predictor",)
 """The top-level fields that belong to a task kind (`TaskKind.sections`)."""
 
@@ -121,11 +123,12 @@ class ExperimentConfig(Strict):
         "shipped configs); each runs on every seed.",
     )
     seeds: int | list[int] = Field(
-        100,
+        None,
         description="N means the seeds 0 ... N-1; a list gives the seeds themselves (each >= 0). "
-        "Default 100 (paper: 100 runs per learner).",
+        f"Default: the task kind's{KIND_DEFAULT}.",
     )
-    trials: int = Field(20000, ge=1, description="Trials per run. Default 20,000 (paper: one set).")
+    trials: int = Field(None, ge=1, description="Trials (episodes) per run. Default: the task "
+                        f"kind's{KIND_DEFAULT}.")
     dominance_snapshots: list[int] = Field(
         [2000, 20000],
         description="Take D_1 (eq. 15) after these many trials [trials]; those past `trials` "
@@ -140,9 +143,9 @@ class ExperimentConfig(Strict):
         "left out). Default 2,000 and 20,000 (spec: early and late).",
     )
     summary_window: int = Field(
-        2000, ge=1,
-        description="Trials at the start and at the end over which the summary's capture rate "
-        "is taken [trials]. Default 2,000 (paper's moving-average window).",
+        None, ge=1,
+        description="Trials at the start and at the end over which the summary's rates are "
+        f"taken [trials]. Default: the task kind's{KIND_DEFAULT}.",
     )
     seeds_per_unit: int = Field(
         10, ge=1,
@@ -158,6 +161,17 @@ class ExperimentConfig(Strict):
         description="'numba': the compiled loop; 'numpy': the reference implementation it is "
         "tested against (same results, slower). Default numba (choice).",
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _kind_defaults(cls, data):
+        """The task-dependent fields a config leaves out: its task kind's `defaults`."""
+        if isinstance(data, dict):
+            task = data.get("task")
+            kind = task.get("kind") if isinstance(task, dict) else getattr(task, "kind", None)
+            if kind in tasks.names():
+                return {**tasks.get(kind).defaults, **data}
+        return data
 
     @field_validator("seeds")
     @classmethod
@@ -238,3 +252,28 @@ class SweepConfig(Strict):
 def load_experiment(path: Path, overrides: list[str] = ()) -> ExperimentConfig:
     data = apply_overrides(read_yaml(path), list(overrides), str(path))
     return validate(ExperimentConfig, data, str(path))
+
+
+# -- JSON Schema (`mlrl schema`, docs/schema/) ------------------------------------------------------
+
+def json_schema(sweep: bool = False) -> dict:
+    """The JSON Schema of an experiment config (of a sweep file with `sweep`), from pydantic's
+    model_json_schema. ExperimentConfig reads `task`, the learners and the sections through
+    their kinds' models (BeforeValidators, invisible to a schema); the schema's model names those
+    models instead: the task one of every kind's, chosen by `kind`; a learner `td` or one of
+    every kind's references; a section the models of the kinds that own it."""
+    if sweep:
+        return SweepConfig.model_json_schema()
+    kinds = tasks.all_kinds()
+    learner = Union[(TDLearnerConfig, *(m for k in kinds for m in k.references))]
+    fields = ExperimentConfig.model_fields
+    sections = {name: (Union[tuple(k.sections[name] for k in kinds if name in k.sections)] | None,
+                       Field(None, description=fields[name].description)) for name in SECTIONS}
+    own = {"task": (Union[tuple(k.config_model for k in kinds)],
+                    Field(discriminator="kind", description=fields["task"].description)),
+           "learners": (dict[str, learner],
+                        Field(min_length=1, description=fields["learners"].description)),
+           **sections}
+    model = create_model("ExperimentConfig", __base__=Strict, __doc__=ExperimentConfig.__doc__,
+                         **{name: own.get(name, (f.annotation, f)) for name, f in fields.items()})
+    return model.model_json_schema()
