@@ -21,14 +21,14 @@ components:
                         physics steps (chipmunk's step, the guided robot's IR sensing and
                         rules, the guiding robot's control, the neck) and the quick looks
                         between them (their camera image, colour statistics and estimate);
-                        on the per-step path (a hook, as `mlrl render` uses) Controller.run
-                        and .step, GuidingWorld.step / .step_driven, pymunk's Space.step
-    IR sensing          guided.senses called from Python (the per-step path only)
-    guided robot rules  GuidingWorld.guided_command (the per-step path only)
+                        on the per-step path (a hook, as `mlrl render` uses) the same,
+                        one call per step; GuidingWorld.step, pymunk's Space.step
+    IR sensing          guided.senses called from Python (none since issue 23)
+    guided robot rules  GuidingWorld.guided_command (likewise)
     camera              CameraModel.render (the decision's look; the quick looks' on the
                         per-step path)
     perception          Perception.__call__, .detect and .observation (likewise)
-    looks' control      Controller.command and .look, update_estimates (likewise)
+    looks' control      Controller.look, update_estimates (the decision's look)
     learner             LearnerAgent.begin and .learn (bins, predictor, cells, select, learn)
     other               the rest: run_primitive's loop, rewards, resets, the episode loop
 
@@ -69,7 +69,7 @@ from mlrl_cli.tasks.guiding.config import PredictorConfig  # noqa: E402
 from mlrl_cli.tasks.guiding.env import GuidingEnv  # noqa: E402
 from mlrl_cli.tasks.guiding.perception import Perception  # noqa: E402
 from mlrl_cli.tasks.guiding.primitives import Controller  # noqa: E402
-from mlrl_cli.tasks.guiding.chipmunk import SPACE, SPACE_STEP, call_void  # noqa: E402
+from mlrl_cli.tasks.guiding.chipmunk import step_space  # noqa: E402
 from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose  # noqa: E402
 from numba import njit  # noqa: E402
 from mlrl_cli.tasks.guiding import run as experiment  # noqa: E402
@@ -225,9 +225,9 @@ def wrapper_cost(n: int = 200_000) -> tuple[float, float]:
 
 
 @njit
-def _space_steps(cp, n, dt):
+def _space_steps(route, n, dt):
     for _ in range(n):
-        call_void(cp[SPACE_STEP], cp[SPACE], dt)
+        step_space(route, dt)
 
 
 def chipmunk_step_cost(n: int = 20_000) -> float:
@@ -238,7 +238,7 @@ def chipmunk_step_cost(n: int = 20_000) -> float:
     for robot in (world.guided, world.guiding):
         a = robot.pose.angle
         robot.control.velocity = (0.2 * math.cos(a), 0.2 * math.sin(a))
-    cp = world.chipmunk.handles
+    cp = world.chipmunk.use(np.random.default_rng(0))
     _space_steps(cp, 10, task.physics_dt)
     times = []
     for _ in range(5):

@@ -12,14 +12,21 @@ import numpy as np
 import pytest
 from numba import njit
 
-from mlrl_cli.tasks.guiding import guided as mind
+from mlrl_cli.tasks.guiding import guided
 from mlrl_cli.tasks.guiding.camera import CameraModel
 from mlrl_cli.tasks.guiding.config import GuidingTask
 from mlrl_cli.tasks.guiding.geometry import box_corners, box_gap, box_xs_ys, convex_gap, ray_hit
 from mlrl_cli.tasks.guiding.env import GuidingEnv
 from mlrl_cli.tasks.guiding.perception import COLOURS, Perception, _blob
-from mlrl_cli.tasks.guiding.primitives import Controller, Estimates
-from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose, steer, tracks
+from mlrl_cli.tasks.guiding.primitives import SEARCHES, Controller, Estimates
+from mlrl_cli.tasks.guiding.tracks import clip_to_tracks, steer, tracks_of
+from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose
+
+TRACKS = tracks_of(GuidingTask())
+
+
+def tracks(task, v, omega):
+    return clip_to_tracks(v, omega, tracks_of(task))
 
 TASK = GuidingTask()
 S = TASK.arena.size
@@ -250,8 +257,9 @@ def test_senses_equal_the_array_based_reference():
         p, q = random_pair(rng, near=k % 2 == 0)
         for reach in (g.approach_radius, 0.15, 0.3):
             args = (*p, *q, r.length / 2, r.width / 2, g.ir_angle, g.ir_range, reach,
-                    w._static_a, w._static_b)
-            got = mind.senses(*args)
+                    w.static_a, w.static_b)
+            bits, near = guided.senses(*p, *q, reach, w.params.guided)
+            got = (*(bits >> k & 1 != 0 for k in range(4)), near)
             assert got == senses_reference(*args)
             seen.add(got)
     assert len(seen) > 8        # walls, the cage and the other robot seen in many combinations
@@ -314,12 +322,11 @@ def test_world_step_equals_pymunk_public_api():
             a = robot.pose.angle
             robot.control.velocity = (rv * math.cos(a), rv * math.sin(a))
             robot.control.angular_velocity = rw
-        cam = TASK.camera
-        slow.neck = max(-cam.neck_max, min(cam.neck_max, slow.neck + max(-cam.neck_speed, min(cam.neck_speed, neck)) * TASK.physics_dt))
+        cam, s = TASK.camera, slow.state[0]
+        s["neck"] = max(-cam.neck_max, min(cam.neck_max, slow.neck + max(-cam.neck_speed, min(cam.neck_speed, neck)) * TASK.physics_dt))
         slow.space.step(TASK.physics_dt)
-        for robot in (slow.guided, slow.guiding):
-            x, y = robot.body.position
-            robot.pose = Pose(x, y, robot.body.angle)
+        for prefix, robot in (("guided", slow.guided), ("guiding", slow.guiding)):
+            (s[prefix + "_x"], s[prefix + "_y"]), s[prefix + "_angle"] = robot.body.position, robot.body.angle
         assert (fast.guided.pose, fast.guiding.pose, fast.neck, fast.ir, fast.fleeing) == \
             (slow.guided.pose, slow.guiding.pose, slow.neck, slow.ir, slow.fleeing)
 
@@ -341,30 +348,102 @@ def test_tracks_and_steer_equal_their_python_forms():
     rng = np.random.default_rng(7)
     for v, omega, angle, heading in rng.uniform(-5, 5, (5000, 4)).tolist():
         assert tracks(TASK, v * 0.1, omega) == tracks_reference(TASK, v * 0.1, omega)
-        assert steer(TASK, angle, heading, v * 0.05) == steer_reference(TASK, angle, heading, v * 0.05)
+        assert steer(angle, heading, v * 0.05, TRACKS) == steer_reference(TASK, angle, heading, v * 0.05)
     for v, omega in ((0.0, 0.0), (-0.0, 10.0), (0.3, -10.0), (math.inf, 0.0)):
         assert tracks(TASK, v, omega) == tracks_reference(TASK, v, omega)
 
 
+class CommandReference:
+    """The guiding robot's control as it was written in Python before it was compiled only
+    (issue 23): (v, omega, neck rate) for the next physics step, from the world's poses."""
+
+    def __init__(self, world: GuidingWorld, est: Estimates, index: int):
+        self.world, self.est, self.index = world, est, index
+        p, g = world.guiding.pose, est.guided
+        self.radius = math.hypot(p.x - g[0], p.y - g[1]) if g is not None else 0.0
+        self.found, self.side = False, None
+
+    def look(self, u):
+        W = TASK.camera.width
+        if abs(u / W - 0.5) <= TASK.primitives.search_centre_tolerance:
+            self.found = True
+        self.side = 1.0 if u < W / 2 else -1.0
+
+    def _neck_toward(self, target):
+        if target is None:
+            return 0.0
+        px, py, pa = self.world.guiding.pose
+        off, most = TASK.camera.head_offset, TASK.camera.neck_max
+        x, y = px + off * math.cos(pa), py + off * math.sin(pa)
+        want = math.atan2(target[1] - y, target[0] - x) - pa
+        want = max(-most, min(most, math.atan2(math.sin(want), math.cos(want))))
+        return (want - self.world.neck) / TASK.physics_dt
+
+    def command(self):
+        top, i, cam = TASK.robot.top_speed, self.index, TASK.camera
+        p, g = self.world.guiding.pose, self.est.guided
+        if i in SEARCHES:
+            if self.found:
+                return 0.0, 0.0, 0.0
+            side = self.side if self.side is not None else (
+                self.est.guided_side if i == 5 else self.est.cage_side)
+            if abs(self.world.neck) >= cam.neck_max and self.world.neck * side > 0:
+                return 0.0, side * cam.neck_speed, 0.0
+            return 0.0, 0.0, side * cam.neck_speed
+        neck = self._neck_toward(g)
+        if i == 6:
+            c = self.est.cage
+            if c is None:
+                return 0.0, 0.0, neck
+            return (*steer(p.angle, math.atan2(p.y - c[1], p.x - c[0]), top, TRACKS), neck)
+        if i == 0 or g is None:
+            return 0.0, 0.0, neck
+        dx, dy = g[0] - p.x, g[1] - p.y
+        toward = math.atan2(dy, dx)
+        if i == 1:
+            if math.hypot(dx, dy) <= TASK.primitives.approach_stop:
+                return 0.0, 0.0, neck
+            return (*steer(p.angle, toward, top, TRACKS), neck)
+        if i == 4:
+            return (*steer(p.angle, toward, -top, TRACKS), neck)
+        r = math.hypot(dx, dy)
+        if r == 0.0:
+            return 0.0, 0.0, neck
+        ex, ey = -dx / r, -dy / r
+        sense = -1.0 if i == 2 else 1.0
+        tx, ty = -ey * sense, ex * sense
+        k = TASK.primitives.orbit_gain * (self.radius - r)
+        return (*steer(p.angle, math.atan2(top * ty + k * ey, top * tx + k * ex), top, TRACKS), neck)
+
+
+@pytest.fixture(scope="module")
+def quick_look():
+    return GuidingEnv()._quick_look
+
+
 @pytest.mark.parametrize("index", range(8))
-def test_controller_step_equals_world_step_of_its_command(index):
-    """Controller.step (compiled) against its reference, world.step(*command()), from the
-    same states: random poses and estimates, a search's sweep before and after a look."""
+def test_controller_steps_follow_the_python_reference_command(index, quick_look):
+    """The compiled control (Controller, no quick look within the 30 steps) against
+    world.step of the Python reference's command, from the same states: random poses and
+    estimates, a search's sweep before and after a look. Tolerance: 1e-9 m and rad on the
+    poses and the neck (the two compute the same expressions, libm's against CPython's)."""
     rng = np.random.default_rng(index)
     for trial in range(40):
         g, q, neck, est = random_scene(rng, trial)
         fast, slow = GuidingWorld(TASK, g, q, neck), GuidingWorld(TASK, g, q, neck)
         rng_fast, rng_slow = np.random.default_rng(trial), np.random.default_rng(trial)
-        c_fast, c_slow = Controller(TASK, fast, est, index), Controller(TASK, slow, est, index)
+        c_fast, c_slow = Controller(TASK, fast, est, index), CommandReference(slow, est, index)
         for k in range(30):
             if k == 10:
                 u = rng.uniform(0, TASK.camera.width) if trial % 4 else 64.0
                 c_fast.look(u)
                 c_slow.look(u)
-            c_fast.step(rng_fast)
+            c_fast.run_looking(30, 31, rng_fast, quick_look, k, k + 1)
             slow.step(*c_slow.command(), rng_slow)
-            assert (fast.guided.pose, fast.guiding.pose, fast.neck, fast.ir, fast.fleeing) == \
-                (slow.guided.pose, slow.guiding.pose, slow.neck, slow.ir, slow.fleeing), (trial, k)
+            got = [*fast.guided.pose, *fast.guiding.pose, fast.neck]
+            want = [*slow.guided.pose, *slow.guiding.pose, slow.neck]
+            assert got == pytest.approx(want, abs=1e-9), (trial, k)
+            assert (fast.ir, fast.fleeing) == (slow.ir, slow.fleeing), (trial, k)
 
 
 def corners_reference(per, cage_mask, body, cage):

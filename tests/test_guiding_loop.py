@@ -1,9 +1,10 @@
-"""The compiled physics loop of a primitive (Controller.run) against its Python forms, exactly.
+"""The compiled loop of a primitive (Controller.run_looking) and its pieces.
 
-Between two camera looks a primitive's physics steps run as one compiled loop: the guided
-robot's rules, the guiding robot's control and chipmunk's C functions called by address. Each
-piece is held to the Python it replaced, bit for bit, and the whole loop to the per-step path
-that `on_physics_step` keeps (itself held to pymunk's public API in test_guiding_compiled).
+A primitive's physics steps and quick looks run as one compiled loop: the guided robot's
+rules, the guiding robot's control, the looks and chipmunk's C functions called by address.
+The per-step path that `on_physics_step` keeps runs the same compiled code a step per call;
+the two are held equal bit for bit here, and the physics to pymunk's public API in
+test_guiding_compiled.
 """
 from __future__ import annotations
 
@@ -16,17 +17,14 @@ import numpy as np
 import pytest
 from numba import njit
 
-from mlrl_cli.tasks.guiding import guided as mind
-from mlrl_cli.tasks.guiding.chipmunk import (ANGLE_AT, NEXT_DOUBLE, POSITION_AT, RANDOM_STATE,
-                                             SPIN_AT, VELOCITY_AT, call_double)
+from mlrl_cli.tasks.guiding import guided
+from mlrl_cli.tasks.guiding.chipmunk import draw_uniform
 from mlrl_cli.tasks.guiding.config import GuidingTask
 from mlrl_cli.tasks.guiding.env import GuidingEnv
 from mlrl_cli.tasks.guiding.geometry import py_hypot
 from mlrl_cli.tasks.guiding.perception import COLOURS, _blob_of, blob_nb
-from mlrl_cli.tasks.guiding.primitives import (Controller, Estimates, _guided_estimate_nb,
-                                               look_constants, update_estimates)
-from mlrl_cli.tasks.guiding.world import (N_STATE, GuidingWorld, Pose, guided_command_nb,
-                                          physics_step_nb)
+from mlrl_cli.tasks.guiding.primitives import Controller, Estimates
+from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose
 from tests.test_guiding_compiled import random_pair, random_scene
 
 TASK = GuidingTask()
@@ -73,27 +71,61 @@ def test_py_hypot_is_cpythons_hypot_bit_for_bit():
     assert (libm_hypot_all(xy[:n]) != want[:n]).sum() > 50
 
 
-def test_avoidance_and_field_velocity_equal_their_python_forms():
+def avoidance_reference(hits, random_turn):
+    """Table 4 as it was written in Python (None: nothing seen)."""
+    fl, fr, rl, rr = hits
+    if not any(hits):
+        return None
+    w = 2 * TASK.guided.avoid_turn_speed / TASK.robot.track_gauge
+    if fl and fr:
+        return 0.0, random_turn * w
+    if fr:
+        return 0.0, w
+    if fl:
+        return 0.0, -w
+    return TASK.robot.top_speed, 0.0
+
+
+def field_reference(x, y, fleeing_from):
+    """The field as it was written in Python, with math.hypot."""
+    g = TASK.guided
+    cx, cy = TASK.centre
+    if fleeing_from is not None:
+        turn = g.flee_turn if x < cx else -g.flee_turn
+        h = math.atan2(y - fleeing_from[1], x - fleeing_from[0]) + turn
+        return g.flee_speed * math.cos(h), g.flee_speed * math.sin(h)
+    dx, dy = cx - x, cy - y
+    dist = math.hypot(dx, dy)
+    if dist <= g.stop_radius:
+        return 0.0, 0.0
+    speed = g.home_speed * min(1.0, dist / g.slow_radius)
+    return speed * dx / dist, speed * dy / dist
+
+
+def test_avoidance_and_field_velocity_follow_their_python_references():
+    """Tolerance 1e-12 m/s and rad/s: the same expressions, libm's against CPython's."""
     rng = np.random.default_rng(1)
-    k = mind.rule_constants(TASK)
+    k = GuidingWorld(TASK, Pose(1.0, 1.0, 0.0), Pose(2.0, 2.0, 0.0)).params.guided
     for bits in range(16):
         hits = tuple(bool(bits >> r & 1) for r in range(4))
         for turn in (1.0, -1.0):
-            want = mind.avoidance(TASK, hits, turn)
-            got = mind.avoidance_nb(*hits, turn, k)
+            want = avoidance_reference(hits, turn)
+            got = guided.avoidance(bits, turn, k)
             assert got == ((False, 0.0, 0.0) if want is None else (True, *want))
     cx, cy = TASK.centre
     for x, y, fx, fy in rng.uniform(0, S, (3000, 4)).tolist():
         for px, py in ((x, y), (cx + (x - cx) * 0.02, cy + (y - cy) * 0.02)):   # near c too
-            assert mind.field_velocity_nb(px, py, False, fx, fy, k) == mind.field_velocity(TASK, px, py, None)
-            assert mind.field_velocity_nb(px, py, True, fx, fy, k) == mind.field_velocity(TASK, px, py, (fx, fy))
+            assert guided.field_velocity(px, py, False, fx, fy, k) == \
+                pytest.approx(field_reference(px, py, None), abs=1e-12)
+            assert guided.field_velocity(px, py, True, fx, fy, k) == \
+                pytest.approx(field_reference(px, py, (fx, fy)), abs=1e-12)
 
 
 @njit
-def draws(cp, n):
+def draws(route, n):
     out = np.empty(n)
     for k in range(n):
-        out[k] = call_double(cp[NEXT_DOUBLE], cp[RANDOM_STATE])
+        out[k] = draw_uniform(route.handles[0])
     return out
 
 
@@ -109,56 +141,7 @@ def test_the_random_source_is_the_generators_stream():
     np.testing.assert_array_equal(draws(w.chipmunk.use(other), 3), other_twin.random(3))
 
 
-@njit
-def guided_command_of(s, cp, wk, rk, static_a, static_b):
-    return guided_command_nb(s[0], s[1], s[2], s[3], s[4], s[5], s[6], cp, wk, rk, static_a, static_b)
-
-
-def test_guided_command_equals_the_worlds():
-    rng = np.random.default_rng(2)
-    seen = set()
-    for trial in range(1500):
-        g, q = random_pair(rng, near=trial % 2 == 0)
-        w = GuidingWorld(TASK, g, q)
-        w.random_turn = [0.0, 1.0, -1.0][trial % 3]
-        draw, twin = np.random.default_rng(trial), np.random.default_rng(trial)
-        got = guided_command_of(np.array([*g, *q, w.random_turn]), w.chipmunk.use(draw),
-                                w.world_constants, w.rule_constants, w._static_a, w._static_b)
-        want = w.guided_command(twin)
-        assert got == (*want, w.random_turn, *w.ir, w.fleeing), trial
-        assert draw.random() == twin.random()             # as many draws taken
-        seen.add((w.ir, w.fleeing))
-    assert len(seen) > 10
-
-
-@njit
-def physics_steps(s, commands, cp, count, buf, wk, rk, static_a, static_b, out):
-    for k in range(len(commands)):
-        physics_step_nb(s, commands[k, 0], commands[k, 1], commands[k, 2], commands[k, 3], cp, count,
-                        buf, wk, rk, static_a, static_b)
-        out[k] = s
-
-
-def test_physics_step_equals_step_driven():
-    start = (Pose(1.2, 1.3, 0.4), Pose(1.2, 1.0, 1.6))       # close: contacts and avoidance
-    fast, slow = GuidingWorld(TASK, *start), GuidingWorld(TASK, *start)
-    cmd = np.random.default_rng(5).uniform(-1, 1, (400, 4)) * (0.2, 0.2, 3.0, 1.5)
-    rng_fast, rng_slow = np.random.default_rng(4), np.random.default_rng(4)
-    out = np.empty((len(cmd), N_STATE))
-    cm = fast.chipmunk
-    physics_steps(fast.save_state(), cmd, cm.use(rng_fast), cm.count, cm.buffer, fast.world_constants,
-                  fast.rule_constants, fast._static_a, fast._static_b, out)
-    for k, (vx, vy, omega, neck) in enumerate(cmd.tolist()):
-        slow.step_driven(vx, vy, omega, neck, rng_slow)
-        fast.state[:] = out[k]
-        fast.load_state()
-        assert snapshot(fast) == snapshot(slow), k
-    assert rng_fast.random() == rng_slow.random()
-    # and chipmunk's own bodies agree with the compiled state
-    assert tuple(fast.guided.body.position) == fast.guided.pose[:2]
-
-
-@pytest.mark.parametrize("field", [POSITION_AT, ANGLE_AT, VELOCITY_AT, SPIN_AT])
+@pytest.mark.parametrize("field", ["position_at", "angle_at", "velocity_at", "spin_at"])
 def test_a_batch_layout_other_than_expected_is_refused(field):
     w = GuidingWorld(TASK, Pose(1.0, 1.3, 0.2), Pose(2.0, 2.0, 0.0))
     w.chipmunk._check(w.guided.body, w.guided.control)        # as built: passes
@@ -170,37 +153,37 @@ def test_a_batch_layout_other_than_expected_is_refused(field):
 # -- the loop -----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("index", range(8))
-def test_controller_run_equals_steps(index):
-    """Controller.run(n) against n Controller.step, from random states and estimates (a
-    search's sweep before and after a look); the random turns drawn from the same stream."""
+def test_controller_in_one_call_equals_step_by_step(index):
+    """Controller.run_looking over a whole primitive (steps and quick looks) against the
+    same steps taken one call each, from random states and estimates: the world's state, the
+    estimates and a search's findings carried between calls; the random turns drawn from the
+    same stream."""
+    look = GuidingEnv()._quick_look
     rng = np.random.default_rng(100 + index)
     for trial in range(30):
         g, q, neck, est = random_scene(rng, trial)
+        est_slow = Estimates(est.guided, est.guided_side, est.cage, est.cage_side)
         fast, slow = GuidingWorld(TASK, g, q, neck), GuidingWorld(TASK, g, q, neck)
         rng_fast, rng_slow = np.random.default_rng(trial), np.random.default_rng(trial)
-        c_fast, c_slow = Controller(TASK, fast, est, index), Controller(TASK, slow, est, index)
-        for n in (1, 9, 20):
-            c_fast.run(n, rng_fast)
-            for _ in range(n):
-                c_slow.step(rng_slow)
-            assert snapshot(fast) == snapshot(slow), (trial, n)
-            u = rng.uniform(0, TASK.camera.width) if trial % 4 else 64.0
-            c_fast.look(u)
-            c_slow.look(u)
+        c_fast, c_slow = Controller(TASK, fast, est, index), Controller(TASK, slow, est_slow, index)
+        u = rng.uniform(0, TASK.camera.width) if trial % 4 else 64.0
+        c_fast.look(u)
+        c_slow.look(u)
+        n, every = 40, 7
+        c_fast.run_looking(n, every, rng_fast, look)
+        for k in range(n):
+            c_slow.run_looking(n, every, rng_slow, look, k, k + 1)
+        assert snapshot(fast) == snapshot(slow), trial
+        assert (est, c_fast.found, c_fast.side) == (est_slow, c_slow.found, c_slow.side), trial
         assert rng_fast.random() == rng_slow.random()
 
 
-@njit
-def guided_estimate_of(stats, x, y, yaw, body_angle, lk):
-    return _guided_estimate_nb(stats, x, y, yaw, body_angle, lk)
-
-
-def test_quick_look_pieces_equal_their_python_forms():
-    """blob_nb against _blob_of, and the quick look's estimate against update_estimates of
-    Perception(..., cage=False), on rendered scenes: the guided robot near and far, its LEDs
-    both, one or none in view, its body cut by the image's bottom."""
+def test_quick_look_blobs_equal_the_percepts():
+    """blob_nb (the quick look's) against _blob_of (Perception's), on rendered scenes: the
+    guided robot near and far, its LEDs both, one or none in view, its body cut by the
+    image's bottom."""
     env = GuidingEnv()
-    per, lk = env.perception, look_constants(TASK)
+    per = env.perception
     rng = np.random.default_rng(12)
     kinds = set()
     for k in range(400):
@@ -209,16 +192,11 @@ def test_quick_look_pieces_equal_their_python_forms():
         g = Pose(x + d * math.cos(yaw + b), y + d * math.sin(yaw + b), rng.uniform(-math.pi, math.pi))
         img = env.camera.render(x, y, yaw, g)
         q = per(img, cage=False)
-        stats = per._stats.copy()
+        stats = per.stats.copy()
         for c, name in enumerate(COLOURS[:3]):
             blob = _blob_of(stats[c].tolist(), per._min_area[name])
             want = (False, 0.0, 0.0, 0) if blob is None else (True, blob.u, blob.v, blob.v_max)
             assert blob_nb(stats, c, per._min_area[name]) == want
-        est = Estimates()
-        body_angle = yaw - rng.uniform(-1.5, 1.5)
-        update_estimates(TASK, est, q, (x, y, yaw), body_angle)
-        got = guided_estimate_of(stats, x, y, yaw, body_angle, lk)
-        assert got == ((False, 0.0, 0.0, 0.0) if est.guided is None else (True, *est.guided, est.guided_side)), k
         kinds.add((q.body is not None, q.led_front is not None, q.led_back is not None,
                    q.body is not None and q.body.v_max >= TASK.camera.image_height))
     assert len(kinds) >= 6

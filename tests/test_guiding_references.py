@@ -81,7 +81,7 @@ def test_oracle_herds_by_the_true_poses():
     env = aligned
     w = env.world
     w.guided.body.position = (g.x + 0.5, g.y)
-    w.guided.sync()
+    w.state[0]["guided_x"] = g.x + 0.5            # the world's state, as a step would read it
     oracle = Oracle(ORACLE)
     actions = [oracle.act(env) for _ in range(ORACLE.search_patience)]
     assert actions == [SEARCH_GUIDED] * (ORACLE.search_patience - 1) + [TOWARD]

@@ -69,7 +69,7 @@ def test_a_closed_world_refuses_compiled_calls():
     chipmunk = env.world.chipmunk
     env.world.close()
     env.world.close()     # idempotent
-    assert chipmunk.closed and not chipmunk.handles.any()
+    assert chipmunk.closed and not any(chipmunk.handles[0].tolist())
     with pytest.raises(RuntimeError, match="closed"):
         chipmunk.use(np.random.default_rng(0))
 
@@ -87,6 +87,6 @@ def test_teardown_changes_no_trajectory():
             oa, *_ = a.step(action)
             ob, *_ = b.step(action)
             assert np.array_equal(oa, ob)
-        assert a.world.save_state().tolist() == b.world.save_state().tolist()
+        assert a.world.state.tolist() == b.world.state.tolist()
         a.reset()
         b.reset()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from mlrl_cli.tasks.guiding import guided as mind
+from mlrl_cli.tasks.guiding import guided
 from mlrl_cli.tasks.guiding.config import GuidingTask
 from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose, cage_outline
 
@@ -16,6 +16,19 @@ S = TASK.arena.size
 CX, CY = TASK.centre
 HALF_L, HALF_W = TASK.robot.length / 2, TASK.robot.width / 2
 TURN = 2 * TASK.guided.avoid_turn_speed / TASK.robot.track_gauge
+RULES = GuidingWorld(TASK, Pose(1.0, 1.0, 0.0), Pose(2.0, 2.0, 0.0)).params.guided
+
+
+def field_velocity(x, y, fleeing_from=None):
+    """The field at (x, y), fleeing from fleeing_from if given."""
+    fx, fy = fleeing_from if fleeing_from is not None else (0.0, 0.0)
+    return guided.field_velocity(x, y, fleeing_from is not None, fx, fy, RULES)
+
+
+def avoidance(hits, random_turn):
+    """Table 4's (v, omega) for the sensors' hits (FL, FR, RL, RR), None when none sees."""
+    detected, v, omega = guided.avoidance(sum(h << r for r, h in enumerate(hits)), random_turn, RULES)
+    return (v, omega) if detected else None
 PARKED = Pose(0.3, 0.3, 0.0)          # the guiding robot out of the way, in a corner
 # pymunk finds a contact after the step that makes it, so a body may sink into another by up
 # to one step's travel at top speed (1 cm at 1/20 s); passing through would be far more
@@ -64,14 +77,14 @@ def test_guided_robot_left_alone_reaches_the_field_centre(start):
 
 
 def test_force_field_points_to_centre_or_away_turned_by_half():
-    vx, vy = mind.field_velocity(TASK, 0.5, 1.5, None)
+    vx, vy = field_velocity(0.5, 1.5)
     assert vx == pytest.approx(TASK.robot.top_speed) and vy == pytest.approx(0)
-    assert mind.field_velocity(TASK, CX, CY + 0.01, None) == (0.0, 0.0)
-    slow = mind.field_velocity(TASK, CX + 0.15, CY, None)
+    assert field_velocity(CX, CY + 0.01) == (0.0, 0.0)
+    slow = field_velocity(CX + 0.15, CY)
     assert math.hypot(*slow) == pytest.approx(TASK.robot.top_speed * 0.15 / TASK.guided.slow_radius)
     # approached from below (Fig. 4 right): away is north, turned +45 deg left, -45 deg right
     for x, expected in ((1.0, 135.0), (2.0, 45.0)):
-        vx, vy = mind.field_velocity(TASK, x, 1.5, (x, 1.2))
+        vx, vy = field_velocity(x, 1.5, (x, 1.2))
         assert math.degrees(math.atan2(vy, vx)) == pytest.approx(expected)
         assert math.hypot(vx, vy) == pytest.approx(TASK.robot.top_speed)
 
@@ -103,7 +116,7 @@ def test_guided_robot_flees_when_approached_veering_by_half(x, sign):
 
 def test_table4_rules_as_pure_function():
     top = TASK.robot.top_speed
-    av = lambda hits, turn=1.0: mind.avoidance(TASK, hits, turn)   # noqa: E731
+    av = lambda hits, turn=1.0: avoidance(hits, turn)   # noqa: E731
     assert av((False, False, False, False)) is None
     assert av((True, True, False, False), 1.0) == (0.0, TURN)       # both front: at random
     assert av((True, True, False, False), -1.0) == (0.0, -TURN)
@@ -135,20 +148,20 @@ def test_table4_rows_trigger_their_commands_in_the_world():
     assert w.ir == (False, False, True, True) and cmd == (TASK.robot.top_speed, 0.0)
     # right only: heading north along the east wall
     w, cmd = _near_wall(Pose(S - HALF_W - 0.05, 1.5, math.pi / 2))
-    assert not w.ir[mind.FL] and not w.ir[mind.RL] and w.ir[mind.FR]
+    assert not w.ir[guided.FL] and not w.ir[guided.RL] and w.ir[guided.FR]
     assert cmd == (0.0, pytest.approx(TURN))
     # left only: heading north along the west wall
     w, cmd = _near_wall(Pose(HALF_W + 0.05, 1.5, math.pi / 2))
-    assert w.ir[mind.FL] and not w.ir[mind.FR] and not w.ir[mind.RR]
+    assert w.ir[guided.FL] and not w.ir[guided.FR] and not w.ir[guided.RR]
     assert cmd == (0.0, pytest.approx(-TURN))
     # the guiding robot is an obstacle too: it stands ahead on the left
     w = GuidingWorld(TASK, Pose(1.5, 1.0, 0.0), Pose(1.5 + HALF_L + 0.08 + HALF_W, 1.1, math.pi / 2))
     cmd = w.guided_command(np.random.default_rng(0))
-    assert w.ir[mind.FL] and not w.ir[mind.FR] and cmd == (0.0, pytest.approx(-TURN))
+    assert w.ir[guided.FL] and not w.ir[guided.FR] and cmd == (0.0, pytest.approx(-TURN))
     # and the cage's walls: facing the cage's east wall from outside
     v = cage_outline(TASK)
     w, cmd = _near_wall(Pose(v[7, 0] + HALF_L + gap, 2.7, math.pi))
-    assert w.ir[mind.FL] and w.ir[mind.FR]
+    assert w.ir[guided.FL] and w.ir[guided.FR]
 
 
 def test_avoidance_keeps_the_guided_robot_off_the_walls():

@@ -13,11 +13,12 @@ drawn (the head sits ahead of it and looks away from it). Pixel (i, j) spans [j,
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from mlrl_cli.tasks.guiding.config import GuidingTask
-from numba import njit
 
 from mlrl_cli.tasks.guiding.geometry import ray_hit_from
 from mlrl_cli.tasks.guiding.world import Pose, arena_faces, cage_faces
@@ -38,12 +39,48 @@ def _normals(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
+class Scene(NamedTuple):
+    """What `raster` draws besides the poses: the camera's rays and optics, the static faces
+    and their shaded colours, the guided robot's shape, colours and LEDs (`CameraModel.scene`)."""
+
+    tan: np.ndarray           # [W] tan of each column's ray, left of the axis > 0
+    static_a: np.ndarray      # the walls' faces, then the cage's: ends a [S, 2], b [S, 2]
+    static_b: np.ndarray
+    n_walls: int
+    wall_rgb: np.ndarray      # [n_walls, 3] uint8, shaded
+    cage_rgb: np.ndarray      # [S - n_walls, 3]
+    half_length: float        # of the guided robot [m]
+    half_width: float
+    body_rgb: np.ndarray      # [3] float, unshaded
+    light_x: float            # unit vector toward the light
+    light_y: float
+    ambient: float
+    sky_rgb: np.ndarray       # [3] uint8
+    floor_rgb: np.ndarray
+    focal: float              # [px]
+    horizon_row: float        # [px]
+    camera_height: float      # [m]
+    wall_height: float
+    cage_height: float
+    body_height: float
+    led_offset: float         # of each LED from the body's centre, along its heading [m]
+    led_height: float
+    led_radius: float
+    led_rgb: np.ndarray       # [2, 3] uint8: front, back
+
+
 @njit(cache=True)
-def _raster(img, lab, px, py, yaw, gx, gy, ga, tan, static_a, static_b, n_walls, wall_rgb, cage_rgb,
-            half_l, half_w, body_rgb, light_x, light_y, ambient, sky_rgb, floor_rgb,
-            f, v0, cam_h, wall_h, cage_h, body_h, led_offset, led_h, led_r, led_rgb):
-    """Fill img [H, W, 3] and lab [H, W] in place: the scene from (px, py) looking along yaw,
-    the guided robot at (gx, gy, ga)."""
+def raster(img, lab, camera_pose, guided_pose, scene: Scene):
+    """Fill img [H, W, 3] and lab [H, W] in place: the scene from camera_pose = (px, py, yaw),
+    the guided robot at guided_pose = (gx, gy, ga)."""
+    px, py, yaw = camera_pose
+    gx, gy, ga = guided_pose
+    tan, static_a, static_b, n_walls = scene.tan, scene.static_a, scene.static_b, scene.n_walls
+    wall_rgb, cage_rgb, body_rgb = scene.wall_rgb, scene.cage_rgb, scene.body_rgb
+    half_l, half_w, light_x, light_y = scene.half_length, scene.half_width, scene.light_x, scene.light_y
+    ambient, sky_rgb, floor_rgb, f, v0 = scene.ambient, scene.sky_rgb, scene.floor_rgb, scene.focal, scene.horizon_row
+    cam_h, wall_h, cage_h, body_h = scene.camera_height, scene.wall_height, scene.cage_height, scene.body_height
+    led_offset, led_h, led_r, led_rgb = scene.led_offset, scene.led_height, scene.led_radius, scene.led_rgb
     H, W = img.shape[0], img.shape[1]
     fx, fy = np.cos(yaw), np.sin(yaw)
     # the guided robot's faces: corners counter-clockwise from the front-left, so right-hand
@@ -184,12 +221,12 @@ class CameraModel:
         self._sky, self._floor = _rgb(pal.sky), _rgb(pal.floor)
         self._led_rgb = _rgb([pal.led_front, pal.led_back])
         r, ar, leds = task.robot, task.arena, task.leds
-        # _raster's arguments after the poses, gathered once: render runs several times a decision
-        self._scene = (self.tan, self.static_a, self.static_b, self.n_walls, self.wall_rgb,
-                       self.cage_rgb, r.length / 2, r.width / 2, self._body, self.light[0],
-                       self.light[1], cam.ambient, self._sky, self._floor, self.f, cam.horizon_row,
-                       cam.height, ar.wall_height, ar.cage_wall_height, r.height, leds.offset,
-                       leds.height, leds.radius, self._led_rgb)
+        # gathered once: render runs several times a decision
+        self.scene = Scene(self.tan, self.static_a, self.static_b, self.n_walls, self.wall_rgb,
+                           self.cage_rgb, r.length / 2, r.width / 2, self._body, self.light[0],
+                           self.light[1], cam.ambient, self._sky, self._floor, self.f,
+                           cam.horizon_row, cam.height, ar.wall_height, ar.cage_wall_height,
+                           r.height, leds.offset, leds.height, leds.radius, self._led_rgb)
         # the image and labels of a look nobody keeps (a primitive's quick looks, compiled)
         self.scratch = (np.empty((self.H, self.W, 3), dtype=np.uint8),
                         np.empty((self.H, self.W), dtype=np.int8))
@@ -210,7 +247,7 @@ class CameraModel:
         labels=True also the label image [H, W] (BACKGROUND ... LED_BACK)."""
         img = np.empty((self.H, self.W, 3), dtype=np.uint8)
         lab = np.empty((self.H, self.W), dtype=np.int8)
-        _raster(img, lab, cam_x, cam_y, yaw, guided[0], guided[1], guided[2], *self._scene)
+        raster(img, lab, (cam_x, cam_y, yaw), (guided[0], guided[1], guided[2]), self.scene)
         return (img, lab) if labels else img
 
 

@@ -1,6 +1,6 @@
 """Chipmunk's C functions, and numpy's bit generator, called from compiled code.
 
-The guiding world's compiled physics step (world.physics_step_nb) calls chipmunk's C functions
+The guiding world's compiled physics step (world.physics_step) calls chipmunk's C functions
 by their addresses in pymunk's cffi module, and a Generator's next_double by its address, with
 pointers and doubles only: chipmunk's own accessors pass a cpVect (two doubles) by value,
 which has no portable declaration here, so positions and velocities go through pymunk's batch
@@ -12,6 +12,7 @@ API on every world, and the tests hold whole trajectories equal to pymunk's.
 from __future__ import annotations
 
 import ctypes
+from typing import NamedTuple
 
 import numpy as np
 import pymunk
@@ -65,21 +66,30 @@ def random_source(rng: np.random.Generator) -> tuple[int, int]:
 
 
 # `Chipmunk.handles`: the C functions, the space, the bodies, the batch requests and where the
-# buffer holds what; then the random source (set per call)
-(SPACE_STEP, BODY_GET, BODY_SET, SPACE, GUIDED_BODY, GUIDED_CONTROL, GUIDING_BODY, GUIDING_CONTROL,
- GET_REQUEST, SET_REQUEST, POSITION_AT, ANGLE_AT, VELOCITY_AT, SPIN_AT, NEXT_DOUBLE,
- RANDOM_STATE) = range(16)
+# buffer holds what; then the random source (set by `Chipmunk.use`)
+HANDLES = np.dtype([(name, np.int64) for name in (
+    "space_step", "body_get", "body_set", "space", "guided_body", "guided_control", "guiding_body",
+    "guiding_control", "get_request", "set_request", "position_at", "angle_at", "velocity_at",
+    "spin_at", "next_double", "random_state")])
 _FUNCTIONS = [_address(name) for name in ("cpSpaceStep", "pmSpaceBodyGetIteratorFuncBatched",
                                           "pmSpaceBodySetIteratorFuncBatched")]
 _GET_FIELDS = BodyFields.POSITION | BodyFields.ANGLE
 _SET_FIELDS = BodyFields.VELOCITY | BodyFields.ANGULAR_VELOCITY
 
 
+class Route(NamedTuple):
+    """What compiled code reaches one world's chipmunk space by (`Chipmunk.use`)."""
+
+    handles: np.ndarray   # [1] of HANDLES: addresses and buffer offsets
+    count: np.ndarray     # int32 view of the buffer's fill count, reset before each iterator call
+    buffer: np.ndarray    # float64, the batch iterators' values
+
+
 class Chipmunk:
-    """What compiled code needs to drive one world's chipmunk space: `handles` (int64
-    addresses and buffer offsets, indexed by SPACE ... SPIN_AT), `buffer` (float64, the batch
-    iterators' values) and `count` (int32 view of the buffer's fill count, reset before each
-    iterator call so that every call reads or writes from the buffer's start)."""
+    """What compiled code needs to drive one world's chipmunk space, as a `Route`: `handles`
+    (HANDLES), `buffer` (the batch iterators' values) and `count` (the buffer's fill count,
+    reset before each iterator call so that every call reads or writes from the buffer's
+    start)."""
 
     def __init__(self, space: pymunk.Space, guided: pymunk.Body, guided_control: pymunk.Body,
                  guiding: pymunk.Body, guiding_control: pymunk.Body):
@@ -98,10 +108,11 @@ class Chipmunk:
         get, put = get_body_layout(_GET_FIELDS), get_body_layout(_SET_FIELDS)
         address = [space._space, guided._body, guided_control._body, guiding._body,
                    guiding_control._body, *self._requests]
-        self.handles = np.array(_FUNCTIONS + [int(_ffi.cast("uintptr_t", a)) for a in address] +
-                                [get[BodyFields.POSITION][0], get[BodyFields.ANGLE][0],
-                                 put[BodyFields.VELOCITY][0], put[BodyFields.ANGULAR_VELOCITY][0],
-                                 0, 0], dtype=np.int64)
+        self.handles = np.array([tuple(_FUNCTIONS + [int(_ffi.cast("uintptr_t", a)) for a in address] +
+                                       [get[BodyFields.POSITION][0], get[BodyFields.ANGLE][0],
+                                        put[BodyFields.VELOCITY][0],
+                                        put[BodyFields.ANGULAR_VELOCITY][0], 0, 0])], dtype=HANDLES)
+        self.route = Route(self.handles, self.count, self.buffer)
         self._rng = None
         self.closed = False
         self._check(guided, guided_control)
@@ -109,49 +120,67 @@ class Chipmunk:
     def close(self) -> None:
         """Forget every address (the world's space is going): `use` refuses from now on, so no
         compiled call can reach freed memory."""
-        self.handles[:] = 0
+        self.handles[0] = 0
         self._rng = None
         self.closed = True
 
-    def use(self, rng: np.random.Generator) -> np.ndarray:
-        """The handles, drawing from rng (its `random_source`, looked up when rng changes)."""
+    def use(self, rng: np.random.Generator) -> Route:
+        """The route, drawing from rng (its `random_source`, looked up when rng changes)."""
         if self.closed:
             raise RuntimeError("this world is closed: its chipmunk space is gone")
         if rng is not self._rng:
-            self.handles[NEXT_DOUBLE], self.handles[RANDOM_STATE] = random_source(rng)
+            h = self.handles
+            h["next_double"], h["random_state"] = random_source(rng)
             self._rng = rng       # held: the handles point into its bit generator
-        return self.handles
+        return self.route
 
     def _check(self, body: pymunk.Body, control: pymunk.Body) -> None:
         """The batch route reads and writes what pymunk's properties do (pymunk.batch is
         experimental and may change; a wrong layout would move robots silently): body's pose
         read, and control's velocity written (and set back to rest: a kinematic body at rest)."""
-        got = read_pose(self.handles, self.count, self.buffer, GUIDED_BODY)
+        h = self.handles[0]
+        got = read_pose(self.route, h["guided_body"])
         x, y = body.position
         if got != (x, y, body.angle):
             raise RuntimeError(f"pymunk {pymunk.version}: its batch iterators do not read bodies "
                                f"as this module expects ({got} for {(x, y, body.angle)})")
-        drive(self.handles, self.count, self.buffer, GUIDED_CONTROL, 0.25, -0.5, 0.75)
+        drive(self.route, h["guided_control"], 0.25, -0.5, 0.75)
         written = (*control.velocity, control.angular_velocity)
-        drive(self.handles, self.count, self.buffer, GUIDED_CONTROL, 0.0, 0.0, 0.0)
+        drive(self.route, h["guided_control"], 0.0, 0.0, 0.0)
         if written != (0.25, -0.5, 0.75):
             raise RuntimeError(f"pymunk {pymunk.version}: its batch iterators do not write bodies "
                                f"as this module expects ({written} for (0.25, -0.5, 0.75))")
 
 
 @njit(cache=True, inline="always")
-def read_pose(cp, count, buf, body):
-    """(x, y, angle) of body `body` (GUIDED_BODY or GUIDING_BODY) through the batch getter."""
-    count[0] = 0
-    call_void(cp[BODY_GET], cp[body], cp[GET_REQUEST])
-    at = cp[POSITION_AT]
-    return buf[at], buf[at + 1], buf[cp[ANGLE_AT]]
+def read_pose(route, body):
+    """(x, y, angle) of the body at address `body` through the batch getter."""
+    h = route.handles[0]
+    route.count[0] = 0
+    call_void(h.body_get, body, h.get_request)
+    at = h.position_at
+    return route.buffer[at], route.buffer[at + 1], route.buffer[h.angle_at]
 
 
 @njit(cache=True, inline="always")
-def drive(cp, count, buf, control, vx, vy, omega):
-    """Set a control body's velocity (vx, vy) and angular velocity through the batch setter."""
-    at = cp[VELOCITY_AT]
-    buf[at], buf[at + 1], buf[cp[SPIN_AT]] = vx, vy, omega
-    count[0] = 0
-    call_void(cp[BODY_SET], cp[control], cp[SET_REQUEST])
+def drive(route, control, vx, vy, omega):
+    """Set the velocity (vx, vy) and angular velocity of the control body at address
+    `control` through the batch setter."""
+    h = route.handles[0]
+    at = h.velocity_at
+    route.buffer[at], route.buffer[at + 1], route.buffer[h.spin_at] = vx, vy, omega
+    route.count[0] = 0
+    call_void(h.body_set, control, h.set_request)
+
+
+@njit(cache=True, inline="always")
+def step_space(route, dt):
+    """chipmunk's cpSpaceStep(space, dt)."""
+    h = route.handles[0]
+    call_void(h.space_step, h.space, dt)
+
+
+@njit(cache=True, inline="always")
+def draw_uniform(handles):
+    """rng.random() of the Generator given to `Chipmunk.use`, from a HANDLES record."""
+    return call_double(handles.next_double, handles.random_state)

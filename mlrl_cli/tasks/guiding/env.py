@@ -8,10 +8,9 @@ image, 1 more for A1 taken from such a state, 10 on a confirmed success, which e
 the time limit truncates it. Randomness only from `self.np_random`, seeded by reset(seed=...).
 
 `run_primitive(action, on_physics_step=...)` is `step` with a hook called after every
-physics step (the animation draws frames there); without it nothing but the decision-time
-camera image is rendered. Without a hook a primitive runs as one compiled call
-(`Controller.run_looking`: its physics steps and quick looks); with one, step by step from
-Python, the reference the tests hold the compiled call to.
+physics step (the animation draws frames there). Without a hook a primitive runs as one
+compiled call (`Controller.run_looking`: its physics steps and quick looks); with one, the
+same compiled code one step per call.
 """
 from __future__ import annotations
 
@@ -24,7 +23,8 @@ import numpy as np
 from mlrl_cli.tasks.guiding.camera import CameraModel
 from mlrl_cli.tasks.guiding.config import OBSERVATION, GuidingTask
 from mlrl_cli.tasks.guiding.perception import Percept, Perception
-from mlrl_cli.tasks.guiding.primitives import NAMES, SEARCHES, Controller, Estimates, update_estimates
+from mlrl_cli.tasks.guiding.primitives import (NAMES, SEARCHES, Controller, Estimates, quick_look_of,
+                                               update_estimates)
 from mlrl_cli.tasks.guiding.render import frame
 from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose, cage_inside, cage_outline
 
@@ -65,6 +65,7 @@ class GuidingEnv(gym.Env):
         self._look_every = [max(1, round((prim.search_period if a in SEARCHES else prim.track_period)
                                          / dt)) for a in range(N_ACTIONS)]
         self._cage = cage_outline(task)
+        self._quick_look = quick_look_of(task, self.camera, self.perception)
 
     # -- trial start --------------------------------------------------------------------------
     def _start_poses(self) -> tuple[Pose, Pose]:
@@ -126,15 +127,12 @@ class GuidingEnv(gym.Env):
         if a in SEARCHES:    # what the last image showed counts as the search's first look
             blob = self.percept.body if SEARCHES[a] == "body" else self.percept.cage
             ctrl.look(blob.u if blob is not None else None)
-        search = SEARCHES.get(a)   # the colour a search looks for, None for the other primitives
         rng = self.np_random
         if on_physics_step is None:    # the steps and quick looks as one compiled call
-            ctrl.run_looking(n, every, rng, self.camera, self.perception)
+            ctrl.run_looking(n, every, rng, self._quick_look)
         else:
-            for k in range(1, n + 1):
-                ctrl.step(rng)
-                if k % every == 0 and k != n:
-                    self._quick_look(ctrl, search)
+            for k in range(n):
+                ctrl.run_looking(n, every, rng, self._quick_look, k, k + 1)
                 on_physics_step(self)
         obs = self._look()
         g = w.guided.pose
@@ -145,19 +143,6 @@ class GuidingEnv(gym.Env):
         reward = r.overlap * given["overlap"] + r.approach * given["approach"] + r.success * success
         truncated = not success and w.time >= task.time_limit - 1e-9
         return obs, float(reward), success, truncated, self._info(n * task.physics_dt, success, given)
-
-    def _quick_look(self, ctrl: Controller, search: str | None) -> None:
-        """A look while a primitive runs: a search's at its target's colour, the others' at the
-        guided robot (weight centre and LEDs), which keeps the estimate of a moving robot fresh."""
-        w = self.world
-        cam = w.camera_pose()
-        image = self.camera.render(*cam, w.guided.pose)
-        if search is not None:
-            blob = self.perception.detect(image, search)
-            ctrl.look(blob.u if blob is not None else None)
-        else:
-            q = self.perception(image, cage=False)
-            update_estimates(self.task, self.estimates, q, cam, w.guiding.pose.angle)
 
     def step(self, action):
         return self.run_primitive(action)

@@ -157,15 +157,15 @@ class Perception:
         self._ranges = {name: (np.array(getattr(p, name + "_lo"), np.uint8),
                                np.array(getattr(p, name + "_hi"), np.uint8))
                         for name in COLOURS}
-        self._lut = colour_lut(np.array([self._ranges[name][0] for name in COLOURS]),
+        self.lut = colour_lut(np.array([self._ranges[name][0] for name in COLOURS]),
                                np.array([self._ranges[name][1] for name in COLOURS]))
         self._min_area = {name: p.min_area if name in ("body", "cage") else p.led_min_area
                           for name in COLOURS}
-        self._stats = np.empty((len(COLOURS), 7), dtype=np.int64)   # colour_stats' output
+        self.stats = np.empty((len(COLOURS), 7), dtype=np.int64)   # colour_stats' output
         self._horizon, self._half_width = cam.horizon_row, self.W / 2
         self._led_drop = cam.height - task.leds.height       # camera above the LEDs [m]
         self._led_offset = task.leds.offset
-        self._no_mask = np.empty((0, 0), dtype=np.uint8)
+        self.no_mask = np.empty((0, 0), dtype=np.uint8)
 
     def mask(self, image: np.ndarray, name: str) -> np.ndarray:
         lo, hi = self._ranges[name]
@@ -174,8 +174,8 @@ class Perception:
     def detect(self, image: np.ndarray, name: str) -> Blob | None:
         """One colour's blob alone, for the searches' quick looks."""
         k = COLOURS.index(name)
-        colour_stats(image, self._lut, 1 << k, self._stats, self._no_mask, -1)
-        return _blob_of(self._stats[k].tolist(), self._min_area[name])
+        colour_stats(image, self.lut, 1 << k, self.stats, self.no_mask, -1)
+        return _blob_of(self.stats[k].tolist(), self._min_area[name])
 
     def __call__(self, image: np.ndarray, cage: bool = True) -> Percept:
         """The pre-processing of one image; cage=False skips the cage and the guided robot's
@@ -183,10 +183,10 @@ class Perception:
         p = self.task.perception
         if cage:
             cage_mask = np.empty(image.shape[:2], dtype=np.uint8)
-            colour_stats(image, self._lut, ALL_COLOURS, self._stats, cage_mask, CAGE_I)
+            colour_stats(image, self.lut, ALL_COLOURS, self.stats, cage_mask, CAGE_I)
         else:
-            colour_stats(image, self._lut, NO_CAGE, self._stats, self._no_mask, -1)
-        stats = self._stats.tolist()
+            colour_stats(image, self.lut, NO_CAGE, self.stats, self.no_mask, -1)
+        stats = self.stats.tolist()
         body = _blob_of(stats[BODY_I], p.min_area)
         front, back = _blob_of(stats[FRONT_I], p.led_min_area), _blob_of(stats[BACK_I], p.led_min_area)
         if not cage:

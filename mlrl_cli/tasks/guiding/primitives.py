@@ -1,33 +1,21 @@
-"""The guiding robot's eight action primitives (paper, Table 3) as closed-loop controllers.
-
-A primitive runs for its Delta t, one command (v, omega, neck rate) per physics step. What the
-controllers may know (choice): the guiding robot's own pose and neck angle (odometry and the
-neck encoder, read from the simulator), and where the guided robot and the cage are as the
-camera saw them, never the simulator's state of either. At the start of a primitive the last
-observation's percept is turned into world estimates (bearing from the weight centre's column,
-depth from the LEDs' rows or the body's lowest row, as a pinhole camera gives it), carried in
-world coordinates by odometry and refreshed by a quick look (weight centre and LEDs) every
-track_period while the primitive runs. The searches (A5, A7) turn the neck
-(and, at its limit, the body) toward where the target was last seen, looking through the
-camera every search_period, and stop once the target is near the image centre. Motions that
-need an estimate and have none stay still.
-"""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from math import atan2, cos, sin
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from mlrl_cli.tasks.guiding.camera import CameraModel, _raster
+from mlrl_cli.tasks.guiding.camera import CameraModel, Scene, raster
+from mlrl_cli.tasks.guiding.chipmunk import Route
 from mlrl_cli.tasks.guiding.config import GuidingTask
 from mlrl_cli.tasks.guiding.geometry import py_hypot
-from mlrl_cli.tasks.guiding.perception import (BACK_I, BODY_I, COLOURS, FRONT_I, NO_CAGE, Percept,
+from mlrl_cli.tasks.guiding.perception import (BACK_I, BODY_I, CAGE_I, FRONT_I, NO_CAGE, Percept,
                                                Perception, blob_nb, colour_stats)
-from mlrl_cli.tasks.guiding.world import (GA, GX, GY, NECK, QA, QX, QY, GuidingWorld,
-                                          physics_step_nb, steer, steer_nb, tracks_nb)
+from mlrl_cli.tasks.guiding.tracks import steer
+from mlrl_cli.tasks.guiding.world import (GuidingWorld, WorldParams, guiding_drive,
+                                          physics_step)
 
 NAMES = ("stay", "toward_guided", "clockwise_around_guided", "counter_clockwise_around_guided",
          "away_from_guided", "search_guided", "away_from_cage", "search_cage")
@@ -48,378 +36,305 @@ class Estimates:
     cage_side: float = 1.0
 
 
-def _to_world(task: GuidingTask, cam: tuple[float, float, float], u: float, z: float, f: float | None = None):
-    """The floor point at depth z on the ray of column u, from camera pose cam = (x, y, yaw);
-    f: the focal length, if the caller has it."""
+class Lens(NamedTuple):
+    """The camera's geometry, for placing what it sees on the floor (`lens_of`)."""
+
+    head_offset: float     # the neck axis ahead of the body's centre [m]
+    width: float           # image width [px]
+    focal: float           # [px]
+    horizon_row: float     # [px]
+    image_height: float    # [px]
+    height: float          # of the camera above the floor [m]
+    led_drop: float        # the camera above the LEDs [m]
+    half_body: float       # half the guided robot's width: its centre behind its nearest face [m]
+
+
+def lens_of(task: GuidingTask) -> Lens:
     c = task.camera
-    if f is None:
-        f = c.focal_length
-    lat = z * (c.width / 2 - u) / f
-    x, y, yaw = cam
-    cy, sy = cos(yaw), sin(yaw)
+    return Lens(c.head_offset, c.width, c.focal_length, c.horizon_row, c.image_height, c.height,
+                c.height - task.leds.height, task.robot.width / 2)
+
+
+@njit(cache=True, inline="always")
+def floor_depth(row, lens: Lens):
+    """Depth [m] of the floor seen at image row `row` (continuous), NaN at or above the horizon."""
+    below = row - lens.horizon_row
+    if not below > 0:
+        return np.nan
+    return lens.focal * lens.height / below
+
+
+@njit(cache=True, inline="always")
+def to_world(u, z, x, y, yaw, lens: Lens):
+    """The floor point at depth z on the ray of column u, from camera pose (x, y, yaw)."""
+    lat = z * (lens.width / 2 - u) / lens.focal
+    cy, sy = np.cos(yaw), np.sin(yaw)
     return x + z * cy - lat * sy, y + z * sy + lat * cy
 
 
-def _floor_depth(task: GuidingTask, row: float, f: float | None = None) -> float | None:
-    """Depth [m] of the floor seen at image row `row` (continuous), None above the horizon;
-    f: the focal length, if the caller has it."""
-    c = task.camera
-    below = row - c.horizon_row
-    if not below > 0:
-        return None
-    if f is None:
-        f = c.focal_length
-    return f * c.height / below
+@njit(cache=True, inline="always")
+def side_of(px, py, x, y, body_angle):
+    """+1 if (px, py) is left of the body's heading seen from (x, y), else -1."""
+    a = np.arctan2(py - y, px - x) - body_angle
+    return 1.0 if np.sin(a) >= 0 else -1.0
+
+
+@njit(cache=True, inline="always")
+def guided_estimate(u, v_max, front_v, back_v, x, y, yaw, body_angle, lens: Lens):
+    """Where the guided robot is (gx, gy) and its side, from its body's weight centre column
+    u and lowest row edge v_max and its LEDs' rows (NaN: not seen), seen from camera pose (x,
+    y, yaw) of a body heading body_angle. Depth from the LEDs' rows below the horizon (their
+    mean), else from the body's lowest row (the nearest face's foot; the centre lies about half
+    a width behind), or the image's when the body runs off it (nearer than this)."""
+    f, horizon = lens.focal, lens.horizon_row
+    zsum, nz = 0.0, 0
+    for v in (front_v, back_v):
+        if v > horizon:
+            zsum += f * lens.led_drop / (v - horizon)
+            nz += 1
+    if nz > 0:
+        z = zsum / nz
+    else:
+        z = floor_depth(v_max if v_max < lens.image_height else lens.image_height, lens)
+        if np.isnan(z):
+            raise ValueError("the guided robot's lowest row is above the horizon")
+        z = z + lens.half_body
+    gx, gy = to_world(u, z, x, y, yaw, lens)
+    return gx, gy, side_of(gx, gy, x, y, body_angle)
 
 
 def update_estimates(task: GuidingTask, est: Estimates, q: Percept, cam, body_angle: float) -> None:
     """Refresh the estimates from a percept taken at camera pose cam = (x, y, yaw)."""
-    c = task.camera
-    f = c.focal_length
+    lens = lens_of(task)
+    x, y, yaw = cam
     body = q.body
     if body is not None:
-        horizon, depth_h = c.horizon_row, c.height - task.leds.height
-        zs = [f * depth_h / (b.v - horizon) for b in (q.led_front, q.led_back)
-              if b is not None and b.v > horizon]
-        if zs:
-            z = sum(zs) / len(zs)
-        elif body.v_max < c.image_height:
-            # the lowest row is the nearest face's foot; the centre lies about half a width behind
-            z = _floor_depth(task, body.v_max, f) + task.robot.width / 2
-        else:   # runs off the image: nearer than this
-            z = _floor_depth(task, c.image_height, f) + task.robot.width / 2
-        est.guided = _to_world(task, cam, body.u, z, f)
-        est.guided_side = _side(est.guided, cam, body_angle)
+        front = q.led_front.v if q.led_front is not None else math.nan
+        back = q.led_back.v if q.led_back is not None else math.nan
+        gx, gy, side = guided_estimate(body.u, body.v_max, front, back, x, y, yaw, body_angle, lens)
+        est.guided, est.guided_side = (gx, gy), side
     if q.cage is not None and q.cage_bottom is not None:
-        z = _floor_depth(task, q.cage_bottom, f)
-        if z is not None:
-            est.cage = _to_world(task, cam, q.cage.u, z, f)
-            est.cage_side = _side(est.cage, cam, body_angle)
+        z = floor_depth(q.cage_bottom, lens)
+        if not math.isnan(z):
+            est.cage = to_world(q.cage.u, z, x, y, yaw, lens)
+            est.cage_side = side_of(*est.cage, x, y, body_angle)
 
 
-def _side(p, cam, body_angle: float) -> float:
-    a = math.atan2(p[1] - cam[1], p[0] - cam[0]) - body_angle
-    return 1.0 if math.sin(a) >= 0 else -1.0
+# `Controller.control`: a primitive's changing numbers, read and written by compiled code
+CONTROL = np.dtype([
+    ("index", np.int64),             # A0 ... A7
+    ("radius", np.float64),          # of the guided robot's estimate at the start (A2, A3) [m]
+    ("guided_x", np.float64), ("guided_y", np.float64),    # Estimates.guided
+    ("guided_known", np.bool_), ("guided_side", np.float64),
+    ("cage_x", np.float64), ("cage_y", np.float64),        # Estimates.cage
+    ("cage_known", np.bool_), ("cage_side", np.float64),
+    ("found", np.bool_),             # a search has its target near the image centre
+    ("side", np.float64),            # a search's sweep direction once it saw its target
+    ("side_known", np.bool_),
+])
 
 
-# _plan's constants, in the order of `plan_constants`
-TOP, GAUGE, GAIN, HEAD_OFFSET, NECK_MAX, NECK_SPEED, DT, APPROACH_STOP, ORBIT_GAIN = range(9)
+class Steering(NamedTuple):
+    """The numbers the guiding robot's control reads (`steering_of`)."""
+
+    approach_stop: float    # A1 stops this near the estimate [m]
+    orbit_gain: float       # A2, A3: pull back to the starting radius [1/s]
+    head_offset: float      # [m]
+    search_centre_tolerance: float
+    world: WorldParams
 
 
-def plan_constants(task: GuidingTask) -> np.ndarray:
-    """The numbers `_plan` reads, in its order (one array: fewer arguments per call)."""
-    r, cam, prim = task.robot, task.camera, task.primitives
-    return np.array([r.top_speed, r.track_gauge, r.heading_gain, cam.head_offset, cam.neck_max,
-                     cam.neck_speed, task.physics_dt, prim.approach_stop, prim.orbit_gain])
+def steering_of(task: GuidingTask, world: GuidingWorld) -> Steering:
+    p = task.primitives
+    return Steering(p.approach_stop, p.orbit_gain, task.camera.head_offset,
+                    p.search_centre_tolerance, world.params)
 
 
 @njit(cache=True, inline="always")
-def _plan(i, searching, px, py, pa, neck, gx, gy, has_g, r, cx, cy, has_c, radius, sweep, k):
-    """`Controller.command` and the guiding robot's part of `GuidingWorld.step`, compiled:
-    its control body's velocity (vx, vy, omega) and the neck's new angle. From primitive i
-    (searching: one of SEARCHES), the guiding robot's pose and neck, the estimates (g, c;
-    has_*: known), r = math.hypot(g - pose) (CPython's hypot: libm's, which compiled code
-    has, differs in the last bit), the primitive's starting radius, a search's sweep
-    direction (0 once found) and the constants k (`plan_constants`). Every expression is the
-    Python's, in its order, so the result is the same to the bit."""
-    top, gauge, gain, most, dt = k[TOP], k[GAUGE], k[GAIN], k[NECK_MAX], k[DT]
+def sweep(c):
+    """A search's sweep direction until it has found its target, else 0."""
+    if not (c.index == 5 or c.index == 7) or c.found:
+        return 0.0
+    if c.side_known:
+        return c.side
+    return c.guided_side if c.index == 5 else c.cage_side
+
+
+@njit(cache=True, inline="always")
+def plan(s, c, k: Steering):
+    """The guiding robot's command for world state s under primitive c (a CONTROL record)
+    as `guiding_drive` gives it: (vx, vy, omega, neck)."""
+    i = c.index
+    px, py, pa, neck = s.guiding_x, s.guiding_y, s.guiding_angle, s.neck
+    gx, gy, has_g = c.guided_x, c.guided_y, c.guided_known
+    p = k.world
+    t, most = p.tracks, p.neck_max
+    top = t.top_speed
     nrate = 0.0
-    if searching:                              # _search
-        v, w = 0.0, 0.0
-        if sweep != 0.0:
-            if abs(neck) >= most and neck * sweep > 0:
-                w = sweep * k[NECK_SPEED]      # neck at its stop: the body turns on
+    v, w = 0.0, 0.0
+    if i == 5 or i == 7:           # the searches turn the neck, then the body, toward the target
+        direction = sweep(c)
+        if direction != 0.0:
+            if abs(neck) >= most and neck * direction > 0:
+                w = direction * p.neck_speed      # neck at its stop: the body turns on
             else:
-                nrate = sweep * k[NECK_SPEED]
+                nrate = direction * p.neck_speed
     else:
-        v, w = 0.0, 0.0
-        if has_g:                              # _neck_toward
-            off = k[HEAD_OFFSET]
+        if has_g:                  # the neck toward the guided robot's estimate
+            off = k.head_offset
             x, y = px + off * np.cos(pa), py + off * np.sin(pa)
             want = np.arctan2(gy - y, gx - x) - pa
             want = np.arctan2(np.sin(want), np.cos(want))
             want = want if want < most else most
             want = want if want > -most else -most
-            nrate = (want - neck) / dt
+            nrate = (want - neck) / p.dt
         if i == 6:
-            if has_c:
-                v, w = steer_nb(pa, np.arctan2(py - cy, px - cx), top, top, gauge, gain)
+            if c.cage_known:
+                v, w = steer(pa, np.arctan2(py - c.cage_y, px - c.cage_x), top, t)
         elif i != 0 and has_g:
             dx, dy = gx - px, gy - py
             toward = np.arctan2(dy, dx)
+            # CPython's math.hypot, in which the results on disk were computed
+            r = py_hypot(dx, dy) if i == 1 or i == 2 or i == 3 else 0.0
             if i == 1:
-                if not r <= k[APPROACH_STOP]:
-                    v, w = steer_nb(pa, toward, top, top, gauge, gain)
-            elif i == 4:
-                v, w = steer_nb(pa, toward, -top, top, gauge, gain)
-            elif r != 0.0:
-                ex, ey = -dx / r, -dy / r
-                sense = -1.0 if i == 2 else 1.0
+                if not r <= k.approach_stop:
+                    v, w = steer(pa, toward, top, t)
+            elif i == 4:           # backs away, facing the guided robot so the camera keeps it
+                v, w = steer(pa, toward, -top, t)
+            elif r != 0.0:         # A2 clockwise, A3 counter-clockwise: tangent to the circle
+                ex, ey = -dx / r, -dy / r          # around the estimate, pulled back to the
+                sense = -1.0 if i == 2 else 1.0    # radius the primitive started at
                 tx, ty = -ey * sense, ex * sense
-                kk = k[ORBIT_GAIN] * (radius - r)
+                kk = k.orbit_gain * (c.radius - r)
                 vx, vy = top * tx + kk * ex, top * ty + kk * ey
-                v, w = steer_nb(pa, np.arctan2(vy, vx), top, top, gauge, gain)
-    # GuidingWorld.step: the tracks, the drive, the neck
-    v, w = tracks_nb(v, w, top, gauge)
-    speed = k[NECK_SPEED]
-    rate = nrate if nrate < speed else speed
-    rate = rate if rate > -speed else -speed
-    neck = neck + rate * dt
-    neck = neck if neck < most else most
-    neck = neck if neck > -most else -most
-    return v * np.cos(pa), v * np.sin(pa), w, neck
+                v, w = steer(pa, np.arctan2(vy, vx), top, t)
+    return guiding_drive(v, w, nrate, pa, neck, p)
 
 
 @njit(cache=True, inline="always")
-def _steps(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count,
-           buf, wk, rk, static_a, static_b):
-    """n physics steps of primitive i: `Controller.step` n times, on the world's state s
-    (`GuidingWorld.state`) and chipmunk handles (cp, count, buf: `Chipmunk`), the estimates
-    and the search's sweep held as they are (they change only at a look)."""
-    for _ in range(n):
-        px, py, pa = s[QX], s[QY], s[QA]
-        r = py_hypot(gx - px, gy - py) if has_g and orbits else 0.0
-        vx, vy, w, neck = _plan(i, searching, px, py, pa, s[NECK], gx, gy, has_g, r, cx, cy, has_c,
-                                radius, sweep, k)
-        physics_step_nb(s, vx, vy, w, neck, cp, count, buf, wk, rk, static_a, static_b)
-
-
-@njit(cache=True)
-def _run(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count, buf,
-         wk, rk, static_a, static_b):
-    """`_steps` as one compiled call (Controller.run)."""
-    _steps(n, i, searching, orbits, gx, gy, has_g, cx, cy, has_c, radius, sweep, k, s, cp, count,
-           buf, wk, rk, static_a, static_b)
-
-
-# `look_constants`, in order
-(HEAD, WIDTH, FOCAL, HORIZON, LED_DROP, IMAGE_H, CAM_H, HALF_BODY, MIN_AREA, LED_MIN_AREA,
- CENTRE_TOL) = range(11)
-
-
-def look_constants(task: GuidingTask) -> np.ndarray:
-    """The numbers a quick look reads (`_quick_look_nb`)."""
-    c, p = task.camera, task.perception
-    return np.array([c.head_offset, c.width, c.focal_length, c.horizon_row,
-                     c.height - task.leds.height, c.image_height, c.height, task.robot.width / 2,
-                     p.min_area, p.led_min_area, task.primitives.search_centre_tolerance])
+def primitive_step(s, c, route: Route, k: Steering):
+    """One physics step of primitive c in world state s."""
+    vx, vy, w, neck = plan(s, c, k)
+    physics_step(s, vx, vy, w, neck, route, k.world)
 
 
 @njit(cache=True, inline="always")
-def _guided_estimate_nb(stats, x, y, yaw, body_angle, lk):
-    """`update_estimates` of a quick look's percept (the guided robot only; its cage is None),
-    from colour_stats' stats and the camera pose (x, y, yaw): (seen, gx, gy, side)."""
-    seen, u, _, v_max = blob_nb(stats, BODY_I, lk[MIN_AREA])
-    if not seen:
-        return False, 0.0, 0.0, 0.0
-    f, horizon = lk[FOCAL], lk[HORIZON]
-    zsum, nz = 0.0, 0              # sum(zs) / len(zs) over the LEDs seen below the horizon
-    for c in (FRONT_I, BACK_I):
-        led, _, v, _ = blob_nb(stats, c, lk[LED_MIN_AREA])
-        if led and v > horizon:
-            zsum += f * lk[LED_DROP] / (v - horizon)
-            nz += 1
-    if nz > 0:
-        z = zsum / nz
-    else:                          # _floor_depth of the body's lowest row, or the image's
-        below = (v_max if v_max < lk[IMAGE_H] else lk[IMAGE_H]) - horizon
-        if not below > 0:
-            raise ValueError("the guided robot's lowest row is above the horizon")
-        z = f * lk[CAM_H] / below + lk[HALF_BODY]
-    lat = z * (lk[WIDTH] / 2 - u) / f                      # _to_world
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    gx, gy = x + z * cy - lat * sy, y + z * sy + lat * cy
-    a = np.arctan2(gy - y, gx - x) - body_angle            # _side
-    return True, gx, gy, 1.0 if np.sin(a) >= 0 else -1.0
+def search_saw(c, u, width, tolerance):
+    """A search's look (u: the target's weight centre column): found once the target is near
+    the image centre, and the sweep turns toward it."""
+    if abs(u / width - 0.5) <= tolerance:
+        c.found = True
+    c.side, c.side_known = (1.0 if u < width / 2 else -1.0), True     # left of the centre: left
+
+
+class QuickLook(NamedTuple):
+    """What a quick look reads and where it draws (`quick_look_of`)."""
+
+    scene: Scene
+    lens: Lens
+    image: np.ndarray       # scratch image and labels (CameraModel.scratch)
+    labels: np.ndarray
+    lut: np.ndarray         # Perception's colour table, statistics and empty mask
+    stats: np.ndarray
+    no_mask: np.ndarray
+    min_area: float
+    led_min_area: float
+
+
+def quick_look_of(task: GuidingTask, camera: CameraModel, perception: Perception) -> QuickLook:
+    p = task.perception
+    return QuickLook(camera.scene, lens_of(task), *camera.scratch, perception.lut, perception.stats,
+                     perception.no_mask, p.min_area, p.led_min_area)
+
+
+@njit(cache=True, inline="always")
+def quick_look(s, c, k: Steering, q: QuickLook):
+    """A look while a primitive runs: a search's at its target's colour (`search_saw`), the
+    others' at the guided robot (weight centre and LEDs, as Perception(..., cage=False) and
+    update_estimates see them), which keeps the estimate of a moving robot fresh."""
+    pa, lens = s.guiding_angle, q.lens       # GuidingWorld.camera_pose
+    x, y, yaw = s.guiding_x + lens.head_offset * np.cos(pa), s.guiding_y + lens.head_offset * np.sin(pa), pa + s.neck
+    raster(q.image, q.labels, (x, y, yaw), (s.guided_x, s.guided_y, s.guided_angle), q.scene)
+    if c.index == 5 or c.index == 7:
+        colour = BODY_I if c.index == 5 else CAGE_I
+        colour_stats(q.image, q.lut, 1 << colour, q.stats, q.no_mask, -1)
+        seen, u, _, _ = blob_nb(q.stats, colour, q.min_area)
+        if seen:
+            search_saw(c, u, lens.width, k.search_centre_tolerance)
+    else:
+        colour_stats(q.image, q.lut, NO_CAGE, q.stats, q.no_mask, -1)
+        seen, u, _, v_max = blob_nb(q.stats, BODY_I, q.min_area)
+        if seen:
+            led, _, front, _ = blob_nb(q.stats, FRONT_I, q.led_min_area)
+            front = front if led else np.nan
+            led, _, back, _ = blob_nb(q.stats, BACK_I, q.led_min_area)
+            back = back if led else np.nan
+            c.guided_x, c.guided_y, c.guided_side = guided_estimate(u, v_max, front, back, x, y, yaw, pa, lens)
+            c.guided_known = True
 
 
 @njit(cache=True)
-def _looking(n, every, colour, i, searching, orbits, guided, cx, cy, has_c, cage_side, search,
-             radius, k, s, cp, count, buf, wk, rk, static_a, static_b, img, lab, scene, lut, stats,
-             no_mask, lk):
-    """A whole primitive between two decisions in one compiled call: n physics steps, a
-    quick look every `every` steps (not at n, where the decision's own look follows), as
-    `GuidingEnv.run_primitive` takes them with its per-step path. The look of a search
-    (colour: COLOURS index of its target) feeds `Controller.look` (search = [found, side,
-    side known], in place); the others' refresh the guided robot's estimate (guided = [x, y,
-    known, side], in place), as `update_estimates` does with a percept of `Perception(...,
-    cage=False)`. img, lab: scratch images; scene: `CameraModel`'s; lut, stats, no_mask:
-    `Perception`'s; lk: `look_constants`."""
-    done = 0
-    while done < n:
-        m = every if every < n - done else n - done
-        sweep = 0.0                                        # Controller._sweep
-        if searching and search[0] == 0.0:
-            sweep = search[1] if search[2] != 0.0 else (guided[3] if i == 5 else cage_side)
-        _steps(m, i, searching, orbits, guided[0], guided[1], guided[2] != 0.0, cx, cy, has_c,
-               radius, sweep, k, s, cp, count, buf, wk, rk, static_a, static_b)
-        done += m
-        if done == n:
-            break
-        pa, neck = s[QA], s[NECK]                          # GuidingWorld.camera_pose
-        x, y, yaw = s[QX] + lk[HEAD] * np.cos(pa), s[QY] + lk[HEAD] * np.sin(pa), pa + neck
-        _raster(img, lab, x, y, yaw, s[GX], s[GY], s[GA], *scene)
-        if colour >= 0:                                    # Perception.detect, Controller.look
-            colour_stats(img, lut, 1 << colour, stats, no_mask, -1)
-            seen, u, _, _ = blob_nb(stats, colour, lk[MIN_AREA])
-            if seen:
-                W = lk[WIDTH]
-                if abs(u / W - 0.5) <= lk[CENTRE_TOL]:
-                    search[0] = 1.0
-                search[1], search[2] = (1.0 if u < W / 2 else -1.0), 1.0
-        else:                                  # Perception(cage=False), update_estimates
-            colour_stats(img, lut, NO_CAGE, stats, no_mask, -1)
-            seen, gx, gy, side = _guided_estimate_nb(stats, x, y, yaw, pa, lk)
-            if seen:
-                guided[0], guided[1], guided[2], guided[3] = gx, gy, 1.0, side
+def run_steps(state, control, first, last, n, every, route: Route, k: Steering, q: QuickLook):
+    """Steps first ... last - 1 (counted from 0) of primitive control[0]'s n physics steps, a
+    quick look after every `every`-th step but the last (after which the decision's own look
+    follows). The estimates and a search's sweep change only at a look."""
+    s, c = state[0], control[0]
+    for step in range(first, last):
+        primitive_step(s, c, route, k)
+        done = step + 1
+        if done % every == 0 and done != n:
+            quick_look(s, c, k, q)
 
 
 class Controller:
-    """Runs primitive `index` on a world: `step` takes one physics step (its command
-    compiled), `run` n of them and `run_looking` the whole primitive with its quick looks,
-    each as one compiled call; `command` is the reference (the command `GuidingWorld.step`
-    takes). The tests hold each to the one before it."""
+    """Runs primitive `index` on a world, from the estimates `est` (updated by its quick
+    looks): `run_looking` takes its steps, as one compiled call or a few steps at a time
+    (the per-step path), `look` is a search's look at the decision's image."""
 
     def __init__(self, task: GuidingTask, world: GuidingWorld, est: Estimates, index: int):
         self.task, self.world, self.est, self.index = task, world, est, index
-        self.found = False
-        self.side: float | None = None     # a search's sweep direction once it saw its target
         p = world.guiding.pose
-        g = est.guided
-        self.radius = math.hypot(p.x - g[0], p.y - g[1]) if g is not None else 0.0
-        # read once: command() and step() run every physics step
-        self._searching = index in SEARCHES
-        self._top = task.robot.top_speed
-        self._head_offset, self._neck_max = task.camera.head_offset, task.camera.neck_max
-        self._dt = task.physics_dt
-        self._k = plan_constants(task)
-        self._orbits = index in (1, 2, 3)     # the primitives that need r (step)
-        self._look = look_constants(task)
-
-    def _sweep(self) -> float:
-        """A search's sweep direction until it has found its target, else 0."""
-        if not self._searching or self.found:
-            return 0.0
-        if self.side is not None:
-            return self.side
-        return self.est.guided_side if self.index == 5 else self.est.cage_side
-
-    def step(self, rng) -> None:
-        """One physics step of the primitive: `world.step(*self.command(), rng)`, the command
-        compiled (the path of a caller that needs every step, and `run`'s reference)."""
-        w, est = self.world, self.est
-        px, py, pa = w.guiding.pose
         g, c = est.guided, est.cage
-        if g is None:
-            gx = gy = r = 0.0
-        else:
-            gx, gy = g
-            r = math.hypot(gx - px, gy - py) if self._orbits else 0.0
-        cx, cy = c if c is not None else (0.0, 0.0)
-        w.step_driven(*_plan(self.index, self._searching, px, py, pa, w.neck, gx, gy, g is not None,
-                             r, cx, cy, c is not None, self.radius, self._sweep(), self._k), rng)
+        self.control = np.zeros(1, dtype=CONTROL)
+        r = self.control[0]
+        r["index"] = index
+        r["radius"] = math.hypot(p.x - g[0], p.y - g[1]) if g is not None else 0.0
+        r["guided_x"], r["guided_y"] = g if g is not None else (0.0, 0.0)
+        r["guided_known"], r["guided_side"] = g is not None, est.guided_side
+        r["cage_x"], r["cage_y"] = c if c is not None else (0.0, 0.0)
+        r["cage_known"], r["cage_side"] = c is not None, est.cage_side
+        self.steering = steering_of(task, world)
 
-    def run(self, n: int, rng) -> None:
-        """n physics steps of the primitive, `step` n times as one compiled loop (no look
-        between them: the estimates and a search's sweep stay as they are)."""
-        w, est = self.world, self.est
-        g, c = est.guided, est.cage
-        gx, gy = g if g is not None else (0.0, 0.0)
-        cx, cy = c if c is not None else (0.0, 0.0)
-        cm = w.chipmunk
-        _run(n, self.index, self._searching, self._orbits, gx, gy, g is not None, cx, cy,
-             c is not None, self.radius, self._sweep(), self._k, w.save_state(), cm.use(rng),
-             cm.count, cm.buffer, w.world_constants, w.rule_constants, w._static_a, w._static_b)
-        w.load_state()
+    @property
+    def found(self) -> bool:
+        return bool(self.control[0]["found"])
 
-    def run_looking(self, n: int, every: int, rng, camera: CameraModel,
-                    perception: Perception) -> None:
-        """The whole primitive, n physics steps with a quick look every `every` steps (not
-        at n), as one compiled call: what `GuidingEnv.run_primitive` does step by step with
-        its hook (`step`, `look`, `update_estimates`), held equal to it by the tests."""
-        w, est = self.world, self.est
-        g, c = est.guided, est.cage
-        guided = np.array([*(g if g is not None else (0.0, 0.0)), g is not None, est.guided_side])
-        search = np.array([self.found, self.side or 0.0, self.side is not None])
-        colour = COLOURS.index(SEARCHES[self.index]) if self._searching else -1
-        cx, cy = c if c is not None else (0.0, 0.0)
-        cm = w.chipmunk
-        _looking(n, every, colour, self.index, self._searching, self._orbits, guided, cx, cy,
-                 c is not None, est.cage_side, search, self.radius, self._k, w.save_state(),
-                 cm.use(rng), cm.count, cm.buffer, w.world_constants, w.rule_constants, w._static_a,
-                 w._static_b, *camera.scratch, camera._scene, perception._lut, perception._stats,
-                 perception._no_mask, self._look)
-        w.load_state()
-        gx, gy, known, side = guided.tolist()
-        if known:
-            est.guided, est.guided_side = (gx, gy), side
-        found, side, known = search.tolist()
-        self.found, self.side = found != 0.0, side if known else None
-
-    def _neck_toward(self, target) -> float:
-        """Neck rate that turns the camera toward a world point (rate-limited by the world)."""
-        if target is None:
-            return 0.0
-        px, py, pa = self.world.guiding.pose
-        off = self._head_offset        # world.camera_pose(), spelt out
-        x, y = px + off * cos(pa), py + off * sin(pa)
-        want = atan2(target[1] - y, target[0] - x) - pa
-        want = atan2(sin(want), cos(want))
-        most = self._neck_max          # max(-most, min(most, want))
-        want = want if want < most else most
-        want = want if want > -most else -most
-        return (want - self.world.neck) / self._dt
-
-    def command(self) -> tuple[float, float, float]:
-        """(v, omega, neck rate) for the next physics step."""
-        if self._searching:
-            return self._search()
-        task, top, i = self.task, self._top, self.index
-        p, g = self.world.guiding.pose, self.est.guided
-        neck = self._neck_toward(g)
-        if i == 6:
-            c = self.est.cage
-            if c is None:
-                return 0.0, 0.0, neck
-            return (*steer(task, p.angle, atan2(p.y - c[1], p.x - c[0]), top), neck)
-        if i == 0 or g is None:
-            return 0.0, 0.0, neck
-        dx, dy = g[0] - p.x, g[1] - p.y
-        toward = atan2(dy, dx)
-        if i == 1:
-            if math.hypot(dx, dy) <= task.primitives.approach_stop:
-                return 0.0, 0.0, neck
-            return (*steer(task, p.angle, toward, top), neck)
-        if i == 4:   # backs away, facing the guided robot so the camera keeps it in view
-            return (*steer(task, p.angle, toward, -top), neck)
-        # A2 clockwise, A3 counter-clockwise: tangent to the circle around the estimate, pulled
-        # back to the radius the primitive started at
-        r = math.hypot(dx, dy)
-        if r == 0.0:
-            return 0.0, 0.0, neck
-        ex, ey = -dx / r, -dy / r                       # outward radial unit vector
-        sense = -1.0 if i == 2 else 1.0
-        tx, ty = -ey * sense, ex * sense                # tangent, counter-clockwise for sense +1
-        k = task.primitives.orbit_gain * (self.radius - r)
-        vx, vy = top * tx + k * ex, top * ty + k * ey
-        return (*steer(task, p.angle, atan2(vy, vx), top), neck)
-
-    def _search(self) -> tuple[float, float, float]:
-        if self.found:
-            return 0.0, 0.0, 0.0
-        cam = self.task.camera
-        side = self.side if self.side is not None else (
-            self.est.guided_side if self.index == 5 else self.est.cage_side)
-        if abs(self.world.neck) >= cam.neck_max and self.world.neck * side > 0:
-            return 0.0, side * cam.neck_speed, 0.0     # neck at its stop: the body turns on
-        return 0.0, 0.0, side * cam.neck_speed
+    @property
+    def side(self) -> float | None:
+        r = self.control[0]
+        return float(r["side"]) if r["side_known"] else None
 
     def look(self, u: float | None) -> None:
         """A search's look through the camera (u: the target's weight centre, None if not
         seen): stop once the target is near the image centre, else turn toward it."""
-        if u is None:
-            return
-        W = self.task.camera.width
-        if abs(u / W - 0.5) <= self.task.primitives.search_centre_tolerance:
-            self.found = True
-        self.side = 1.0 if u < W / 2 else -1.0     # left of the image centre: turn left
+        if u is not None:
+            search_look(self.control, u, self.task.camera.width,
+                        self.task.primitives.search_centre_tolerance)
+
+    def run_looking(self, n: int, every: int, rng, look: QuickLook, first: int = 0,
+                    last: int | None = None) -> None:
+        """Steps first ... last - 1 of the primitive's n (all by default), a quick look after
+        every `every`-th step but the last, as one compiled call; the estimates then updated."""
+        w = self.world
+        run_steps(w.state, self.control, first, n if last is None else last, n, every,
+                  w.chipmunk.use(rng), self.steering, look)
+        r = self.control[0]
+        if r["guided_known"]:
+            self.est.guided = (float(r["guided_x"]), float(r["guided_y"]))
+            self.est.guided_side = float(r["guided_side"])
+
+
+@njit(cache=True)
+def search_look(control, u, width, tolerance):
+    """`search_saw` from Python (Controller.look)."""
+    search_saw(control[0], u, width, tolerance)

@@ -16,7 +16,7 @@ from typing import Callable
 
 import cv2
 import numpy as np
-from mlrl_cli.tasks.guiding import guided as mind
+from mlrl_cli.tasks.guiding.guided import field_velocity, ir_rays
 from mlrl_cli.tasks.guiding.config import OBSERVATION, Animation
 from mlrl_cli.tasks.guiding.primitives import NAMES
 from mlrl_cli.tasks.guiding.geometry import ray_segment_t
@@ -50,12 +50,12 @@ def _top_view(env, size: int, grid: int, trails=None) -> np.ndarray:
     cv2.rectangle(img, px(0, s), px(s, 0), (228, 224, 214), -1)
     # the field acting on the guided robot now, sampled on a grid
     g, q = w.guided.pose, w.guiding.pose
-    flee = (q.x, q.y) if w.fleeing else None
+    flee = w.fleeing
     step = s / grid
     for i in range(grid):
         for j in range(grid):
             x, y = (i + 0.5) * step, (j + 0.5) * step
-            vx, vy = mind.field_velocity(task, x, y, flee)
+            vx, vy = field_velocity(x, y, flee, q.x, q.y, w.params.guided)
             n = math.hypot(vx, vy)
             if n > 0:
                 k = 0.4 * step / task.robot.top_speed
@@ -90,7 +90,7 @@ def _top_view(env, size: int, grid: int, trails=None) -> np.ndarray:
     # the guided robot: flee zone, IR rays, body, LEDs
     zone = math.hypot(task.robot.length, task.robot.width) / 2 + task.guided.approach_radius
     cv2.circle(img, px(g.x, g.y), int(zone * scale), FLEE if w.fleeing else (200, 200, 200), 1, cv2.LINE_AA)
-    origins, dirs = mind.ir_rays(task, g.x, g.y, g.angle)
+    origins, dirs = ir_rays(task, g.x, g.y, g.angle)
     for k, (o, d) in enumerate(zip(origins, dirs)):
         end = o + d * task.guided.ir_range
         cv2.line(img, px(*o), px(*end), (220, 40, 40) if w.ir[k] else (240, 170, 170), 1, cv2.LINE_AA)

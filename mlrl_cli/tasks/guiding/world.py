@@ -6,34 +6,28 @@ tank example: a kinematic control body carries the commanded velocity and a pivo
 gear joint with bounded force and torque drag the body after it. Robots therefore push each
 other and stall at walls instead of being teleported.
 
-The world owns the simulator state (a fresh pymunk Space per trial, so trials never share
-contact caches and a seed replays bit for bit); the parameters stay in `GuidingTask`.
-
-A physics step is taken two ways, held equal bit for bit by the tests: `step` /
-`step_driven` from Python (the reference, and the path of callers that need every step), and
-`physics_step_nb` from compiled code (primitives.Controller.run, many steps per call), which
-works on `state` (the world's changing numbers as an array, `save_state` / `load_state`) and
-calls chipmunk through `chipmunk.Chipmunk`.
+The world owns the simulator (a fresh pymunk Space per trial, so trials never share contact
+caches and a seed replays bit for bit) and its changing numbers, `state` (one record of
+STATE, the one place they live); the parameters stay in `GuidingTask`, and the numbers the
+compiled step reads in `WorldParams`. A physics step is `physics_step`, compiled, calling
+chipmunk through `chipmunk.Route`: `GuidingWorld.step` takes one from Python, the primitives
+(primitives.py) many per call.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from math import atan2, cos, sin
 from typing import NamedTuple
 
 import numpy as np
 import pymunk
 from numba import njit
-from pymunk._chipmunk_cffi import lib as _cp
 
-from mlrl_cli.tasks.guiding import guided as mind
-from mlrl_cli.tasks.guiding.chipmunk import (GUIDED_BODY, GUIDED_CONTROL, GUIDING_BODY,
-                                             GUIDING_CONTROL, NEXT_DOUBLE, RANDOM_STATE, SPACE,
-                                             SPACE_STEP, Chipmunk, call_double, call_void, drive,
-                                             read_pose)
+from mlrl_cli.tasks.guiding import guided
+from mlrl_cli.tasks.guiding.chipmunk import Chipmunk, Route, drive, read_pose, step_space
 from mlrl_cli.tasks.guiding.config import GuidingTask
-from mlrl_cli.tasks.guiding.geometry import box_corners, convex_gap, py_hypot
+from mlrl_cli.tasks.guiding.geometry import box_corners, convex_gap
+from mlrl_cli.tasks.guiding.tracks import Tracks, clip_to_tracks, tracks_of
 
 
 class Pose(NamedTuple):
@@ -42,9 +36,6 @@ class Pose(NamedTuple):
     x: float
     y: float
     angle: float
-
-
-_new_tuple = tuple.__new__     # Pose(x, y, a) without NamedTuple's Python-level __new__
 
 
 @dataclass(frozen=True)
@@ -87,104 +78,90 @@ def cage_inside(task: GuidingTask, x: float, y: float, outline: np.ndarray | Non
     return bool(v[2, 0] < x < v[4, 0] and v[2, 1] < y < v[3, 1])
 
 
-def tracks(task: GuidingTask, v: float, omega: float) -> tuple[float, float]:
-    """Clip a command to what two tracks of top_speed can do; turning has priority."""
-    r = task.robot
-    return tracks_nb(v, omega, r.top_speed, r.track_gauge)
+# `GuidingWorld.state`: the world's changing numbers, read and written by compiled code
+STATE = np.dtype([
+    ("guided_x", np.float64), ("guided_y", np.float64), ("guided_angle", np.float64),
+    ("guiding_x", np.float64), ("guiding_y", np.float64), ("guiding_angle", np.float64),
+    ("neck", np.float64),           # the guiding robot's neck angle [rad]
+    ("random_turn", np.float64),    # the drawn direction of Table 4's 'at random' row, 0 when unset
+    ("ir", np.int64),               # bit r: the guided robot's sensor r (guided.FL ... RR) saw
+    ("fleeing", np.bool_),          # the guiding robot within approach_radius at the last step:
+    #                                 the flow is Fig. 4 right's (followed when the IR sees nothing)
+    ("steps", np.int64),            # physics steps taken; time is steps * dt, never accumulated
+])
 
 
-def steer(task: GuidingTask, angle: float, heading: float, speed: float) -> tuple[float, float]:
-    """Turn toward `heading` while driving at `speed` (negative: backwards), slowing while the
-    heading error is large so the robot turns on the spot first."""
-    r = task.robot
-    return steer_nb(angle, heading, speed, r.top_speed, r.track_gauge, r.heading_gain)
+class WorldParams(NamedTuple):
+    """The numbers a compiled physics step reads."""
+
+    dt: float                 # physics step [s]
+    neck_speed: float         # [rad/s]
+    neck_max: float           # [rad]
+    tracks: Tracks            # both robots'
+    guided: guided.GuidedRules
 
 
-@njit(cache=True)
-def tracks_nb(v: float, omega: float, top: float, gauge: float) -> tuple[float, float]:
-    """`tracks` for compiled code, of tracks of top speed `top` [m/s] and gauge `gauge` [m]."""
-    w_max = 2 * top / gauge
-    # max(lo, min(hi, x)) spelt out as Python evaluates it (min(a, b) is b if b < a else a),
-    # NaN and signed zeros included
-    omega = omega if omega < w_max else w_max
-    omega = omega if omega > -w_max else -w_max
-    v_max = top - abs(omega) * gauge / 2
-    v = v if v < v_max else v_max
-    return (v if v > -v_max else -v_max), omega
-
-
-@njit(cache=True)
-def steer_nb(angle: float, heading: float, speed: float, top: float, gauge: float,
-             gain: float) -> tuple[float, float]:
-    """`steer` for compiled code, with the robot's top speed, track gauge and heading gain."""
-    err = np.arctan2(np.sin(heading - angle), np.cos(heading - angle))
-    c = np.cos(err)
-    return tracks_nb(speed * (c if c > 0.0 else 0.0), gain * err, top, gauge)
+def world_params(task: GuidingTask, static_a: np.ndarray, static_b: np.ndarray) -> WorldParams:
+    cam = task.camera
+    return WorldParams(task.physics_dt, cam.neck_speed, cam.neck_max, tracks_of(task),
+                       guided.guided_rules(task, static_a, static_b))
 
 
 @njit(cache=True, inline="always")
-def guided_command_nb(px, py, pa, qx, qy, qa, random_turn, cp, wk, rk, static_a, static_b):
-    """`GuidingWorld.guided_command` for compiled code, from the guided robot's pose (p) and
-    the guiding robot's (q), the drawn turn, the random source in the handles cp (`Chipmunk`)
-    and constants wk (`world_constants`) and rk (guided.rule_constants): (v, omega,
-    random_turn, FL, FR, RL, RR, near)."""
-    fl, fr, rl, rr, near = mind.senses(px, py, pa, qx, qy, qa, wk[HALF_L], wk[HALF_W], wk[IR_ANGLE],
-                                       wk[IR_RANGE], wk[REACH], static_a, static_b)
-    if fl and fr:
-        if random_turn == 0.0:
-            random_turn = 1.0 if call_double(cp[NEXT_DOUBLE], cp[RANDOM_STATE]) < 0.5 else -1.0
-    else:
-        random_turn = 0.0
-    avoids, v, w = mind.avoidance_nb(fl, fr, rl, rr, random_turn, rk)
-    if not avoids:
-        vx, vy = mind.field_velocity_nb(px, py, near, qx, qy, rk)
-        speed = py_hypot(vx, vy)
-        if speed == 0.0:
-            v, w = 0.0, 0.0
-        else:
-            v, w = steer_nb(pa, np.arctan2(vy, vx), speed, wk[TOP], wk[GAUGE], wk[GAIN])
-    return v, w, random_turn, fl, fr, rl, rr, near
-
-
-# `GuidingWorld.state`: the world's changing numbers, as compiled code reads and writes them
-GX, GY, GA, QX, QY, QA, NECK, TURN, IR, NEAR, STEPS = range(11)
-N_STATE = 11
-
-# `world_constants`, in order
-HALF_L, HALF_W, IR_ANGLE, IR_RANGE, REACH, TOP, GAUGE, GAIN, DT = range(9)
-
-
-def world_constants(task: GuidingTask) -> np.ndarray:
-    """The numbers the compiled physics step reads (`physics_step_nb`)."""
-    r, g = task.robot, task.guided
-    return np.array([r.length / 2, r.width / 2, g.ir_angle, g.ir_range, g.approach_radius,
-                     r.top_speed, r.track_gauge, r.heading_gain, task.physics_dt])
+def guiding_drive(v, omega, neck_rate, angle, neck, p: WorldParams):
+    """The guiding robot's command (v, omega, neck rate) as its control body's velocity (vx,
+    vy, omega) and the neck's new angle: clipped to its tracks, and to the neck's speed and
+    range, at its heading `angle` and neck angle `neck`."""
+    v, omega = clip_to_tracks(v, omega, p.tracks)
+    speed, most = p.neck_speed, p.neck_max       # clip as max(-a, min(a, x)) does
+    rate = neck_rate if neck_rate < speed else speed
+    rate = rate if rate > -speed else -speed
+    neck = neck + rate * p.dt
+    neck = neck if neck < most else most
+    neck = neck if neck > -most else -most
+    return v * np.cos(angle), v * np.sin(angle), omega, neck
 
 
 @njit(cache=True, inline="always")
-def physics_step_nb(s, vx, vy, omega, neck, cp, count, buf, wk, rk, static_a, static_b):
-    """`GuidingWorld.step_driven` for compiled code, on the world's state s (GX ... STEPS,
-    updated in place) and its chipmunk handles (`Chipmunk`, drawing from its random source)."""
-    v, w, turn, fl, fr, rl, rr, near = guided_command_nb(s[GX], s[GY], s[GA], s[QX], s[QY], s[QA],
-                                                         s[TURN], cp, wk, rk, static_a, static_b)
-    s[TURN] = turn
-    s[IR] = fl * 1 + fr * 2 + rl * 4 + rr * 8
-    s[NEAR] = near
-    a = s[GA]
-    drive(cp, count, buf, GUIDED_CONTROL, v * np.cos(a), v * np.sin(a), w)
-    drive(cp, count, buf, GUIDING_CONTROL, vx, vy, omega)
-    s[NECK] = neck
-    call_void(cp[SPACE_STEP], cp[SPACE], wk[DT])
-    s[GX], s[GY], s[GA] = read_pose(cp, count, buf, GUIDED_BODY)
-    s[QX], s[QY], s[QA] = read_pose(cp, count, buf, GUIDING_BODY)
-    s[STEPS] += 1
+def physics_step(s, vx, vy, omega, neck, route: Route, p: WorldParams):
+    """One physics step of world state s (a STATE record, updated in place) through its
+    chipmunk route: the guided robot decides (guided.command, drawing from the route's random
+    source), both control bodies take their velocities (the tank example's drive; the guiding
+    robot's is (vx, vy, omega), its neck's new angle `neck`), chipmunk steps, the poses are
+    read."""
+    v, w = guided.command(s, route.handles[0], p.guided)
+    a = s.guided_angle
+    h = route.handles[0]
+    drive(route, h.guided_control, v * np.cos(a), v * np.sin(a), w)
+    drive(route, h.guiding_control, vx, vy, omega)
+    s.neck = neck
+    step_space(route, p.dt)
+    s.guided_x, s.guided_y, s.guided_angle = read_pose(route, h.guided_body)
+    s.guiding_x, s.guiding_y, s.guiding_angle = read_pose(route, h.guiding_body)
+    s.steps += 1
+
+
+@njit(cache=True)
+def guided_decision(state, route: Route, p: WorldParams):
+    """`GuidingWorld.guided_command`: guided.command on state[0]."""
+    return guided.command(state[0], route.handles[0], p.guided)
+
+
+@njit(cache=True)
+def commanded_step(state, v, omega, neck_rate, route: Route, p: WorldParams):
+    """`GuidingWorld.step`: one physics step of state[0] with the guiding robot's command."""
+    s = state[0]
+    vx, vy, w, neck = guiding_drive(v, omega, neck_rate, s.guiding_angle, s.neck, p)
+    physics_step(s, vx, vy, w, neck, route, p)
 
 
 class _Robot:
     """A box body and its kinematic control body (pymunk's tank example); the world drives
-    the control body (GuidingWorld.step_driven)."""
+    the control body (`physics_step`). Its pose is read from the world's state (`prefix`:
+    "guided" or "guiding")."""
 
-    def __init__(self, task: GuidingTask, space: pymunk.Space, pose: Pose):
+    def __init__(self, task: GuidingTask, space: pymunk.Space, pose: Pose, state: np.ndarray,
+                 prefix: str):
         r = task.robot
         self.body = pymunk.Body(r.mass, pymunk.moment_for_box(r.mass, (r.length, r.width)))
         self.body.position = (pose.x, pose.y)
@@ -200,23 +177,23 @@ class _Robot:
         gear.max_bias = 0.0
         gear.max_force = r.drive_torque
         space.add(self.body, self.shape, self.control, pivot, gear)
-        self.sync()
+        self._state, self._fields = state, (prefix + "_x", prefix + "_y", prefix + "_angle")
+        (x, y), angle = self.body.position, self.body.angle     # as chipmunk holds them
+        s = state[0]
+        s[self._fields[0]], s[self._fields[1]], s[self._fields[2]] = x, y, angle
 
-    def sync(self) -> None:
-        """Read the pose once after each physics step (the controllers read it many times),
-        by the C calls pymunk's own properties make, without their Python wrappers. The
-        chipmunk body is read through its pymunk Body each time, never kept apart from it:
-        see `GuidingWorld.close`."""
-        body = self.body._body
-        p = _cp.cpBodyGetPosition(body)
-        self.pose = _new_tuple(Pose, (p.x, p.y, _cp.cpBodyGetAngle(body)))
+    @property
+    def pose(self) -> Pose:
+        s = self._state[0]
+        return Pose(*(float(s[name]) for name in self._fields))
 
 
 class GuidingWorld:
     """Arena, cage, the guided robot (white, autonomous) and the guiding robot (black, neck).
 
     `step(v, omega, neck_rate, rng)` advances one physics step: the guided robot decides by its
-    IR sensors and the field, the guiding robot follows the given command.
+    IR sensors and the field, the guiding robot follows the given command. Its changing
+    numbers are `state` (STATE); `neck`, `steps`, `ir`, ... read them.
     """
 
     def __init__(self, task: GuidingTask, guided: Pose, guiding: Pose, neck: float = 0.0):
@@ -225,27 +202,16 @@ class GuidingWorld:
         self.space.iterations = task.solver_iterations
         self.space.collision_slop = task.collision_slop
         self._add_statics()
-        self.guided = _Robot(task, self.space, guided)
-        self.guiding = _Robot(task, self.space, guiding)
-        self.neck = neck
-        self.steps = 0           # physics steps taken; time is steps * dt, never accumulated
-        self.random_turn = 0.0   # the drawn direction of Table 4's 'at random' row, 0 when unset
-        self.ir = (False, False, False, False)     # FL, FR, RL, RR at the last step
-        self.fleeing = False     # the guiding robot within approach_radius: the flow is Fig. 4
-        #                          right's (followed when the IR sensors see nothing)
-        self._static_a = np.ascontiguousarray(np.concatenate([arena_faces(task).a, cage_faces(task).a]))
-        self._static_b = np.ascontiguousarray(np.concatenate([arena_faces(task).b, cage_faces(task).b]))
-        r, g, cam = task.robot, task.guided, task.camera
-        self._senses_args = (r.length / 2, r.width / 2, g.ir_angle, g.ir_range, g.approach_radius,
-                             self._static_a, self._static_b)
-        self._steering = (r.top_speed, r.track_gauge, r.heading_gain)
-        self._dt, self._neck_speed, self._neck_max = task.physics_dt, cam.neck_speed, cam.neck_max
-        # the compiled steps' view (Controller.run): the state and its constants
+        self.state = np.zeros(1, dtype=STATE)
+        self.state[0]["neck"] = neck
+        self.guided = _Robot(task, self.space, guided, self.state, "guided")
+        self.guiding = _Robot(task, self.space, guiding, self.state, "guiding")
+        arena, cage = arena_faces(task), cage_faces(task)
+        self.static_a = np.ascontiguousarray(np.concatenate([arena.a, cage.a]))
+        self.static_b = np.ascontiguousarray(np.concatenate([arena.b, cage.b]))
+        self.params = world_params(task, self.static_a, self.static_b)
         self.chipmunk = Chipmunk(self.space, self.guided.body, self.guided.control,
                                  self.guiding.body, self.guiding.control)
-        self.state = np.zeros(N_STATE)
-        self.world_constants = world_constants(task)
-        self.rule_constants = mind.rule_constants(task)
 
     def _add_statics(self) -> None:
         ar = self.task.arena
@@ -274,60 +240,38 @@ class GuidingWorld:
         """Distance between the two robots' bodies [m] (0 when touching)."""
         return convex_gap(self.corners("guided"), self.corners("guiding"))
 
+    # -- what the state holds ---------------------------------------------------------------
+    @property
+    def neck(self) -> float:
+        return float(self.state[0]["neck"])
+
+    @property
+    def random_turn(self) -> float:
+        return float(self.state[0]["random_turn"])
+
+    @property
+    def ir(self) -> tuple[bool, bool, bool, bool]:
+        """FL, FR, RL, RR at the last step."""
+        ir = int(self.state[0]["ir"])
+        return tuple(ir >> r & 1 != 0 for r in (guided.FL, guided.FR, guided.RL, guided.RR))
+
+    @property
+    def fleeing(self) -> bool:
+        return bool(self.state[0]["fleeing"])
+
+    @property
+    def steps(self) -> int:
+        return int(self.state[0]["steps"])
+
     # -- one physics step ---------------------------------------------------------------------
     def guided_command(self, rng: np.random.Generator) -> tuple[float, float]:
-        """The guided robot's (v, omega): Table 4 first, else the force field."""
-        px, py, pa = self.guided.pose
-        qx, qy, qa = self.guiding.pose
-        fl, fr, rl, rr, near = mind.senses(px, py, pa, qx, qy, qa, *self._senses_args)
-        self.ir = (fl, fr, rl, rr)
-        if fl and fr:
-            if self.random_turn == 0.0:
-                self.random_turn = 1.0 if rng.random() < 0.5 else -1.0
-        else:
-            self.random_turn = 0.0
-        cmd = mind.avoidance(self.task, self.ir, self.random_turn)
-        self.fleeing = near
-        if cmd is not None:
-            return cmd
-        vx, vy = mind.field_velocity(self.task, px, py, (qx, qy) if near else None)
-        speed = math.hypot(vx, vy)
-        if speed == 0.0:
-            return 0.0, 0.0
-        return steer_nb(pa, atan2(vy, vx), speed, *self._steering)
+        """The guided robot's (v, omega) now (`guided.command`), updating what it senses (ir,
+        fleeing) and its drawn turn as a physics step does."""
+        return guided_decision(self.state, self.chipmunk.use(rng), self.params)
 
     def step(self, v: float, omega: float, neck_rate: float, rng: np.random.Generator) -> None:
         """One physics step; (v, omega) is the guiding robot's command (clipped to its tracks)."""
-        v, omega = tracks(self.task, v, omega)
-        a = self.guiding.pose[2]
-        speed, most = self._neck_speed, self._neck_max     # clip as max(-a, min(a, x)) does
-        rate = neck_rate if neck_rate < speed else speed
-        rate = rate if rate > -speed else -speed
-        neck = self.neck + rate * self._dt
-        neck = neck if neck < most else most
-        self.step_driven(v * cos(a), v * sin(a), omega, neck if neck > -most else -most, rng)
-
-    def step_driven(self, vx: float, vy: float, omega: float, neck: float, rng: np.random.Generator) -> None:
-        """`step` with the guiding robot's part done (by `step`, or compiled by
-        `Controller.step`): its control body's velocity (vx, vy, omega) and the neck's new
-        angle. The guided robot decides, both control bodies take their velocities (the tank
-        example's drive), chipmunk steps, the poses are read."""
-        guided, guiding = self.guided, self.guiding
-        v, w = self.guided_command(rng)
-        a = guided.pose[2]
-        # the C calls of pymunk's velocity properties, without their wrappers
-        guided_control, guiding_control = guided.control._body, guiding.control._body
-        _cp.cpBodySetVelocity(guided_control, (v * cos(a), v * sin(a)))
-        _cp.cpBodySetAngularVelocity(guided_control, w)
-        _cp.cpBodySetVelocity(guiding_control, (vx, vy))
-        _cp.cpBodySetAngularVelocity(guiding_control, omega)
-        self.neck = neck
-        # Space.step without its wrapper: the world adds no callbacks and removes nothing
-        # during a step, so the wrapper's bookkeeping around this call has nothing to do
-        _cp.cpSpaceStep(self.space._space, self._dt)
-        guided.sync()
-        guiding.sync()
-        self.steps += 1
+        commanded_step(self.state, v, omega, neck_rate, self.chipmunk.use(rng), self.params)
 
     def close(self) -> None:
         """Tear the world down now, in order, in the calling thread (the one that owns it):
@@ -352,26 +296,6 @@ class GuidingWorld:
         space.remove(*space.constraints)
         space.remove(*space.shapes)
         space.remove(*space.bodies)
-
-    def save_state(self) -> np.ndarray:
-        """`state` from the world's attributes, for compiled steps (`load_state` after them)."""
-        s = self.state
-        s[GX], s[GY], s[GA] = self.guided.pose
-        s[QX], s[QY], s[QA] = self.guiding.pose
-        fl, fr, rl, rr = self.ir
-        s[NECK], s[TURN], s[IR], s[NEAR] = self.neck, self.random_turn, fl + 2 * fr + 4 * rl + 8 * rr, self.fleeing
-        s[STEPS] = self.steps
-        return s
-
-    def load_state(self) -> None:
-        """The world's attributes from `state`, after compiled steps."""
-        s = self.state.tolist()
-        self.guided.pose = _new_tuple(Pose, (s[GX], s[GY], s[GA]))
-        self.guiding.pose = _new_tuple(Pose, (s[QX], s[QY], s[QA]))
-        ir = int(s[IR])
-        self.ir = (ir & 1 != 0, ir & 2 != 0, ir & 4 != 0, ir & 8 != 0)
-        self.neck, self.random_turn, self.fleeing = s[NECK], s[TURN], s[NEAR] != 0.0
-        self.steps = int(s[STEPS])
 
     @property
     def time(self) -> float:
