@@ -123,10 +123,11 @@ _SPLIT = 134217729.0       # 2 ** 27 + 1: Veltkamp's splitting of a double into 
 def py_hypot(x: float, y: float) -> float:
     """CPython's math.hypot(x, y), compiled: its `vector_norm` (Modules/mathmodule.c, 3.10 and
     3.11) step for step: scaling by a power of two, squares split exactly (Veltkamp-Dekker),
-    compensated sums and one correction of the square root. The C library's hypot, which
-    compiled code would call for np.hypot, differs from it in the last bit for some inputs,
-    and a trajectory that the Python reference computes with math.hypot must not drift;
-    tests hold the two equal on millions of inputs, extremes and NaN included."""
+    compensated sums and one correction of the square root. Why it stays though no Python twin
+    needs it any more: the guiding results on disk were computed with it (the field's and the
+    primitives' distances), and the C library's hypot, which compiled code would call for
+    np.hypot, differs from it in the last bit for some inputs, which would move every
+    trajectory (tests/test_guiding_pinned.py)."""
     x, y = abs(x), abs(y)
     if np.isnan(x) or np.isnan(y):
         return np.inf if np.isinf(x) or np.isinf(y) else np.nan
