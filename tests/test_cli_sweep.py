@@ -14,7 +14,7 @@ import pytest
 
 from mlrl_cli.experiments.runner import plan_units
 from mlrl_cli.experiments.sweep import load_sweep
-from mlrl_cli.results import LOCK, TRIALS, part_path
+from mlrl_cli.results import LOCK, TRIALS, agent_path, part_path
 from tests.test_cli_train import MLRL, ROOT, mlrl, tree_bytes
 from tests.test_results_lock import holder
 
@@ -52,8 +52,10 @@ def _start(out: Path, *extra):
 
 
 def _parts(out: Path) -> int:
+    """Units done: a trials part and the agent written after it (a unit is done when both are)."""
     folder = out / TRIALS
-    return sum(p.is_file() for p in folder.glob("part-*.parquet")) if folder.is_dir() else 0
+    return sum(p.is_file() and agent_path(out, p.stem.removeprefix("part-")).is_file()
+               for p in folder.glob("part-*.parquet")) if folder.is_dir() else 0
 
 
 def _wait_for_parts(proc, out: Path, n: int, timeout=120.0):

@@ -2,9 +2,9 @@
 # The paper's guiding experiment (sections 3.2, 4.2): SARSA1, SARSA2 and MLRL with the capture
 # task's learning parameters (alpha 0.08, epsilon 0.05, gamma 0.95 per second, b 0.007), each
 # primitive discounted by gamma ** dt (eq. 14), beside the references of references.yaml
-# (oracle: the upper bound of what the primitives allow; random: the floor). The world is the
-# calibrated one (configs/guiding/world.yaml lists every field; calibration.yaml shows the
-# calibration, on the references only).
+# (oracle: the upper bound of what the primitives allow; random: the floor), run there. The
+# world is the calibrated one (configs/guiding/world.yaml lists every field; calibration.yaml
+# shows the calibration, on the references only).
 #
 # The inputs, by a rule fixed before any learner was run (issue 9), over Table 2's quantities
 # (self: neck; other robot: centre, cos, sin; cage: centre, corners):
@@ -19,11 +19,12 @@
 #   actions), beyond what the trial budget visits;
 # - SARSA1 is layer 1 alone, SARSA2 layer 2 alone, MLRL both (Q = Q1 + Q2 + b).
 #
-# Budget: 20 seeds x 400 trials of up to 300 simulated seconds for each of the five. At 250
-# trials the report's trend test found MLRL's last 50 trials above the 50 before by +0.034
-# [-0.004, 0.078]: flat within noise, but only just; 400 leaves it room to settle. About an hour
-# on 2 cores of the machine it was run on (41 minutes for 250 trials), where the guiding world
-# simulates about 1,650 s per wall second and core with a learner deciding.
+# Budget: 20 seeds x 400 trials of up to 300 simulated seconds for each of the three learners,
+# about 40 minutes on 2 cores. The run goes on where the learners stop rising (issue 22): each
+# step continues every unit from its saved agent, e.g.
+#   mlrl train configs/guiding/paper.yaml --set trials=1000
+# The references are flat by construction and run once, in references.yaml (Fig. 8 and the
+# report draw them from there).
 name: guiding-paper
 task:
   kind: guiding
@@ -63,5 +64,3 @@ learners:
     layers:
       - {inputs: {neck: 3, guided_u: 5, cage_u: 5}, weight: 1.0, step_size: 0.08}
       - {inputs: {neck: 3, guided_u: 5, cage_u: 5, guided_cos: 3, guided_sin: 3, predicted: 3}, weight: 1.0, step_size: 0.08}
-  oracle: {kind: reference, target: oracle}
-  random: {kind: reference, target: random}

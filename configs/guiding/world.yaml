@@ -22,7 +22,6 @@ task:
     width: 0.12                 # paper, Table 1
     height: 0.08                # choice
     mass: 0.855                 # paper, Table 1 (184.7 + 370 + 300 g)
-    wheel_radius: 0.04          # paper, Table 1
     wheel_width: 0.01           # paper, Table 1
     top_speed: 0.2              # choice: track speed [m/s]
     track_gauge: 0.12           # choice

@@ -49,8 +49,9 @@ class Unit:
             "learner": self.learner,
             "learner_config": cfg.learners[self.learner].model_dump(mode="json"),
             "seeds": list(self.seeds),
-            "dominance_snapshots": sorted(cfg.dominance_snapshots),
             "columns": self.point.columns,
+            **{name: sorted(getattr(cfg, name))
+               for name in tasks.get(cfg.task.kind).identity_fields},
             **{name: section.model_dump(mode="json") for name, section in cfg.sections().items()},
         }
 

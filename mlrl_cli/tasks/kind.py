@@ -76,6 +76,9 @@ class TaskKind:
     """Its reference policies' models: `kind: reference` learners, told apart by `target`."""
     sections: dict[str, type[Strict]] = {}
     """Top-level config sections it owns, by field name (the guiding task: `predictor`)."""
+    identity_fields: tuple[str, ...] = ()
+    """Experiment fields besides the task, the learner and its sections that its units' results
+    depend on (the capture task: `dominance_snapshots`): part of each unit's identity."""
     defaults: dict[str, int] = {}
     """The experiment fields a config may leave out that depend on the task (`seeds`, `trials`,
     `summary_window`), with the values it then gets."""

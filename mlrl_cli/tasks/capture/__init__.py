@@ -35,6 +35,7 @@ class Capture(TaskKind):
     config_model = CaptureTask
     references = (ReferenceConfig, OptimalReferenceConfig)
     rate = RATE
+    identity_fields = ("dominance_snapshots",)
     defaults = {"seeds": 100, "trials": 20000, "summary_window": 2000}  # the paper's
     field_labels = FIELD_LABELS
     figure_stems = ("capture_rate_ma*", "dominance_*", f"{D1_TRIALS_STEM}*")

@@ -64,9 +64,6 @@ class Robot(Strict):
     mass: float = Field(
         0.855, gt=0, description="Total mass [kg]. Default 0.855 (paper, Table 1: head 184.7 g + "
         "front body 370 g + back body 300 g).")
-    wheel_radius: float = Field(
-        0.04, gt=0, description="Track wheel radius, drawn in the animation [m]. Default 0.04 "
-        "(paper, Table 1).")
     wheel_width: float = Field(
         0.01, gt=0, description="Track width, drawn in the animation [m]. Default 0.01 (paper, Table 1).")
     top_speed: float = Field(
