@@ -138,6 +138,58 @@ def print_summary(window: int, by: list[str], learners, what: str, outcome) -> N
     out_console.print(table)
 
 
+def eval_(
+    folder: Path = typer.Argument(..., metavar="DIR", help="Results folder of mlrl train or sweep."),
+    learner: Optional[list[str]] = typer.Option(
+        None, "--learner", help="Evaluate only this learner (repeatable) [default: all]."),
+    trials: Optional[int] = typer.Option(
+        None, min=1, help="Fresh trials per seed [default: the config's summary_window]."),
+    epsilon: float = typer.Option(0.0, min=0.0, max=1.0,
+                                  help="Exploration while evaluating (0: greedy)."),
+    max_steps: Optional[int] = typer.Option(
+        None, min=1, help="Step limit of a trial, for a task without one of its own (a greedy "
+        "policy may loop) [default: the task's]."),
+    workers: int = typer.Option(2, min=1, help="Local worker processes."),
+):
+    """Run every saved agent (and reference) with learning off on fresh trials; write
+    DIR/eval.parquet and print each learner's success rate and mean return."""
+    from mlrl_cli.analysis.evaluation import fmt_interval, summarize_eval
+    from mlrl_cli.experiments.evaluate import evaluate
+    from mlrl_cli.results import read_grid
+
+    outcome, units = evaluate(folder, learner, trials, epsilon, max_steps=max_steps,
+                              workers=workers, console=console)
+    if outcome.interrupted:
+        console.print(f"[yellow]interrupted[/]: {outcome.done} units evaluated in this run are "
+                      "kept; rerun the same command to resume")
+        raise typer.Exit(130)
+    if outcome.failed:
+        console.print(failure_table(outcome.failed, outcome.total))
+        raise typer.Exit(1)
+    by = read_grid(folder) + ["learner"]
+    order = list(dict.fromkeys(u.learner for u in units))
+    rows = summarize_eval(outcome.rates, by)
+    rows.sort(key=lambda row: order.index(row["learner"]))
+    cfg = units[0].point.config
+    n = trials or cfg.summary_window
+    how = "greedy" if epsilon == 0 else f"epsilon {epsilon:g}"
+    table = Table(title=f"evaluation, learning off, {how}: {n:,} trials per seed",
+                  caption="mean [95% bootstrap interval over seeds]")
+    for col in by:
+        table.add_column(col)
+    table.add_column("seeds", justify="right")
+    table.add_column("trained", justify="right")
+    table.add_column(tasks.get(cfg.task.kind).rate, justify="right")
+    table.add_column("mean return", justify="right")
+    for row in rows:
+        low, high = row["trained"]
+        table.add_row(*[str(row[c]) for c in by], str(row["seeds"]),
+                      f"{low:,}" if low == high else f"{low:,}-{high:,}",
+                      fmt_interval(*row["success"]), fmt_interval(*row["return"], ".4g"))
+    out_console.print(table)
+    console.print(f"evaluation in [bold]{Path(folder) / 'eval.parquet'}[/]")
+
+
 def schema(
     sweep: bool = typer.Option(False, "--sweep", help="The schema of a sweep file instead."),
 ):
@@ -149,10 +201,10 @@ def schema(
     out_console.file.write(json.dumps(json_schema(sweep), indent=1) + "\n")
 
 
-COMMANDS = (train, sweep, plot, report, render, schema)
+COMMANDS = (train, sweep, eval_, plot, report, render, schema)
 """Every command, registered the one way: by its function's name, user errors exit with code 2."""
 for _command in COMMANDS:
-    app.command(name=_command.__name__)(user_errors(_command))
+    app.command(name=_command.__name__.rstrip("_"))(user_errors(_command))
 
 
 def main():

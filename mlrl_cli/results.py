@@ -10,6 +10,8 @@ one plan, atomic writes, and the readers (every problem with a folder is one lin
     DIR/agents/<unit>.npz     each unit's saved agent: what its learner learned and all it
                               needs to go on (SavedAgent; numpy alone reads it); written last,
                               it marks the unit done, to the trials it holds
+    DIR/eval.parquet/         `mlrl eval`'s trials of the saved agents, learning off, one part
+                              per unit (experiments.evaluate)
     DIR/.lock                 held (an OS lock) by the one run writing the folder; says its process
 
 A part is written to a hidden temporary name and renamed, so a part present is a part complete.
@@ -45,6 +47,7 @@ SWEEP = "sweep.yaml"
 TRIALS = "trials.parquet"
 DOMINANCE = "dominance.parquet"
 PREDICTOR = "predictor.json"
+EVAL = "eval.parquet"
 AGENTS = "agents"
 AGENT = "agent"     # a unit's saved agent beside its tables, as a task kind's runner returns them
 LOCK = ".lock"
@@ -159,6 +162,11 @@ class SavedAgent:
     updates: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
 
+    def tables_only(self) -> "SavedAgent":
+        """Its tables without its streams: a runner given it starts them at trial 0 on fresh
+        streams of the seeds it is given (an evaluation)."""
+        return SavedAgent(self.learner, self.seeds, 0, [], self.q, self.updates, self.meta)
+
     def seed_row(self, seed: int) -> int:
         if seed not in self.seeds:
             raise ResultsError(f"learner {self.learner}: no saved agent of seed {seed} "
@@ -175,7 +183,8 @@ def agent_paths(out: Path) -> list[Path]:
 
 
 def write_agent(path: Path, agent: SavedAgent) -> None:
-    """The agent as an .npz (numpy alone reads it), written atomically."""
+    """The agent as an .npz (numpy alone reads it: np.load), written atomically. Its entries
+    carry a fixed date, so that the same agent is the same bytes (np.savez stamps the time)."""
     arrays = {"learner": np.array(agent.learner), "seeds": np.asarray(agent.seeds, np.int64),
               "trials": np.array(agent.trials, np.int64),
               "streams": np.array(json.dumps(agent.streams)),
@@ -183,8 +192,12 @@ def write_agent(path: Path, agent: SavedAgent) -> None:
     if agent.q is not None:
         arrays["q"], arrays["updates"] = agent.q, agent.updates
     with atomic_path(Path(path)) as tmp:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            for name, array in arrays.items():
+                entry = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                entry.compress_type = zipfile.ZIP_DEFLATED
+                with z.open(entry, "w", force_zip64=True) as f:
+                    np.lib.format.write_array(f, np.asanyarray(array), allow_pickle=False)
 
 
 def read_agent(path: Path) -> SavedAgent:
@@ -273,7 +286,7 @@ def remove_stale_temporaries(out: Path) -> None:
     """Temporaries left by a run that was killed (their parts were never renamed)."""
     if not out.is_dir():
         return
-    for sub in (out, *sorted(p for p in out.glob("*.parquet") if p.is_dir())):
+    for sub in (out, out / AGENTS, *sorted(p for p in out.glob("*.parquet") if p.is_dir())):
         for tmp in sub.glob(".*.tmp"):
             tmp.unlink(missing_ok=True)
 

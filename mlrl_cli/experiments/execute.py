@@ -6,6 +6,7 @@ import threading
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 from rich.console import Console
 from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
@@ -31,7 +32,22 @@ class Outcome:
     # those run, as they return them; those skipped, read back from their parts
 
 
-def _warm_up(units: list[Unit]) -> None:
+@dataclass(frozen=True)
+class Steps:
+    """How a kind of job is done: `compute(job, out, on_trials)` in a worker, `write(job, out,
+    computed)` (per unit: (result, error)), and `run`, both in one call of a worker's (a
+    top-level function: workers and Dask pickle it by name)."""
+
+    compute: Callable
+    write: Callable
+    run: Callable
+
+
+TRAINING = Steps(compute_job, write_job, run_job)
+"""A plan's jobs: their units trained and their parts and agents written."""
+
+
+def warm_up(units: list[Unit]) -> None:
     """Each task kind compiles (or loads from cache) its kernels once, before workers fork."""
     for kind, of_kind in by_kind(units).items():
         tasks.get(kind).warm_up([u.point.config for u in of_kind])
@@ -82,7 +98,8 @@ class _TrialCounter:
 
 
 
-def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outcome: Outcome):
+def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outcome: Outcome,
+              steps: Steps):
     """The jobs in this process, one after another; a thread writes each job's parts while the
     next one computes (alongside it where its compiled loop releases the GIL), at most one job
     behind. Ctrl-C stops the computing, not the writing: every job computed is kept."""
@@ -98,14 +115,14 @@ def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outc
         try:
             for job in jobs:
                 try:
-                    tables = compute_job(job, str(out),
-                                         lambda n, name=job.name: counter.report(name, n))
+                    tables = steps.compute(job, str(out),
+                                           lambda n, name=job.name: counter.report(name, n))
                 except Exception as e:  # a failing job must not stop the others
                     finished(job, None, e)
                     continue
                 while pending and (pending[0][1].done() or len(pending) > 1):
                     report(*pending.pop(0))
-                pending.append((job, writer.submit(write_job, job, str(out), tables)))
+                pending.append((job, writer.submit(steps.write, job, str(out), tables)))
         except KeyboardInterrupt:
             outcome.interrupted = True
         for job, write in pending:
@@ -113,22 +130,23 @@ def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outc
 
 
 def _run_local(jobs: list[Job], out: Path, workers: int, counter: _TrialCounter, finished,
-               outcome: Outcome) -> None:
+               outcome: Outcome, run: Callable) -> None:
     """The jobs on local worker processes (WorkerPool: a dead worker costs only its own job,
     retried once). Ctrl-C ends the workers at once: finished units are on disk, unfinished
     parts were never renamed."""
-    pool = WorkerPool(workers, run_job, (str(out.resolve()),))
+    pool = WorkerPool(workers, run, (str(out.resolve()),))
     try:
         pool.run(jobs, lambda job, n: counter.report(job.name, n), finished)
     except KeyboardInterrupt:
         outcome.interrupted = True
 
 
-def _run_dask(jobs: list[Job], out: Path, client, finished, outcome: Outcome) -> None:
+def _run_dask(jobs: list[Job], out: Path, client, finished, outcome: Outcome,
+              run: Callable) -> None:
     """The jobs on a Dask cluster, through its concurrent.futures API: a lost worker's tasks
     are distributed's to retry."""
     executor = client.get_executor(pure=False)
-    futures = {executor.submit(run_job, job, str(out.resolve())): job for job in jobs}
+    futures = {executor.submit(run, job, str(out.resolve())): job for job in jobs}
     try:
         for fut in cf.as_completed(futures):
             try:
@@ -179,16 +197,26 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
                       f"agents (from {', '.join(f'{n:,}' for n in continued)} trials)")
     if not todo:
         return outcome
-    _warm_up(todo)
-    jobs = plan_jobs(todo, done)
+    warm_up(todo)
+    run_jobs(plan_jobs(todo, done), out, outcome, TRAINING, workers=workers, client=client,
+             console=console)
+    return outcome
+
+
+def run_jobs(jobs: list, out: Path, outcome: Outcome, steps: Steps, *, workers: int, client,
+             console: Console) -> None:
+    """Jobs (anything with `units`, `name` and `n_trials`) done by `steps` in this process, on
+    local workers or on a Dask cluster, with a progress bar of their trials; each unit's result
+    or error goes to `outcome` as its job ends."""
+    n_units = sum(len(job.units) for job in jobs)
     columns = [TextColumn("[progress.description]{task.description}"), BarColumn(),
                MofNCompleteColumn(), TextColumn("trials"), TimeElapsedColumn(),
                TextColumn("ETA"), TimeRemainingColumn()]
     with Progress(*columns, console=console, transient=False) as progress:
-        bar = progress.add_task(f"units 0/{len(todo)}", total=sum(j.n_trials for j in jobs))
+        bar = progress.add_task(f"units 0/{n_units}", total=sum(j.n_trials for j in jobs))
         counter = _TrialCounter(progress, bar)
 
-        def finished(job: Job, done, error: BaseException | None):
+        def finished(job, done, error: BaseException | None):
             """`done`: per unit (rates, error) from run_job; `error`: the job's, if it failed
             as a whole."""
             done = done or [(None, error)] * len(job.units)
@@ -202,12 +230,11 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
                         progress.console.print(f"[red]failed:[/] {unit.describe()}: {message}")
                     outcome.failed.append((unit, message))
             counter.end(job)
-            progress.update(bar, description=f"units {outcome.done + len(outcome.failed)}/{len(todo)}")
+            progress.update(bar, description=f"units {outcome.done + len(outcome.failed)}/{n_units}")
 
         if workers == 1 and client is None:
-            _run_here(jobs, out, counter, finished, outcome)
+            _run_here(jobs, out, counter, finished, outcome, steps)
         elif client is None:
-            _run_local(jobs, out, workers, counter, finished, outcome)
+            _run_local(jobs, out, workers, counter, finished, outcome, steps.run)
         else:
-            _run_dask(jobs, out, client, finished, outcome)
-    return outcome
+            _run_dask(jobs, out, client, finished, outcome, steps.run)

@@ -9,6 +9,7 @@ import yaml
 
 from mlrl_cli.config import ExperimentConfig, SweepConfig
 from mlrl_cli.errors import ConfigError
+from mlrl_cli.results import CONFIG, SWEEP, read_config, read_grid
 from mlrl_cli.schema import apply_overrides, read_yaml, set_dotted, validate
 from mlrl_cli.experiments.runner import Point
 
@@ -39,16 +40,32 @@ def load_sweep(path: Path, overrides: list[str]) -> tuple[SweepConfig, Experimen
                               f"(it has {', '.join(base.learners)})")
         raw["learners"] = {n: raw["learners"][n] for n in sweep.learners}
         base = validate(ExperimentConfig, raw, source)
+    return sweep, base, grid_points(raw, sweep.grid, str(path))
+
+
+def grid_points(raw: dict, grid: dict[str, list], source: str) -> list[Point]:
+    """A point per combination of the grid's values, set on the base config `raw`."""
     points = []
-    keys = list(sweep.grid)
-    for values in itertools.product(*(sweep.grid[k] for k in keys)):
+    keys = list(grid)
+    for values in itertools.product(*(grid[k] for k in keys)):
         data = copy.deepcopy(raw)
         for key, value in zip(keys, values):
-            set_dotted(data, key, value, f"{path}: grid.{key}")
+            set_dotted(data, key, value, f"{source}: grid.{key}")
         where = ", ".join(f"{k}={v!r}" for k, v in zip(keys, values))
-        cfg = validate(ExperimentConfig, data, f"{path}: grid point {where}")
+        cfg = validate(ExperimentConfig, data, f"{source}: grid point {where}")
         points.append(Point(cfg, dict(zip(keys, values))))
-    return sweep, base, points
+    return points
+
+
+def folder_points(out: Path) -> list[Point]:
+    """The points of the run a results folder holds: its resolved config.yaml, over
+    sweep.yaml's grid for a sweep's folder."""
+    raw = read_config(out)
+    path = Path(out) / SWEEP
+    if not path.is_file():
+        return [Point(validate(ExperimentConfig, raw, str(Path(out) / CONFIG)))]
+    read_grid(out)    # a malformed sweep.yaml is its one line
+    return grid_points(raw, yaml.safe_load(path.read_text())["grid"], str(path))
 
 
 def sweep_yaml(sweep: SweepConfig, base: ExperimentConfig) -> str:

@@ -23,6 +23,7 @@ from typing import Any, Callable
 
 from pydantic import Field
 
+from mlrl_cli.errors import ConfigError
 from mlrl_cli.schema import Strict
 
 
@@ -108,6 +109,16 @@ class TaskKind:
 
     def check(self, config) -> None:
         """Cross-checks of a whole experiment config that only this kind knows; ValueError."""
+
+    def evaluation_config(self, config, max_steps: int | None):
+        """The config `mlrl eval` runs its trials under: every trial must end whatever the
+        policy does (a greedy one may loop), so within the task's own limits, or `max_steps`
+        [steps] if the kind has a field for it. ConfigError if neither can end a trial.
+        By default the task's own limits (a capture trial's steps, a guiding trial's time)."""
+        if max_steps is not None:
+            raise ConfigError(f"--max-steps: the {self.name} task's trials end within its own "
+                              "limits; leave it out")
+        return config
 
     # -- running (mlrl_cli.experiments) ------------------------------------------------------------
     def warm_up(self, configs: list) -> None:

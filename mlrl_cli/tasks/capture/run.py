@@ -146,7 +146,7 @@ def run_captures(
     if start:
         saved = next(iter(start.values()))
         first = saved.trials
-        for streams, state in zip(generators, saved.streams):
+        for streams, state in zip(generators, saved.streams):   # none: tables only
             for name, generator in streams.items():
                 generator.bit_generator.state = state[name]
     runs = {name: _LearnerRun(task, cfg, n_runs, n_trials - first, engine,

@@ -102,6 +102,7 @@ def run_guiding(task: GuidingTask, learner_cfg, seeds: list[int], n_trials: int,
     like any other step (the limit is not part of the task). From `start` (a saved agent of
     fewer trials) if given: the outcomes then hold the trials from start.trials on."""
     first = start.trials if start else 0
+    resumes = bool(start and start.streams)   # a saved agent's tables alone: fresh streams
     shape = (len(seeds), n_trials - first)
     success = np.zeros(shape, dtype=bool)
     steps = np.zeros(shape, dtype=np.int64)
@@ -112,7 +113,7 @@ def run_guiding(task: GuidingTask, learner_cfg, seeds: list[int], n_trials: int,
     for r, seed in enumerate(seeds):
         env_ss, policy_ss = np.random.SeedSequence(seed).spawn(2)
         env = GuidingEnv(task)
-        if start:
+        if resumes:
             policy = generator_from(start.streams[r]["policy"])
             env.np_random = generator_from(start.streams[r]["env"])
         else:
@@ -122,7 +123,7 @@ def run_guiding(task: GuidingTask, learner_cfg, seeds: list[int], n_trials: int,
         if learns and start:
             agent.learner.restore(start.q[r], start.updates[r])
         for k in range(n_trials - first):
-            obs, _ = env.reset(seed=int(env_ss.generate_state(1)[0]) if k == 0 and not start
+            obs, _ = env.reset(seed=int(env_ss.generate_state(1)[0]) if k == 0 and not resumes
                                else None)
             action = agent.begin(obs) if learns else agent.begin(env)
             total, n = 0.0, 0

@@ -18,8 +18,18 @@ from __future__ import annotations
 from functools import partial
 
 from mlrl_cli.core.spec import TDLearnerConfig
+from mlrl_cli.errors import ConfigError
 from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE, GymnasiumTask
 from mlrl_cli.tasks.kind import TaskKind
+
+
+def _registered_limit(env_id: str) -> int | None:
+    import gymnasium as gym
+
+    try:
+        return gym.spec(env_id).max_episode_steps
+    except gym.error.Error:     # an id gymnasium.make resolves by other means: none known
+        return None
 
 
 class Gymnasium(TaskKind):
@@ -56,6 +66,18 @@ class Gymnasium(TaskKind):
                     wrong = observation.check_bins(c, n)
                     if wrong:
                         raise ValueError(f"learners.{name}.layers.{k}.inputs.{c}: {wrong}")
+
+    def evaluation_config(self, config, max_steps: int | None):
+        """`max_steps` as the episodes' time limit; without it the task's (the config's
+        max_episode_steps, else the env's registered one), refused if there is none."""
+        task = config.task
+        if max_steps is not None:
+            task = task.model_copy(update={"max_episode_steps": max_steps})
+        elif task.max_episode_steps is None and _registered_limit(task.id) is None:
+            raise ConfigError(f"--max-steps: {task.id} has no step limit (nor has "
+                              "task.max_episode_steps), and a greedy policy may loop forever: "
+                              "give one, e.g. --max-steps 200")
+        return config.model_copy(update={"task": task})
 
     def warm_up(self, configs) -> None:
         if any(c.engine == "numba" for c in configs):

@@ -117,8 +117,10 @@ def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: i
         agent = ENGINES[engine](learner, features)
         streams = [run_streams(s) for s in seeds]
         first = start.trials if start else 0
+        resumes = bool(start and start.streams)   # a saved agent's tables alone: fresh streams
         if start:
             learner.restore(start.q, start.updates)
+        if resumes:
             draws = Draws([generator_from(s["policy"]) for s in start.streams],
                           taken=[s["taken"] for s in start.streams])
         else:
@@ -136,7 +138,7 @@ def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: i
             cols[envs.runs] = observation.columns(obs, len(envs.runs))
             return observation.bins(cols, features)
 
-        obs = (envs.resume([s["env"] for s in start.streams]) if start
+        obs = (envs.resume([s["env"] for s in start.streams]) if resumes
                else envs.reset([env_seed for env_seed, _ in streams]))
         cols = observation.columns(obs, n_runs)
         agent.choose(bins_of(obs), live, draws.take(live))

@@ -1,0 +1,201 @@
+"""`mlrl eval`: what each saved agent of a results folder has learned, measured with learning
+off (Stable-Baselines3's `evaluate_policy`).
+
+Every unit's saved agent (a reference's too) runs `trials` fresh trials per seed through its
+task kind's own runner, within the task's own limits, from its saved tables:
+- learning off: every layer's step size is 0, so its tables stay as saved (q + 0 * delta);
+- exploration `epsilon` (0: greedy; ties broken by the learner's own stream, as in training);
+- streams of their own: seed s is evaluated on the streams of a run of seed
+  `evaluation_seed(s)`, which do not depend on how long s trained, nor meet any trained run's.
+
+Each unit's rows go to one part of DIR/eval.parquet (results.EVAL), with the trials its agent
+had trained, the epsilon and the step limit: a part of another evaluation (other trials,
+epsilon or limit, or an agent trained further since) is replaced, one that matches is kept, so an interrupted `mlrl eval`
+resumes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mlrl_cli import tasks
+from mlrl_cli.config import TDLearnerConfig
+from mlrl_cli.errors import ResultsError
+from mlrl_cli.experiments.execute import Outcome, Steps, run_jobs, warm_up
+from mlrl_cli.experiments.runner import Unit, by_kind, plan_jobs, plan_units
+from mlrl_cli.experiments.sweep import folder_points
+from mlrl_cli.plots.parts import column_array
+from mlrl_cli.results import (EVAL, TRIALS, Columns, agent_path, hold, part_path, read_agent,
+                              read_part, remove_stale_temporaries, unit_trials, with_columns,
+                              write_parts)
+
+EVALUATION = 0x6576616C    # "eval": the evaluation streams' root is SeedSequence([seed, EVALUATION])
+COLUMNS = ("learner", "seed", "trial", "success", "return", "steps", "trained", "epsilon",
+           "max_steps")   # max_steps 0: the task's own limits
+
+
+@dataclass(frozen=True)
+class EvalJob:
+    """Units of one point that share their seeds, evaluated together (on the same draws)."""
+
+    units: tuple[Unit, ...]
+    trials: int
+    epsilon: float
+    max_steps: int | None = None
+
+    @property
+    def name(self) -> str:
+        return self.units[0].name
+
+    @property
+    def n_trials(self) -> int:
+        return sum(len(u.seeds) for u in self.units) * self.trials
+
+
+def evaluation_seed(seed: int) -> int:
+    """The seed whose run's streams evaluate seed `seed`: 63 bits of SeedSequence([seed,
+    EVALUATION]), so that it meets no trained run's seed in practice."""
+    high, low = np.random.SeedSequence([seed, EVALUATION]).generate_state(2, np.uint32)
+    return (int(high) & 0x7FFFFFFF) << 32 | int(low)
+
+
+def not_learning(config, trials: int, epsilon: float, max_steps: int | None = None):
+    """The config with `trials` trials, every learner's step sizes 0 and its epsilon set,
+    under the task kind's limits for an evaluation (TaskKind.evaluation_config)."""
+    config = tasks.get(config.task.kind).evaluation_config(config, max_steps)
+    learners = {}
+    for name, learner in config.learners.items():
+        if isinstance(learner, TDLearnerConfig):
+            layers = [layer.model_copy(update={"step_size": 0.0}) for layer in learner.layers]
+            learner = learner.model_copy(update={"layers": layers, "epsilon": epsilon})
+        learners[name] = learner
+    return config.model_copy(update={"trials": trials, "learners": learners})
+
+
+def compute_eval(job: EvalJob, out: str, on_trials=None) -> dict[str, Columns]:
+    """A job's units evaluated in this process: {learner: their eval rows}."""
+    first = job.units[0]
+    cfg = first.point.config
+    seeds = list(first.seeds)
+    agents = {u.learner: read_agent(agent_path(Path(out), u.name)) for u in job.units}
+    ran = tasks.get(cfg.task.kind).run_units(
+        not_learning(cfg, job.trials, job.epsilon, job.max_steps), list(agents),
+        [evaluation_seed(s) for s in seeds], on_trials,
+        {learner: agent.tables_only() for learner, agent in agents.items()})
+    back = {evaluation_seed(s): s for s in seeds}
+    rows = {}
+    for learner, tables in ran.items():
+        trials = tables[TRIALS]
+        n = len(np.asarray(trials["trial"]))
+        rows[learner] = {
+            "learner": learner,
+            "seed": np.array([back[int(s)] for s in np.asarray(trials["seed"])], dtype=np.int64),
+            "trial": np.asarray(trials["trial"], dtype=np.int64),
+            "success": np.asarray(trials["success"], dtype=bool),
+            "return": np.asarray(trials["return"], dtype=np.float64),
+            "steps": np.asarray(trials["steps"], dtype=np.int64),
+            "trained": np.full(n, agents[learner].trials, dtype=np.int64),
+            "epsilon": np.full(n, job.epsilon, dtype=np.float64),
+            "max_steps": np.full(n, job.max_steps or 0, dtype=np.int64)}
+    return rows
+
+
+def seed_scores(unit: Unit, rows) -> Columns:
+    """Per seed of a unit: its success rate and mean return over the evaluation's trials."""
+    seed = np.asarray(rows["seed"])
+    of_seed = [seed == s for s in unit.seeds]
+    return {"learner": unit.learner, **unit.point.columns,
+            "seed": np.asarray(unit.seeds, dtype=np.int64),
+            "trained": int(np.asarray(rows["trained"])[0]),
+            "success": np.array([np.asarray(rows["success"])[m].mean() for m in of_seed]),
+            "return": np.array([np.asarray(rows["return"])[m].mean() for m in of_seed])}
+
+
+def write_eval(job: EvalJob, out: str, by_learner: dict[str, Columns]):
+    """Each unit's eval part; per unit (its seed_scores, None) or (None, the error)."""
+    done = []
+    for unit in job.units:
+        try:
+            rows = with_columns(by_learner[unit.learner], unit.point.columns)
+            write_parts(Path(out), unit.name, {EVAL: rows})
+        except Exception as e:  # noqa: BLE001 - one unit's failure is reported as that unit's
+            done.append((None, e))
+            continue
+        done.append((seed_scores(unit, rows), None))
+    return done
+
+
+def run_eval(job: EvalJob, out: str, on_trials=None):
+    """compute_eval, then write_eval, in one call (a worker's)."""
+    return write_eval(job, out, compute_eval(job, out, on_trials))
+
+
+EVALUATING = Steps(compute_eval, write_eval, run_eval)
+
+
+def read_eval(unit: Unit, out: Path, trials: int, epsilon: float,
+              max_steps: int | None) -> Columns | None:
+    """The unit's eval part if it is this evaluation's (the same trials and epsilon, of its
+    agent as it is on disk): its rows; else None."""
+    path = part_path(out, EVAL, unit.name)
+    if not path.is_file():
+        return None
+    part = read_part(path, list(COLUMNS))
+    rows = {c: column_array(path, part, c, t) for c, t in
+            (("seed", np.int64), ("trial", np.int64), ("success", bool), ("return", np.float64),
+             ("trained", np.int64), ("epsilon", np.float64), ("max_steps", np.int64))}
+    same = (len(rows["trial"]) == trials * len(unit.seeds)
+            and (rows["trial"] < trials).all() and (rows["epsilon"] == epsilon).all()
+            and (rows["max_steps"] == (max_steps or 0)).all()
+            and (rows["trained"] == unit_trials(out, unit.name)).all())
+    return rows if same else None
+
+
+def evaluate(out: Path, learners: list[str] | None, trials: int | None, epsilon: float,
+             *, max_steps: int | None = None, workers: int, client=None,
+             console) -> tuple[Outcome, list[Unit]]:
+    """Evaluate every saved agent of the folder (of `learners`, if given) for `trials` trials
+    per seed (None: the config's summary_window), each ending within `max_steps` if given;
+    the units evaluated now or before."""
+    out = Path(out)
+    points = folder_points(out)
+    for point in points:    # one line now, not one per unit later
+        not_learning(point.config, 1, epsilon, max_steps)
+    units = plan_units(points)
+    names = list(dict.fromkeys(u.learner for u in units))
+    for learner in learners or []:
+        if learner not in names:
+            raise ResultsError(f"--learner {learner}: {out} has no learner {learner!r} (it has "
+                               f"{', '.join(names)})")
+    units = [u for u in units if (not learners or u.learner in learners)
+             and unit_trials(out, u.name) > 0]
+    if not units:
+        raise ResultsError(f"{out}: no saved agents to evaluate (train first: agents/ is empty)")
+    n = trials or points[0].config.summary_window
+    with hold(out):
+        remove_stale_temporaries(out)
+        outcome = Outcome(total=len(units))
+        todo = []
+        for unit in units:
+            rows = read_eval(unit, out, n, epsilon, max_steps)
+            if rows is None:
+                todo.append(unit)
+            else:
+                outcome.rates.append(seed_scores(unit, rows))
+        outcome.skipped = len(units) - len(todo)
+        if outcome.skipped:
+            console.print(f"[dim]{outcome.skipped} of {len(units)} units already evaluated so, "
+                          "skipped[/]")
+        points_todo = list({id(u.point): u.point for u in todo}.values())
+        for kind, of_kind in by_kind(points_todo).items():   # the guiding task: its predictor
+            tasks.get(kind).prepare(of_kind, out, console)
+        if todo:
+            warm_up(todo)
+            done = {u.name: unit_trials(out, u.name) for u in todo}
+            jobs = [EvalJob(job.units, n, epsilon, max_steps) for job in plan_jobs(todo, done)]
+            run_jobs(jobs, out, outcome, EVALUATING, workers=workers, client=client,
+                     console=console)
+    return outcome, units
+
