@@ -153,7 +153,7 @@ def eval_(
 ):
     """Run every saved agent (and reference) with learning off on fresh trials; write
     DIR/eval.parquet and print each learner's success rate and mean return."""
-    from mlrl_cli.analysis.evaluation import fmt_interval, summarize_eval
+    from mlrl_cli.analysis.evaluation import eval_console, eval_frame
     from mlrl_cli.experiments.evaluate import evaluate
     from mlrl_cli.results import read_grid
 
@@ -167,25 +167,12 @@ def eval_(
         console.print(failure_table(outcome.failed, outcome.total))
         raise typer.Exit(1)
     by = read_grid(folder) + ["learner"]
-    order = list(dict.fromkeys(u.learner for u in units))
-    rows = summarize_eval(outcome.rates, by)
-    rows.sort(key=lambda row: order.index(row["learner"]))
     cfg = units[0].point.config
     n = trials or cfg.summary_window
     how = "greedy" if epsilon == 0 else f"epsilon {epsilon:g}"
-    table = Table(title=f"evaluation, learning off, {how}: {n:,} trials per seed",
-                  caption="mean [95% bootstrap interval over seeds]")
-    for col in by:
-        table.add_column(col)
-    table.add_column("seeds", justify="right")
-    table.add_column("trained", justify="right")
-    table.add_column(tasks.get(cfg.task.kind).rate, justify="right")
-    table.add_column("mean return", justify="right")
-    for row in rows:
-        low, high = row["trained"]
-        table.add_row(*[str(row[c]) for c in by], str(row["seeds"]),
-                      f"{low:,}" if low == high else f"{low:,}-{high:,}",
-                      fmt_interval(*row["success"]), fmt_interval(*row["return"], ".4g"))
+    table = eval_console(eval_frame(outcome.rates, by, list(cfg.learners)),
+                         tasks.get(cfg.task.kind).rate,
+                         f"evaluation, learning off, {how}: {n:,} trials per seed")
     out_console.print(table)
     console.print(f"evaluation in [bold]{Path(folder) / 'eval.parquet'}[/]")
 

@@ -41,6 +41,7 @@ def plot(
 ):
     """Draw the figures (Figs. 5-8, sweep) and the statistics table of a results folder."""
     from mlrl_cli.analysis.draw import parse_formats, start_drawing
+    from mlrl_cli.analysis.evaluation import eval_extra
     from mlrl_cli.analysis.load import load_results
     from mlrl_cli.analysis.workers import FigureWorkers
     from mlrl_cli.plots.load import mlrl_learner
@@ -55,7 +56,9 @@ def plot(
         drawing = start_drawing(res, out, formats, pool)
         # while the figures are drawn: the statistics, computed and rendered (printed once
         # the figures are there: an error drawing them is the only output)
-        df, extras = summary(res), kind.summary_extras(res)
+        evaluation = eval_extra(results, kind.rate)   # if `mlrl eval` was run on it
+        df = summary(res)
+        extras = kind.summary_extras(res) + ([evaluation] if evaluation else [])
         title = f"{res.config.get('name', Path(results).name)}: {res.kind} task"
         head, rows = display_rows(df, res.swept, mlrl_learner(res), summary_window(res))
         with out_console.capture() as tables:

@@ -41,6 +41,11 @@ def test_eval_writes_every_learner_learning_off_and_resumes(capture_run, tmp_pat
     assert agent_bytes(out) == agents              # learning off: the tables stay as saved
     evaluated = tree_bytes(out)
     assert {k: v for k, v in evaluated.items() if not k.startswith("eval")} == trials
+    plotted = mlrl("plot", out, "--workers", "1")  # mlrl plot shows it
+    assert plotted.returncode == 0, plotted.stderr
+    assert "evaluation (mlrl eval: learning off)" in plotted.stdout
+    assert "## Evaluation" in (out / "figures" / "summary.md").read_text()
+    assert len(pd.read_csv(out / "figures" / "eval.csv")) == len(learners)
     again = mlrl("eval", out, "--trials", "30")    # the same evaluation: kept, not rerun
     assert again.returncode == 0 and "already evaluated" in again.stderr
     assert again.stdout == res.stdout and tree_bytes(out) == evaluated
@@ -137,3 +142,17 @@ def test_a_trained_guiding_agent_is_evaluated_with_its_predictor(tmp_path):
     ev = pd.read_parquet(out / "eval.parquet")
     assert sorted(ev["learner"]) == ["mlrl", "oracle"] and (ev["trained"] == 2).all()
     assert {p.name: p.read_bytes() for p in out.glob("predictor*")} == predictor  # its own
+
+
+def test_mlrl_report_shows_the_evaluation_beside_the_online_rates(capture_run, tmp_path):
+    from mlrl_cli.analysis.report import build_report
+    from tests.test_report import contrary, sweep
+
+    assert mlrl("eval", capture_run, "--trials", "30").returncode == 0
+    out = build_report(dict(paper=capture_run, sigma015=contrary(tmp_path / "c"),
+                            sweep=sweep(tmp_path / "s")), tmp_path / "docs" / "r.md", workers=1)
+    md = out.read_text()
+    section = md.split(f"### Evaluation of `{capture_run}`")[1]
+    assert "| learner | epsilon | seeds | trials trained | capture rate | mean return |" in section
+    assert section.count("| mlrl | 0.0 | 4 | 200 |") == 1
+    assert "Evaluation of" not in md.split(f"### Evaluation of `{capture_run}`")[0]

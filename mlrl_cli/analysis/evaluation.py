@@ -1,12 +1,16 @@
 """`mlrl eval`'s numbers: per learner (and swept values), each measure's mean over seeds with
-its 95% bootstrap interval over seeds (plots.stats, as every interval of the project)."""
+its 95% bootstrap interval over seeds (plots.stats, as every interval of the project), for
+`mlrl eval` to print and for `mlrl plot` and `mlrl report` to show beside the online rates."""
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 
 from mlrl_cli.analysis.rates import sort_key
 from mlrl_cli.plots.stats import estimate, mean
-from mlrl_cli.results import Columns
+from mlrl_cli.results import EVAL, Columns, read_config, read_grid, read_parts
+from mlrl_cli.tasks.kind import SummaryExtra
 
 MEASURES = ("success", "return")
 
@@ -36,3 +40,99 @@ def fmt_interval(point: float, low: float, high: float, spec: str = ".3f") -> st
     if not np.isfinite(low):
         return f"{point:{spec}}"
     return f"{point:{spec}} [{low:{spec}}, {high:{spec}}]"
+
+
+EVAL_CSV = "eval.csv"
+
+
+def read_eval_scores(folder: Path) -> tuple[list[Columns], list[str]] | None:
+    """Per unit of DIR/eval.parquet, its per-seed scores (as `mlrl eval` summarises them),
+    and the columns they are grouped by (swept fields, learner); None without an evaluation."""
+    folder = Path(folder)
+    if not (folder / EVAL).exists():
+        return None
+    by = read_grid(folder) + ["learner", "epsilon"]
+    scores = []
+    for _, part in read_parts(folder, EVAL, [*by, "seed", "trained", *MEASURES]):
+        rows = part.to_pydict()
+        seed = np.asarray(rows["seed"])
+        seeds = list(dict.fromkeys(seed.tolist()))
+        scores.append({**{c: rows[c][0] for c in by}, "seed": np.asarray(seeds),
+                       "trained": int(rows["trained"][0]),
+                       **{m: np.array([np.asarray(rows[m], dtype=float)[seed == s].mean()
+                                       for s in seeds]) for m in MEASURES}})
+    return scores, by
+
+
+def eval_table(folder: Path):
+    """The folder's evaluation summarised (eval_frame), or None if it has none."""
+    read = read_eval_scores(folder)
+    if read is None:
+        return None
+    scores, by = read
+    return eval_frame(scores, by, list(read_config(folder).get("learners", {})))
+
+
+def eval_frame(scores: list[Columns], by: list[str], learners: list[str]):
+    """summarize_eval as a DataFrame: a row per value of `by`, the learners in their order."""
+    import pandas as pd
+
+    rows = summarize_eval(scores, by)
+    rows.sort(key=lambda row: learners.index(row["learner"]) if row["learner"] in learners else 0)
+    return pd.DataFrame([{**{c: row[c] for c in by}, "seeds": row["seeds"],
+                          "trained": row["trained"][1],
+                          **{f"{m}{suffix}": value for m in MEASURES
+                             for suffix, value in zip(("", "_lo", "_hi"), row[m])}}
+                         for row in rows])
+
+
+def eval_markdown(table, rate: str) -> list[str]:
+    """The evaluation table in markdown: mean [95% bootstrap interval over seeds]."""
+    by = [c for c in table.columns if c not in ("seeds", "trained") and
+          not c.startswith(MEASURES)]
+    lines = [f"| {' | '.join(by)} | seeds | trials trained | {rate} | mean return |",
+             "|" + "---|" * (len(by) + 4)]
+    for _, r in table.iterrows():
+        lines.append(f"| {' | '.join(str(r[c]) for c in by)} | {r['seeds']} | {r['trained']:,} | "
+                     f"{fmt_interval(r['success'], r['success_lo'], r['success_hi'])} | "
+                     f"{fmt_interval(r['return'], r['return_lo'], r['return_hi'], '.4g')} |")
+    return lines
+
+
+def eval_extra(folder: Path, rate: str) -> SummaryExtra | None:
+    """`mlrl plot`'s table of the folder's evaluation (eval.csv and a section of summary.md),
+    None if it was never evaluated."""
+    table = eval_table(folder)
+    if table is None:
+        return None
+    return SummaryExtra(EVAL_CSV, table, console=eval_console(table, rate), markdown=[
+        "## Evaluation (`mlrl eval`: learning off, fresh trials)", "",
+        *eval_markdown(table, rate), "",
+        "Mean over seeds [95% bootstrap interval over seeds] of each seed's rate and mean "
+        "return over its evaluation trials."])
+
+
+def eval_console(table, rate: str, title: str = "evaluation (mlrl eval: learning off)"):
+    """The evaluation table as `mlrl plot` and `mlrl eval` print it."""
+    from rich.table import Table
+
+    by = [c for c in table.columns if c not in ("seeds", "trained") and
+          not c.startswith(MEASURES)]
+    out = Table(title=title, caption="mean [95% bootstrap interval over seeds]")
+    for c in [*by, "seeds", "trained", rate, "mean return"]:
+        out.add_column(c, justify="left" if c in by else "right")
+    for _, r in table.iterrows():
+        out.add_row(*[str(r[c]) for c in by], str(r["seeds"]), f"{r['trained']:,}",
+                    fmt_interval(r["success"], r["success_lo"], r["success_hi"]),
+                    fmt_interval(r["return"], r["return_lo"], r["return_hi"], ".4g"))
+    return out
+
+
+def eval_section(folder: Path, rate: str) -> list[str]:
+    """The report's lines on a folder's evaluation ([] if it has none)."""
+    table = eval_table(folder)
+    if table is None:
+        return []
+    return [f"### Evaluation of `{folder}` (`mlrl eval`: learning off, fresh trials)", "",
+            "The online rates above include exploration and learning; these are what each "
+            "policy has learned, run as it is.", "", *eval_markdown(table, rate), ""]

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from mlrl_cli import tasks
 from mlrl_cli.analysis.draw import Drawn, draw_results, figure_stems
+from mlrl_cli.analysis.evaluation import eval_section
 from mlrl_cli.analysis.workers import FigureWorkers
 from mlrl_cli.plots.load import Results
 from mlrl_cli.plots.tables import REPORT_COMMAND
@@ -66,5 +67,11 @@ def build_report(folders: dict[str, Path | None], out: Path, console=None,
         *(line for p in parts for line in p.glance),
     ]
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(head + [line for p in parts for line in p.sections]).rstrip() + "\n")
+    body = []
+    for kind, part in zip(kinds, parts):     # each kind's part, then its folders' evaluations
+        body += part.sections
+        for i in kind.report_inputs:
+            if folders.get(i.option) is not None:
+                body += eval_section(folders[i.option], kind.rate)
+    out.write_text("\n".join(head + body).rstrip() + "\n")
     return out

@@ -186,8 +186,8 @@ def evaluate(out: Path, learners: list[str] | None, trials: int | None, epsilon:
                 outcome.rates.append(seed_scores(unit, rows))
         outcome.skipped = len(units) - len(todo)
         if outcome.skipped:
-            console.print(f"[dim]{outcome.skipped} of {len(units)} units already evaluated so, "
-                          "skipped[/]")
+            console.print(f"[dim]{outcome.skipped} of {len(units)} units already evaluated "
+                          "(the same trials, epsilon and limit), skipped[/]")
         points_todo = list({id(u.point): u.point for u in todo}.values())
         for kind, of_kind in by_kind(points_todo).items():   # the guiding task: its predictor
             tasks.get(kind).prepare(of_kind, out, console)
