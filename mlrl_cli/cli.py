@@ -136,6 +136,9 @@ def print_summary(window: int, by: list[str], learners, what: str, outcome) -> N
                       fmt_mean_std(d["early_mean"], d["early_std"]),
                       fmt_mean_std(d["late_mean"], d["late_std"]))
     out_console.print(table)
+    if outcome.continued:    # the same table as a straight run's, so said beside it
+        console.print(f"{outcome.continued} of {outcome.total} units were continued from their "
+                      "saved agents; the table is of every trial of the run")
 
 
 def eval_(

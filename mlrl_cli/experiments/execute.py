@@ -198,22 +198,24 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
     if not todo:
         return outcome
     warm_up(todo)
+    note = (f", {outcome.continued} continued from {', '.join(f'{n:,}' for n in continued)}"
+            if outcome.continued else "")
     run_jobs(plan_jobs(todo, done), out, outcome, TRAINING, workers=workers, client=client,
-             console=console)
+             console=console, note=note)
     return outcome
 
 
 def run_jobs(jobs: list, out: Path, outcome: Outcome, steps: Steps, *, workers: int, client,
-             console: Console) -> None:
+             console: Console, note: str = "") -> None:
     """Jobs (anything with `units`, `name` and `n_trials`) done by `steps` in this process, on
-    local workers or on a Dask cluster, with a progress bar of their trials; each unit's result
-    or error goes to `outcome` as its job ends."""
+    local workers or on a Dask cluster, with a progress bar of their trials (its description
+    ends with `note`); each unit's result or error goes to `outcome` as its job ends."""
     n_units = sum(len(job.units) for job in jobs)
     columns = [TextColumn("[progress.description]{task.description}"), BarColumn(),
                MofNCompleteColumn(), TextColumn("trials"), TimeElapsedColumn(),
                TextColumn("ETA"), TimeRemainingColumn()]
     with Progress(*columns, console=console, transient=False) as progress:
-        bar = progress.add_task(f"units 0/{n_units}", total=sum(j.n_trials for j in jobs))
+        bar = progress.add_task(f"units 0/{n_units}{note}", total=sum(j.n_trials for j in jobs))
         counter = _TrialCounter(progress, bar)
 
         def finished(job, done, error: BaseException | None):
@@ -230,7 +232,8 @@ def run_jobs(jobs: list, out: Path, outcome: Outcome, steps: Steps, *, workers: 
                         progress.console.print(f"[red]failed:[/] {unit.describe()}: {message}")
                     outcome.failed.append((unit, message))
             counter.end(job)
-            progress.update(bar, description=f"units {outcome.done + len(outcome.failed)}/{n_units}")
+            progress.update(bar, description=f"units {outcome.done + len(outcome.failed)}/"
+                                             f"{n_units}{note}")
 
         if workers == 1 and client is None:
             _run_here(jobs, out, counter, finished, outcome, steps)
