@@ -1,0 +1,111 @@
+"""The guiding claim at every length the paper run reached (issue 22): the run is continued in
+steps (400, 1,000, 2,000, ... trials) until its learners stop rising, and the report judges the
+claim as it stood at each step, from the one folder: a run continued to M trials holds, for
+every earlier length L, exactly the trials an L-trial run would have (same seed, same bytes),
+so the table reads each length off the trials before it.
+
+At each length: each learner's rate over the last `window` trials before it (mean over seeds
+[95% bootstrap CI]), MLRL's difference from each SARSA there (the rule of the claim's verdict,
+plots.verdicts.higher_rate: the difference of the means, bootstrapped over seeds), and each
+learner's trend, the report's own test of whether it was still rising (plots.stats.end_trend:
+the least-squares slope over the last half of those trials, per window)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mlrl_cli.plots import stats as st
+from mlrl_cli.plots.names import display_name
+from mlrl_cli.plots.tables import fmt_ci, markdown_table
+from mlrl_cli.plots.verdicts import judge
+from mlrl_cli.results import TRIALS, read_parts
+
+STEPS = (400, 1000, 2000, 3000, 4000, 5000)
+"""The lengths the paper run is continued to, each step about an hour on 2 cores or less
+(issue 22: until the learners are flat within noise, or 5,000 trials)."""
+
+
+def success_matrices(folder: Path, learners: list[str]) -> dict[str, np.ndarray]:
+    """Each learner's successes [seed, trial] (seeds ascending), from the trials parts."""
+    rows: dict[str, list] = {name: [] for name in learners}
+    for _, part in read_parts(folder, TRIALS, ["learner", "seed", "trial", "success"]):
+        table = part.to_pydict()
+        for name in set(table["learner"]) & set(rows):
+            rows[name].append({k: np.asarray(v) for k, v in table.items() if k != "learner"}
+                              | {"is": np.asarray(table["learner"]) == name})
+    out = {}
+    for name, parts in rows.items():
+        if not parts:
+            continue
+        seed = np.concatenate([p["seed"][p["is"]] for p in parts])
+        trial = np.concatenate([p["trial"][p["is"]] for p in parts])
+        success = np.concatenate([p["success"][p["is"]] for p in parts])
+        seeds = np.unique(seed)
+        matrix = np.zeros((len(seeds), trial.max() + 1), dtype=bool)
+        matrix[np.searchsorted(seeds, seed), trial] = success
+        out[name] = matrix
+    return out
+
+
+def lengths_reached(trials: int) -> list[int]:
+    """The steps a run of `trials` trials holds, and its own length if it is not one."""
+    return [n for n in STEPS if n < trials] + [trials]
+
+
+def length_rows(scores: dict[str, np.ndarray], window: int, mlrl: str,
+                others: tuple[str, ...]) -> list[dict]:
+    """Per length reached: the learners' last-window rates, MLRL's differences, the trends."""
+    trials = min(s.shape[1] for s in scores.values())
+    rows = []
+    for n in lengths_reached(trials):
+        last = {name: s[:, n - window:n].mean(axis=1) for name, s in scores.items()}
+        row = {"trials": n, "rates": {k: st.estimate((v,), st.mean) for k, v in last.items()},
+               "trends": {k: st.end_trend(s[:, :n].astype(float), window)
+                          for k, s in scores.items()}, "differences": {}}
+        for other in others:
+            if other in last and mlrl in last:
+                row["differences"][other] = st.estimate((last[mlrl], last[other]),
+                                                        st.mean_difference)
+        rows.append(row)
+    return rows
+
+
+def _trend_text(trend) -> str:
+    if trend is None:
+        return "–"
+    _, (m, lo, hi) = trend
+    return f"{fmt_ci(m, lo, hi)} {st.TREND[st.interval_sign(lo, hi)]}"
+
+
+def lengths_markdown(rows: list[dict], window: int, mlrl: str) -> list[str]:
+    """The table, and a sentence on where the learners stand at the last length."""
+    if not rows:
+        return []
+    names = list(rows[0]["rates"])
+    others = list(rows[0]["differences"])
+    head = (["trials"] + [f"{display_name(n)}, last {window}" for n in names]
+            + [f"{display_name(mlrl)} − {display_name(o)}" for o in others]
+            + [f"trend of {display_name(n)}, per {window}" for n in names])
+    body = []
+    for r in rows:
+        body.append([f"{r['trials']:,}"] + [fmt_ci(*r["rates"][n]) for n in names]
+                    + [f"{fmt_ci(*r['differences'][o])} ({judge(*r['differences'][o][1:])})"
+                       for o in others]
+                    + [_trend_text(r["trends"][n]) for n in names])
+    end = rows[-1]
+    rising = [display_name(n) for n in names if end["trends"][n] is not None
+              and st.interval_sign(*end["trends"][n][1][1:]) > 0]
+    flat = not rising and all(t is not None for t in end["trends"].values())
+    say = (f"At {end['trials']:,} trials every learner is flat within noise: the run has reached "
+           "where the learners stop rising." if flat else
+           f"At {end['trials']:,} trials {' and '.join(rising)} "
+           f"{'is' if len(rising) == 1 else 'are'} still rising: the run goes on "
+           "(`mlrl train configs/guiding/paper.yaml --set trials=N` continues it)."
+           if rising else f"At {end['trials']:,} trials no learner is shown rising.")
+    return [markdown_table(head, body), "",
+            f"Each length's numbers are those of the trials before it (a continued run holds "
+            f"exactly an uninterrupted run's trials). Rates: mean over seeds [95% bootstrap CI] "
+            f"of each seed's rate over the last {window} trials; the difference decides as the "
+            f"claim's verdict does; the trend is the least-squares slope of the success over "
+            f"the last half of the trials, per {window} trials. {say}", ""]
