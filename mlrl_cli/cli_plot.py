@@ -5,6 +5,7 @@ ResultsError), which the CLI prints as one line with exit code 2.
 """
 from __future__ import annotations
 
+import inspect
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Optional
@@ -77,28 +78,30 @@ def plot(
 
 
 def report(
-    paper: Path = typer.Option(Path("results/capture-paper"), "--paper",
-                               help="Results of configs/capture/paper.yaml."),
-    sigma015: Path = typer.Option(Path("results/capture-sigma015"), "--sigma015",
-                                  help="Results of configs/capture/sigma015.yaml."),
-    sweep: Path = typer.Option(Path("results/capture-sigma-sweep"), "--sweep",
-                               help="Results of configs/capture/sigma-sweep.yaml (`mlrl sweep`)."),
-    guiding: Path = typer.Option(Path("results/guiding-paper"), "--guiding",
-                                 help="Results of configs/guiding/paper.yaml; if absent, the "
-                                 "report says so and goes on."),
-    guiding_long: Path = typer.Option(Path("results/guiding-long"), "--guiding-long",
-                                      help="Results of configs/guiding/long.yaml (SARSA1 and "
-                                      "MLRL for more trials); if absent, the report says so."),
     out: Path = typer.Option(Path("docs/reproduction.md"), "--out",
                              help="The report; its figures go to figures/ beside it."),
     workers: Optional[int] = typer.Option(None, "--workers", help=WORKERS_HELP,
                                            show_default="the machine's cores"),
+    **folders: Path,
 ):
     """Build the reproduction report (figures, tables, the paper's claims checked) from results."""
     from mlrl_cli.analysis.report import build_report
 
-    folders = dict(paper=paper, sigma015=sigma015, sweep=sweep, guiding=guiding,
-                   guiding_long=guiding_long)
     with writable(out):
         path = build_report(folders, out, console, workers)
     console.print(f"report in [bold]{path}[/]", highlight=False, soft_wrap=True)
+
+
+def _report_options() -> list[inspect.Parameter]:
+    """A results folder option per report input of the task kinds (`--paper`, `--guiding`, ...),
+    before --out and --workers."""
+    folders = [inspect.Parameter(i.option, inspect.Parameter.KEYWORD_ONLY, annotation=Path,
+                                 default=typer.Option(Path(i.folder), i.flag, help=i.help))
+               for i in tasks.report_inputs()]
+    own = [p.replace(kind=inspect.Parameter.KEYWORD_ONLY)
+           for p in inspect.signature(report).parameters.values()
+           if p.kind is not inspect.Parameter.VAR_KEYWORD]
+    return folders + own
+
+
+report.__signature__ = inspect.Signature(_report_options())

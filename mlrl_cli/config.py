@@ -1,10 +1,13 @@
 """Experiment and sweep configs: YAML files validated by pydantic, with `--set dotted.key=value`
-overrides (mlrl_cli.schema). The task, the references and the sections a task kind owns are the
-kind's models, found through the registry by the config's `task.kind`; every error a user can
-cause is a one-line `ConfigError` naming the file and the field.
+overrides (mlrl_cli.schema). The task, the references and the top-level fields a task kind owns
+are the kind's models, found through the registry by the config's `task.kind`: an experiment
+config is `ExperimentConfig`, the fields every experiment has, with its kind's
+`experiment_fields` mixed in (`experiment_model`). Every error a user can cause is a one-line
+`ConfigError` naming the file and the field.
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args
 
@@ -14,14 +17,13 @@ from pydantic_core import PydanticCustomError, PydanticKnownError
 
 from mlrl_cli import tasks
 from mlrl_cli.core.spec import TDLearnerConfig
+from mlrl_cli.errors import ConfigError
 from mlrl_cli.schema import Strict, apply_overrides, read_yaml, validate
 from mlrl_cli.tasks.kind import TaskConfig
 
 LEARNER_KINDS = ("td", "reference")
 KIND_DEFAULT = (" (TaskKind.defaults, listed in docs/config-reference.md with their sources: the paper's "
                 "for the capture task, choices for the others)")
-SECTIONS = ("predictor",)
-"""The top-level fields that belong to a task kind (`TaskKind.sections`)."""
 
 
 def _tag_missing(tag: str) -> PydanticCustomError:
@@ -57,8 +59,8 @@ def _task(value):
 
 def _kinds(info: ValidationInfo):
     """The config's own kind first, then (imported only if asked for) the others: a reference
-    or a section of another kind is read as that kind's, and refused by the cross-checks, which
-    can then say whose it is."""
+    of another kind is read as that kind's, and refused by the cross-checks, which can then say
+    whose it is."""
     task = info.data.get("task")
     if task is not None:
         yield tasks.get(task.kind)
@@ -92,20 +94,9 @@ def _learner(value, info: ValidationInfo):
     raise _tag_unknown("target", value["target"], everyone)
 
 
-def _section(value, info: ValidationInfo):
-    """A top-level section (`predictor:`) as the model of the kind that owns it."""
-    if value is None or isinstance(value, Strict):
-        return value
-    for kind in _kinds(info):
-        if info.field_name in kind.sections:
-            return kind.sections[info.field_name].model_validate(value)
-    raise PydanticCustomError("section", "no task kind has this section")
-
-
 def owner(model: type) -> str:
-    """The kind whose reference or section `model` is."""
-    return next(k.name for k in tasks.all_kinds()
-                if model in k.references or model in k.sections.values())
+    """The kind whose reference `model` is."""
+    return next(k.name for k in tasks.all_kinds() if model in k.references)
 
 
 class ExperimentConfig(Strict):
@@ -129,19 +120,6 @@ class ExperimentConfig(Strict):
     )
     trials: int = Field(None, ge=1, description="Trials (episodes) per run. Default: the task "
                         f"kind's{KIND_DEFAULT}.")
-    dominance_snapshots: list[int] = Field(
-        [2000, 20000],
-        description="Take D_1 (eq. 15) after these many trials [trials]; those past `trials` "
-        "are taken when a continued run gets there. Default 2,000 and "
-        "20,000 (spec: early and late); the paper configs take a log grid from 50 trials on, "
-        "for D_1 against trials.",
-    )
-    dominance_maps: list[int] = Field(
-        [2000, 20000],
-        description="The snapshots Fig. 7 draws as maps, and the early and late of the "
-        "dominance claims [trials]; each one of dominance_snapshots (those that are not are "
-        "left out). Default 2,000 and 20,000 (spec: early and late).",
-    )
     summary_window: int = Field(
         None, ge=1,
         description="Trials at the start and at the end over which the summary's rates are "
@@ -152,10 +130,6 @@ class ExperimentConfig(Strict):
         description="Seeds run together as one unit of work; changes speed and resumption "
         "granularity, never results. Default 10 (choice).",
     )
-    predictor: Annotated[SerializeAsAny[Strict] | None, BeforeValidator(_section)] = Field(
-        None,
-        description="Guiding task only: the mesh predictor whose binned output is the "
-        "'predicted' component. Default none (choice: needed when a layer sees 'predicted').")
     engine: Literal["numba", "numpy"] = Field(
         "numba",
         description="'numba': the compiled loop; 'numpy': the reference implementation it is "
@@ -204,15 +178,8 @@ class ExperimentConfig(Strict):
             elif type(learner) not in kind.references:
                 raise ValueError(f"learners.{name}: target {learner.target!r} is a reference of "
                                  f"the {owner(type(learner))} task, not of the {kind.name} task")
-        for name, section in self.sections().items():
-            if type(section) is not kind.sections.get(name):
-                raise ValueError(f"{name}: only the {owner(type(section))} task has a {name}")
         kind.check(self)
         return self
-
-    def sections(self) -> dict[str, Strict]:
-        """The task kind's sections this config sets, by field name."""
-        return {name: getattr(self, name) for name in SECTIONS if getattr(self, name) is not None}
 
     @property
     def seed_list(self) -> list[int]:
@@ -249,31 +216,81 @@ class SweepConfig(Strict):
         return grid
 
 
+@lru_cache(maxsize=None)
+def experiment_model(kind: str) -> type[ExperimentConfig]:
+    """The experiment config of a task kind: ExperimentConfig with the kind's own top-level
+    fields (`TaskKind.experiment_fields`) mixed in; ExperimentConfig itself for a kind that has
+    none."""
+    fields = tasks.get(kind).experiment_fields
+    if fields is None:
+        return ExperimentConfig
+    return create_model(f"ExperimentConfig[{kind}]", __base__=(fields, ExperimentConfig),
+                        __module__=__name__, __doc__=ExperimentConfig.__doc__)
+
+
+def __getattr__(name: str):
+    """`ExperimentConfig[<kind>]`, the name by which pickle finds a kind's experiment model (a
+    config goes to worker processes pickled; a worker started afresh has not made it yet)."""
+    kind = name.removeprefix("ExperimentConfig[").removesuffix("]")
+    if name == f"ExperimentConfig[{kind}]" and kind in tasks.names():
+        return experiment_model(kind)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _kind_of(data: dict) -> str | None:
+    task = data.get("task")
+    kind = task.get("kind") if isinstance(task, dict) else None
+    return kind if isinstance(kind, str) and kind in tasks.names() else None
+
+
+def validate_experiment(data: dict[str, Any], source: str) -> ExperimentConfig:
+    """An experiment config from its mapping, as the model of its task's kind; a field of
+    another kind's experiments is named as such, and a config whose task names no kind gets
+    that error first (not one per field it cannot place)."""
+    kind = _kind_of(data)
+    model = experiment_model(kind) if kind else ExperimentConfig
+    for key in data:
+        if key not in model.model_fields:
+            others = [k.name for k in tasks.all_kinds()
+                      if k.experiment_fields and key in k.experiment_fields.model_fields]
+            if others and kind:
+                raise ConfigError(f"{source}: {key}: a field of {' and '.join(others)} "
+                                  f"experiments, not of {kind} ones")
+            if others:
+                data = {k: v for k, v in data.items() if k != key}
+    return validate(model, data, source)
+
+
 def load_experiment(path: Path, overrides: list[str] = ()) -> ExperimentConfig:
     data = apply_overrides(read_yaml(path), list(overrides), str(path))
-    return validate(ExperimentConfig, data, str(path))
+    return validate_experiment(data, str(path))
 
 
 # -- JSON Schema (`mlrl schema`, docs/schema/) ------------------------------------------------------
 
 def json_schema(sweep: bool = False) -> dict:
     """The JSON Schema of an experiment config (of a sweep file with `sweep`), from pydantic's
-    model_json_schema. ExperimentConfig reads `task`, the learners and the sections through
-    their kinds' models (BeforeValidators, invisible to a schema); the schema's model names those
-    models instead: the task one of every kind's, chosen by `kind`; a learner `td` or one of
-    every kind's references; a section the models of the kinds that own it."""
+    model_json_schema. ExperimentConfig reads `task` and the learners through their kinds'
+    models (BeforeValidators, invisible to a schema), and each kind's experiments have fields of
+    their own; the schema's model names those models instead: the task one of every kind's,
+    chosen by `kind`; a learner `td` or one of every kind's references; beside the fields every
+    experiment has, those of every kind's experiments."""
     if sweep:
         return SweepConfig.model_json_schema()
     kinds = tasks.all_kinds()
     learner = Union[(TDLearnerConfig, *(m for k in kinds for m in k.references))]
     fields = ExperimentConfig.model_fields
-    sections = {name: (Union[tuple(k.sections[name] for k in kinds if name in k.sections)] | None,
-                       Field(None, description=fields[name].description)) for name in SECTIONS}
+    by_kind: dict[str, list] = {}
+    for kind in kinds:
+        for name, f in (kind.experiment_fields.model_fields if kind.experiment_fields else {}).items():
+            by_kind.setdefault(name, []).append(f)
+    kind_fields = {name: (Union[tuple(f.annotation for f in fs)], fs[0])
+                   for name, fs in by_kind.items()}
     own = {"task": (Union[tuple(k.config_model for k in kinds)],
                     Field(discriminator="kind", description=fields["task"].description)),
            "learners": (dict[str, learner],
-                        Field(min_length=1, description=fields["learners"].description)),
-           **sections}
+                        Field(min_length=1, description=fields["learners"].description))}
     model = create_model("ExperimentConfig", __base__=Strict, __doc__=ExperimentConfig.__doc__,
-                         **{name: own.get(name, (f.annotation, f)) for name, f in fields.items()})
+                         **{name: own.get(name, (f.annotation, f)) for name, f in fields.items()},
+                         **kind_fields)
     return model.model_json_schema()

@@ -11,7 +11,6 @@ import types
 import typing
 
 import pydantic
-from pydantic_core import PydanticUndefined
 
 from mlrl_cli import config, tasks
 from mlrl_cli.core import spec
@@ -29,23 +28,34 @@ def roots() -> list[tuple[str, type[pydantic.BaseModel]]]:
     for kind in tasks.all_kinds():
         out.append((f"task (kind: {kind.name}) ", kind.config_model))
         out += [(f"learners.NAME ({kind.name} reference) ", m) for m in kind.references]
-        out += [(f"{name} ({kind.name}) ", m) for name, m in kind.sections.items()]
+        own = kind.experiment_fields
+        if own is not None:   # then its sections' models (the guiding predictor's)
+            out.append((f"({kind.name} experiments) ", own))
+            out += [(f"{name} ({kind.name}) ", m) for name, f in own.model_fields.items()
+                    for m in _models(f.annotation)]
     return out
+
+
+def _models(annotation) -> list[type[pydantic.BaseModel]]:
+    """The models a field's annotation holds (itself, or in a union)."""
+    return [t for t in (*typing.get_args(annotation), annotation)
+            if isinstance(t, type) and issubclass(t, pydantic.BaseModel)]
 
 
 def leaf_fields(model: type[pydantic.BaseModel], seen: set | None = None, path: str = ""):
     """(dotted path, field) of every field of `model` that holds a value, not a model, walking
-    into nested models once each (a model met again is left out)."""
+    into nested models once each (a model met again is left out); a top-level field of a kind's
+    experiments that holds a model is listed itself, its model in a table of its own."""
     seen = set() if seen is None else seen
     if model in seen:
         return
     seen.add(model)
+    section = model in {k.experiment_fields for k in tasks.all_kinds()}
     for name, f in model.model_fields.items():
-        nested = [t for t in (*typing.get_args(f.annotation), f.annotation)
-                  if isinstance(t, type) and issubclass(t, pydantic.BaseModel)]
-        for t in nested:
+        nested = _models(f.annotation)
+        for t in nested if not section else ():
             yield from leaf_fields(t, seen, f"{path}{name}.")
-        if not nested and name != "kind":
+        if (section or not nested) and name != "kind":
             yield f"{path}{name}", f
 
 

@@ -5,8 +5,10 @@ one plan, atomic writes, and the readers (every problem with a folder is one lin
     DIR/manifest.json         {"kind": train | sweep, "plan", "name", "units"}: the plan it holds
     DIR/sweep.yaml            a sweep's name, grid, learners and seeds
     DIR/trials.parquet/       one part per unit of work, part-<unit>.parquet (written last)
-    DIR/dominance.parquet/    D_1 snapshots, one part per unit (learners with two or more layers)
-    DIR/predictor.json        the guiding predictor's fit
+    DIR/<dataset>.parquet/    a task kind's own datasets, one part per unit, named by the kind
+                              (the capture task's D_1 snapshots)
+    DIR/<file>                a task kind's own files, named by the kind (the guiding
+                              predictor's fit)
     DIR/agents/<unit>.npz     each unit's saved agent: what its learner learned and all it
                               needs to go on (SavedAgent; numpy alone reads it); written last,
                               it marks the unit done, to the trials it holds
@@ -43,8 +45,6 @@ CONFIG = "config.yaml"
 MANIFEST = "manifest.json"
 SWEEP = "sweep.yaml"
 TRIALS = "trials.parquet"
-DOMINANCE = "dominance.parquet"
-PREDICTOR = "predictor.json"
 AGENTS = "agents"
 AGENT = "agent"     # a unit's saved agent beside its tables, as a task kind's runner returns them
 LOCK = ".lock"
@@ -418,16 +418,3 @@ def has_results(folder: Path) -> bool:
     folder = Path(folder)
     return (folder / CONFIG).is_file() and (folder / TRIALS).exists()
 
-
-def read_predictor_fit(folder: Path) -> dict | None:
-    """predictor.json (the guiding predictor's fit, written by mlrl train), None if absent."""
-    path = Path(folder) / PREDICTOR
-    if not path.is_file():
-        return None
-    try:
-        data = json.loads(path.read_text())
-    except (json.JSONDecodeError, OSError):
-        raise ResultsError(f"{path}: corrupt (not JSON)") from None
-    if not isinstance(data, dict):
-        raise ResultsError(f"{path}: expected a mapping")
-    return data

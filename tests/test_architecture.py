@@ -171,8 +171,9 @@ def test_every_registered_kind_is_complete(name):
     for model in kind.references:
         assert model.model_fields["kind"].annotation.__args__ == ("reference",)
         assert model.model_fields["target"].annotation.__args__
-    for method in ("components", "binning", "run_unit"):
+    for method in ("components", "binning"):
         assert getattr(type(kind), method) is not getattr(TaskKind, method), f"{name}.{method}"
+    assert any(getattr(type(kind), m) is not getattr(TaskKind, m) for m in ("run_unit", "run_units"))
 
 
 def test_naming_a_kind_and_loading_configs_import_no_heavy_module():
@@ -187,3 +188,88 @@ def test_naming_a_kind_and_loading_configs_import_no_heavy_module():
             "if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "[]"]
+
+
+def _kind_fields() -> set[str]:
+    return {name for kind in tasks.all_kinds() if kind.experiment_fields
+            for name in kind.experiment_fields.model_fields}
+
+
+def test_a_kinds_experiment_fields_are_its_own():
+    """The fields of one kind's experiments (the capture task's dominance snapshots, the guiding
+    predictor) are defined by the kind and named by no module outside tasks/: the shared
+    experiment config has none of them, nor does a config of another kind."""
+    from mlrl_cli.config import ExperimentConfig, experiment_model
+
+    own = _kind_fields()
+    assert own >= {"dominance_snapshots", "dominance_maps", "predictor"}
+    assert not own & set(ExperimentConfig.model_fields)
+    for kind in tasks.all_kinds():
+        mine = set(kind.experiment_fields.model_fields) if kind.experiment_fields else set()
+        assert set(experiment_model(kind.name).model_fields) & own == mine, kind.name
+    found = []
+    for module, path in MODULES.items():
+        if module == "mlrl_cli.tasks" or module.startswith("mlrl_cli.tasks."):
+            continue
+        tree = ast.parse(path.read_text())
+        skip = _docstrings(tree)
+        for node in ast.walk(tree):
+            name = (node.value if isinstance(node, ast.Constant) and id(node) not in skip
+                    else node.attr if isinstance(node, ast.Attribute) else None)
+            if name in own:
+                found.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}: {name}")
+    assert not found, "\n".join(found)
+
+
+def test_only_the_results_module_and_the_kinds_name_result_files():
+    """results.py names the files every results folder has; a kind names its own (the capture
+    task's dominance.parquet, the guiding task's predictor.json); nothing else spells one."""
+    from mlrl_cli import results
+
+    found = {}
+    for module, path in MODULES.items():
+        if module.startswith("mlrl_cli.tasks."):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                    and node.value.endswith((".parquet", ".json", ".npz")) \
+                    and not node.value.startswith((".", "*", "part-")):
+                found.setdefault(node.value, set()).add(module)
+    assert found == {results.TRIALS: {"mlrl_cli.results"}, results.MANIFEST: {"mlrl_cli.results"}}
+
+
+def test_the_report_options_are_the_kinds_report_inputs():
+    """`mlrl report` has an option per report input of the kinds, defaulting to the folder its
+    producer writes (results/<the config's name>), then --out and --workers."""
+    import typer.main
+    import yaml
+
+    from mlrl_cli.cli import app
+
+    command = typer.main.get_command(app).commands["report"]
+    options = {p.opts[0]: p.default for p in command.params}
+    inputs = tasks.report_inputs()
+    assert len(inputs) == 5
+    assert list(options) == [i.flag for i in inputs] + ["--out", "--workers"]
+    for i in inputs:
+        config = PACKAGE.parent / i.producer.split()[-1]
+        assert options[i.flag] == Path("results") / yaml.safe_load(config.read_text())["name"]
+
+
+def test_a_kinds_experiment_config_reaches_a_fresh_process_pickled():
+    """Units go to workers pickled, and a Dask worker is a fresh process, which has not made
+    the kind's experiment model yet: pickle finds it by name."""
+    import pickle
+
+    from mlrl_cli.config import load_experiment
+
+    configs = [load_experiment(PACKAGE.parent / f"configs/{c}.yaml")
+               for c in ("capture/smoke", "guiding/smoke")]
+    code = ("import pickle, sys; cs = pickle.loads(sys.stdin.buffer.read()); "
+            "print([(type(c).__name__, c.model_dump_json()) for c in cs])")
+    out = subprocess.run([sys.executable, "-c", code], input=pickle.dumps(configs),
+                         capture_output=True, check=True)
+    assert out.stdout.decode().strip() == str([(type(c).__name__, c.model_dump_json())
+                                               for c in configs])
+    assert [type(c).__name__ for c in configs] == ["ExperimentConfig[capture]",
+                                                   "ExperimentConfig[guiding]"]

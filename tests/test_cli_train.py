@@ -1,7 +1,6 @@
 """`mlrl train` through the real console entry point."""
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -102,6 +101,7 @@ BAD = [
     (["--set", "learners.mlrl.layers.7.weight=1"], "has no item 7"),
     (["--set", "learners.mlrl.layers.0.inputs.z=3"], "unknown component 'z'"),
     (["--set", "dominance_snapshots=[0]"], "dominance_snapshots: 0"),
+    (["--set", "predictor.seed=1"], "predictor: a field of guiding experiments, not of capture ones"),
     (["--workers", "0"], "--workers"),
 ]
 
@@ -126,6 +126,13 @@ def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, extra, needle):
      "task.agent_var: Input should be a valid number"),
     ("name: x\ntask: {kind: capture}\nlearners: {r: {kind: reference, target: sideways}}\n",
      "learners.r.target"),
+    ("name: x\ntask: {kind: guiding}\ndominance_maps: [10]\n"
+     "learners: {r: {kind: reference, target: random}}\n",
+     "dominance_maps: a field of capture experiments, not of guiding ones"),
+    # a task of no kind is that one error, not one per field of a kind's it cannot place
+    ("name: x\ntask: {kind: captur}\ndominance_maps: [10]\n"
+     "learners: {r: {kind: reference, target: position}}\n",
+     "task.kind: unknown value 'captur'"),
 ])
 def test_bad_files_are_one_line_exit_2(tmp_path, content, needle):
     path = tmp_path / "bad.yaml"

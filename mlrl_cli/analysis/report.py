@@ -29,11 +29,6 @@ def redraw(res: Results, fig_dir: Path, workers: FigureWorkers | None = None) ->
     return draw_results(res, fig_dir, ("png",), workers)
 
 
-def report_inputs() -> list:
-    """Every kind's report inputs, in registry order (the options of `mlrl report`)."""
-    return [i for kind in tasks.all_kinds() for i in kind.report_inputs]
-
-
 def build_report(folders: dict[str, Path | None], out: Path, console=None,
                  workers: int | None = None) -> Path:
     """Write the report `out` and its figures into figures/ beside it; return `out`. `folders`:
@@ -49,7 +44,7 @@ def build_report(folders: dict[str, Path | None], out: Path, console=None,
         draw = partial(redraw, workers=pool)
         parts = [kind.report(data, fig_root, md_dir, draw, console)
                  for kind, data in zip(kinds, loaded)]
-    rebuild = "".join(f" {i.flag} {folders[i.option]}" for i in report_inputs()
+    rebuild = "".join(f" {i.flag} {folders[i.option]}" for i in tasks.report_inputs()
                       if folders.get(i.option) is not None)
     head = [
         "# Reproduction of “Decoupling MDPs Step by Step from a POMDP”: the capture and guiding "

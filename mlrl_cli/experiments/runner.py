@@ -50,9 +50,7 @@ class Unit:
             "learner_config": cfg.learners[self.learner].model_dump(mode="json"),
             "seeds": list(self.seeds),
             "columns": self.point.columns,
-            **{name: sorted(getattr(cfg, name))
-               for name in tasks.get(cfg.task.kind).identity_fields},
-            **{name: section.model_dump(mode="json") for name, section in cfg.sections().items()},
+            **tasks.get(cfg.task.kind).identity(cfg),
         }
 
     @property

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import yaml
 
-from mlrl_cli.config import ExperimentConfig, SweepConfig
+from mlrl_cli.config import ExperimentConfig, SweepConfig, validate_experiment
 from mlrl_cli.errors import ConfigError
 from mlrl_cli.schema import apply_overrides, read_yaml, set_dotted, validate
 from mlrl_cli.experiments.runner import Point
@@ -31,14 +31,14 @@ def load_sweep(path: Path, overrides: list[str]) -> tuple[SweepConfig, Experimen
         raw["seeds"] = sweep.seeds
     raw = apply_overrides(raw, overrides, source)  # the command line has the last word
     raw["name"] = sweep.name
-    base = validate(ExperimentConfig, raw, source)
+    base = validate_experiment(raw, source)
     if sweep.learners is not None:
         unknown = [n for n in sweep.learners if n not in base.learners]
         if unknown:
             raise ConfigError(f"{path}: learners: {unknown[0]!r} is not a learner of the base "
                               f"(it has {', '.join(base.learners)})")
         raw["learners"] = {n: raw["learners"][n] for n in sweep.learners}
-        base = validate(ExperimentConfig, raw, source)
+        base = validate_experiment(raw, source)
     points = []
     keys = list(sweep.grid)
     for values in itertools.product(*(sweep.grid[k] for k in keys)):
@@ -46,7 +46,7 @@ def load_sweep(path: Path, overrides: list[str]) -> tuple[SweepConfig, Experimen
         for key, value in zip(keys, values):
             set_dotted(data, key, value, f"{path}: grid.{key}")
         where = ", ".join(f"{k}={v!r}" for k, v in zip(keys, values))
-        cfg = validate(ExperimentConfig, data, f"{path}: grid point {where}")
+        cfg = validate_experiment(data, f"{path}: grid point {where}")
         points.append(Point(cfg, dict(zip(keys, values))))
     return sweep, base, points
 

@@ -176,7 +176,7 @@ def _check_budget(res: Results, point: PointKey, what: str, n_seeds: int, n_tria
                          "the figures and statistics use those")
     trials = res.value(point, "trials")
     if isinstance(trials, int) and n_trials != trials:
-        raise ResultsError(f"{res.folder / 'trials.parquet'}: {what}: {n_trials:,} trials per "
+        raise ResultsError(f"{res.folder / TRIALS}: {what}: {n_trials:,} trials per "
                            f"seed, but {res.folder / CONFIG} says trials: {trials:,}")
 
 

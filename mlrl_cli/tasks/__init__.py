@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from importlib import import_module
 
-from mlrl_cli.tasks.kind import TaskKind
+from mlrl_cli.tasks.kind import ReportInput, TaskKind
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,11 @@ def get(name: str) -> TaskKind:
 def all_kinds() -> list[TaskKind]:
     """Every kind, in registry order (imports them all: for error messages and the report)."""
     return [get(name) for name in KINDS]
+
+
+def report_inputs() -> list[ReportInput]:
+    """Every kind's report inputs, in registry order: the options of `mlrl report`."""
+    return [i for kind in all_kinds() for i in kind.report_inputs]
 
 
 def gym_envs() -> dict[str, str]:

@@ -8,8 +8,9 @@ loads pymunk.
 
 Who calls what:
 
-    config       config_model, references, sections, components, check (binning: its runner's)
-    experiments  warm_up, prepare, run_unit, run_units
+    config       config_model, references, experiment_fields, components, check (binning: its
+                 runner's)
+    experiments  identity, warm_up, prepare, run_units (or run_unit, one learner at a time)
     analysis     rate, results, figures, draw_figure, figure_stems, figure_notes,
                  field_labels, summary_extras, report_inputs, load_report, report
     cli          rate, render (optional: `can_render`)
@@ -38,12 +39,21 @@ class ReportInput:
 
     option: str          # the option's name, and the key of its folder
     producer: str        # the command that writes those results
+    folder: str          # where that command writes them: the option's default
     required: bool = True
+    about: str = ""      # what the results hold, if the producer does not say
 
     @property
     def flag(self) -> str:
         """The command-line option, `--` and the name with dashes."""
         return "--" + self.option.replace("_", "-")
+
+    @property
+    def help(self) -> str:
+        """The option's help: which results, and what the report does without them."""
+        about = f" ({self.about})" if self.about else ""
+        absent = "." if self.required else "; if absent, the report says so and goes on."
+        return f"Results of `{self.producer}`{about}{absent}"
 
 
 @dataclass
@@ -74,11 +84,10 @@ class TaskKind:
     """The model of `task:`."""
     references: tuple[type[Strict], ...] = ()
     """Its reference policies' models: `kind: reference` learners, told apart by `target`."""
-    sections: dict[str, type[Strict]] = {}
-    """Top-level config sections it owns, by field name (the guiding task: `predictor`)."""
-    identity_fields: tuple[str, ...] = ()
-    """Experiment fields besides the task, the learner and its sections that its units' results
-    depend on (the capture task: `dominance_snapshots`): part of each unit's identity."""
+    experiment_fields: type[Strict] | None = None
+    """The top-level fields of an experiment config that only this kind has, as a model that
+    mlrl_cli.config mixes into the experiment config of the kind (the capture task:
+    dominance_snapshots and dominance_maps; the guiding task: its `predictor` section)."""
     defaults: dict[str, int] = {}
     """The experiment fields a config may leave out that depend on the task (`seeds`, `trials`,
     `summary_window`), with the values it then gets."""
@@ -93,8 +102,6 @@ class TaskKind:
     are reduced as they are read (mlrl_cli.plots.runs), so their bands are kept then."""
     report_inputs: tuple[ReportInput, ...] = ()
     """The results folders its part of the reproduction report reads, in order."""
-    can_render: bool = False
-    """Whether `mlrl render` animates an episode of it."""
 
     # -- the config (mlrl_cli.config) -------------------------------------------------------------
     def components(self, config) -> tuple[str, ...]:
@@ -110,6 +117,12 @@ class TaskKind:
         """Cross-checks of a whole experiment config that only this kind knows; ValueError."""
 
     # -- running (mlrl_cli.experiments) ------------------------------------------------------------
+    def identity(self, config) -> dict[str, Any]:
+        """What its units' results depend on beyond the task, the learner, the seeds and the
+        swept values: the kind's part of each unit's identity, whose hash names the unit's
+        files (the capture task: its dominance snapshots; the guiding task: its predictor)."""
+        return {}
+
     def warm_up(self, configs: list) -> None:
         """Compile (or load from cache) its kernels once, before workers fork from this process."""
 
@@ -121,15 +134,16 @@ class TaskKind:
         """One learner on some seeds: {dataset name: table}, `trials.parquet` (the results
         module's TRIALS) among them, and under AGENT the SavedAgent it leaves; `on_trials(n)`
         is told as trials complete. `start`, a SavedAgent of fewer trials, continues it: the
-        tables then hold the trials from start.trials on."""
+        tables then hold the trials from start.trials on. A kind defines this or run_units."""
         raise NotImplementedError
 
     def run_units(self, config, learners: list[str], seeds: list[int],
                   on_trials: Callable[[int], None] | None = None,
                   start: dict | None = None) -> dict[str, dict[str, Any]]:
         """Several learners on the same seeds, {learner: what run_unit returns}, each continued
-        from start[learner] if given; a kind whose learners can share work on the same seeds
-        (their random draws) overrides it."""
+        from start[learner] if given: what the runner calls. By default run_unit for each; a
+        kind whose learners share work on the same seeds (their random draws) defines this
+        instead."""
         return {learner: self.run_unit(config, learner, seeds, on_trials,
                                        start[learner] if start else None)
                 for learner in learners}
@@ -172,6 +186,11 @@ class TaskKind:
         return None
 
     # -- the CLI -----------------------------------------------------------------------------------
+    @property
+    def can_render(self) -> bool:
+        """Whether `mlrl render` animates an episode of it: whether it defines `render`."""
+        return type(self).render is not TaskKind.render
+
     def render(self, config, seed: int, policy: str, out: Path, max_time: float | None) -> str:
         """Animate one episode into `out`; returns the line `mlrl render` prints."""
         raise NotImplementedError

@@ -22,8 +22,8 @@ from __future__ import annotations
 from functools import partial
 
 from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, PAPER_WINDOWS, RATE,
-                                           REPORT_INPUTS, CaptureTask, OptimalReferenceConfig,
-                                           ReferenceConfig, robot_cells)
+                                           REPORT_INPUTS, CaptureExperiment, CaptureTask,
+                                           OptimalReferenceConfig, ReferenceConfig, robot_cells)
 from mlrl_cli.tasks.kind import TaskKind
 
 D1_TRIALS_STEM = "d1_trials_"
@@ -34,8 +34,8 @@ class Capture(TaskKind):
     name = "capture"
     config_model = CaptureTask
     references = (ReferenceConfig, OptimalReferenceConfig)
+    experiment_fields = CaptureExperiment
     rate = RATE
-    identity_fields = ("dominance_snapshots",)
     defaults = {"seeds": 100, "trials": 20000, "summary_window": 2000}  # the paper's
     field_labels = FIELD_LABELS
     figure_stems = ("capture_rate_ma*", "dominance_*", f"{D1_TRIALS_STEM}*")
@@ -61,16 +61,15 @@ class Capture(TaskKind):
                 raise ValueError(f"learners.{name}.grid_step: {learner.grid_step} does not "
                                  f"divide task.robot_step ({step})")
 
+    def identity(self, config):
+        """The snapshots: a unit's dominance part holds those it took."""
+        return {"dominance_snapshots": sorted(config.dominance_snapshots)}
+
     def warm_up(self, configs) -> None:
         from mlrl_cli.tasks.capture.warmup import solve_optimal, warm_up
 
         warm_up([c for c in configs if c.engine == "numba"])
         solve_optimal(configs)
-
-    def run_unit(self, config, learner, seeds, on_trials=None, start=None):
-        from mlrl_cli.tasks.capture.run import run_unit
-
-        return run_unit(config, learner, seeds, on_trials, start)
 
     def run_units(self, config, learners, seeds, on_trials=None, start=None):
         from mlrl_cli.tasks.capture.run import run_units

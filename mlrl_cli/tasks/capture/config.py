@@ -1,5 +1,6 @@
 """What a user writes about the capture task: the task's parameters (`task:`), its references
-(learners of `kind: reference`) and the names it gives the observation's components."""
+(learners of `kind: reference`), the fields its experiments have beside them (the dominance
+snapshots) and the names it gives the observation's components and its datasets."""
 from __future__ import annotations
 
 from typing import Literal
@@ -25,9 +26,12 @@ FIELD_LABELS = {"task.agent_var": ("σ²", "σ², variance of the agent's step [
                 "task.sight_radius": ("task.sight_radius", "L, sight radius [length]")}
 """Swept fields as the figures name them: (short name, axis label)."""
 
-REPORT_INPUTS = (ReportInput("paper", "mlrl train configs/capture/paper.yaml"),
-                 ReportInput("sigma015", "mlrl train configs/capture/sigma015.yaml"),
-                 ReportInput("sweep", "mlrl sweep configs/capture/sigma-sweep.yaml"))
+REPORT_INPUTS = (
+    ReportInput("paper", "mlrl train configs/capture/paper.yaml", "results/capture-paper"),
+    ReportInput("sigma015", "mlrl train configs/capture/sigma015.yaml",
+                "results/capture-sigma015"),
+    ReportInput("sweep", "mlrl sweep configs/capture/sigma-sweep.yaml",
+                "results/capture-sigma-sweep"))
 """The results the reproduction report reads (`mlrl report --paper ... --sweep ...`)."""
 
 
@@ -110,5 +114,27 @@ def robot_cells(robot_step: float, grid_step: float) -> int | None:
     return round(cells) if abs(cells - round(cells)) <= 1e-9 and round(cells) >= 1 else None
 
 
+class CaptureExperiment(Strict):
+    """The fields an experiment config of the capture task has beside those of every
+    experiment (at the top level, beside `task`): when D_1 (eq. 15) is taken, and which of
+    those snapshots the figures and claims read."""
+
+    dominance_snapshots: list[int] = Field(
+        [2000, 20000],
+        description="Take D_1 (eq. 15) after these many trials [trials]; those past `trials` "
+        "are taken when a continued run gets there. Default 2,000 and "
+        "20,000 (spec: early and late); the paper configs take a log grid from 50 trials on, "
+        "for D_1 against trials.",
+    )
+    dominance_maps: list[int] = Field(
+        [2000, 20000],
+        description="The snapshots Fig. 7 draws as maps, and the early and late of the "
+        "dominance claims [trials]; each one of dominance_snapshots (those that are not are "
+        "left out). Default 2,000 and 20,000 (spec: early and late).",
+    )
+
+
+DOMINANCE = "dominance.parquet"
+"""The results dataset of D_1 snapshots (learners of two or more layers), one part per unit."""
 UPDATED = "updated"
 """dominance.parquet's column beside d1: whether any value of the cell was ever moved from 0."""

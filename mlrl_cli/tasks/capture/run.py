@@ -17,10 +17,10 @@ from mlrl_cli.core.dominance import dominance, updated
 from mlrl_cli.core.kernels import feature_strides, layer_tables
 from mlrl_cli.core.learner import MLRL, components, layout
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.results import AGENT, DOMINANCE, TRIALS, Columns, SavedAgent, trial_columns
+from mlrl_cli.results import AGENT, TRIALS, Columns, SavedAgent, trial_columns
 from mlrl_cli.tasks.capture import env, optimal
 from mlrl_cli.tasks.capture.binning import Binning
-from mlrl_cli.tasks.capture.config import (COMPONENTS, UPDATED, CaptureTask,
+from mlrl_cli.tasks.capture.config import (COMPONENTS, DOMINANCE, UPDATED, CaptureTask,
                                            OptimalReferenceConfig)
 from mlrl_cli.tasks.capture.kernel import run_reference_block, run_td_block, task_vector
 from mlrl_cli.tasks.capture.streams import Draws, draw_block, run_generators
@@ -284,10 +284,3 @@ def run_units(config, learners: list[str], seeds: list[int], on_trials=None,
         tables[AGENT] = result.agent(learner)
         out[learner] = tables
     return out
-
-
-def run_unit(config, learner: str, seeds: list[int], on_trials=None,
-             start: SavedAgent | None = None) -> dict:
-    """One unit of an experiment config: run_units of one learner."""
-    return run_units(config, [learner], seeds, on_trials,
-                     {learner: start} if start else None)[learner]

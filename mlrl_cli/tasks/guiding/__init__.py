@@ -62,7 +62,7 @@ from functools import partial
 
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, RATE, REPORT_INPUTS,
-                                           GuidingTask, OracleReference, PredictorConfig,
+                                           GuidingExperiment, GuidingTask, OracleReference,
                                            RandomReference)
 from mlrl_cli.tasks.kind import TaskKind
 
@@ -71,12 +71,11 @@ class Guiding(TaskKind):
     name = "guiding"
     config_model = GuidingTask
     references = (OracleReference, RandomReference)
-    sections = {"predictor": PredictorConfig}
+    experiment_fields = GuidingExperiment
     rate = RATE
     defaults = {"seeds": 20, "trials": 400, "summary_window": 50}  # configs/guiding/paper.yaml's
     figure_stems = ("success_rate*",)
     report_inputs = REPORT_INPUTS
-    can_render = True
 
     def components(self, config) -> tuple[str, ...]:
         return OBSERVATION + (PREDICTED,)
@@ -96,6 +95,11 @@ class Guiding(TaskKind):
                 if c not in OBSERVATION:
                     raise ValueError(f"predictor.inputs: unknown component {c!r} (the guiding "
                                      f"observation has {', '.join(OBSERVATION)})")
+
+    def identity(self, config):
+        """The predictor, if any: the 'predicted' component is its output."""
+        return {} if config.predictor is None else {
+            "predictor": config.predictor.model_dump(mode="json")}
 
     def warm_up(self, configs) -> None:
         from mlrl_cli.tasks.guiding.run import warm_up

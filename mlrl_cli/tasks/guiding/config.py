@@ -23,9 +23,11 @@ PREDICTED = "predicted"
 """The learners' extra component: the mesh predictor's output (paper, 3.2)."""
 RATE = "success rate"
 """The mean success of trials (paper, Fig. 8)."""
-REPORT_INPUTS = (ReportInput("guiding", "mlrl train configs/guiding/paper.yaml", required=False),
-                 ReportInput("guiding_long", "mlrl train configs/guiding/long.yaml",
-                             required=False))
+REPORT_INPUTS = (
+    ReportInput("guiding", "mlrl train configs/guiding/paper.yaml", "results/guiding-paper",
+                required=False),
+    ReportInput("guiding_long", "mlrl train configs/guiding/long.yaml", "results/guiding-long",
+                required=False, about="SARSA1 and MLRL for more trials"))
 """The results the reproduction report reads (`mlrl report --guiding ... --guiding-long ...`),
 if present: the paper's experiment, and the longer run of its SARSA1 and MLRL."""
 
@@ -422,6 +424,20 @@ class PredictorConfig(Strict):
         "results/.artefacts",
         description="Where trained predictors are kept, named by a hash of the world config, "
         "the mesh and the seed. Default results/.artefacts (choice).")
+
+
+class GuidingExperiment(Strict):
+    """The field an experiment config of the guiding task has beside those of every experiment
+    (at the top level, beside `task`): the predictor section."""
+
+    predictor: PredictorConfig | None = Field(
+        None,
+        description="Guiding task only: the mesh predictor whose binned output is the "
+        "'predicted' component. Default none (choice: needed when a layer sees 'predicted').")
+
+
+PREDICTOR = "predictor.json"
+"""The predictor's fit in a results folder (mlrl train writes it, the report quotes it)."""
 
 
 class Animation(Strict):

@@ -14,9 +14,9 @@ import numpy as np
 from rich.progress import Progress
 
 from mlrl_cli.core.predictor import MeshPredictor
-from mlrl_cli.results import PREDICTOR, atomic_path, write_text_atomic
+from mlrl_cli.results import atomic_path, write_text_atomic
 from mlrl_cli.tasks.guiding.binning import Binning
-from mlrl_cli.tasks.guiding.config import GuidingTask, PredictorConfig
+from mlrl_cli.tasks.guiding.config import PREDICTOR, GuidingTask, PredictorConfig
 from mlrl_cli.tasks.guiding.env import GuidingEnv
 from mlrl_cli.tasks.guiding.references import SEARCH_GUIDED, TOWARD
 

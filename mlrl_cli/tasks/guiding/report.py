@@ -3,6 +3,7 @@ Fig. 8, the statistics table per learner, plain statements of how often the robo
 and the paper's claim judged."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -16,9 +17,9 @@ from mlrl_cli.plots.runs import Runs
 from mlrl_cli.plots.tables import (REPORT_COMMAND, definitions, figures_md, fmt_ci,
                                    learner_summary, markdown_table, summary_window)
 from mlrl_cli.plots.verdicts import verdict_table
-from mlrl_cli.results import has_results, read_predictor_fit
+from mlrl_cli.results import has_results
 from mlrl_cli.tasks.guiding import claims as cl
-from mlrl_cli.tasks.guiding.config import RATE, REPORT_INPUTS
+from mlrl_cli.tasks.guiding.config import PREDICTOR, RATE, REPORT_INPUTS
 from mlrl_cli.tasks.kind import ReportInput, ReportPart
 
 GUIDING_HEADING = "The guiding task (paper 4.2, Fig. 8)"
@@ -103,6 +104,20 @@ def guiding_setup(res: Results) -> str:
 def _spec(res: Results, name: str) -> dict:
     spec = res.config.get("learners", {}).get(name, {})
     return spec if isinstance(spec, dict) else {}
+
+
+def read_predictor_fit(folder: Path) -> dict | None:
+    """predictor.json (the predictor's fit, written by mlrl train), None if absent."""
+    path = Path(folder) / PREDICTOR
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, OSError):
+        raise ResultsError(f"{path}: corrupt (not JSON)") from None
+    if not isinstance(data, dict):
+        raise ResultsError(f"{path}: expected a mapping")
+    return data
 
 
 def predictor_fit_text(res: Results) -> str:
