@@ -42,6 +42,7 @@ from mlrl_cli.core.learner import MLRL as Learner  # noqa: E402
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig  # noqa: E402
 from mlrl_cli.tasks.capture import run  # noqa: E402
 from mlrl_cli.tasks.capture.config import CaptureTask  # noqa: E402
+from mlrl_cli.tasks.capture.kernel import outcome_arrays, run_td_block, task_params  # noqa: E402
 from mlrl_cli.tasks.capture.streams import draw_block, run_generators  # noqa: E402
 from tests.plain_capture import PlainLearner, run_trial  # noqa: E402
 
@@ -60,15 +61,16 @@ def compiled_ns(seeds: int, trials: int) -> tuple[float, float]:
     for first in range(0, seeds, 10):
         gens = [run_generators(s) for s in range(first, first + 10)]
         learner = Learner.from_config(MLRL, len(gens), 3)
-        compiled = run._compiled_arguments(TASK, learner)
+        layout, params = run.td_layout(learner), task_params(TASK)
         for start in range(0, trials, run.BLOCK_TRIALS):
             t0 = time.thread_time()
             block = draw_block(gens, min(run.BLOCK_TRIALS, trials - start), TASK.steps_per_trial)
             t1 = time.thread_time()
-            out = run._run_td_numba(learner, compiled, block)
+            out = outcome_arrays(block.sign_u.shape)
+            run_td_block(learner.q, learner.updates, params, layout, block, out)
             kernel += time.thread_time() - t1
             draws += t1 - t0
-            steps += int(out[1].sum())
+            steps += int(out.steps.sum())
     return 1e9 * kernel / steps, 1e9 * draws / steps
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from mlrl_cli.tasks.capture import optimal as opt
 from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig
-from mlrl_cli.tasks.capture.kernel import run_reference_block, task_vector
+from mlrl_cli.tasks.capture.kernel import outcome_arrays, run_reference_block, task_params
 from mlrl_cli.tasks.capture.streams import draw_block, run_generators
 
 # A tiny instance: T = 2, y on 0.1 steps, the agent's step one of 3 cells (tail 0 keeps only the
@@ -104,18 +104,15 @@ def test_a_grid_must_divide_the_robots_step():
 
 
 def run_reference(task, target, draws):
-    out = (np.zeros(draws.sign_u.shape, bool), np.zeros(draws.sign_u.shape, np.int64),
-           np.zeros(draws.sign_u.shape))
-    run_reference_block(task_vector(task), target == "position_plus_mean_step",
-                        draws.sign_u, draws.noise, *out)
-    return out[0]
+    out = outcome_arrays(draws.sign_u.shape)
+    run_reference_block(task_params(task), target == "position_plus_mean_step", draws, out)
+    return out.success
 
 
 def run_optimal(task, solution, draws):
-    out = (np.zeros(draws.sign_u.shape, bool), np.zeros(draws.sign_u.shape, np.int64),
-           np.zeros(draws.sign_u.shape))
-    opt.run_optimal(task, solution, draws, *out)
-    return out[0]
+    out = outcome_arrays(draws.sign_u.shape)
+    opt.run_optimal(task, solution, draws, out)
+    return out.success
 
 
 @pytest.mark.parametrize("var", [0.01, 0.15])

@@ -4,6 +4,10 @@ Bit-for-bit twin of `mlrl_cli.tasks.capture.run.run_block_numpy` (tested): the e
 arithmetic follows `mlrl_cli.tasks.capture.env` and `.binning`, the learner's
 `mlrl_cli.core.learner.MLRL`, every floating-point expression in the same order.
 
+Parameters travel as named tuples: the task's numbers (`TaskParams`), the learner's layout and
+constants (`TDLayout`), a block's draws (`streams.Draws`) and the outcomes it fills
+(`Outcomes`); numba passes a named tuple's fields as it would separate arguments.
+
 The step loop is flat: its helpers take scalars only. A helper taking an array costs numba a
 reference-count increment and decrement of every array argument on every call, even inlined;
 in this loop that was about a third of the time (issue 12). The layers' layout is part of the
@@ -13,12 +17,67 @@ rank the draw allows computed before they are known.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
 from mlrl_cli.core.kernels import explore_action, tied_rank
 
 X, Y, YDOT = 0, 1, 2  # component codes, the order of mlrl_cli.tasks.capture.config.COMPONENTS
+
+
+class TaskParams(NamedTuple):
+    """A CaptureTask's numbers as the compiled loops read them (`task_params`)."""
+
+    sight_radius: float      # L
+    steps: int               # T, steps per trial
+    capture_radius: float    # R
+    robot_step: float        # Delta
+    mean_step: float         # u, the agent's mean step
+    std: float               # sigma, the standard deviation of the agent's step
+    ydot_max: float          # the range of ydot's bins
+
+
+class TDLayout(NamedTuple):
+    """What run_td_block takes of a learner (`run.td_layout`): its features (the components
+    its layers see, as codes X, Y, YDOT, and their bins) and, per layer, the stride of each
+    feature (0 if it does not see it), its first cell, weight and step size; then its bias,
+    epsilon, gamma and target. The per-feature and per-layer fields are tuples: numba compiles
+    the loop once per number of layers and of features, with the loops over them unrolled and
+    their parameters in registers (about a fifth of the time, against arrays of a layout read
+    at run time)."""
+
+    components: tuple        # [feature] component code
+    bins: tuple              # [feature] its number of bins
+    strides: tuple           # [layer][feature]
+    offsets: tuple           # [layer] its first cell in q
+    weights: tuple           # [layer] w_k (eq. 12)
+    step_sizes: tuple        # [layer] alpha_k (eq. 13)
+    bias: float
+    epsilon: float
+    gamma: float
+    q_learning: bool         # target: Q-learning, else SARSA
+
+
+class Outcomes(NamedTuple):
+    """Per trial of a block [run, trial]: the outcomes the compiled loops fill."""
+
+    success: np.ndarray      # bool
+    steps: np.ndarray        # int64
+    returns: np.ndarray      # float64
+
+
+def outcome_arrays(shape) -> Outcomes:
+    """Fresh outcomes of a block [run, trial]."""
+    return Outcomes(np.zeros(shape, dtype=bool), np.zeros(shape, dtype=np.int64), np.zeros(shape))
+
+
+def task_params(task) -> TaskParams:
+    """The task (a CaptureTask) as the compiled loops take it."""
+    return TaskParams(float(task.sight_radius), int(task.steps_per_trial),
+                      float(task.capture_radius), float(task.robot_step),
+                      float(task.agent_mean_step), float(task.agent_std), float(task.ydot_max))
 
 
 @njit(cache=True, inline="always")
@@ -41,10 +100,12 @@ def _bin(component, value, n_bins, sight_radius, ydot_max):
 
 
 @njit(cache=True, inline="always")
-def _step(t, y, sign, action, z, L, T, R, delta_robot, u, sigma):
-    """Rules 1-6 of the spec: returns (x', y', ydot', s', reward, trial over)."""
-    d = -delta_robot if action == 0 else (0.0 if action == 1 else delta_robot)  # (a - 1) Delta
-    ydot = sign * u + sigma * z
+def _step(t, y, sign, action, z, p):
+    """Rules 1-6 of the spec in task p (TaskParams): returns (x', y', ydot', s', reward, trial
+    over)."""
+    L, T, R = p.sight_radius, p.steps, p.capture_radius
+    d = -p.robot_step if action == 0 else (0.0 if action == 1 else p.robot_step)  # (a - 1) Delta
+    ydot = sign * p.mean_step + p.std * z
     y = y + ydot - d
     x = L * (1 - (t + 1) / T)
     left = x * x + y * y > L * L
@@ -54,24 +115,21 @@ def _step(t, y, sign, action, z, L, T, R, delta_robot, u, sigma):
 
 
 @njit(cache=True, nogil=True)
-def run_td_block(
-    q, updates, task, feat_comp, feat_bins, strides, offsets, weights, step_sizes, bias, epsilon, gamma,
-    q_learning, sign_u, noise, policy, success, steps, returns,
-):
+def run_td_block(q, updates, p, layout, draws, out):
     """Run K trials of every run; q [run, cell, action] (three actions) is updated in place,
     and updates (int64, the same shape) counts the updates of each of its values.
 
-    task = (L, T, R, Delta, u, sigma, ydot_max) as float64. Per step: bin the observation,
-    phi_k(o) for every layer, Q(o, .) = b + sum_k w_k Q_k(phi_k(o), .) (eq. 12), epsilon-greedy
-    with ties broken by u_choice, and the TD update Q_k(phi_k(o), a) += alpha_k delta (eq. 13).
-
-    The layers come as tuples (`run._compiled_arguments`; `strides[j][f]`: layer j's stride of
-    feature f, 0 if it does not see it): numba compiles the loop once per number of layers and
-    of features, with the loops over them unrolled and their parameters in registers (about a
-    fifth of the time, against arrays of a layout read at run time).
+    p: the task (TaskParams); layout: the learner (TDLayout); draws: the block's (streams.Draws);
+    out: the outcomes it fills (Outcomes). Per step: bin the observation, phi_k(o) for every
+    layer, Q(o, .) = b + sum_k w_k Q_k(phi_k(o), .) (eq. 12), epsilon-greedy with ties broken
+    by u_choice, and the TD update Q_k(phi_k(o), a) += alpha_k delta (eq. 13).
     """
-    L, T, R, delta_robot, u, sigma, ydot_max = (task[0], int(task[1]), task[2], task[3],
-                                                task[4], task[5], task[6])
+    L, T, u, sigma, ydot_max = p.sight_radius, p.steps, p.mean_step, p.std, p.ydot_max
+    feat_comp, feat_bins, strides = layout.components, layout.bins, layout.strides
+    offsets, weights, step_sizes = layout.offsets, layout.weights, layout.step_sizes
+    bias, epsilon, gamma, q_learning = layout.bias, layout.epsilon, layout.gamma, layout.q_learning
+    sign_u, noise, policy = draws.sign_u, draws.noise, draws.policy
+    success, steps, returns = out.success, out.steps, out.returns
     n_layers = len(offsets)
     n_features = len(feat_comp)
     if q.shape[2] != 3:
@@ -152,8 +210,7 @@ def run_td_block(
                 for j in range(n_layers):
                     cells[j] = cells_next[j]
                 t += 1
-                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1],
-                                                       L, T, R, delta_robot, u, sigma)
+                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1], p)
                 total += reward
                 q_now = bias  # Q(o_t, a_t), after any update of o_t's cells
                 for j in range(n_layers):
@@ -169,10 +226,12 @@ def run_td_block(
 
 
 @njit(cache=True, nogil=True)
-def run_reference_block(task, aim_mean_step, sign_u, noise, success, steps, returns):
-    """References 1 (aim_mean_step False: aim at y_t) and 2 (True: aim at y_t + s_t u)."""
-    L, T, R, delta_robot, u, sigma = task[0], int(task[1]), task[2], task[3], task[4], task[5]
-    half = delta_robot / 2
+def run_reference_block(p, aim_mean_step, draws, out):
+    """References 1 (aim_mean_step False: aim at y_t) and 2 (True: aim at y_t + s_t u), in task
+    p (TaskParams), on a block of draws (streams.Draws), filling out (Outcomes)."""
+    T, u = p.steps, p.mean_step
+    half = p.robot_step / 2
+    sign_u, noise = draws.sign_u, draws.noise
     for r in range(sign_u.shape[0]):
         for k in range(sign_u.shape[1]):
             sign = 1.0 if sign_u[r, k] < 0.5 else -1.0
@@ -180,17 +239,10 @@ def run_reference_block(task, aim_mean_step, sign_u, noise, success, steps, retu
             for t in range(T):
                 aim = y + sign * u if aim_mean_step else y
                 a = 2 if aim > half else (0 if aim < -half else 1)
-                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1],
-                                                       L, T, R, delta_robot, u, sigma)
+                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1], p)
                 total += reward
                 if done:
-                    success[r, k] = reward == 1.0
-                    steps[r, k] = t + 1
-                    returns[r, k] = total
+                    out.success[r, k] = reward == 1.0
+                    out.steps[r, k] = t + 1
+                    out.returns[r, k] = total
                     break
-
-
-def task_vector(task) -> np.ndarray:
-    """The task (a CaptureTask) as the compiled loops take it: `_step` reads it by position."""
-    return np.array([task.sight_radius, task.steps_per_trial, task.capture_radius, task.robot_step,
-                     task.agent_mean_step, task.agent_std, task.ydot_max], dtype=np.float64)

@@ -31,12 +31,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig, robot_cells
-from mlrl_cli.tasks.capture.kernel import _step, task_vector
+from mlrl_cli.tasks.capture.kernel import Outcomes, _step, task_params
 
 TARGETS = ("optimal_full", "optimal_belief")
 
@@ -57,9 +58,9 @@ class Solution:
         return (self.policy.shape[1] - 1) // 2
 
 
-@dataclass(frozen=True)
-class Model:
-    """The grid problem the DP solves: every quantity in grid units of y (h)."""
+class Model(NamedTuple):
+    """The grid problem the DP solves: every quantity in grid units of y (h). A named tuple:
+    the compiled backward induction takes it."""
 
     steps: int                 # T
     n: int                     # y = i h for |i| <= n
@@ -134,11 +135,13 @@ def _cells(grid: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 @njit(cache=True)
-def _backward(steps, n, robot, sight, offsets, w_plus, w_minus, last, p_plus, next_cell,
-              next_frac, policy, value):
-    """Backward induction; fills policy [T, 2n+1, n_lam] and value [T, n_lam, 2n+1] (the
-    capture probability from each state under the best policy; y last, so that the sums below
-    run along it)."""
+def _backward(model, policy, value):
+    """Backward induction on the grid problem `model` (Model); fills policy [T, 2n+1, n_lam]
+    and value [T, n_lam, 2n+1] (the capture probability from each state under the best policy;
+    y last, so that the sums below run along it)."""
+    steps, n, robot, sight, offsets = model.steps, model.n, model.robot, model.sight, model.offsets
+    w_plus, w_minus, last, p_plus = model.w_plus, model.w_minus, model.last, model.p_plus
+    next_cell, next_frac = model.next_cell, model.next_frac
     n_lam, K = p_plus.shape[0], offsets.shape[0]
     t = steps - 1
     for i in range(-sight[t], sight[t] + 1):
@@ -195,9 +198,7 @@ def solve_model(model: Model) -> tuple[np.ndarray, np.ndarray]:
     # paper.yaml's grids it is 0.5 MB so (the size of a core's L2 cache), not 4 MB
     policy = np.zeros((model.steps, 2 * model.n + 1, len(model.lam)), dtype=np.int8)
     value = np.zeros((model.steps, len(model.lam), 2 * model.n + 1))
-    _backward(model.steps, model.n, model.robot, model.sight, model.offsets, model.w_plus,
-              model.w_minus, model.last, model.p_plus, model.next_cell, model.next_frac,
-              policy, value)
+    _backward(model, policy, value)
     return policy, np.ascontiguousarray(value.transpose(0, 2, 1))
 
 
@@ -244,13 +245,27 @@ def convergence(task: CaptureTask, ref: OptimalReferenceConfig) -> tuple[float, 
 
 # -- acting: the belief from the observed ydots, the action from the nearest cells -------------
 
+class Lookup(NamedTuple):
+    """A solved policy as its compiled loop looks it up: the table [step, y cell, lambda cell],
+    the y grid's step, the lambda grid's first point and step, and whether it is told s_t."""
+
+    policy: np.ndarray
+    h: float
+    lam_lo: float
+    lam_step: float
+    informed: bool
+
+
 @njit(cache=True)
-def run_optimal_block(task, policy, h, lam_lo, lam_step, informed, sign_u, noise, success,
-                      steps, returns):
-    """An optimal policy on a block of trials, the draws as every learner's (`_step`). The
-    policy is looked up in the nearest cells of y and of the belief, in the loop itself (no
-    helper taking the table per step)."""
-    L, T, R, delta_robot, u, sigma = task[0], int(task[1]), task[2], task[3], task[4], task[5]
+def run_optimal_block(p, lookup, draws, out):
+    """An optimal policy (Lookup) on a block of trials of task p (TaskParams), the draws
+    (streams.Draws) as every learner's (`_step`), filling out (Outcomes). The policy is looked
+    up in the nearest cells of y and of the belief, in the loop itself (no helper taking the
+    table per step)."""
+    T, u, sigma = p.steps, p.mean_step, p.std
+    policy, h, lam_lo, lam_step = lookup.policy, lookup.h, lookup.lam_lo, lookup.lam_step
+    informed = lookup.informed
+    sign_u, noise = draws.sign_u, draws.noise
     n = (policy.shape[1] - 1) // 2
     n_lam = policy.shape[2]
     for r in range(sign_u.shape[0]):
@@ -266,23 +281,22 @@ def run_optimal_block(task, policy, h, lam_lo, lam_step, informed, sign_u, noise
                 c = int(math.floor((belief - lam_lo) / lam_step + 0.5))
                 c = 0 if c < 0 else (n_lam - 1 if c > n_lam - 1 else c)
                 a = policy[t, i + n, c]
-                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1],
-                                                       L, T, R, delta_robot, u, sigma)
+                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1], p)
                 lam = -(lam + 2.0 * u * ydot / (sigma * sigma))
                 total += reward
                 if done:
-                    success[r, k] = reward == 1.0
-                    steps[r, k] = t + 1
-                    returns[r, k] = total
+                    out.success[r, k] = reward == 1.0
+                    out.steps[r, k] = t + 1
+                    out.returns[r, k] = total
                     break
 
 
-def run_optimal(task: CaptureTask, solution: Solution, draws, success, steps, returns) -> None:
-    """`run_optimal_block` on a block of draws (streams.Draws)."""
+def run_optimal(task: CaptureTask, solution: Solution, draws, out: Outcomes) -> None:
+    """`run_optimal_block` on a block of draws (streams.Draws), filling out."""
     lam = solution.lam
-    run_optimal_block(task_vector(task), solution.policy, solution.h, lam[0], lam[1] - lam[0],
-                      solution.target == "optimal_full", draws.sign_u, draws.noise, success,
-                      steps, returns)
+    lookup = Lookup(solution.policy, float(solution.h), float(lam[0]), float(lam[1] - lam[0]),
+                    solution.target == "optimal_full")
+    run_optimal_block(task_params(task), lookup, draws, out)
 
 
 class Actor:

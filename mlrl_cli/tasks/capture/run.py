@@ -22,7 +22,8 @@ from mlrl_cli.tasks.capture import env, optimal
 from mlrl_cli.tasks.capture.binning import Binning
 from mlrl_cli.tasks.capture.config import (COMPONENTS, DOMINANCE, UPDATED, CaptureTask,
                                            OptimalReferenceConfig)
-from mlrl_cli.tasks.capture.kernel import run_reference_block, run_td_block, task_vector
+from mlrl_cli.tasks.capture.kernel import (TDLayout, outcome_arrays, run_reference_block,
+                                           run_td_block, task_params)
 from mlrl_cli.tasks.capture.streams import Draws, draw_block, run_generators
 
 BLOCK_TRIALS = 1000
@@ -61,7 +62,7 @@ def run_block_numpy(task: CaptureTask, learner: MLRL | None, reference: str | No
     reference is References 1 or 2 by target, or an optimal policy (`optimum`)."""
     actor = optimal.Actor(task, optimum) if optimum is not None else None
     n_runs, n_trials = draws.sign_u.shape
-    success, steps, returns = _outcome_arrays((n_runs, n_trials))
+    success, steps, returns = outcome_arrays((n_runs, n_trials))
     features = list(components(learner.layers).items()) if learner else []
     binning = Binning(task)
 
@@ -173,7 +174,7 @@ class _LearnerRun:
     def __init__(self, task: CaptureTask, cfg, n_runs: int, n_trials: int, engine: str,
                  saved: SavedAgent | None = None):
         self.engine = engine
-        self.success, self.steps, self.returns = _outcome_arrays((n_runs, n_trials))
+        self.success, self.steps, self.returns = outcome_arrays((n_runs, n_trials))
         self.is_td = isinstance(cfg, TDLearnerConfig)
         self.learner = MLRL.from_config(cfg, n_runs, env.N_ACTIONS) if self.is_td else None
         if self.is_td and saved is not None:
@@ -181,8 +182,7 @@ class _LearnerRun:
         self.reference = None if self.is_td else cfg.target
         self.optimum = (optimal.solved(task, cfg) if isinstance(cfg, OptimalReferenceConfig)
                         else None)
-        self.compiled = (_compiled_arguments(task, self.learner)
-                         if self.is_td and engine == "numba" else None)
+        self.layout = td_layout(self.learner) if self.is_td and engine == "numba" else None
         self.snaps: dict[int, np.ndarray] = {}
         self.updated: dict[int, np.ndarray] = {}
 
@@ -194,10 +194,10 @@ class _LearnerRun:
         if self.engine == "numpy":
             block = run_block_numpy(task, learner, self.reference, draws, self.optimum)
         elif self.optimum is not None:
-            block = _outcome_arrays(draws.sign_u.shape)
-            optimal.run_optimal(task, self.optimum, draws, *block)
+            block = outcome_arrays(draws.sign_u.shape)
+            optimal.run_optimal(task, self.optimum, draws, block)
         elif self.is_td:
-            block = _run_td_numba(learner, self.compiled, draws)
+            block = _run_td_numba(task, learner, self.layout, draws)
         else:
             block = _run_reference_numba(task, self.reference, draws)
         for dst, src in zip((self.success, self.steps, self.returns), block):
@@ -213,34 +213,28 @@ class _LearnerRun:
                              streams, trials, self.learner)
 
 
-def _compiled_arguments(task, learner: MLRL):
-    """What run_td_block takes of the task and the learner's layers: the layers as tuples (its
-    type, so one compilation per number of layers and of features)."""
+def td_layout(learner: MLRL) -> TDLayout:
+    """What run_td_block takes of the learner: its layers as tuples (its type, so one
+    compilation per number of layers and of features) and its constants."""
     features = list(components(learner.layers).items())
     codes = {name: i for i, name in enumerate(COMPONENTS)}
     _, _, _, offsets = layer_tables(learner.layers, features)
-    return (task_vector(task), tuple(codes[c] for c, _ in features),
-            tuple(n for _, n in features), feature_strides(learner.layers, features),
-            tuple(int(o) for o in offsets), tuple(float(layer.weight) for layer in learner.layers),
-            tuple(float(layer.step_size) for layer in learner.layers))
+    return TDLayout(tuple(codes[c] for c, _ in features), tuple(n for _, n in features),
+                    feature_strides(learner.layers, features), tuple(int(o) for o in offsets),
+                    tuple(float(layer.weight) for layer in learner.layers),
+                    tuple(float(layer.step_size) for layer in learner.layers),
+                    learner.bias, learner.epsilon, learner.gamma, learner.target == "q_learning")
 
 
-def _outcome_arrays(shape):
-    """Fresh (success, steps, returns) for a block [run, trial], as the run_block_* fill them."""
-    return np.zeros(shape, dtype=bool), np.zeros(shape, dtype=np.int64), np.zeros(shape)
-
-
-def _run_td_numba(learner: MLRL, compiled, draws: Draws):
-    out = _outcome_arrays(draws.sign_u.shape)
-    run_td_block(learner.q, learner.updates, *compiled, learner.bias, learner.epsilon, learner.gamma,
-                 learner.target == "q_learning", draws.sign_u, draws.noise, draws.policy, *out)
+def _run_td_numba(task: CaptureTask, learner: MLRL, layout: TDLayout, draws: Draws):
+    out = outcome_arrays(draws.sign_u.shape)
+    run_td_block(learner.q, learner.updates, task_params(task), layout, draws, out)
     return out
 
 
 def _run_reference_numba(task, reference: str, draws: Draws):
-    out = _outcome_arrays(draws.sign_u.shape)
-    run_reference_block(task_vector(task), reference == "position_plus_mean_step",
-                        draws.sign_u, draws.noise, *out)
+    out = outcome_arrays(draws.sign_u.shape)
+    run_reference_block(task_params(task), reference == "position_plus_mean_step", draws, out)
     return out
 
 

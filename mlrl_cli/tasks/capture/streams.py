@@ -14,7 +14,7 @@ meets the same agent (common random numbers: paired comparisons between learners
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -26,9 +26,8 @@ def run_generators(seed: int) -> dict[str, np.random.Generator]:
     return {name: np.random.Generator(np.random.PCG64(c)) for name, c in zip(STREAMS, children)}
 
 
-@dataclass(frozen=True)
-class Draws:
-    """Draws for a block of K trials of R runs."""
+class Draws(NamedTuple):
+    """Draws for a block of K trials of R runs (a named tuple: the compiled loops take it)."""
 
     sign_u: np.ndarray  # [run, trial]
     noise: np.ndarray  # [run, trial, T + 1]
