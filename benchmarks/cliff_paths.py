@@ -37,7 +37,8 @@ def greedy_path(learner: MLRL, run: int, max_steps: int = 100) -> str:
         values = {"row": row, "col": col}
         bins = {(c, n): np.full(learner.q.shape[0], values[c])
                 for c, n in (("row", 4), ("col", 12)) if c in names}
-        a = int(learner.greedy_lowest(learner.q_values(learner.cells(bins)))[run])
+        # greedy, ties to the lowest action: the path is deterministic
+        a = int(np.argmax(learner.q_values(learner.cells(bins))[run]))
         row, col = min(max(row + MOVES[a][0], 0), 3), min(max(col + MOVES[a][1], 0), 11)
         if row == 3 and 0 < col < 11:
             return "into the cliff"

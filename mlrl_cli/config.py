@@ -282,7 +282,8 @@ def json_schema(sweep: bool = False) -> dict:
     fields = ExperimentConfig.model_fields
     by_kind: dict[str, list] = {}
     for kind in kinds:
-        for name, f in (kind.experiment_fields.model_fields if kind.experiment_fields else {}).items():
+        own = kind.experiment_fields.model_fields if kind.experiment_fields else {}
+        for name, f in own.items():
             by_kind.setdefault(name, []).append(f)
     kind_fields = {name: (Union[tuple(f.annotation for f in fs)], fs[0])
                    for name, fs in by_kind.items()}

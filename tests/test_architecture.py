@@ -138,20 +138,25 @@ def _docstrings(tree: ast.AST) -> set[int]:
     return ids
 
 
-def test_no_module_outside_tasks_names_a_task_kind():
-    """Outside mlrl_cli/tasks/, a kind is reached through the registry with the name a config
-    gives; a string equal to a kind's name (to compare a kind with, or to look one up by) is a
-    task's knowledge leaking out of its folder."""
-    kinds = set(tasks.names())
-    found = []
+def _outside_tasks():
+    """(where, node) of every node of the modules outside mlrl_cli/tasks/ but their docstrings."""
     for module, path in MODULES.items():
         if module == "mlrl_cli.tasks" or module.startswith("mlrl_cli.tasks."):
             continue
         tree = ast.parse(path.read_text())
         skip = _docstrings(tree)
         for node in ast.walk(tree):
-            if isinstance(node, ast.Constant) and node.value in kinds and id(node) not in skip:
-                found.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}: {node.value!r}")
+            if id(node) not in skip:
+                yield f"{path.relative_to(PACKAGE.parent)}:{getattr(node, 'lineno', 0)}", node
+
+
+def test_no_module_outside_tasks_names_a_task_kind():
+    """Outside mlrl_cli/tasks/, a kind is reached through the registry with the name a config
+    gives; a string equal to a kind's name (to compare a kind with, or to look one up by) is a
+    task's knowledge leaking out of its folder."""
+    kinds = set(tasks.names())
+    found = [f"{where}: {node.value!r}" for where, node in _outside_tasks()
+             if isinstance(node, ast.Constant) and node.value in kinds]
     assert not found, "\n".join(found)
 
 
@@ -173,7 +178,8 @@ def test_every_registered_kind_is_complete(name):
         assert model.model_fields["target"].annotation.__args__
     for method in ("components", "binning"):
         assert getattr(type(kind), method) is not getattr(TaskKind, method), f"{name}.{method}"
-    assert any(getattr(type(kind), m) is not getattr(TaskKind, m) for m in ("run_unit", "run_units"))
+    assert any(getattr(type(kind), m) is not getattr(TaskKind, m)
+               for m in ("run_unit", "run_units")), f"{name}: neither run_unit nor run_units"
 
 
 def test_naming_a_kind_and_loading_configs_import_no_heavy_module():
@@ -207,17 +213,9 @@ def test_a_kinds_experiment_fields_are_its_own():
     for kind in tasks.all_kinds():
         mine = set(kind.experiment_fields.model_fields) if kind.experiment_fields else set()
         assert set(experiment_model(kind.name).model_fields) & own == mine, kind.name
-    found = []
-    for module, path in MODULES.items():
-        if module == "mlrl_cli.tasks" or module.startswith("mlrl_cli.tasks."):
-            continue
-        tree = ast.parse(path.read_text())
-        skip = _docstrings(tree)
-        for node in ast.walk(tree):
-            name = (node.value if isinstance(node, ast.Constant) and id(node) not in skip
-                    else node.attr if isinstance(node, ast.Attribute) else None)
-            if name in own:
-                found.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}: {name}")
+    found = [f"{where}: {name}" for where, node in _outside_tasks()
+             if (name := node.value if isinstance(node, ast.Constant)
+                 else getattr(node, "attr", None)) in own]
     assert not found, "\n".join(found)
 
 

@@ -6,9 +6,10 @@ Q_k(phi_k(o), a) += alpha_k delta   for every layer k             (eq. 13, alpha
 
 SARSA1 and SARSA2 are the one-layer cases. The learner knows nothing of any task: a layer is
 declared by the names of the observation components it sees and their numbers of bins, and is
-handed the per-component bin indices. This module is the reference the compiled kernels
-(`mlrl_cli.core.kernels`) are tested against, bit for bit: every floating-point expression
-here is written in the same order as there.
+handed the per-component bin indices. This module is the reference the tasks' compiled loops
+(`tasks/capture/kernel.py`, `tasks/gymnasium/kernel.py`, built from the shared pieces of
+`core/kernels.py`) are tested against, bit for bit: every floating-point expression here is
+written in the same order as there.
 
 Arrays are batch-first: `[run, ...]`. All layers of all runs live in one table
 `q[run, cell, action]`, layer k owning the cells `offset_k ... offset_k + n_cells_k - 1`;
@@ -199,10 +200,6 @@ class MLRL:
         delta = self.td_error(reward, q_now, qv_next[self._runs, action_next], discount, terminal)
         self.update(cells, action, delta, active)
         return action_next
-
-    def greedy_lowest(self, q_values: np.ndarray) -> np.ndarray:
-        """Greedy action with ties toward the lowest index (deterministic, for snapshots)."""
-        return np.argmax(q_values, axis=-1)
 
 
 class SingleMLRL:

@@ -100,7 +100,7 @@ def _bin(component, value, n_bins, sight_radius, ydot_max):
 
 
 @njit(cache=True, inline="always")
-def _step(t, y, sign, action, z, p):
+def capture_step(t, y, sign, action, z, p):
     """Rules 1-6 of the spec in task p (TaskParams): returns (x', y', ydot', s', reward, trial
     over)."""
     L, T, R = p.sight_radius, p.steps, p.capture_radius
@@ -112,6 +112,15 @@ def _step(t, y, sign, action, z, p):
     at_end = t + 1 == T
     reward = -1.0 if left else ((1.0 if abs(y) <= R else -1.0) if at_end else 0.0)
     return x, y, ydot, -sign, reward, left or at_end
+
+
+@njit(cache=True, inline="always")
+def end_trial(out, r, k, reward, t, total):
+    """Trial k of run r ended at step t with this last reward and return: into out (Outcomes).
+    Once a trial, so its arrays' reference counts cost nothing worth a flat copy."""
+    out.success[r, k] = reward == 1.0
+    out.steps[r, k] = t + 1
+    out.returns[r, k] = total
 
 
 @njit(cache=True, nogil=True)
@@ -129,12 +138,11 @@ def run_td_block(q, updates, p, layout, draws, out):
     offsets, weights, step_sizes = layout.offsets, layout.weights, layout.step_sizes
     bias, epsilon, gamma, q_learning = layout.bias, layout.epsilon, layout.gamma, layout.q_learning
     sign_u, noise, policy = draws.sign_u, draws.noise, draws.policy
-    success, steps, returns = out.success, out.steps, out.returns
     n_layers = len(offsets)
     n_features = len(feat_comp)
     if q.shape[2] != 3:
         raise ValueError("run_td_block: the capture task has three actions")
-    xs = np.empty(T + 1)  # x of the observation o_s: L at s = 0, then _step's
+    xs = np.empty(T + 1)  # x of the observation o_s: L at s = 0, then capture_step's
     xs[0] = L
     for t in range(T):
         xs[t + 1] = L * (1 - (t + 1) / T)
@@ -210,7 +218,7 @@ def run_td_block(q, updates, p, layout, draws, out):
                 for j in range(n_layers):
                     cells[j] = cells_next[j]
                 t += 1
-                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1], p)
+                x, y, ydot, sign, reward, done = capture_step(t, y, sign, a, noise[r, k, t + 1], p)
                 total += reward
                 q_now = bias  # Q(o_t, a_t), after any update of o_t's cells
                 for j in range(n_layers):
@@ -219,9 +227,7 @@ def run_td_block(q, updates, p, layout, draws, out):
                     for j in range(n_layers):
                         qr[cells[j], a] += step_sizes[j] * (reward - q_now)
                         nr[cells[j], a] += 1
-                    success[r, k] = reward == 1.0
-                    steps[r, k] = t + 1
-                    returns[r, k] = total
+                    end_trial(out, r, k, reward, t, total)
                     break
 
 
@@ -239,10 +245,8 @@ def run_reference_block(p, aim_mean_step, draws, out):
             for t in range(T):
                 aim = y + sign * u if aim_mean_step else y
                 a = 2 if aim > half else (0 if aim < -half else 1)
-                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1], p)
+                x, y, ydot, sign, reward, done = capture_step(t, y, sign, a, noise[r, k, t + 1], p)
                 total += reward
                 if done:
-                    out.success[r, k] = reward == 1.0
-                    out.steps[r, k] = t + 1
-                    out.returns[r, k] = total
+                    end_trial(out, r, k, reward, t, total)
                     break

@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig, robot_cells
-from mlrl_cli.tasks.capture.kernel import Outcomes, _step, task_params
+from mlrl_cli.tasks.capture.kernel import Outcomes, capture_step, end_trial, task_params
 
 TARGETS = ("optimal_full", "optimal_belief")
 
@@ -259,9 +259,9 @@ class Lookup(NamedTuple):
 @njit(cache=True)
 def run_optimal_block(p, lookup, draws, out):
     """An optimal policy (Lookup) on a block of trials of task p (TaskParams), the draws
-    (streams.Draws) as every learner's (`_step`), filling out (Outcomes). The policy is looked
-    up in the nearest cells of y and of the belief, in the loop itself (no helper taking the
-    table per step)."""
+    (streams.Draws) as every learner's (`capture_step`), filling out (Outcomes). The policy is
+    looked up in the nearest cells of y and of the belief, in the loop itself (no helper taking
+    the table per step)."""
     T, u, sigma = p.steps, p.mean_step, p.std
     policy, h, lam_lo, lam_step = lookup.policy, lookup.h, lookup.lam_lo, lookup.lam_step
     informed = lookup.informed
@@ -281,13 +281,11 @@ def run_optimal_block(p, lookup, draws, out):
                 c = int(math.floor((belief - lam_lo) / lam_step + 0.5))
                 c = 0 if c < 0 else (n_lam - 1 if c > n_lam - 1 else c)
                 a = policy[t, i + n, c]
-                x, y, ydot, sign, reward, done = _step(t, y, sign, a, noise[r, k, t + 1], p)
+                x, y, ydot, sign, reward, done = capture_step(t, y, sign, a, noise[r, k, t + 1], p)
                 lam = -(lam + 2.0 * u * ydot / (sigma * sigma))
                 total += reward
                 if done:
-                    out.success[r, k] = reward == 1.0
-                    out.steps[r, k] = t + 1
-                    out.returns[r, k] = total
+                    end_trial(out, r, k, reward, t, total)
                     break
 
 
