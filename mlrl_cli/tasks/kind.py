@@ -8,12 +8,15 @@ loads pymunk.
 
 Who calls what:
 
-    config       config_model, references, experiment_fields, components, check (binning: its
-                 runner's)
+    config       config_model, references, experiment_fields, defaults, components, check
+                 (binning: its runner's)
     experiments  identity, warm_up, prepare, run_units (or run_unit, one learner at a time)
-    analysis     rate, results, figures, draw_figure, figure_stems, figure_notes,
+    analysis     rate, results, figures, draw_figure, figure_stems, figure_notes, curve_windows,
                  field_labels, summary_extras, report_inputs, load_report, report
-    cli          rate, render (optional: `can_render`)
+    cli          rate, report_inputs (the options of `mlrl report`), render (`can_render`:
+                 whether it has one)
+
+Why one interface and not one object per group: docs/architecture.md.
 """
 from __future__ import annotations
 
