@@ -7,7 +7,7 @@ from pathlib import Path
 
 import yaml
 
-from mlrl_cli.config import ExperimentConfig, SweepConfig
+from mlrl_cli.config import ExperimentConfig, SweepConfig, validate_experiment
 from mlrl_cli.errors import ConfigError
 from mlrl_cli.results import CONFIG, SWEEP, read_config, read_grid
 from mlrl_cli.schema import apply_overrides, read_yaml, set_dotted, validate
@@ -32,14 +32,14 @@ def load_sweep(path: Path, overrides: list[str]) -> tuple[SweepConfig, Experimen
         raw["seeds"] = sweep.seeds
     raw = apply_overrides(raw, overrides, source)  # the command line has the last word
     raw["name"] = sweep.name
-    base = validate(ExperimentConfig, raw, source)
+    base = validate_experiment(raw, source)
     if sweep.learners is not None:
         unknown = [n for n in sweep.learners if n not in base.learners]
         if unknown:
             raise ConfigError(f"{path}: learners: {unknown[0]!r} is not a learner of the base "
                               f"(it has {', '.join(base.learners)})")
         raw["learners"] = {n: raw["learners"][n] for n in sweep.learners}
-        base = validate(ExperimentConfig, raw, source)
+        base = validate_experiment(raw, source)
     return sweep, base, grid_points(raw, sweep.grid, str(path))
 
 
@@ -52,7 +52,7 @@ def grid_points(raw: dict, grid: dict[str, list], source: str) -> list[Point]:
         for key, value in zip(keys, values):
             set_dotted(data, key, value, f"{source}: grid.{key}")
         where = ", ".join(f"{k}={v!r}" for k, v in zip(keys, values))
-        cfg = validate(ExperimentConfig, data, f"{source}: grid point {where}")
+        cfg = validate_experiment(data, f"{source}: grid point {where}")
         points.append(Point(cfg, dict(zip(keys, values))))
     return points
 
@@ -63,7 +63,7 @@ def folder_points(out: Path) -> list[Point]:
     raw = read_config(out)
     path = Path(out) / SWEEP
     if not path.is_file():
-        return [Point(validate(ExperimentConfig, raw, str(Path(out) / CONFIG)))]
+        return [Point(validate_experiment(raw, str(Path(out) / CONFIG)))]
     read_grid(out)    # a malformed sweep.yaml is its one line
     return grid_points(raw, yaml.safe_load(path.read_text())["grid"], str(path))
 
