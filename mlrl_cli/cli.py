@@ -158,7 +158,7 @@ def eval_(
     DIR/eval.parquet and print each learner's success rate and mean return."""
     from mlrl_cli.analysis.evaluation import eval_console, eval_frame
     from mlrl_cli.experiments.evaluate import evaluate
-    from mlrl_cli.results import read_grid
+    from mlrl_cli.results import EVAL, read_grid
 
     outcome, units = evaluate(folder, learner, trials, epsilon, max_steps=max_steps,
                               workers=workers, console=console)
@@ -177,7 +177,7 @@ def eval_(
                          tasks.get(cfg.task.kind).rate,
                          f"evaluation, learning off, {how}: {n:,} trials per seed")
     out_console.print(table)
-    console.print(f"evaluation in [bold]{Path(folder) / 'eval.parquet'}[/]")
+    console.print(f"evaluation in [bold]{Path(folder) / EVAL}[/]")
 
 
 def schema(

@@ -233,7 +233,8 @@ def test_only_the_results_module_and_the_kinds_name_result_files():
                     and node.value.endswith((".parquet", ".json", ".npz")) \
                     and not node.value.startswith((".", "*", "part-")):
                 found.setdefault(node.value, set()).add(module)
-    assert found == {results.TRIALS: {"mlrl_cli.results"}, results.MANIFEST: {"mlrl_cli.results"}}
+    assert found == {results.TRIALS: {"mlrl_cli.results"}, results.MANIFEST: {"mlrl_cli.results"},
+                     results.EVAL: {"mlrl_cli.results"}}
 
 
 def test_the_report_options_are_the_kinds_report_inputs():
