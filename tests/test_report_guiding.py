@@ -328,34 +328,62 @@ def test_the_end_trend_is_the_slope_over_the_last_half_per_window():
     assert st.end_trend(ramp[:, :99], window) is None
 
 
-def test_the_longer_run_is_a_subsection_comparing_the_sarsas_it_holds(tmp_path,
-                                                                      capture_folders):
-    """configs/guiding/long.yaml's results (SARSA1 and MLRL only): a subsection of the guiding
-    section with its own Fig. 8 and the claim against SARSA1 alone; its folder is in the
-    rebuild command; without it, one sentence naming the config that produces it."""
+def _with_config(folder: Path, **changes) -> Path:
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())
+    cfg.update(changes)
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    return folder
+
+
+def test_the_references_run_apart_are_a_table_beside_the_learners(tmp_path, capture_folders):
+    """configs/guiding/references.yaml's results: described, tabulated with their rate over all
+    their trials, the oracle's rate the learners' ceiling; in the rebuild command; without
+    them, one sentence naming the config that produces them."""
     guiding, _ = write_guiding(tmp_path / "g", rates({"sarsa1": 0.1, "sarsa2": 0.15,
                                                       "mlrl": 0.4}, seed=1))
-    long, _ = write_guiding(tmp_path / "l", rates({"sarsa1": 0.3, "mlrl": 0.3}, seed=1))
-    cfg = yaml.safe_load((long / "config.yaml").read_text())
-    cfg["name"] = "guiding-long"
-    cfg["learners"] = {k: v for k, v in cfg["learners"].items() if k != "sarsa2"}
-    (long / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    refs = np.zeros((20, 10), bool)
+    refs[:, :9] = True                                 # the oracle: 9 of 10 in every seed
+    refs_dir, _ = write_guiding(tmp_path / "r", {"oracle": refs, "random": np.zeros((20, 10), bool)})
+    _with_config(refs_dir, name="guiding-references", seeds=20, trials=10, summary_window=10,
+                 learners={"oracle": {"kind": "reference", "target": "oracle"},
+                           "random": {"kind": "reference", "target": "random"}})
     folders = dict(zip(("paper", "sigma015", "sweep"), capture_folders), guiding=guiding,
-                   guiding_long=long)
+                   guiding_references=refs_dir)
     md = build_report(folders, tmp_path / "a" / "reproduction.md").read_text()
-    body = md.split("### A longer run of SARSA1 and MLRL")[1].split("\n## ")[0]
-    assert "#### Statistics" in body and "#### The paper's claim" in body
-    assert re.findall(r"\]\((figures/[^)]+)\)", body) == ["figures/guiding-long/success_rate.png"]
-    assert body.count("MLRL's success rate is higher than SARSA1's") == 2
-    assert "higher than SARSA2's," not in body
-    assert len(re.findall(r"\| \*\*[a-z ]+\*\* \|", body)) == 2     # two verdicts
-    assert f"--guiding-long {long}" in md
-    # the paper's section keeps its own figure and both SARSAs
-    paper = section(md, "The guiding task (paper 4.2, Fig. 8)").split("### A longer run")[0]
-    assert paper.count("| **supported** |") == 4
-
-    folders.pop("guiding_long")
+    body = md.split("### The references, run apart")[1].split("\n### ")[0]
+    assert "20 seeds × 10 trials each" in body and "Fig. 8 draws the learners only" in body
+    assert "| Oracle | 20 | 0.900 [0.900, 0.900] | 180 of 200 |" in body
+    assert "| Random | 20 | 0.000 [0.000, 0.000] | 0 of 200 |" in body
+    mlrl_late = read_success(guiding)["mlrl"][:, -WINDOW:].mean()
+    assert f"{mlrl_late / 0.9:.0%} of Oracle's rate" in md
+    assert f"--guiding-references {refs_dir}" in md
+    folders.pop("guiding_references")
     md = build_report(folders, tmp_path / "b" / "reproduction.md").read_text()
-    body = md.split("### A longer run of SARSA1 and MLRL")[1].split("\n## ")[0].strip()
-    assert body == ("No guiding results were given (--guiding-long FOLDER); `mlrl train "
-                    "configs/guiding/long.yaml` produces them (then rerun `mlrl report`).")
+    body = md.split("### The references, run apart")[1].split("\n### ")[0].strip()
+    assert body == ("No guiding results were given (--guiding-references FOLDER); `mlrl train "
+                    "configs/guiding/references.yaml` produces them (then rerun `mlrl report`).")
+
+
+def test_the_claim_at_every_length_the_run_reached(tmp_path):
+    """A run continued to 1,000 trials: a row at 400 and at 1,000, each the trials before it
+    (checked against numpy on the written trials), MLRL rising to 400 then flat."""
+    rng = np.random.default_rng(3)
+    p = np.where(np.arange(1000) < 400, np.linspace(0.05, 0.5, 1000), 0.5)
+    success = {"sarsa1": rng.random((SEEDS, 1000)) < 0.2, "sarsa2": rng.random((SEEDS, 1000)) < 0.1,
+               "mlrl": rng.random((SEEDS, 1000)) < p}
+    folder = _with_config(write_guiding(tmp_path / "g", success)[0], trials=1000)
+    from mlrl_cli.tasks.guiding.lengths import length_rows, lengths_markdown, success_matrices
+
+    scores = success_matrices(folder, ["sarsa1", "sarsa2", "mlrl"])
+    assert all(np.array_equal(scores[n], success[n]) for n in success)
+    rows = length_rows(scores, WINDOW, "mlrl", ("sarsa1", "sarsa2"))
+    assert [r["trials"] for r in rows] == [400, 1000]
+    at400 = success["mlrl"][:, 350:400].mean(1) - success["sarsa1"][:, 350:400].mean(1)
+    assert rows[0]["differences"]["sarsa1"][0] == pytest.approx(at400.mean())
+    assert st.interval_sign(*rows[0]["trends"]["mlrl"][1][1:]) == 1      # rising to 400
+    assert st.interval_sign(*rows[1]["trends"]["mlrl"][1][1:]) == 0      # flat at the end
+    text = "\n".join(lengths_markdown(rows, WINDOW, "mlrl"))
+    assert "| 400 |" in text and "| 1,000 |" in text
+    res = load_results(folder)
+    md, _ = guiding_section(res, "", redraw(res, tmp_path / "f"), tmp_path)
+    assert "### The claim at every length the run reached" in "\n".join(md)

@@ -26,10 +26,12 @@ RATE = "success rate"
 REPORT_INPUTS = (
     ReportInput("guiding", "mlrl train configs/guiding/paper.yaml", "results/guiding-paper",
                 required=False),
-    ReportInput("guiding_long", "mlrl train configs/guiding/long.yaml", "results/guiding-long",
-                required=False, about="SARSA1 and MLRL for more trials"))
-"""The results the reproduction report reads (`mlrl report --guiding ... --guiding-long ...`),
-if present: the paper's experiment, and the longer run of its SARSA1 and MLRL."""
+    ReportInput("guiding_references", "mlrl train configs/guiding/references.yaml",
+                "results/guiding-references", required=False,
+                about="the oracle and random references, run apart: they do not learn"))
+"""The results the reproduction report reads (`mlrl report --guiding ...
+--guiding-references ...`), if present: the paper's experiment (its learners, continued until
+they stop rising), and the references, whose rate does not change with more trials."""
 
 Channel = Annotated[int, Field(ge=0, le=255)]
 RGB = tuple[Channel, Channel, Channel]

@@ -20,10 +20,10 @@ from mlrl_cli.plots.verdicts import verdict_table
 from mlrl_cli.results import has_results
 from mlrl_cli.tasks.guiding import claims as cl
 from mlrl_cli.tasks.guiding.config import PREDICTOR, RATE, REPORT_INPUTS
+from mlrl_cli.tasks.guiding.lengths import length_rows, lengths_markdown, success_matrices
 from mlrl_cli.tasks.kind import ReportInput, ReportPart
 
 GUIDING_HEADING = "The guiding task (paper 4.2, Fig. 8)"
-LONG_HEADING = "A longer run of SARSA1 and MLRL"
 JUDGING = ("In the guiding task, where successes can be rare, a comparison with fewer than "
            f"{cl.MIN_SUCCESSES} successes in the compared trials of both learners together is "
            "not testable: a bootstrap over a handful of seeds is too narrow for so few events.")
@@ -210,13 +210,27 @@ def still_rising(res: Results) -> list[str]:
             and st.interval_sign(t[1][1], t[1][2]) > 0]
 
 
-def guiding_observations(res: Results, df: pd.DataFrame) -> list[str]:
-    """How often each learner succeeded, and where; plainly, with the numbers."""
+def _oracle(res: Results | None, df: pd.DataFrame | None, measure: str
+            ) -> tuple[str | None, float | None]:
+    """The oracle reference of `res` and its rate (`measure` of df), if it has one."""
+    if res is None:
+        return None, None
+    oracle = next((n for n in res.references() if _spec(res, n).get("target") == "oracle"),
+                  None)
+    return oracle, (float(df.loc[df["learner"] == oracle, measure].iloc[0]) if oracle else None)
+
+
+def guiding_observations(res: Results, df: pd.DataFrame, references: Results | None = None,
+                         refs_df: pd.DataFrame | None = None) -> list[str]:
+    """How often each learner succeeded, and where; plainly, with the numbers. The oracle's
+    rate, the ceiling, is its late rate in `res`, or its rate over all its trials in the
+    references' own run."""
     window = summary_window(res)
     seeds, _ = res.budget(())
     refs = set(res.references())
-    oracle = next((n for n in refs if _spec(res, n).get("target") == "oracle"), None)
-    ceiling = float(df.loc[df["learner"] == oracle, "last"].iloc[0]) if oracle else None
+    oracle, ceiling = _oracle(res, df, "last")
+    if oracle is None:
+        oracle, ceiling = _oracle(references, refs_df, "auc")
     out = []
     for r in df.to_dict("records"):
         name = display_name(r["learner"])
@@ -270,28 +284,63 @@ def guiding_results(folder: Path | None, given: ReportInput = REPORT_INPUTS[0]
 
 
 def guiding_section(res: Results | None, why: str, drawn, md_dir: Path,
+                    references: tuple[Results | None, str] = (None, ""),
                     heading: str = GUIDING_HEADING, level: int = 2
                     ) -> tuple[list[str], dict[tuple[str, str], cl.Verdict]]:
-    """Fig. 8, the statistics per learner and the 4.2 claim; one sentence if not run. `drawn`:
-    the figures of `res`; `level`: the heading's (its parts one below). The claim compares MLRL
-    with each SARSA the results hold (with both, or with neither, as the paper's run has)."""
+    """Fig. 8, the statistics per learner, the references' own run, the 4.2 claim and the
+    claim at every length the run reached; one sentence if not run. `drawn`: the figures of
+    `res`; `level`: the heading's (its parts one below). The claim compares MLRL with each
+    SARSA the results hold (with both, or with neither, as the paper's run has)."""
     h = "#" * level
     md = [f"{h} {heading}", ""]
     if res is None:
         return md + [why, ""], {}
+    refs, refs_why = references
+    refs_df = guiding_summary(refs) if refs is not None else None
     mlrl = mlrl_learner(res)
     df = guiding_summary(res)
     window = summary_window(res)
     sarsas = tuple(n for n in ("sarsa1", "sarsa2") if n in res.learner_names())
     verdicts = cl.guiding_claims(res, mlrl, sarsas or ("sarsa1", "sarsa2"))
     head, rows = guiding_rows(df, window, mlrl)
-    md += [guiding_setup(res), "", *guiding_observations(res, df), "",
+    learners = [n for n in res.learner_names() if n not in res.references()]
+    lengths = length_rows(success_matrices(res.folder, learners), window, mlrl or "mlrl", sarsas)
+    md += [guiding_setup(res), "", *guiding_observations(res, df, refs, refs_df), "",
            *figures_md(drawn, md_dir, ["success_rate"]),
            *[f"*{n}*" for n in res.notes], "", f"{h}# Statistics", "",
            markdown_table(head, rows), "", *definitions(res, RATE), *guiding_definitions(res),
-           "", f"{h}# The paper's claim: {cl.GUIDING_CLAIM}", "",
-           verdict_table(list(verdicts.values())), "", *_guiding_conclusion(res, verdicts), ""]
+           "", *references_section(refs, refs_why, refs_df, h),
+           f"{h}# The paper's claim: {cl.GUIDING_CLAIM}", "",
+           verdict_table(list(verdicts.values())), "", *_guiding_conclusion(res, verdicts), "",
+           f"{h}# The claim at every length the run reached", "",
+           *lengths_markdown(lengths, window, mlrl or "mlrl")]
     return md, verdicts
+
+
+def references_section(refs: Results | None, why: str, df: pd.DataFrame | None, h: str
+                       ) -> list[str]:
+    """The references' own run (they do not learn: their rate is the same at any length, so
+    it is run once, apart from the learners'; Fig. 8 draws the learners only)."""
+    md = [f"{h}# The references, run apart", ""]
+    if refs is None:
+        return md + [why, ""]
+    seeds, trials = refs.budget(())
+    what = {"oracle": "herds by the simulator's true poses, which no learner sees: the upper "
+                      "bound of what the primitives allow, as far as a hand-made controller "
+                      "finds it", "random": "takes uniformly random primitives: the floor"}
+    rows = [[display_name(r["learner"]), str(r["seeds"]), fmt_ci(r["auc"], r["auc_lo"], r["auc_hi"]),
+             f"{r['successes']:,} of {r['trials_run']:,}",
+             fmt_ci(r["duration"], r["duration_lo"], r["duration_hi"], 1),
+             f"{r['success_duration']:.1f}" if np.isfinite(r["success_duration"]) else "–"]
+            for r in df.to_dict("records")]
+    return md + [
+        f"Results `{refs.folder}` (config `{refs.config.get('name')}`): {seeds} seeds × "
+        f"{trials:,} trials each, in the same world; they do not learn, so their rate does not "
+        "change with more trials, and the paper run, continued, does not run them again. "
+        + "; ".join(f"{display_name(n)} {what.get(_spec(refs, n).get('target'), 'a fixed controller')}"
+                    for n in refs.learner_names()) + ". Fig. 8 draws the learners only.", "",
+        markdown_table(["reference", "seeds", f"{RATE}, all trials", "successes",
+                        "mean duration [s]", "time to success [s]"], rows), ""]
 
 
 def _guiding_conclusion(res: Results, verdicts: dict[tuple[str, str], cl.Verdict]
@@ -344,10 +393,8 @@ def _drawn(res: Results | None, fig_root: Path, draw, console):
 
 def report(loaded: tuple[tuple[Results | None, str], tuple[Results | None, str]],
            fig_root: Path, md_dir: Path, draw, console=None) -> ReportPart:
-    """The paper's experiment, then the longer run of its learners (a subsection of it)."""
-    (res, why), (long, long_why) = loaded
-    md, verdicts = guiding_section(res, why, _drawn(res, fig_root, draw, console), md_dir)
-    if res is not None:
-        md += guiding_section(long, long_why, _drawn(long, fig_root, draw, console), md_dir,
-                              LONG_HEADING, level=3)[0]
+    """The paper's experiment, with the references' own run beside its learners."""
+    (res, why), references = loaded
+    md, verdicts = guiding_section(res, why, _drawn(res, fig_root, draw, console), md_dir,
+                                   references)
     return ReportPart(JUDGING, _guiding_glance(res, verdicts), md)
