@@ -104,6 +104,14 @@ def _own_group(pid: int) -> None:
         pass
 
 
+def _other_worker(k: int, pipes) -> None:
+    """Worker k (forked from the first, with its imports): serve its own pipe."""
+    for j, (_, other) in enumerate(pipes):
+        if j != k:
+            other.close()
+    _serve(pipes[k][1])
+
+
 def _first_worker(pipes) -> None:
     """Import the figure kit (matplotlib), fork the other workers from this process so that
     they have it too, and serve as the first."""
@@ -113,20 +121,14 @@ def _first_worker(pipes) -> None:
     from mlrl_cli.plots import figures  # noqa: F401
     children = []
     for k, (_, there) in enumerate(pipes[1:], start=1):
-        pid = os.fork()
-        if pid == 0:
-            try:
-                for j, (_, other) in enumerate(pipes):
-                    if j != k:
-                        other.close()
-                _serve(there)
-            finally:
-                os._exit(0)
-        children.append(pid)
+        child = mp.get_context("fork").Process(target=_other_worker, args=(k, pipes),
+                                               daemon=True, name=f"mlrl-figures-{k}")
+        child.start()
+        children.append(child)
         there.close()
     _serve(pipes[0][1])
-    for pid in children:
-        os.waitpid(pid, 0)
+    for child in children:
+        child.join()
 
 
 class FigureWorkers:
@@ -143,8 +145,8 @@ class FigureWorkers:
         if self.workers == 1:
             return
         pipes = [context.Pipe() for _ in range(self.workers)]
-        self._first = context.Process(target=_first_worker, args=(pipes,), daemon=True,
-                                      name="mlrl-figures")
+        # not a daemon: a daemon may not start processes, and the first starts the others
+        self._first = context.Process(target=_first_worker, args=(pipes,), name="mlrl-figures")
         self._first.start()
         _own_group(self._first.pid)   # here too: the first worker may not have run yet
         for _, there in pipes:
