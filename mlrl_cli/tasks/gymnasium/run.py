@@ -75,6 +75,7 @@ class Compiled(Reference):
         super().__init__(learner, features)
         self.features = features
         self.layers = kernel.layer_arrays(learner, features)
+        self.rule = kernel.rule_of(learner)
         self.cells = np.zeros((learner.q.shape[0], len(learner.layers)), dtype=np.int64)
         self._bins_out = np.zeros((learner.q.shape[0], len(features)), dtype=np.int64)
 
@@ -85,15 +86,12 @@ class Compiled(Reference):
         return self._bins_out
 
     def choose(self, bins, mask, u) -> None:
-        lr = self.learner
-        feature, stride, ncomp, offsets, weights, _ = self.layers
-        kernel.choose(lr.q, self._bins(bins), feature, stride, ncomp, offsets, weights, lr.bias,
-                      lr.epsilon, *u, mask, self.cells, self.action)
+        kernel.choose(self.learner.q, self._bins(bins), self.layers, self.rule, *u, mask,
+                      self.cells, self.action)
 
     def learn(self, bins, reward, terminated, u, live) -> None:
-        lr = self.learner
-        kernel.learn_step(lr.q, lr.updates, self._bins(bins), *self.layers, lr.bias, lr.epsilon, lr.gamma,
-                          lr.target == "q_learning", reward, terminated, *u, live, self.cells,
+        kernel.learn_step(self.learner.q, self.learner.updates, self._bins(bins), self.layers,
+                          self.rule, kernel.Transition(reward, terminated, *u, live), self.cells,
                           self.action)
 
 
