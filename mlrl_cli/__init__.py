@@ -1,22 +1,24 @@
 """mlrl: multi-layered reinforcement learning. Importing it registers the task kinds' Gymnasium
 envs (`mlrl/Capture-v0`, `mlrl/Guiding-v0`; see mlrl_cli.tasks).
 
-`MLRLAgent` is the learner for a loop of your own over any Gymnasium env (README, Python API),
-imported when first asked for (PEP 562): the CLI, which imports this package, never uses it.
+`MLRLAgent` is the learner for a loop of your own over any Gymnasium env, `load_agent(DIR,
+learner, seed)` a trained one of a results folder (README, Python API; docs/python-api.md),
+imported when first asked for (PEP 562): the CLI, which imports this package, uses them only
+to render a trained agent.
 """
 from gymnasium.envs.registration import register, registry
 
 from mlrl_cli.tasks import gym_envs
 
 __version__ = "0.1.0"
-__all__ = ["MLRLAgent"]
+__all__ = ["MLRLAgent", "load_agent"]
 
 
 def __getattr__(name: str):
-    if name == "MLRLAgent":
-        from mlrl_cli.tasks.gymnasium.agent import MLRLAgent
+    if name in __all__:
+        from mlrl_cli.tasks.gymnasium import agent
 
-        return MLRLAgent
+        return getattr(agent, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

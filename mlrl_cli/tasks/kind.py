@@ -13,6 +13,7 @@ Who calls what:
     analysis     rate, results, figures, draw_figure, figure_stems, figure_notes,
                  field_labels, summary_extras, report_inputs, load_report, report
     cli          rate, render (optional: `can_render`)
+    MLRLAgent    agent_view (an agent acting in one of its envs: `mlrl_cli.load_agent`)
 """
 from __future__ import annotations
 
@@ -63,6 +64,27 @@ class SummaryExtra:
     table: Any                                # the pandas DataFrame written to it
     markdown: list[str] = field(default_factory=list)   # its section of summary.md
     console: Any = None                       # a rich Table printed by `mlrl plot`, or None
+
+
+@dataclass
+class AgentView:
+    """A kind's task as an MLRLAgent acts in it (`TaskKind.agent_view`): an env, how one of its
+    observations maps to the bins of a learner's components (the kind's own binning, the one
+    its runner bins by), and where the agent's stream of uniforms starts."""
+
+    env: Any
+    """A Gymnasium env of the task (`agent.env`)."""
+    bins: Callable[[Any], dict[str, int]]
+    """One observation's bins {component: bin}, for the (component, bins) it was made for."""
+    memo: bool = False
+    """Whether observations are hashable values of a finite space (Discrete, a Tuple of
+    Discrete) that always have the same bins: an agent may remember each one's cells."""
+    policy: dict | None = None
+    """A saved seed's learner stream (a bit generator's state) the agent goes on from; None:
+    a fresh stream from the agent's seed."""
+    taken: int = 0
+    """Pairs of uniforms of the block drawn from `policy` already used (mlrl_cli.tasks.
+    gymnasium.envs.RunDraws)."""
 
 
 class TaskKind:
@@ -171,7 +193,20 @@ class TaskKind:
         figures, {stem: figure} in `.figures`, and `.notes`)."""
         return None
 
+    # -- an agent in a user's loop (mlrl_cli.tasks.gymnasium.agent) ---------------------------------
+    def agent_view(self, task, sections: dict, features: list[tuple[str, int]],
+                   stream: dict | None = None, env=None) -> AgentView:
+        """How an MLRLAgent whose layers see `features` acts in this task (`task`, its model;
+        `sections`, the config's sections of this kind by name): in `env`, or a new env of the
+        task. `stream`, one seed's streams of a saved agent (SavedAgent.streams[row]), sets
+        where the agent's uniforms, and the env's own stream where the runner stepped the same
+        env, go on. ValueError in one line for a component the task does not have."""
+        raise NotImplementedError
+
     # -- the CLI -----------------------------------------------------------------------------------
-    def render(self, config, seed: int, policy: str, out: Path, max_time: float | None) -> str:
-        """Animate one episode into `out`; returns the line `mlrl render` prints."""
+    def render(self, config, seed: int, policy: str | Callable[[Any], int], out: Path,
+               max_time: float | None) -> str:
+        """Animate one episode from reset(seed=seed) into `out`; returns the line `mlrl render`
+        prints. `policy` is a name the kind knows, or a function from an observation to an
+        action (a trained agent's `act`)."""
         raise NotImplementedError

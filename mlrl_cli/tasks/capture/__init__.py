@@ -21,11 +21,15 @@ from __future__ import annotations
 
 from functools import partial
 
+import gymnasium as gym
+
 from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, PAPER_WINDOWS, RATE,
                                            REPORT_INPUTS, CaptureTask, OptimalReferenceConfig,
                                            ReferenceConfig, robot_cells)
-from mlrl_cli.tasks.kind import TaskKind
+from mlrl_cli.tasks.kind import AgentView, TaskKind
 
+ENV_ID = "mlrl/Capture-v0"
+"""The task's Gymnasium env (registered by `import mlrl_cli`, mlrl_cli.tasks.KINDS)."""
 D1_TRIALS_STEM = "d1_trials_"
 """The stem of "D_1 against trials" (then the learner, then the point's tail)."""
 
@@ -76,6 +80,21 @@ class Capture(TaskKind):
         from mlrl_cli.tasks.capture.run import run_units
 
         return run_units(config, learners, seeds, on_trials, start)
+
+    def agent_view(self, task, sections, features, stream=None, env=None):
+        """mlrl/Capture-v0 binned as the runner bins (Binning). The runner steps no Gymnasium
+        env, so a saved seed's stream gives the agent's uniforms only: its learner's stream
+        where the run left it."""
+        from mlrl_cli.tasks.capture.binning import Binning
+
+        for c, _ in features:
+            if c not in COMPONENTS:
+                raise ValueError(f"a layer sees {c!r}, not a component of the capture task "
+                                 f"({', '.join(COMPONENTS)})")
+        binning = Binning(task)
+        return AgentView(env if env is not None else gym.make(ENV_ID, **task.model_dump()),
+                         lambda obs: binning.of_observation(obs, features),
+                         policy=stream["policy"] if stream else None)
 
     def results(self, res):
         from mlrl_cli.tasks.capture.dominance import CaptureResults

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mlrl_cli.tasks.capture.config import CaptureTask
+from mlrl_cli.tasks.capture.config import COMPONENTS, CaptureTask
 
 
 class Binning:
@@ -32,3 +32,9 @@ class Binning:
         else:
             raise KeyError(component)
         return np.clip(raw, 0, n_bins - 1).astype(np.int64)
+
+    def of_observation(self, obs, features) -> dict[str, int]:
+        """One observation o = (x, y, ydot)'s bins {component: bin} of `features`, the
+        (component, bins) a learner's layers see (`index` on each component's value)."""
+        o = np.asarray(obs, dtype=np.float64)
+        return {c: int(self.index(c, o[COMPONENTS.index(c)], n)) for c, n in features}

@@ -60,11 +60,16 @@ from __future__ import annotations
 
 from functools import partial
 
+import gymnasium as gym
+
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, RATE, REPORT_INPUTS,
                                            GuidingTask, OracleReference, PredictorConfig,
                                            RandomReference)
-from mlrl_cli.tasks.kind import TaskKind
+from mlrl_cli.tasks.kind import AgentView, TaskKind
+
+ENV_ID = "mlrl/Guiding-v0"
+"""The task's Gymnasium env (registered by `import mlrl_cli`, mlrl_cli.tasks.KINDS)."""
 
 
 class Guiding(TaskKind):
@@ -133,6 +138,23 @@ class Guiding(TaskKind):
         from mlrl_cli.tasks.guiding.report import report
 
         return report(loaded, fig_root, md_dir, draw, console)
+
+    def agent_view(self, task, sections, features, stream=None, env=None):
+        """mlrl/Guiding-v0 binned as the runner bins (ObservationBins), `predicted` by the
+        trained predictor of the config's section; a saved seed's stream gives the env's and
+        the learner's streams where the run left them."""
+        from mlrl_cli.core.generators import generator_from
+        from mlrl_cli.tasks.guiding.binning import ObservationBins
+        from mlrl_cli.tasks.guiding.predictor import load_predictor
+
+        pcfg = sections.get("predictor")
+        predictor = (load_predictor(task, pcfg) if pcfg and PREDICTED in dict(features)
+                     else None)
+        bins = ObservationBins(features, predictor, pcfg)
+        env = env if env is not None else gym.make(ENV_ID, task=task)
+        if stream is not None:
+            env.np_random = generator_from(stream["env"])
+        return AgentView(env, bins, policy=stream["policy"] if stream else None)
 
     def render(self, config, seed, policy, out, max_time):
         from mlrl_cli.tasks.guiding.animate import animate

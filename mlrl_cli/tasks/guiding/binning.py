@@ -7,7 +7,8 @@ import math
 import numpy as np
 
 from mlrl_cli.core.learner import Layer
-from mlrl_cli.tasks.guiding.config import OBSERVATION, PREDICTED
+from mlrl_cli.core.predictor import MeshPredictor
+from mlrl_cli.tasks.guiding.config import OBSERVATION, PREDICTED, PredictorConfig
 
 NOT_DETECTED = -1.0
 """What the observation holds for a quantity the camera did not detect."""
@@ -44,3 +45,30 @@ class Binning:
         for (c, n), stride in zip(inputs.items(), layer.strides):
             cell += self.index(c, float(obs[OBSERVATION.index(c)]), n) * stride
         return cell
+
+
+class ObservationBins:
+    """An observation's bins {component: bin} for the (component, bins) a learner's layers
+    see: the neck and the image quantities read from the observation, `predicted` the
+    predictor's output at the observation's mesh cell (`pcfg`, the predictor's section)."""
+
+    def __init__(self, features, predictor: MeshPredictor | None = None,
+                 pcfg: PredictorConfig | None = None):
+        for c, _ in features:
+            if c not in OBSERVATION and c != PREDICTED:
+                raise ValueError(f"a layer sees {c!r}, not a component of the guiding task "
+                                 f"({', '.join(OBSERVATION + (PREDICTED,))})")
+            if c == PREDICTED and (predictor is None or pcfg is None):
+                raise ValueError(f"a layer sees {PREDICTED!r}: a predictor is needed")
+        self.binning = Binning(pcfg.output_range if pcfg else 1.0)
+        self.predictor, self.inputs = predictor, pcfg.inputs if pcfg else None
+        self.components = [(c, n, OBSERVATION.index(c) if c != PREDICTED else None)
+                           for c, n in features]
+
+    def __call__(self, obs) -> dict[str, int]:
+        bins = {}
+        for c, n, i in self.components:
+            value = float(obs[i]) if i is not None else float(self.predictor.mean[
+                self.binning.mesh_cell(self.inputs, obs)])
+            bins[c] = self.binning.index(c, value, n)
+        return bins

@@ -101,10 +101,25 @@ class TrainedPredictor:
                 "artefact": self.path.name}
 
 
+def artefact_path(task: GuidingTask, cfg: PredictorConfig) -> Path:
+    """Where the trained predictor of this world and mesh is kept (cfg.cache_dir)."""
+    return Path(cfg.cache_dir) / f"predictor-{predictor_key(task, cfg)}.npz"
+
+
+def load_predictor(task: GuidingTask, cfg: PredictorConfig) -> MeshPredictor:
+    """The trained predictor of this world and mesh from its artefact, never trained here (a
+    trained agent's, which `mlrl train` trained); ValueError naming the file if it is absent."""
+    path = artefact_path(task, cfg)
+    if not path.is_file():
+        raise ValueError(f"{path}: the trained predictor is missing (predictor.cache_dir is "
+                         "relative to the folder mlrl train ran in; mlrl train trains it again)")
+    return MeshPredictor.load(path)
+
+
 def get_predictor(task: GuidingTask, cfg: PredictorConfig, on_time=None) -> TrainedPredictor:
     """The trained predictor for this world and mesh: loaded if its artefact exists, else
     trained, evaluated on held-out samples (the last cfg.holdout of them), and saved atomically."""
-    path = Path(cfg.cache_dir) / f"predictor-{predictor_key(task, cfg)}.npz"
+    path = artefact_path(task, cfg)
     meta = path.with_suffix(".json")
     if path.is_file() and meta.is_file():
         info = json.loads(meta.read_text())

@@ -18,9 +18,9 @@ from mlrl_cli.core.learner import SingleMLRL, components, layout
 from mlrl_cli.core.predictor import MeshPredictor
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.results import AGENT, TRIALS, SavedAgent, trials_table
-from mlrl_cli.tasks.guiding.binning import Binning
-from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, GuidingTask, OracleReference,
-                                           PredictorConfig, RandomReference)
+from mlrl_cli.tasks.guiding.binning import ObservationBins
+from mlrl_cli.tasks.guiding.config import (GuidingTask, OracleReference, PredictorConfig,
+                                           RandomReference)
 from mlrl_cli.tasks.guiding.env import N_ACTIONS, GuidingEnv
 from mlrl_cli.tasks.guiding.predictor import get_predictor
 from mlrl_cli.tasks.guiding.references import Oracle
@@ -44,18 +44,11 @@ class LearnerAgent:
     def __init__(self, cfg: TDLearnerConfig, policy: np.random.Generator,
                  predictor: MeshPredictor | None, pcfg: PredictorConfig | None):
         self.learner = SingleMLRL.from_config(cfg, N_ACTIONS)
-        self.policy, self.predictor, self.pcfg = policy, predictor, pcfg
-        self.binning = Binning(pcfg.output_range if pcfg else 1.0)
-        self.components = [(c, n, OBSERVATION.index(c) if c != PREDICTED else None)
-                           for c, n in components(self.learner.layers).items()]
+        self.policy = policy
+        self.bins = ObservationBins(components(self.learner.layers).items(), predictor, pcfg)
 
     def _cells(self, obs: np.ndarray) -> list[int]:
-        bins = {}
-        for c, n, i in self.components:
-            value = float(obs[i]) if i is not None else float(self.predictor.mean[
-                self.binning.mesh_cell(self.pcfg.inputs, obs)])
-            bins[c] = self.binning.index(c, value, n)
-        return self.learner.cells(bins)
+        return self.learner.cells(self.bins(obs))
 
     def _draws(self) -> tuple[float, float]:
         u = self.policy.random(2)

@@ -6,7 +6,9 @@ a trial is an episode, the observation's named components are what layers see.
     envs      making the env, the vector env of a block of seeds, each run's streams
     run       one learner on a block of seeds, all stepping in one vector env
     kernel    the runner's learning step compiled (numba), the numpy reference's twin
-    agent     MLRLAgent, the learner in a user's own loop (`from mlrl_cli import MLRLAgent`)
+    agent     MLRLAgent, the learner in a user's own loop (`from mlrl_cli import MLRLAgent`),
+              and load_agent, a trained one of a results folder (of any task kind)
+    film      `mlrl render`: an episode through the env's own rgb_array frames
     returns   the summary's table of episode returns
     figures   return per episode and the success rate, mean over seeds with their bands
 
@@ -29,6 +31,7 @@ class Gymnasium(TaskKind):
     defaults = {"seeds": 10, "trials": 500, "summary_window": 50}  # choice: a quick first run
     figure_stems = ("episode_return*", "success_rate*")
     curve_windows = (CURVE_WINDOW,)
+    can_render = True
 
     def components(self, config) -> tuple[str, ...]:
         return self.binning(config).names
@@ -68,6 +71,12 @@ class Gymnasium(TaskKind):
 
         return run_unit(config, learner, seeds, on_trials, start)
 
+    def agent_view(self, task, sections, features, stream=None, env=None):
+        from mlrl_cli.tasks.gymnasium.envs import agent_view, make_env
+
+        return agent_view(env if env is not None else make_env(task), task.observation,
+                          features, stream)
+
     def results(self, res):
         from mlrl_cli.tasks.gymnasium.returns import EpisodeResults
 
@@ -83,6 +92,12 @@ class Gymnasium(TaskKind):
         from mlrl_cli.tasks.gymnasium.returns import summary_extras
 
         return summary_extras(res)
+
+    def render(self, config, seed, policy, out, max_time):
+        """The env's own rgb_array frames of one episode (mlrl_cli.tasks.gymnasium.film)."""
+        from mlrl_cli.tasks.gymnasium.film import film
+
+        return film(config.task, seed, policy, out, max_time)
 
 
 KIND = Gymnasium()

@@ -1,4 +1,5 @@
-"""MLRLAgent: the learner of `mlrl train` in a user's own loop over a Gymnasium env.
+"""MLRLAgent: the learner of `mlrl train` in a user's own loop over a Gymnasium env, and
+`load_agent`, a trained agent of a results folder.
 
     agent = MLRLAgent(env, layers=[{"inputs": {"row": 4}}, {"inputs": {"row": 4, "col": 12}}],
                       observation={"row": 4, "col": 12}, seed=0)
@@ -9,38 +10,46 @@
         action = agent.learn(reward, obs, terminated, truncated)   # eq. 13, then a'
         if terminated or truncated:
             break
+    agent.save("agent.npz")                                  # MLRLAgent.load("agent.npz", env=env)
 
 It is the runner's learner, decision for decision: the same rule (SingleMLRL, MLRL's scalar
-twin), the same binning (`Observation`) and the same stream of uniforms for a seed, so a loop
-like the one above with `env.reset(seed=agent.env_seed)` repeats `mlrl train`'s run of that
-seed exactly (tested).
+twin), the same binning (the task kind's, `TaskKind.agent_view`) and the same stream of uniforms
+for a seed, so a loop like the one above with `env.reset(seed=agent.env_seed)` repeats `mlrl
+train`'s run of that seed exactly (tested; the guiding task too, given `dt=info["dt"]`).
+
+An agent of an experiment config (`from_config`) or of a results folder (`load_agent`) acts in
+its task's env, `agent.env`, whatever the task kind: the kind, reached through the registry,
+makes the env and bins its observations. A loaded agent goes on where its run stopped: its
+tables, update counts and episodes, its stream of uniforms and, where the runner stepped the same
+env (Gymnasium, guiding), the env's stream: `agent.env.reset()` without a seed begins the episode
+a continued `mlrl train` would run next.
+
+Speed: an observation of a Discrete or Tuple space is binned once and its cells remembered, and
+the uniforms are read from a block drawn ahead (RunDraws), so a decision is plain Python over a
+few floats: no numpy call on arrays of one element, whose cost would outweigh the arithmetic
+(benchmarks/bench_gym.py measures it against the env's own step).
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
+from pydantic import TypeAdapter, ValidationError
 
-from mlrl_cli.core.learner import SingleMLRL, components, layers_from_config
+from mlrl_cli import tasks
+from mlrl_cli.core.generators import generator_from
+from mlrl_cli.core.learner import SingleMLRL, components, layers_from_config, layout
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.errors import ConfigError
+from mlrl_cli.errors import ConfigError, ResultsError
+from mlrl_cli.results import (CONFIG, SavedAgent, agent_paths, read_agent, read_config, read_grid,
+                              write_agent)
 from mlrl_cli.schema import format_validation_error, read_yaml, validate
-from mlrl_cli.tasks.gymnasium.binning import Observation
 from mlrl_cli.tasks.gymnasium.config import GymnasiumTask
-from mlrl_cli.tasks.gymnasium.envs import Draws, make_env, n_actions, run_streams
+from mlrl_cli.tasks.gymnasium.envs import RunDraws, agent_view, n_actions, run_streams
+from mlrl_cli.tasks.kind import AgentView, TaskKind
 
 _OBSERVATION = TypeAdapter(GymnasiumTask.model_fields["observation"].annotation)
-_ONE = np.ones(1, dtype=bool)
-
-
-class _ConfigFile(BaseModel):
-    """The parts of an experiment config an agent reads (the rest is `mlrl train`'s)."""
-
-    model_config = ConfigDict(extra="ignore")
-    task: GymnasiumTask
-    learners: dict[str, Any]
 
 
 class MLRLAgent:
@@ -61,74 +70,145 @@ class MLRLAgent:
         cfg = validate(TDLearnerConfig, {"kind": "td", "layers": layers,
                                          **{k: v for k, v in given.items() if v is not None}},
                        "MLRLAgent")
-        try:
-            spec = _OBSERVATION.validate_python(observation)
-        except ValidationError as e:
-            raise ConfigError(format_validation_error("MLRLAgent: observation", e)) from None
-        self._build(env.observation_space, env.action_space, spec, cfg, seed)
-        self.env = env
+        spec = _observation_spec(observation, "MLRLAgent: observation")
+        self._build(cfg, seed, lambda features: agent_view(env, spec, features),
+                    observation=_OBSERVATION.dump_python(spec, mode="json"))
 
     @classmethod
     def from_config(cls, config: str | Path | dict, learner: str, *, seed: int = 0,
                     env=None) -> "MLRLAgent":
         """The agent of learner `learner` of an experiment config (a YAML file or its mapping)
-        on its task; `env` defaults to a new env of the task (`agent.env`)."""
+        on its task, of any kind; `env` defaults to a new env of the task (`agent.env`)."""
         source = str(config) if not isinstance(config, dict) else "config"
         data = dict(config) if isinstance(config, dict) else read_yaml(Path(config))
-        parts = validate(_ConfigFile, data, source)
-        if learner not in parts.learners:
-            raise ConfigError(f"{source}: learners: no learner {learner!r} (there are "
-                              f"{', '.join(parts.learners)})")
-        cfg = validate(TDLearnerConfig, parts.learners[learner], f"{source}: learners.{learner}")
+        kind, task, sections = _setting(data, source)
         agent = cls.__new__(cls)
-        agent.env = env if env is not None else _made(parts.task)
-        agent._build(agent.env.observation_space, agent.env.action_space,
-                     parts.task.observation, cfg, seed)
+        agent._build(_learner(data, learner, source), seed,
+                     lambda features: kind.agent_view(task, sections, features, env=env),
+                     name=learner, setting=_setting_json(task, sections), task=task)
         return agent
 
-    def _build(self, observation_space, action_space, spec, cfg: TDLearnerConfig, seed: int):
+    @classmethod
+    def load(cls, path: str | Path, env=None) -> "MLRLAgent":
+        """An agent saved by `save`, exactly as it was: its tables, update counts, config,
+        stream of uniforms, episodes and the step it was in. `env` defaults to a new env of
+        its task; an agent built on a user's env (`MLRLAgent(env, ...)`) needs one."""
+        path = Path(path)
+        saved = read_agent(path)
+        meta = saved.meta
+        if len(saved.seeds) != 1 or saved.q is None or "config" not in meta:
+            raise ResultsError(f"{path}: not an agent saved by MLRLAgent.save (the agents of a "
+                               "results folder are read by mlrl_cli.load_agent)")
+        cfg = validate(TDLearnerConfig, meta["config"], f"{path}: config")
+        setting = meta.get("setting")
+        task = None
+        if setting:
+            kind, task, sections = _setting(setting, str(path))
+
+            def make(features):
+                return kind.agent_view(task, sections, features, env=env)
+        elif env is not None:
+            spec = _observation_spec(meta.get("observation"), f"{path}: observation")
+
+            def make(features):
+                return agent_view(env, spec, features)
+        else:
+            raise ConfigError(f"{path}: an agent of a user's env; give the env: "
+                              "MLRLAgent.load(path, env=...)")
+        agent = cls.__new__(cls)
+        agent._build(cfg, saved.seeds[0], make, name=saved.learner, setting=setting,
+                     observation=meta.get("observation"), task=task)
+        agent._restore(saved, 0, path)
+        stream = saved.streams[0]
+        agent._draws = RunDraws(generator_from(stream["policy"]), taken=stream["taken"])
+        pending = meta.get("pending")
+        if pending:
+            agent._cells, agent._action = list(pending["cells"]), int(pending["action"])
+        return agent
+
+    def save(self, path: str | Path) -> None:
+        """This agent as an .npz that `load` reads back exactly (the results folder's format:
+        a SavedAgent of one seed, written atomically; numpy alone reads it)."""
+        meta = {"n_actions": self.n_actions, "layers": layout(self.learner.layers),
+                "config": self.config.model_dump(mode="json"), "setting": self._setting,
+                "observation": self._observation,
+                "pending": None if self._cells is None else {"cells": self._cells,
+                                                              "action": self._action}}
+        write_agent(Path(path), SavedAgent(self.name, [self.seed], self.episodes,
+                                           [self._draws.state()], self.learner.q[None],
+                                           self.learner.updates[None], meta))
+
+    def _build(self, cfg: TDLearnerConfig, seed: int,
+               make_view: Callable[[list[tuple[str, int]]], AgentView], *, name: str = "",
+               setting: dict | None = None, observation: Any = None, task=None) -> None:
+        """The agent of `cfg` and `seed` in the view `make_view` gives of its features;
+        `task`, the task model of a config's agent (None: an agent of a user's env)."""
+        features = list(components(layers_from_config(cfg)).items())
         try:
-            self.n_actions = n_actions(action_space)
-            self.observation = Observation(observation_space, spec)
+            view = make_view(features)
+            self.n_actions = n_actions(view.env.action_space)
         except ValueError as e:
             raise ConfigError(f"MLRLAgent: {e}") from None
-        self.config = cfg
+        self.env, self.config, self.name, self.seed = view.env, cfg, name, seed
+        self.task = task
         self.learner = SingleMLRL.from_config(cfg, self.n_actions)
-        self._features = list(components(layers_from_config(cfg)).items())
-        for name, n in self._features:
-            if name not in self.observation.components:
-                raise ConfigError(f"MLRLAgent: a layer sees {name!r}, not a component of the "
-                                  f"observation ({', '.join(self.observation.names)})")
-            wrong = self.observation.check_bins(name, n)
-            if wrong:
-                raise ConfigError(f"MLRLAgent: {wrong}")
-        self._start = int(action_space.start)
-        self.env_seed, policy = run_streams(seed)
-        self._draws = Draws([policy])
+        self.episodes = 0                          # episodes learned to their end
+        self._bins = view.bins
+        self._cells_at = _Remembered(self._cells_of) if view.memo else _Binned(self._cells_of)
+        self._start = int(view.env.action_space.start)
+        self.env_seed, fresh = run_streams(seed)
+        self._draws = RunDraws(fresh if view.policy is None else generator_from(view.policy),
+                               taken=view.taken)
+        self._setting, self._observation = setting, observation
         self._cells: list[int] | None = None     # where the pending action was chosen
         self._action = 0
 
-    # -- what a loop calls ------------------------------------------------------------------------
-    def act(self, obs, greedy: bool = False) -> int:
-        """The action at `obs`, the first of an episode (epsilon-greedy from the agent's stream;
-        `greedy`: the greedy action, ties toward the lowest, no draw); `learn` learns from it."""
-        self._cells = self._cells_of(obs)
-        q = self.learner.q_values(self._cells)
-        self._action = int(np.argmax(q)) if greedy else self.learner.select(q, *self._u())
-        return self._action + self._start
+    def _restore(self, saved: SavedAgent, row: int, path: Path) -> None:
+        try:
+            self.learner.restore(saved.q[row], saved.updates[row])
+        except ValueError as e:
+            raise ResultsError(f"{path}: {e}") from None
+        self.episodes = saved.trials
 
-    def learn(self, reward: float, next_obs, terminated: bool, truncated: bool = False) -> int:
+    # -- what a loop calls ------------------------------------------------------------------------
+    def act(self, obs, greedy: bool = False, epsilon: float | None = None) -> int:
+        """The action at `obs`, the first of an episode: epsilon-greedy from the agent's stream
+        (`epsilon`: this decision's instead of the learner's); `greedy`: the greedy action, ties
+        toward the lowest, no draw. `learn` learns from it."""
+        try:
+            cells = self._cells_at[obs]
+        except TypeError:   # an unhashable observation of a Discrete space (a 0-d array)
+            cells = self._cells_of(obs)
+        q = self.learner.q_values(cells)
+        if greedy:
+            action = self.learner.greedy_lowest(q)
+        else:
+            action = self.learner.select(q, *self._draws.take(), epsilon)
+        self._cells, self._action = cells, action
+        return action + self._start
+
+    def learn(self, reward: float, next_obs, terminated: bool, truncated: bool = False,
+              dt: float = 1.0) -> int:
         """One step of learning from (o, a, r, o'): the TD error, eq. 13 on every layer, and
         the next action a' at o' (SARSA chooses it before the update, Q-learning after). A
-        terminated episode's target is r alone; a truncated one bootstraps from Q(o', a').
+        terminated episode's target is r alone; a truncated one bootstraps from Q(o', a'), by
+        gamma ** dt (eq. 14: `dt`, the step's duration; the guiding task's info["dt"]).
         After the episode's last step, start the next with `act`."""
         if self._cells is None:
             raise RuntimeError("MLRLAgent.learn: no action to learn from; call act(obs) at the "
                                "start of each episode")
-        cells = self._cells_of(next_obs)
-        self._action = self.learner.learn(self._cells, self._action, float(reward), cells,
-                                          self.learner.gamma, bool(terminated), self._u())
-        self._cells = None if (terminated or truncated) else cells
+        try:
+            cells = self._cells_at[next_obs]
+        except TypeError:
+            cells = self._cells_of(next_obs)
+        learner = self.learner
+        self._action = learner.learn(self._cells, self._action, float(reward), cells,
+                                     learner.gamma ** dt, terminated, self._draws.take())
+        if terminated or truncated:
+            self._cells = None
+            self.episodes += 1
+        else:
+            self._cells = cells
         return self._action + self._start
 
     def q_values(self, obs) -> np.ndarray:
@@ -136,22 +216,126 @@ class MLRLAgent:
         return np.asarray(self.learner.q_values(self._cells_of(obs)))
 
     @property
-    def q(self) -> np.ndarray:
+    def q(self):
         """Every layer's table, q[cell, action], layer k from its offset on (as MLRL's q[run])."""
         return self.learner.q
 
+    @property
+    def updates(self):
+        """How often each value of `q` was updated (eq. 13)."""
+        return self.learner.updates
+
     def _cells_of(self, obs) -> list[int]:
-        cols = self.observation.columns(obs, 1)
-        bins = self.observation.bins(cols, self._features)
-        return self.learner.cells({name: int(b[0]) for (name, _), b in bins.items()})
-
-    def _u(self) -> tuple[float, float]:
-        u_explore, u_choice = self._draws.take(_ONE)
-        return float(u_explore[0]), float(u_choice[0])
+        """The layers' cells of an observation: the kind's bins, then SingleMLRL.cells (which
+        checks them)."""
+        return self.learner.cells(self._bins(obs))
 
 
-def _made(task: GymnasiumTask):
+class _Remembered(dict):
+    """Cells by observation, each binned once (a Discrete or Tuple space's, AgentView.memo):
+    a decision finds its cells by a dict lookup, without calling Python."""
+
+    def __init__(self, cells_of: Callable[[Any], list[int]]):
+        super().__init__()
+        self.cells_of = cells_of
+
+    def __missing__(self, obs):
+        cells = self[obs] = self.cells_of(obs)
+        return cells
+
+
+class _Binned:
+    """Cells by observation, binned every time (a Box space's)."""
+
+    def __init__(self, cells_of: Callable[[Any], list[int]]):
+        self.cells_of = cells_of
+
+    def __getitem__(self, obs):
+        return self.cells_of(obs)
+
+
+def load_agent(folder: str | Path, learner: str, seed: int) -> MLRLAgent:
+    """The agent `learner` trained on seed `seed` in the results folder of an `mlrl train`
+    (its unit found by its saved agents' seeds), as its run left it, with `agent.env` an env of
+    the folder's task (the guiding task: with the folder's predictor). One-line errors
+    (ResultsError, ConfigError) for a missing or corrupt folder, learner or seed."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ResultsError(f"{folder}: no such results folder")
+    data = read_config(folder)
+    if read_grid(folder):
+        raise ResultsError(f"{folder}: a sweep's results (an agent per point and seed); "
+                           "load_agent reads the folder of one mlrl train")
+    source = str(folder / CONFIG)
+    kind, task, sections = _setting(data, source)
+    cfg = _learner(data, learner, source)
+    path, saved = _saved_agent(folder, learner, seed)
+    row = saved.seed_row(seed)
+    agent = MLRLAgent.__new__(MLRLAgent)
+    agent._build(cfg, seed, lambda features: kind.agent_view(task, sections, features,
+                                                             stream=saved.streams[row]),
+                 name=learner, setting=_setting_json(task, sections), task=task)
+    agent._restore(saved, row, path)
+    return agent
+
+
+def _saved_agent(folder: Path, learner: str, seed: int) -> tuple[Path, SavedAgent]:
+    """The saved agent of the unit of `learner` whose seeds include `seed`."""
+    seeds = []
+    for path in agent_paths(folder):
+        saved = read_agent(path)
+        if saved.learner != learner:
+            continue
+        if seed in saved.seeds:
+            return path, saved
+        seeds += saved.seeds
+    if not seeds:
+        raise ResultsError(f"{folder}: no saved agent of learner {learner!r} (mlrl train writes "
+                           "a unit's agent when it is done)")
+    seeds = sorted(seeds)
+    listed = (f"{seeds[0]} ... {seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1))
+              else ", ".join(map(str, seeds)))
+    raise ResultsError(f"{folder}: learner {learner}: no saved agent of seed {seed} (seeds "
+                       f"{listed})")
+
+
+def _setting(data: dict, source: str) -> tuple[TaskKind, Any, dict]:
+    """A config's task kind (through the registry), its task and its sections of that kind,
+    each validated by the kind's own model."""
+    task = data.get("task")
+    if not isinstance(task, dict):
+        raise ConfigError(f"{source}: task: expected a mapping with a kind")
+    if task.get("kind") not in tasks.names():
+        raise ConfigError(f"{source}: task.kind: {task.get('kind')!r} is not a task kind "
+                          f"({', '.join(tasks.names())})")
+    kind = tasks.get(task["kind"])
+    sections = {name: validate(model, data[name], f"{source}: {name}")
+                for name, model in kind.sections.items() if data.get(name) is not None}
+    return kind, validate(kind.config_model, task, f"{source}: task"), sections
+
+
+def _setting_json(task, sections: dict) -> dict:
+    """What `_setting` reads back: the task and the sections as JSON, by field name."""
+    return {"task": task.model_dump(mode="json"),
+            **{name: section.model_dump(mode="json") for name, section in sections.items()}}
+
+
+def _learner(data: dict, learner: str, source: str) -> TDLearnerConfig:
+    learners = data.get("learners")
+    if not isinstance(learners, dict):
+        raise ConfigError(f"{source}: learners: expected a mapping")
+    if learner not in learners:
+        raise ConfigError(f"{source}: learners: no learner {learner!r} (there are "
+                          f"{', '.join(learners)})")
+    entry = learners[learner]
+    if isinstance(entry, dict) and entry.get("kind") != "td":
+        raise ConfigError(f"{source}: learners.{learner}: a reference policy, with no tables "
+                          "(an agent is a learner of kind td)")
+    return validate(TDLearnerConfig, entry, f"{source}: learners.{learner}")
+
+
+def _observation_spec(observation, source: str):
     try:
-        return make_env(task)
-    except ValueError as e:
-        raise ConfigError(str(e)) from None
+        return _OBSERVATION.validate_python(observation)
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(source, e)) from None

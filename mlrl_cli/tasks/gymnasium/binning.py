@@ -115,6 +115,22 @@ class Observation:
         """The learner's bin indices {(component, bins): [run]} (MLRL.cells) of the columns."""
         return {(name, n): self.index(name, self.value(name, cols), n) for name, n in features}
 
+    def check_features(self, features) -> None:
+        """ValueError unless every (component, bins) of `features` is one of these components
+        with a number of bins it can take."""
+        for name, n in features:
+            if name not in self.components:
+                raise ValueError(f"a layer sees {name!r}, not a component of the observation "
+                                 f"({', '.join(self.names)})")
+            wrong = self.check_bins(name, n)
+            if wrong:
+                raise ValueError(wrong)
+
+    def one(self, obs, features) -> dict[str, int]:
+        """One observation's bins {component: bin} (SingleMLRL.cells): `bins` of a batch of one."""
+        bins = self.bins(self.columns(obs, 1), features)
+        return {name: int(b[0]) for (name, _), b in bins.items()}
+
 
 def _split(n: int, spec) -> dict[str, Component]:
     """A Discrete(n) value as mixed-radix digits, the first component slowest."""

@@ -17,20 +17,24 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
 from mlrl_cli.core.generators import generator_from, state_of
+from mlrl_cli.tasks.gymnasium.binning import Observation
 from mlrl_cli.tasks.gymnasium.config import GymnasiumTask
+from mlrl_cli.tasks.kind import AgentView
 
 DRAWS_PER_BLOCK = 1024
 """Decisions whose uniforms a run draws at once; results do not depend on it (a run's stream
 yields the same numbers in blocks of any size)."""
 
 
-def make_env(task: GymnasiumTask, check: bool = True) -> gym.Env:
+def make_env(task: GymnasiumTask, check: bool = True, render_mode: str | None = None) -> gym.Env:
     """gymnasium.make of the task's id, kwargs and time limit; ValueError in one line. With
     check=False, without Gymnasium's passive env checker (which checks only an env's first
-    reset and step, yet costs a wrapper call on every step)."""
+    reset and step, yet costs a wrapper call on every step); `render_mode` as gymnasium.make's."""
     limit = {} if task.max_episode_steps is None else {"max_episode_steps": task.max_episode_steps}
     if not check:
         limit["disable_env_checker"] = True
+    if render_mode is not None:
+        limit["render_mode"] = render_mode
     try:
         return gym.make(task.id, **limit, **task.kwargs)
     except Exception as e:  # noqa: BLE001 - any failure of a user's env is one line
@@ -164,6 +168,22 @@ class LiveEnvs:
             self._envs[r].close()
 
 
+def agent_view(env: gym.Env, spec, features, stream: dict | None = None) -> AgentView:
+    """An agent's view of `env` (TaskKind.agent_view): its observation as the components of
+    `spec` (task.observation's format), remembered per value for a Discrete or Tuple space;
+    from a saved seed's `stream`, the env's stream and the learner's where the run left them
+    (the run's next episode begins at the env's next reset without a seed)."""
+    n_actions(env.action_space)
+    observation = Observation(env.observation_space, spec)
+    observation.check_features(features)
+    view = AgentView(env, lambda obs: observation.one(obs, features),
+                     isinstance(env.observation_space, (spaces.Discrete, spaces.Tuple)))
+    if stream is not None:
+        env.np_random = generator_from(stream["env"])
+        view.policy, view.taken = stream["policy"], stream["taken"]
+    return view
+
+
 def run_streams(seed: int) -> tuple[int, np.random.Generator]:
     """A run's env seed (for its env's first reset) and its learner's generator."""
     env_ss, policy_ss = np.random.SeedSequence(seed).spawn(2)
@@ -197,3 +217,33 @@ class Draws:
             self.buffer[r] = self.generators[r].random((self.block, 2))
             self.next[r] = 0
         return u[:, 0], u[:, 1]
+
+
+class RunDraws:
+    """One run's uniforms exactly as Draws gives them to that run (the same blocks, the same
+    state to go on from), as plain floats: an agent deciding alone pays no array indexing,
+    which would cost more than its decision (tested equal to Draws)."""
+
+    def __init__(self, generator: np.random.Generator, block: int = DRAWS_PER_BLOCK,
+                 taken: int = 0):
+        """`taken`: pairs of the first block used up already (Draws' `taken` of one run)."""
+        self.generator, self.block = generator, block
+        self._draw()
+        self.next = taken
+
+    def _draw(self) -> None:
+        self.drawn_from = state_of(self.generator)
+        self.pairs = self.generator.random((self.block, 2)).tolist()
+        self.next = 0
+
+    def state(self) -> dict:
+        """The stream as Draws.states gives a run's: {"policy", "taken"}."""
+        return {"policy": self.drawn_from, "taken": self.next}
+
+    def take(self) -> list[float]:
+        """The next pair [u_explore, u_choice]."""
+        pair = self.pairs[self.next]
+        self.next += 1
+        if self.next == self.block:
+            self._draw()
+        return pair
