@@ -1,15 +1,20 @@
-"""`mlrl render` for the guiding task: one episode of a policy named on the command line, drawn
-frame by frame (render.py) and written as a GIF, an MP4 or a PNG of the last frame."""
+"""`mlrl render` for the guiding task: one episode of a policy named on the command line or of
+a trained agent, drawn frame by frame (render.py) and written as a GIF, an MP4 or a PNG of the
+last frame."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Callable
+
+import numpy as np
 
 from mlrl_cli.errors import ConfigError
+from mlrl_cli.tasks.animation import write_animation
 from mlrl_cli.tasks.guiding.config import Animation, GuidingTask, OracleReference
 from mlrl_cli.tasks.guiding.env import GuidingEnv
 from mlrl_cli.tasks.guiding.primitives import NAMES
 from mlrl_cli.tasks.guiding.references import Oracle
-from mlrl_cli.tasks.guiding.render import record_episode, write_animation
+from mlrl_cli.tasks.guiding.render import record_episode
 
 
 def policy_by_name(name: str, env):
@@ -29,11 +34,17 @@ def policy_by_name(name: str, env):
                       f"{', '.join(NAMES)})")
 
 
-def animate(task: GuidingTask, seed: int, policy: str, out: Path, max_time: float | None) -> str:
-    """`mlrl render`: one episode of `policy` from reset(seed=seed) into `out` (until it ends
-    or max_time simulated seconds have passed); returns the line the command prints."""
+def animate(task: GuidingTask, seed: int, policy: str | Callable[[np.ndarray], int], out: Path,
+            max_time: float | None) -> str:
+    """`mlrl render`: one episode of `policy` (a name, or a function of the observation: a
+    trained agent's) from reset(seed=seed) into `out` (until it ends or max_time simulated
+    seconds have passed); returns the line the command prints."""
     env = GuidingEnv(task)
-    act = policy_by_name(policy, env)
+    if isinstance(policy, str):
+        act = policy_by_name(policy, env)
+    else:
+        def act(obs, info):
+            return policy(obs)
     env.action_space.seed(seed)
     anim = Animation()
     frames, info = record_episode(env, act, seed, anim, max_time)

@@ -5,13 +5,12 @@ now (arrows), the guided robot (white, red front LED, blue back LED) with its IR
 they see something) and its flee zone (approach_radius), the guiding robot (black, tracks, the camera's
 field of view) and, as a cross, where the guiding robot believes the guided robot is. Right:
 the camera image scaled up, with what the pre-processing found drawn on it, and the 7-number
-observation. Frames are RGB arrays of a GuidingEnv (`env`) as it is now; `write_animation`
-writes GIF (Pillow) or MP4 (OpenCV).
+observation. Frames are RGB arrays of a GuidingEnv (`env`) as it is now;
+`mlrl_cli.tasks.animation.write_animation` writes them as GIF (Pillow) or MP4 (OpenCV).
 """
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Callable
 
 import cv2
@@ -221,27 +220,3 @@ def record_episode(env, policy: Callable[[np.ndarray, dict], int], seed: int,
         banner = "SUCCESS" if info["success"] else "time limit"
         frames += [frame(env, anim, None, trails, note, banner)] * int(anim.fps)
     return frames, info
-
-
-def write_animation(frames: list[np.ndarray], out: Path, fps: float) -> None:
-    """GIF through Pillow or MP4 ('mp4v') through cv2.VideoWriter, by the file's extension."""
-    out = Path(out)
-    ext = out.suffix.lower()
-    if ext == ".gif":
-        from PIL import Image
-        # one palette for the whole film: no flicker between frames, and quantising is quick
-        palette = Image.fromarray(frames[len(frames) // 2]).quantize(colors=128, method=Image.Quantize.MEDIANCUT)
-        images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
-        images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
-    elif ext == ".mp4":
-        h, w = frames[0].shape[:2]
-        writer = cv2.VideoWriter(str(out), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-        if not writer.isOpened():
-            raise OSError(f"{out}: OpenCV cannot write an MP4 here")
-        for f in frames:
-            writer.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
-        writer.release()
-    elif ext == ".png":
-        cv2.imwrite(str(out), cv2.cvtColor(frames[-1], cv2.COLOR_RGB2BGR))
-    else:
-        raise ValueError(f"{out}: unknown extension {ext!r} (use .gif, .mp4 or .png for one frame)")

@@ -73,3 +73,15 @@ class GymnasiumTask(TaskConfig):
         "space's bounds (defaults: choice). A layer bins a discrete component into at most its number of values "
         "(bin = value * bins // values).")
     success: Success = Field(Success(), description="What counts as a success of an episode.")
+
+
+class Film(Strict):
+    """How `mlrl render` films an episode of a Gymnasium env (all choices)."""
+
+    max_steps: int = Field(
+        1000, ge=1, description="Steps after which the film stops if the episode has not ended "
+        "(an env without a time limit, such as CliffWalking-v1, under a greedy policy that "
+        "loops) [steps]. Default 1,000 (choice).")
+    fps: float = Field(
+        4.0, gt=0, description="Playback rate when the env's metadata gives no render_fps "
+        "[frames/s]. Default 4 (choice: the toy-text envs' own).")
