@@ -1,14 +1,14 @@
-"""Not a speed benchmark: what the learners of configs/gym/cliffwalking.yaml end up doing.
+"""Not a speed benchmark: what the learners of configs/gym/cliffwalking.yaml end up doing, read
+from a results folder of `mlrl train configs/gym/cliffwalking.yaml` (nothing is trained again).
 
-For each learner, reruns its 100 seeds x 500 episodes in this process (the very episodes of
-`mlrl train`; with a results folder given, checked against its trials.parquet), then prints
-the mean return over episodes 100-500 (95% bootstrap CI over seeds, the plot kit's settings)
-and the path each seed's final greedy policy takes from the start (ties toward the lowest
-action, as in dominance snapshots): along the cliff (row 2, 13 steps, the optimal path), the
-top row (17 steps, Sutton & Barto's 'safe path'), another way, into the cliff, or nowhere
-(a loop: the greedy action of some cell on the way was never tried).
+For each learner: the mean return over episodes 100-500 (the folder's trials.parquet; 95%
+bootstrap CI over seeds, the plot kit's settings) and the path each seed's saved agent takes
+greedily from the start (mlrl_cli.load_agent; ties toward the lowest action, as in dominance
+snapshots), one episode in its own CliffWalking env: along the cliff (row 2, 13 steps, the
+optimal path), the top row (17 steps, Sutton & Barto's 'safe path'), another way, into the
+cliff, or nowhere (a loop: the greedy action of some cell on the way was never tried).
 
-    python benchmarks/cliff_paths.py [RESULTS_FOLDER]
+    python benchmarks/cliff_paths.py RESULTS_FOLDER
 """
 from __future__ import annotations
 
@@ -16,57 +16,53 @@ import collections
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mlrl_cli.config import load_experiment  # noqa: E402
-from mlrl_cli.core.learner import MLRL  # noqa: E402
+from mlrl_cli import load_agent  # noqa: E402
 from mlrl_cli.plots import stats as st  # noqa: E402
-from mlrl_cli.tasks.gymnasium.run import run_episodes  # noqa: E402
+from mlrl_cli.results import read_config  # noqa: E402
 
-START, GOAL, MOVES = (3, 0), (3, 11), ((-1, 0), (0, 1), (1, 0), (0, -1))   # up right down left
+COLUMNS, CLIFF_ROW, MAX_STEPS = 12, 3, 100   # CliffWalking-v1: s = 12 row + col, 4 x 12
+LAST = 100                                   # the curve's plateau: episodes from here on
 
 
-def greedy_path(learner: MLRL, run: int, max_steps: int = 100) -> str:
-    names = {c for layer in learner.layers for c in layer.components}
-    (row, col), rows = START, []
+def greedy_path(agent, max_steps: int = MAX_STEPS) -> str:
+    """One greedy episode of the agent from the start, named by the way it goes."""
+    env = agent.env
+    obs, _ = env.reset(seed=0)      # CliffWalking's start is fixed; the seed only pins it
+    rows = []
     for _ in range(max_steps):
-        values = {"row": row, "col": col}
-        bins = {(c, n): np.full(learner.q.shape[0], values[c])
-                for c, n in (("row", 4), ("col", 12)) if c in names}
-        a = int(learner.greedy_lowest(learner.q_values(learner.cells(bins)))[run])
-        row, col = min(max(row + MOVES[a][0], 0), 3), min(max(col + MOVES[a][1], 0), 11)
-        if row == 3 and 0 < col < 11:
+        obs, reward, terminated, _, _ = env.step(agent.act(obs, greedy=True))
+        if reward == -100:
             return "into the cliff"
-        rows.append(row)
-        if (row, col) == GOAL:
+        rows.append(obs // COLUMNS)
+        if terminated:
             top = min(rows)
             if len(rows) == 13 + 2 * (2 - top):
                 return {2: "along the cliff (13 steps)", 1: "row 1 (15 steps)",
                         0: "the top row (17 steps)"}[top]
             return f"up to row {top}, {len(rows)} steps"
-    return "no goal within 100 steps"
+    return f"no goal within {max_steps} steps"
 
 
 def main() -> None:
-    cfg = load_experiment(ROOT / "configs/gym/cliffwalking.yaml")
-    folder = Path(sys.argv[1]) if len(sys.argv) > 1 else None
-    trials = pd.read_parquet(folder / "trials.parquet") if folder else None
-    seeds = cfg.seed_list
-    for name, learner_cfg in cfg.learners.items():
-        res = run_episodes(cfg.task, learner_cfg, seeds, cfg.trials)
-        if trials is not None:
-            t = trials[trials.learner == name].sort_values(["seed", "trial"])
-            assert np.array_equal(t["return"].to_numpy().reshape(len(seeds), -1), res.returns)
-        m, lo, hi = st.estimate((res.returns[:, 100:].mean(axis=1),), st.mean)
-        learner = MLRL.from_config(learner_cfg, len(seeds), res.q.shape[2])
-        learner.q[:] = res.q
-        paths = collections.Counter(greedy_path(learner, r) for r in range(len(seeds)))
-        print(f"{name}: mean return over episodes 100-500 (the last 400) {m:.2f} [{lo:.2f}, {hi:.2f}]; "
-              f"greedy paths of {len(seeds)} seeds: {dict(paths.most_common())}", flush=True)
+    if len(sys.argv) != 2:
+        sys.exit(__doc__.split("\n\n")[-1].strip())
+    folder = Path(sys.argv[1])
+    config = read_config(folder)
+    trials = pd.read_parquet(folder / "trials.parquet")
+    for name in config["learners"]:
+        t = trials[trials.learner == name]
+        late = t[t.trial >= LAST].groupby("seed")["return"].mean()
+        m, lo, hi = st.estimate((late.to_numpy(),), st.mean)
+        paths = collections.Counter(greedy_path(load_agent(folder, name, seed))
+                                    for seed in sorted(t["seed"].unique()))
+        print(f"{name}: mean return over episodes {LAST}-{t.trial.max() + 1} {m:.2f} "
+              f"[{lo:.2f}, {hi:.2f}]; greedy paths of {len(late)} seeds: "
+              f"{dict(paths.most_common())}", flush=True)
 
 
 if __name__ == "__main__":
