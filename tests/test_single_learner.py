@@ -8,16 +8,22 @@ from mlrl_cli.core.learner import MLRL, SingleMLRL, components
 from mlrl_cli.core.spec import LayerSpec, TDLearnerConfig
 
 
-def _config(target):
-    # unequal weights and step sizes, a shared component, bins where ties are frequent
-    return TDLearnerConfig(kind="td", target=target, epsilon=0.2, gamma=0.9, bias=0.007, layers=[
-        LayerSpec(inputs={"a": 3, "b": 2}, weight=1.0, step_size=0.3),
-        LayerSpec(inputs={"a": 3, "b": 2, "c": 4}, weight=0.5, step_size=0.1)])
+LAYERS = [LayerSpec(inputs={"a": 3, "b": 2}, weight=1.0, step_size=0.3),
+          LayerSpec(inputs={"a": 3, "b": 2, "c": 4}, weight=0.5, step_size=0.1),
+          LayerSpec(inputs={"c": 4, "a": 3}, weight=0.25, step_size=0.2)]
 
 
+def _config(target, n_layers=2):
+    # unequal weights and step sizes, a shared component, bins where ties are frequent (and
+    # o' often in o's cell of a layer: Q-learning's second look at Q(o', .) after the update)
+    return TDLearnerConfig(kind="td", target=target, epsilon=0.2, gamma=0.9, bias=0.007,
+                           layers=LAYERS[:n_layers])
+
+
+@pytest.mark.parametrize("n_layers", [1, 2, 3])     # SingleMLRL spells out one and two layers
 @pytest.mark.parametrize("target", ["sarsa", "q_learning"])
-def test_single_run_learner_equals_the_batched_learner_bit_for_bit(target):
-    cfg = _config(target)
+def test_single_run_learner_equals_the_batched_learner_bit_for_bit(target, n_layers):
+    cfg = _config(target, n_layers)
     n_actions = 5
     batch, single = MLRL.from_config(cfg, 1, n_actions), SingleMLRL.from_config(cfg, n_actions)
     rng = np.random.default_rng(7)
@@ -46,8 +52,9 @@ def test_single_run_learner_equals_the_batched_learner_bit_for_bit(target):
                                 single.gamma ** dt, terminal, (float(u[0]), float(u[1])))
         assert a_batch == a_single, step
         bins = nxt
-    assert np.count_nonzero(single.q) > 20                 # it did learn something
+    assert np.count_nonzero(single.q) > 10                 # it did learn something
     np.testing.assert_array_equal(single.q, batch.q[0])     # every bit
+    np.testing.assert_array_equal(single.updates, batch.updates[0])
 
 
 def test_a_bin_outside_its_layer_is_an_error_naming_the_component():

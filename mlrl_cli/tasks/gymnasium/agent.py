@@ -31,6 +31,7 @@ few floats: no numpy call on arrays of one element, whose cost would outweigh th
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any, Callable
 
@@ -96,11 +97,15 @@ class MLRLAgent:
         path = Path(path)
         saved = read_agent(path)
         meta = saved.meta
-        if len(saved.seeds) != 1 or saved.q is None or "config" not in meta:
+        if len(saved.seeds) != 1 or saved.q is None or not {"config", "setting",
+                                                            "observation"} <= set(meta):
             raise ResultsError(f"{path}: not an agent saved by MLRLAgent.save (the agents of a "
                                "results folder are read by mlrl_cli.load_agent)")
-        cfg = validate(TDLearnerConfig, meta["config"], f"{path}: config")
-        setting = meta.get("setting")
+        # in JSON text of their own: write_agent sorts the keys of `meta`, and the order of a
+        # layer's inputs (its strides) and of the observation's components is meaningful
+        cfg = validate(TDLearnerConfig, json.loads(meta["config"]), f"{path}: config")
+        setting = json.loads(meta["setting"])
+        observation = json.loads(meta["observation"])
         task = None
         if setting:
             kind, task, sections = _setting(setting, str(path))
@@ -108,7 +113,7 @@ class MLRLAgent:
             def make(features):
                 return kind.agent_view(task, sections, features, env=env)
         elif env is not None:
-            spec = _observation_spec(meta.get("observation"), f"{path}: observation")
+            spec = _observation_spec(observation, f"{path}: observation")
 
             def make(features):
                 return agent_view(env, spec, features)
@@ -117,7 +122,7 @@ class MLRLAgent:
                               "MLRLAgent.load(path, env=...)")
         agent = cls.__new__(cls)
         agent._build(cfg, saved.seeds[0], make, name=saved.learner, setting=setting,
-                     observation=meta.get("observation"), task=task)
+                     observation=observation, task=task)
         agent._restore(saved, 0, path)
         stream = saved.streams[0]
         agent._draws = RunDraws(generator_from(stream["policy"]), taken=stream["taken"])
@@ -130,8 +135,8 @@ class MLRLAgent:
         """This agent as an .npz that `load` reads back exactly (the results folder's format:
         a SavedAgent of one seed, written atomically; numpy alone reads it)."""
         meta = {"n_actions": self.n_actions, "layers": layout(self.learner.layers),
-                "config": self.config.model_dump(mode="json"), "setting": self._setting,
-                "observation": self._observation,
+                "config": json.dumps(self.config.model_dump(mode="json")),
+                "setting": json.dumps(self._setting), "observation": json.dumps(self._observation),
                 "pending": None if self._cells is None else {"cells": self._cells,
                                                               "action": self._action}}
         write_agent(Path(path), SavedAgent(self.name, [self.seed], self.episodes,
