@@ -2,6 +2,7 @@
 executor, one-line errors with exit code 2, and the README's Python API block."""
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -97,6 +98,8 @@ def test_the_readme_python_api_block_runs_as_written(tmp_path):
     section = text.split("## Python API", 1)[1]
     block = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     res = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True,
-                         cwd=tmp_path, timeout=300)
+                         cwd=tmp_path, timeout=300,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})   # this checkout's
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip(), "the block prints what it shows"
+    assert (tmp_path / "cliff-agent.npz").is_file()
