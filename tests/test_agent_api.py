@@ -141,7 +141,7 @@ def test_the_capture_agent_acts_on_capture_v0_with_the_runners_bins(tmp_path):
         while not done:
             bins = {(c, n): binning.index(c, np.array([obs[COMPONENTS.index(c)]]), n)
                     for layer in batch.layers for c, n in zip(layer.components, layer.bins)}
-            expected = int(batch.greedy_lowest(batch.q_values(batch.cells(bins)))[0])
+            expected = int(np.argmax(batch.q_values(batch.cells(bins))[0]))
             action = agent.act(obs, greedy=True)
             assert action == expected
             seen.add(action)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from mlrl_cli import tasks
 from mlrl_cli.analysis.draw import Drawn, draw_results, figure_stems
+from mlrl_cli.analysis.evaluation import eval_section
 from mlrl_cli.analysis.workers import FigureWorkers
 from mlrl_cli.plots.load import Results
 from mlrl_cli.plots.tables import REPORT_COMMAND
@@ -29,11 +30,6 @@ def redraw(res: Results, fig_dir: Path, workers: FigureWorkers | None = None) ->
     return draw_results(res, fig_dir, ("png",), workers)
 
 
-def report_inputs() -> list:
-    """Every kind's report inputs, in registry order (the options of `mlrl report`)."""
-    return [i for kind in tasks.all_kinds() for i in kind.report_inputs]
-
-
 def build_report(folders: dict[str, Path | None], out: Path, console=None,
                  workers: int | None = None) -> Path:
     """Write the report `out` and its figures into figures/ beside it; return `out`. `folders`:
@@ -49,7 +45,7 @@ def build_report(folders: dict[str, Path | None], out: Path, console=None,
         draw = partial(redraw, workers=pool)
         parts = [kind.report(data, fig_root, md_dir, draw, console)
                  for kind, data in zip(kinds, loaded)]
-    rebuild = "".join(f" {i.flag} {folders[i.option]}" for i in report_inputs()
+    rebuild = "".join(f" {i.flag} {folders[i.option]}" for i in tasks.report_inputs()
                       if folders.get(i.option) is not None)
     head = [
         "# Reproduction of “Decoupling MDPs Step by Step from a POMDP”: the capture and guiding "
@@ -66,5 +62,11 @@ def build_report(folders: dict[str, Path | None], out: Path, console=None,
         *(line for p in parts for line in p.glance),
     ]
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(head + [line for p in parts for line in p.sections]).rstrip() + "\n")
+    body = []
+    for kind, part in zip(kinds, parts):     # each kind's part, then its folders' evaluations
+        body += part.sections
+        for i in kind.report_inputs:
+            if folders.get(i.option) is not None:
+                body += eval_section(folders[i.option], kind.rate)
+    out.write_text("\n".join(head + body).rstrip() + "\n")
     return out

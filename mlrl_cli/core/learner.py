@@ -6,9 +6,10 @@ Q_k(phi_k(o), a) += alpha_k delta   for every layer k             (eq. 13, alpha
 
 SARSA1 and SARSA2 are the one-layer cases. The learner knows nothing of any task: a layer is
 declared by the names of the observation components it sees and their numbers of bins, and is
-handed the per-component bin indices. This module is the reference the compiled kernels
-(`mlrl_cli.core.kernels`) are tested against, bit for bit: every floating-point expression
-here is written in the same order as there.
+handed the per-component bin indices. This module is the reference the tasks' compiled loops
+(`tasks/capture/kernel.py`, `tasks/gymnasium/kernel.py`, built from the shared pieces of
+`core/kernels.py`) are tested against, bit for bit: every floating-point expression here is
+written in the same order as there.
 
 Arrays are batch-first: `[run, ...]`. All layers of all runs live in one table
 `q[run, cell, action]`, layer k owning the cells `offset_k ... offset_k + n_cells_k - 1`;
@@ -200,10 +201,6 @@ class MLRL:
         self.update(cells, action, delta, active)
         return action_next
 
-    def greedy_lowest(self, q_values: np.ndarray) -> np.ndarray:
-        """Greedy action with ties toward the lowest index (deterministic, for snapshots)."""
-        return np.argmax(q_values, axis=-1)
-
 
 class SingleMLRL:
     """The MLRL learner of a single run in scalar arithmetic, for tasks that decide one run at a
@@ -287,7 +284,8 @@ class SingleMLRL:
         return tied[int(math.floor(u_choice * len(tied)))]
 
     def greedy_lowest(self, q_values: list[float]) -> int:
-        """MLRL.greedy_lowest for one run: the greedy action, ties toward the lowest index."""
+        """The greedy action, ties toward the lowest index (np.argmax's rule, as evaluations
+        and snapshots take it), without a draw."""
         return q_values.index(max(q_values))
 
     def learn(self, cells: list[int], action: int, reward: float, cells_next: list[int],

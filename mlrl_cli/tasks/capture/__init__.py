@@ -24,8 +24,8 @@ from functools import partial
 import gymnasium as gym
 
 from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, PAPER_WINDOWS, RATE,
-                                           REPORT_INPUTS, CaptureTask, OptimalReferenceConfig,
-                                           ReferenceConfig, robot_cells)
+                                           REPORT_INPUTS, CaptureExperiment, CaptureTask,
+                                           OptimalReferenceConfig, ReferenceConfig, robot_cells)
 from mlrl_cli.tasks.kind import AgentView, TaskKind
 
 ENV_ID = "mlrl/Capture-v0"
@@ -38,8 +38,8 @@ class Capture(TaskKind):
     name = "capture"
     config_model = CaptureTask
     references = (ReferenceConfig, OptimalReferenceConfig)
+    experiment_fields = CaptureExperiment
     rate = RATE
-    identity_fields = ("dominance_snapshots",)
     defaults = {"seeds": 100, "trials": 20000, "summary_window": 2000}  # the paper's
     field_labels = FIELD_LABELS
     figure_stems = ("capture_rate_ma*", "dominance_*", f"{D1_TRIALS_STEM}*")
@@ -65,23 +65,22 @@ class Capture(TaskKind):
                 raise ValueError(f"learners.{name}.grid_step: {learner.grid_step} does not "
                                  f"divide task.robot_step ({step})")
 
+    def identity(self, config):
+        """The snapshots: a unit's dominance part holds those it took."""
+        return {"dominance_snapshots": sorted(config.dominance_snapshots)}
+
     def warm_up(self, configs) -> None:
         from mlrl_cli.tasks.capture.warmup import solve_optimal, warm_up
 
         warm_up([c for c in configs if c.engine == "numba"])
         solve_optimal(configs)
 
-    def run_unit(self, config, learner, seeds, on_trials=None, start=None):
-        from mlrl_cli.tasks.capture.run import run_unit
-
-        return run_unit(config, learner, seeds, on_trials, start)
-
     def run_units(self, config, learners, seeds, on_trials=None, start=None):
         from mlrl_cli.tasks.capture.run import run_units
 
         return run_units(config, learners, seeds, on_trials, start)
 
-    def agent_view(self, task, sections, features, stream=None, env=None):
+    def agent_view(self, task, fields, features, stream=None, env=None):
         """mlrl/Capture-v0 binned as the runner bins (Binning). The runner steps no Gymnasium
         env, so a saved seed's stream gives the agent's uniforms only: its learner's stream
         where the run left it."""

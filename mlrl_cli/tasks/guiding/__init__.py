@@ -64,7 +64,7 @@ import gymnasium as gym
 
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, RATE, REPORT_INPUTS,
-                                           GuidingTask, OracleReference, PredictorConfig,
+                                           GuidingExperiment, GuidingTask, OracleReference,
                                            RandomReference)
 from mlrl_cli.tasks.kind import AgentView, TaskKind
 
@@ -76,12 +76,11 @@ class Guiding(TaskKind):
     name = "guiding"
     config_model = GuidingTask
     references = (OracleReference, RandomReference)
-    sections = {"predictor": PredictorConfig}
+    experiment_fields = GuidingExperiment
     rate = RATE
     defaults = {"seeds": 20, "trials": 400, "summary_window": 50}  # configs/guiding/paper.yaml's
     figure_stems = ("success_rate*",)
     report_inputs = REPORT_INPUTS
-    can_render = True
 
     def components(self, config) -> tuple[str, ...]:
         return OBSERVATION + (PREDICTED,)
@@ -101,6 +100,11 @@ class Guiding(TaskKind):
                 if c not in OBSERVATION:
                     raise ValueError(f"predictor.inputs: unknown component {c!r} (the guiding "
                                      f"observation has {', '.join(OBSERVATION)})")
+
+    def identity(self, config):
+        """The predictor, if any: the 'predicted' component is its output."""
+        return {} if config.predictor is None else {
+            "predictor": config.predictor.model_dump(mode="json")}
 
     def warm_up(self, configs) -> None:
         from mlrl_cli.tasks.guiding.run import warm_up
@@ -139,7 +143,7 @@ class Guiding(TaskKind):
 
         return report(loaded, fig_root, md_dir, draw, console)
 
-    def agent_view(self, task, sections, features, stream=None, env=None):
+    def agent_view(self, task, fields, features, stream=None, env=None):
         """mlrl/Guiding-v0 binned as the runner bins (ObservationBins), `predicted` by the
         trained predictor of the config's section; a saved seed's stream gives the env's and
         the learner's streams where the run left them."""
@@ -147,7 +151,7 @@ class Guiding(TaskKind):
         from mlrl_cli.tasks.guiding.binning import ObservationBins
         from mlrl_cli.tasks.guiding.predictor import load_predictor
 
-        pcfg = sections.get("predictor")
+        pcfg = fields.predictor if fields is not None else None
         predictor = (load_predictor(task, pcfg) if pcfg and PREDICTED in dict(features)
                      else None)
         bins = ObservationBins(features, predictor, pcfg)

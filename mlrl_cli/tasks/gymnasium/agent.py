@@ -82,11 +82,11 @@ class MLRLAgent:
         on its task, of any kind; `env` defaults to a new env of the task (`agent.env`)."""
         source = str(config) if not isinstance(config, dict) else "config"
         data = dict(config) if isinstance(config, dict) else read_yaml(Path(config))
-        kind, task, sections = _setting(data, source)
+        kind, task, fields = _setting(data, source)
         agent = cls.__new__(cls)
         agent._build(_learner(data, learner, source), seed,
-                     lambda features: kind.agent_view(task, sections, features, env=env),
-                     name=learner, setting=_setting_json(task, sections), task=task)
+                     lambda features: kind.agent_view(task, fields, features, env=env),
+                     name=learner, setting=_setting_json(task, fields), task=task)
         return agent
 
     @classmethod
@@ -108,10 +108,10 @@ class MLRLAgent:
         observation = json.loads(meta["observation"])
         task = None
         if setting:
-            kind, task, sections = _setting(setting, str(path))
+            kind, task, fields = _setting(setting, str(path))
 
             def make(features):
-                return kind.agent_view(task, sections, features, env=env)
+                return kind.agent_view(task, fields, features, env=env)
         elif env is not None:
             spec = _observation_spec(observation, f"{path}: observation")
 
@@ -272,14 +272,14 @@ def load_agent(folder: str | Path, learner: str, seed: int) -> MLRLAgent:
         raise ResultsError(f"{folder}: a sweep's results (an agent per point and seed); "
                            "load_agent reads the folder of one mlrl train")
     source = str(folder / CONFIG)
-    kind, task, sections = _setting(data, source)
+    kind, task, fields = _setting(data, source)
     cfg = _learner(data, learner, source)
     path, saved = _saved_agent(folder, learner, seed)
     row = saved.seed_row(seed)
     agent = MLRLAgent.__new__(MLRLAgent)
-    agent._build(cfg, seed, lambda features: kind.agent_view(task, sections, features,
+    agent._build(cfg, seed, lambda features: kind.agent_view(task, fields, features,
                                                              stream=saved.streams[row]),
-                 name=learner, setting=_setting_json(task, sections), task=task)
+                 name=learner, setting=_setting_json(task, fields), task=task)
     agent._restore(saved, row, path)
     return agent
 
@@ -304,9 +304,9 @@ def _saved_agent(folder: Path, learner: str, seed: int) -> tuple[Path, SavedAgen
                        f"{listed})")
 
 
-def _setting(data: dict, source: str) -> tuple[TaskKind, Any, dict]:
-    """A config's task kind (through the registry), its task and its sections of that kind,
-    each validated by the kind's own model."""
+def _setting(data: dict, source: str) -> tuple[TaskKind, Any, Any]:
+    """A config's task kind (through the registry), its task and its fields of that kind
+    (`experiment_fields`, None if the kind has none), each validated by the kind's own model."""
     task = data.get("task")
     if not isinstance(task, dict):
         raise ConfigError(f"{source}: task: expected a mapping with a kind")
@@ -314,15 +314,16 @@ def _setting(data: dict, source: str) -> tuple[TaskKind, Any, dict]:
         raise ConfigError(f"{source}: task.kind: {task.get('kind')!r} is not a task kind "
                           f"({', '.join(tasks.names())})")
     kind = tasks.get(task["kind"])
-    sections = {name: validate(model, data[name], f"{source}: {name}")
-                for name, model in kind.sections.items() if data.get(name) is not None}
-    return kind, validate(kind.config_model, task, f"{source}: task"), sections
+    model = kind.experiment_fields
+    fields = None if model is None else validate(
+        model, {k: v for k, v in data.items() if k in model.model_fields}, source)
+    return kind, validate(kind.config_model, task, f"{source}: task"), fields
 
 
-def _setting_json(task, sections: dict) -> dict:
-    """What `_setting` reads back: the task and the sections as JSON, by field name."""
+def _setting_json(task, fields) -> dict:
+    """What `_setting` reads back: the task and the kind's fields as JSON, by field name."""
     return {"task": task.model_dump(mode="json"),
-            **{name: section.model_dump(mode="json") for name, section in sections.items()}}
+            **({} if fields is None else fields.model_dump(mode="json"))}
 
 
 def _learner(data: dict, learner: str, source: str) -> TDLearnerConfig:
