@@ -176,7 +176,7 @@ def test_every_registered_kind_is_complete(name):
     for model in kind.references:
         assert model.model_fields["kind"].annotation.__args__ == ("reference",)
         assert model.model_fields["target"].annotation.__args__
-    for method in ("components", "binning"):
+    for method in ("components", "binning", "agent_view"):
         assert getattr(type(kind), method) is not getattr(TaskKind, method), f"{name}.{method}"
     assert any(getattr(type(kind), m) is not getattr(TaskKind, m)
                for m in ("run_unit", "run_units")), f"{name}: neither run_unit nor run_units"
