@@ -208,7 +208,7 @@ def test_a_saved_and_reloaded_agent_is_the_same_and_chooses_the_same_actions(cli
     _same_agent(agent, again)        # and they learned the same
 
 
-def test_an_agent_of_a_users_env_round_trips_given_its_env(tmp_path):
+def test_an_agent_of_a_users_env_round_trips_given_its_env(cliff, tmp_path):
     import gymnasium as gym
 
     env = gym.make("FrozenLake-v1")
@@ -218,6 +218,8 @@ def test_an_agent_of_a_users_env_round_trips_given_its_env(tmp_path):
     agent.save(tmp_path / "lake.npz")
     with pytest.raises(ConfigError, match="give the env"):
         MLRLAgent.load(tmp_path / "lake.npz")
+    with pytest.raises(ResultsError, match="not an agent saved by MLRLAgent.save"):
+        MLRLAgent.load(agent_paths(cliff)[0])       # a unit's agents: load_agent's
     again = MLRLAgent.load(tmp_path / "lake.npz", env=gym.make("FrozenLake-v1"))
     _same_agent(agent, again)
     transitions, actions = _continue(agent, env, 300, seed=1)

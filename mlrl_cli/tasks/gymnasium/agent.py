@@ -103,9 +103,12 @@ class MLRLAgent:
                                "results folder are read by mlrl_cli.load_agent)")
         # in JSON text of their own: write_agent sorts the keys of `meta`, and the order of a
         # layer's inputs (its strides) and of the observation's components is meaningful
-        cfg = validate(TDLearnerConfig, json.loads(meta["config"]), f"{path}: config")
-        setting = json.loads(meta["setting"])
-        observation = json.loads(meta["observation"])
+        try:
+            config, setting, observation = (json.loads(meta[k])
+                                            for k in ("config", "setting", "observation"))
+        except (TypeError, json.JSONDecodeError):
+            raise ResultsError(f"{path}: corrupt saved agent (its config is not JSON)") from None
+        cfg = validate(TDLearnerConfig, config, f"{path}: config")
         task = None
         if setting:
             kind, task, fields = _setting(setting, str(path))
