@@ -7,11 +7,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "mlrl_cli"
 MAX_PARAMETERS = 12
-EXEMPT = {
-    # learn_step and choose (20 and 14) are being rewritten by the Python-API engineer, who
-    # removes this exemption with them
-    "tasks/gymnasium/kernel.py",
-}
+EXEMPT: set[str] = set()
 
 
 def parameters(node: ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda) -> int:
