@@ -188,7 +188,8 @@ def write_agent(path: Path, agent: SavedAgent) -> None:
     arrays = {"learner": np.array(agent.learner), "seeds": np.asarray(agent.seeds, np.int64),
               "trials": np.array(agent.trials, np.int64),
               "streams": np.array(json.dumps(agent.streams)),
-              "meta": np.array(json.dumps(agent.meta, sort_keys=True))}
+              # in its order: a layer's inputs are ordered (the last component varies fastest)
+              "meta": np.array(json.dumps(agent.meta))}
     if agent.q is not None:
         arrays["q"], arrays["updates"] = agent.q, agent.updates
     with atomic_path(Path(path)) as tmp:

@@ -136,3 +136,15 @@ def test_a_saved_agent_is_numpy_alone(tmp_path):
     with np.load(mlrl_agents[0]) as z:       # what the docs of the results folder show
         assert z["q"].shape == z["updates"].shape and z["q"].dtype == np.float64
         assert int(z["trials"]) == 100 and len(z["seeds"]) == z["q"].shape[0]
+
+
+def test_a_saved_agents_layers_keep_their_inputs_in_order(tmp_path):
+    """meta's layers name their inputs in the config's order: the cells' layout depends on it."""
+    out = tmp_path / "run"     # the guiding inputs (neck, guided_u, cage_u) are not sorted
+    assert mlrl("train", GUIDING, "--out", out, "--set", "trials=1", "--set", "seeds=1",
+                "--set", "summary_window=1", timeout=600).returncode == 0
+    agent = next(a for a in map(read_agent, (out / AGENTS).glob("*.npz")) if a.learner == "mlrl")
+    import yaml
+    layers = yaml.safe_load((out / "config.yaml").read_text())["learners"]["mlrl"]["layers"]
+    assert [list(layer["inputs"]) for layer in agent.meta["layers"]] == \
+        [list(layer["inputs"]) for layer in layers]
