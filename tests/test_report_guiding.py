@@ -387,3 +387,17 @@ def test_the_claim_at_every_length_the_run_reached(tmp_path):
     res = load_results(folder)
     md, _ = guiding_section(res, "", redraw(res, tmp_path / "f"), tmp_path)
     assert "### The claim at every length the run reached" in "\n".join(md)
+
+
+def test_a_trained_agents_film_beside_the_figures_is_linked(tmp_path):
+    guiding, _ = write_guiding(tmp_path / "g", rates({"sarsa1": 0.1, "sarsa2": 0.15,
+                                                      "mlrl": 0.4}, seed=1))
+    res = load_results(guiding)
+    md_dir = tmp_path / "docs"
+    film = md_dir / "figures" / "guiding-paper" / "mlrl-trained-seed3.gif"
+    film.parent.mkdir(parents=True)
+    film.write_bytes(b"GIF89a")
+    md = "\n".join(guiding_section(res, "", redraw(res, film.parent), md_dir)[0])
+    assert "### A trained agent to watch" in md
+    assert "[MLRL, seed 3, greedy](figures/guiding-paper/mlrl-trained-seed3.gif)" in md
+    assert f"--agent {guiding} --learner mlrl --seed 3" in md

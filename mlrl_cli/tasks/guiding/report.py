@@ -313,8 +313,31 @@ def guiding_section(res: Results | None, why: str, drawn, md_dir: Path,
            f"{h}# The paper's claim: {cl.GUIDING_CLAIM}", "",
            verdict_table(list(verdicts.values())), "", *_guiding_conclusion(res, verdicts), "",
            f"{h}# The claim at every length the run reached", "",
-           *lengths_markdown(lengths, window, mlrl or "mlrl")]
+           *lengths_markdown(lengths, window, mlrl or "mlrl"),
+           *trained_films(res, md_dir, h)]
     return md, verdicts
+
+
+FILM = "{learner}-trained-seed{seed}.gif"
+"""A trained agent's film beside the run's figures, as `mlrl render --agent` writes it."""
+
+
+def trained_films(res: Results, md_dir: Path, h: str) -> list[str]:
+    """Links to the films of trained agents of this run found beside its figures, each with
+    the command that makes it (they are made by hand: an episode takes minutes to draw)."""
+    name = str(res.config.get("name", "guiding"))
+    films = sorted((md_dir / "figures" / name).glob(FILM.format(learner="*", seed="*")))
+    if not films:
+        return []
+    md = [f"{h}# A trained agent to watch", ""]
+    for film in films:
+        learner, _, seed = film.stem.partition("-trained-seed")
+        md += [f"[{display_name(learner)}, seed {seed}, greedy]({film.relative_to(md_dir).as_posix()}): "
+               f"`mlrl render configs/guiding/paper.yaml --agent {res.folder} --learner {learner} "
+               f"--seed {seed} --out {film.relative_to(md_dir.parent).as_posix()}`: the episode "
+               f"of seed {seed} (`env.reset(seed={seed})`) with the tables the agent had after "
+               f"its {res.budget(())[1]:,} trials, learning off.", ""]
+    return md
 
 
 def references_section(refs: Results | None, why: str, df: pd.DataFrame | None, h: str
