@@ -1,17 +1,133 @@
-"""The README's set-up commands and CI stay in step."""
+"""The README and the user guide: the README's set-up commands and CI stay in step, and every
+code block of README.md and docs/*.md runs.
+
+Blocks run page by page, in order, in a scratch folder that sees the repository's configs/ and
+benchmarks/ (a page's later block reads what an earlier one wrote). `bash` blocks run their
+commands with this interpreter's `mlrl`; `python` blocks run in a fresh interpreter; `yaml`
+blocks are configs, validated by the models and by the committed JSON Schema.
+
+A bash block may say how the tests run it, in a line `# in the tests: ...`:
+  - `--set k=v ...`: each `mlrl train` and `mlrl sweep` of the block gets these overrides (the
+    same command, made cheap: fewer seeds and trials);
+  - `not run (why)`: the block is not run, for the reason given (the suite itself, a cluster).
+Creating a venv and installing are left out of a block's commands: the tests run in one.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import shlex
+import subprocess
+import sys
 from pathlib import Path
 
+import jsonschema
+import pytest
+import yaml
+
+from mlrl_cli.config import SweepConfig, load_experiment
+from mlrl_cli.schema import validate
+
 ROOT = Path(__file__).resolve().parents[1]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+BLOCK = re.compile(r"^```(\w*)\n(.*?)^```", re.S | re.M)
+MARK = "# in the tests:"
+README_LIMIT = 8000
+
+
+def blocks(page: Path) -> list[tuple[str, str]]:
+    return [(lang, body) for lang, body in BLOCK.findall(page.read_text())]
 
 
 def _commands():
-    text = (ROOT / "README.md").read_text()
-    blocks = text.split("```bash\n")[1:3]
-    return [next(line for line in b.splitlines() if not line.startswith("#")) for b in blocks]
+    bash = [body for lang, body in blocks(ROOT / "README.md") if lang == "bash"][:2]
+    return [next(line for line in b.splitlines() if not line.startswith("#")) for b in bash]
 
 
 def test_ci_runs_exactly_the_readme_test_command():
     main_job, test_job = _commands()
     assert "pip install -e ." in main_job and "mlrl train configs/capture/paper.yaml" in main_job
-    assert "pytest" in test_job
+    assert test_job == ("python3 -m venv .venv && .venv/bin/pip install -q -e '.[test]' && "
+                        ".venv/bin/python -m pytest -q")
     assert test_job in (ROOT / ".ci/run").read_text().splitlines()
+
+
+def test_the_readme_is_short_and_links_every_page_of_the_guide():
+    text = (ROOT / "README.md").read_text()
+    assert len(text) <= README_LIMIT, f"README.md: {len(text)} characters, limit {README_LIMIT}"
+    for page in PAGES[1:]:
+        assert f"(docs/{page.name})" in text, f"README.md does not link docs/{page.name}"
+
+
+def test_every_block_has_a_language_the_tests_run():
+    for page in PAGES:
+        for lang, body in blocks(page):
+            assert lang in ("bash", "python", "yaml"), f"{page.name}: a ```{lang} block"
+
+
+def shell_commands(body: str) -> list[str] | None:
+    """The commands the tests run for a bash block (None: not run, and why is in its mark)."""
+    mark = next((l[len(MARK):].strip() for l in body.splitlines() if l.startswith(MARK)), "")
+    if mark.startswith("not run"):
+        assert re.match(r"not run \(.{10,}\)", mark), f"say why a block is not run: {mark!r}"
+        return None
+    extra = shlex.split(mark)
+    assert all(a == "--set" or "=" in a for a in extra), f"a mark is --set overrides: {mark!r}"
+    out = []
+    for line in body.splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        for command in line.split("&&"):
+            words = shlex.split(command)
+            if words[:3] == ["python3", "-m", "venv"] or "install" in words[1:2]:
+                continue    # the tests run in an installed venv
+            words[0] = words[0].removeprefix(".venv/bin/")
+            if words[0] == "mlrl":
+                words = [sys.executable, "-m", "mlrl_cli", *words[1:],
+                         *(extra if words[1] in ("train", "sweep") else [])]
+            out.append(shlex.join(words))
+    return out
+
+
+def check_yaml(body: str, folder: Path) -> None:
+    data = yaml.safe_load(body)
+    which = "sweep" if "base" in data else "experiment"
+    jsonschema.validate(data, json.loads((ROOT / f"docs/schema/{which}.json").read_text()))
+    if which == "sweep":
+        validate(SweepConfig, data, "a sweep block")
+    else:
+        path = folder / "block.yaml"
+        path.write_text(body)
+        load_experiment(path)
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+def test_every_code_block_runs(page, tmp_path):
+    for name in ("configs", "benchmarks"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    for lang, body in blocks(page):
+        if lang == "yaml":
+            check_yaml(body, tmp_path)
+        elif lang == "python":
+            res = subprocess.run([sys.executable, "-c", body], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=600)
+            assert res.returncode == 0, f"{page.name}: python block failed:\n{res.stderr[-2000:]}"
+        elif lang == "bash":
+            for command in shell_commands(body) or []:
+                res = subprocess.run(command, shell=True, cwd=tmp_path, capture_output=True,
+                                     text=True, env=env, timeout=600)
+                assert res.returncode == 0, \
+                    f"{page.name}: `{command}` failed:\n{res.stderr[-2000:]}"
+
+
+def test_a_marked_block_runs_the_same_commands_made_cheap():
+    body = ("# in the tests: --set seeds=2\n"
+            "python3 -m venv .venv && .venv/bin/pip install -e . && .venv/bin/mlrl train c.yaml"
+            " && .venv/bin/mlrl plot results/c\n")
+    assert shell_commands(body) == [
+        shlex.join([sys.executable, "-m", "mlrl_cli", "train", "c.yaml", "--set", "seeds=2"]),
+        shlex.join([sys.executable, "-m", "mlrl_cli", "plot", "results/c"])]
+    assert shell_commands("# in the tests: not run (it needs a Dask cluster)\nmlrl sweep s\n") is None
+    with pytest.raises(AssertionError):
+        shell_commands("# in the tests: not run\nmlrl train c.yaml\n")
