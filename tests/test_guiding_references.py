@@ -23,8 +23,9 @@ CX, CY = TASK.centre
 
 
 class ObservationOnly:
-    """A real GuidingEnv behind a wall: reset and step, nothing else. Whoever reaches for the
-    simulator (`world`, `estimates`, ...) through it fails."""
+    """A real GuidingEnv behind a wall: reset, step, close and its random stream (saved with
+    the agent, so that a run can go on), what every Gymnasium env offers; nothing else.
+    Whoever reaches for the simulator (`world`, `estimates`, ...) through it fails."""
 
     def __init__(self, task):
         self._env = GuidingEnv(task)
@@ -34,6 +35,13 @@ class ObservationOnly:
 
     def step(self, action):
         return self._env.step(action)
+
+    def close(self):
+        self._env.close()
+
+    @property
+    def np_random(self):
+        return self._env.np_random
 
     def __getattr__(self, name):
         raise AttributeError(f"the learner reached for env.{name}")
@@ -81,7 +89,7 @@ def test_oracle_herds_by_the_true_poses():
     env = aligned
     w = env.world
     w.guided.body.position = (g.x + 0.5, g.y)
-    w.guided.sync()
+    w.state[0]["guided_x"] = g.x + 0.5            # the world's state, as a step would read it
     oracle = Oracle(ORACLE)
     actions = [oracle.act(env) for _ in range(ORACLE.search_patience)]
     assert actions == [SEARCH_GUIDED] * (ORACLE.search_patience - 1) + [TOWARD]

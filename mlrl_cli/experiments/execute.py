@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
-import signal
-import sys
 import threading
 import traceback
 from dataclasses import dataclass, field
@@ -15,9 +13,10 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
 
 from mlrl_cli.errors import ConfigError
 from mlrl_cli import tasks
+from mlrl_cli.experiments.pool import WorkerKilled, WorkerPool
 from mlrl_cli.experiments.runner import (Job, Unit, by_kind, compute_job, plan_jobs,
                                          read_window_rates, run_job, write_job)
-from mlrl_cli.results import is_complete, remove_stale_temporaries
+from mlrl_cli.results import remove_stale_temporaries, unit_trials
 
 
 @dataclass
@@ -27,6 +26,7 @@ class Outcome:
     done: int = 0
     failed: list[tuple[Unit, str]] = field(default_factory=list)
     interrupted: bool = False
+    continued: int = 0       # units continued from their saved agents
     rates: list = field(default_factory=list)   # per-seed window rates of the units (columns):
     # those run, as they return them; those skipped, read back from their parts
 
@@ -38,6 +38,8 @@ def _warm_up(units: list[Unit]) -> None:
 
 
 def _last_line(exc: BaseException) -> str:
+    if isinstance(exc, WorkerKilled):    # says all there is: "worker killed by SIGSEGV"
+        return str(exc)
     text = "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()
     return text[-1] if text else type(exc).__name__
 
@@ -53,36 +55,6 @@ def connect(scheduler: str):
     except (OSError, TimeoutError, ValueError) as e:
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise ConfigError(f"--scheduler {scheduler}: cannot reach a Dask scheduler ({reason})") from None
-
-
-def make_executor(workers: int, client, queue=None):
-    """Local processes, or the same units on a Dask cluster via its concurrent.futures API."""
-    if client is not None:
-        return client.get_executor(pure=False)
-    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(),
-                                  initializer=_init_local_worker, initargs=(queue,))
-
-
-def _mp_context():
-    """fork on Linux: workers inherit the compiled kernels (elsewhere fork is unsafe, and
-    spawned workers load the kernels from numba's cache)."""
-    import multiprocessing as mp
-
-    return mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-
-
-_PROGRESS = None  # in a local worker: the queue its units report finished trials to
-
-
-def _init_local_worker(queue) -> None:
-    global _PROGRESS
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    _PROGRESS = queue
-
-
-def _run_reporting(job: Job, out: str):
-    """run_job in a local worker, telling the parent of trials as they finish."""
-    return run_job(job, out, on_trials=lambda n: _PROGRESS.put((job.name, n)))
 
 
 class _TrialCounter:
@@ -108,15 +80,6 @@ class _TrialCounter:
             rest = job.n_trials - self.reported.pop(job.name, 0)
         self.progress.advance(self.bar, rest)
 
-    def drain(self, queue) -> None:
-        while (item := queue.get()) is not None:
-            self.report(*item)
-
-
-def _stop_now(executor) -> None:
-    """Ctrl-C: end the local workers mid-unit (their unfinished parts were never renamed)."""
-    for process in list((getattr(executor, "_processes", None) or {}).values()):
-        process.terminate()
 
 
 def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outcome: Outcome):
@@ -135,7 +98,8 @@ def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outc
         try:
             for job in jobs:
                 try:
-                    tables = compute_job(job, lambda n, name=job.name: counter.report(name, n))
+                    tables = compute_job(job, str(out),
+                                         lambda n, name=job.name: counter.report(name, n))
                 except Exception as e:  # a failing job must not stop the others
                     finished(job, None, e)
                     continue
@@ -148,26 +112,80 @@ def _run_here(jobs: list[Job], out: Path, counter: _TrialCounter, finished, outc
             report(job, write)
 
 
+def _run_local(jobs: list[Job], out: Path, workers: int, counter: _TrialCounter, finished,
+               outcome: Outcome) -> None:
+    """The jobs on local worker processes (WorkerPool: a dead worker costs only its own job,
+    retried once). Ctrl-C ends the workers at once: finished units are on disk, unfinished
+    parts were never renamed."""
+    pool = WorkerPool(workers, run_job, (str(out.resolve()),))
+    try:
+        pool.run(jobs, lambda job, n: counter.report(job.name, n), finished)
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+
+
+def _run_dask(jobs: list[Job], out: Path, client, finished, outcome: Outcome) -> None:
+    """The jobs on a Dask cluster, through its concurrent.futures API: a lost worker's tasks
+    are distributed's to retry."""
+    executor = client.get_executor(pure=False)
+    futures = {executor.submit(run_job, job, str(out.resolve())): job for job in jobs}
+    try:
+        for fut in cf.as_completed(futures):
+            try:
+                finished(futures[fut], fut.result(), None)
+            except Exception as e:  # noqa: BLE001 - a failing job must not stop the others
+                finished(futures[fut], None, e)
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+        for fut in futures:
+            fut.cancel()
+        return
+    executor.shutdown(wait=True)
+
+
+def trials_on_disk(units: list[Unit], out: Path) -> dict[str, int]:
+    """The trials each unit has done already (by name; absent: none). A unit done to more
+    trials than its config asks is refused in one line: a run only ever adds trials."""
+    done = {}
+    for unit in units:
+        n = unit_trials(out, unit.name)
+        if n > unit.point.config.trials:
+            raise ConfigError(f"trials: {unit.point.config.trials} is fewer than the {n} already "
+                              f"in {out} ({unit.describe()}); a run only adds trials: use "
+                              "another --out")
+        if n:
+            done[unit.name] = n
+    return done
+
+
 def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
-            console: Console | None = None) -> Outcome:
-    """Run the units not yet on disk; `client`, a Dask client, runs them on its cluster."""
+            console: Console | None = None, done: dict[str, int] | None = None) -> Outcome:
+    """Run the units not yet on disk to their config's trials, continuing those done to fewer
+    (`done`, trials_on_disk's, read before the folder was claimed); `client`, a Dask client,
+    runs them on its cluster."""
     console = console or Console(stderr=True)
     remove_stale_temporaries(out)
-    todo = [u for u in units if not is_complete(out, u.name)]
+    done = trials_on_disk(units, out) if done is None else done
+    todo = [u for u in units if done.get(u.name, 0) != u.point.config.trials]
     names = {u.name for u in todo}
     outcome = Outcome(total=len(units), skipped=len(units) - len(todo),
                       rates=[read_window_rates(u, out) for u in units if u.name not in names])
     if outcome.skipped:
         console.print(f"[dim]{outcome.skipped} of {len(units)} units already complete, skipped[/]")
+    continued = sorted({done[u.name] for u in todo if u.name in done})
+    outcome.continued = sum(u.name in done for u in todo)
+    if outcome.continued:
+        console.print(f"{outcome.continued} of {len(units)} units continued from their saved "
+                      f"agents (from {', '.join(f'{n:,}' for n in continued)} trials)")
     if not todo:
         return outcome
     _warm_up(todo)
-    jobs = plan_jobs(todo)
+    jobs = plan_jobs(todo, done)
     columns = [TextColumn("[progress.description]{task.description}"), BarColumn(),
                MofNCompleteColumn(), TextColumn("trials"), TimeElapsedColumn(),
                TextColumn("ETA"), TimeRemainingColumn()]
     with Progress(*columns, console=console, transient=False) as progress:
-        bar = progress.add_task(f"units 0/{len(todo)}", total=sum(u.n_trials for u in todo))
+        bar = progress.add_task(f"units 0/{len(todo)}", total=sum(j.n_trials for j in jobs))
         counter = _TrialCounter(progress, bar)
 
         def finished(job: Job, done, error: BaseException | None):
@@ -179,38 +197,17 @@ def execute(units: list[Unit], out: Path, *, workers: int = 2, client=None,
                     outcome.done += 1
                     outcome.rates.append(rates)
                 else:
-                    outcome.failed.append((unit, _last_line(unit_error)))
-                    progress.console.print(f"[red]failed:[/] {unit.describe()}: "
-                                           f"{_last_line(unit_error)}")
+                    message = _last_line(unit_error)
+                    if all(message != m for _, m in outcome.failed):  # each error said once
+                        progress.console.print(f"[red]failed:[/] {unit.describe()}: {message}")
+                    outcome.failed.append((unit, message))
             counter.end(job)
             progress.update(bar, description=f"units {outcome.done + len(outcome.failed)}/{len(todo)}")
 
         if workers == 1 and client is None:
             _run_here(jobs, out, counter, finished, outcome)
-            return outcome
-
-        queue = None
-        if client is None:  # local workers report trials as they go; Dask ones per job
-            queue = _mp_context().Queue()
-            threading.Thread(target=counter.drain, args=(queue,), daemon=True).start()
-        executor = make_executor(workers, client, queue)
-        task = run_job if client is not None else _run_reporting
-        futures = {executor.submit(task, job, str(out.resolve())): job for job in jobs}
-        try:
-            for fut in cf.as_completed(futures):
-                job = futures[fut]
-                try:
-                    finished(job, fut.result(), None)
-                except Exception as e:
-                    finished(job, None, e)
-        except KeyboardInterrupt:
-            # Stop at once: completed units are on disk, unfinished parts were never renamed.
-            # The pool is not shut down gracefully; the caller exits the process right away.
-            outcome.interrupted = True
-            if client is None:
-                _stop_now(executor)
-            return outcome
-        executor.shutdown(wait=True)
-        if queue is not None:
-            queue.put(None)  # ends the drain thread
+        elif client is None:
+            _run_local(jobs, out, workers, counter, finished, outcome)
+        else:
+            _run_dask(jobs, out, client, finished, outcome)
     return outcome
