@@ -67,7 +67,7 @@ def plot(
                     out_console.print(extra.console)
         with writable(out):
             drawn = drawing.result()
-            files = write_summary(res, df, extras, out, title, kind.rate)
+            files = write_summary(res, df, extras, out, title, kind.rate, trial=kind.trial)
     out_console.file.write(tables.get())
     out_console.file.flush()
     for note in res.notes + drawn.notes:

@@ -1,10 +1,7 @@
 """The gymnasium task kind through the real CLI: train and plot, the same bytes whatever the
-executor, one-line errors with exit code 2, and the README's Python API block."""
+executor, and one-line errors with exit code 2. The Python API block of docs/gymnasium.md runs in
+tests/test_readme.py, with every code block of the guide."""
 from __future__ import annotations
-
-import re
-import subprocess
-import sys
 
 import pandas as pd
 import pytest
@@ -90,13 +87,3 @@ def test_bad_gymnasium_configs_are_one_line_and_exit_2(tmp_path, args, needle):
     assert res.returncode == 2
     assert needle in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert "Traceback" not in res.stderr and not (tmp_path / "x").exists()
-
-
-def test_the_readme_python_api_block_runs_as_written(tmp_path):
-    text = (ROOT / "README.md").read_text()
-    section = text.split("## Python API", 1)[1]
-    block = re.search(r"```python\n(.*?)```", section, re.S).group(1)
-    res = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True,
-                         cwd=tmp_path, timeout=300)
-    assert res.returncode == 0, res.stderr
-    assert res.stdout.strip(), "the block prints what it shows"

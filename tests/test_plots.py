@@ -370,6 +370,70 @@ def test_guiding_results_get_the_success_rate_figure(tmp_path):
     np.testing.assert_allclose(y, independent_moving_average(success["mlrl"], 50).mean(axis=0))
 
 
+GYM_TD = {"kind": "td", "layers": [{"inputs": {"row": 4, "col": 12}}]}
+
+
+def gym_results(folder: Path, success: dict[str, np.ndarray], trials=40, window=10) -> Path:
+    """A Gymnasium results folder of learners named as a user names them."""
+    cfg = {"name": "cliff", "task": {"kind": "gymnasium", "id": "CliffWalking-v1",
+                                     "observation": {"row": 4, "col": 12}},
+           "learners": {n: GYM_TD for n in success}, "seeds": 6, "trials": trials,
+           "summary_window": window}
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    write_parts(folder / "trials.parquet", trials_frame(success))
+    return folder
+
+
+def svg_text(path: Path) -> str:
+    """The words of an SVG figure drawn with svg.fonttype 'none' (text kept as text)."""
+    import re
+    return " ".join(re.findall(r">([^<>]+)</text>", path.read_text()))
+
+
+def test_gymnasium_figures_say_episode_throughout_with_one_band_kept_within_its_range(tmp_path):
+    import matplotlib
+    from mlrl_cli.tasks.gymnasium import figures as gym_fig
+
+    # rare successes with 6 seeds: mean - std runs below 0 where a seed's window has none
+    success = random_success(trials=40, rates={"sarsa": 0.05, "q_learning": 0.1, "mlrl": 0.9})
+    res = load_results(gym_results(tmp_path / "r", success))
+    with matplotlib.rc_context({"svg.fonttype": "none"}):
+        rate = gym_fig.success_rate(res, (), 10, tmp_path / "rate", ("svg",))
+        ret = gym_fig.episode_return(res, (), 10, tmp_path / "return", ("svg",))
+    for drawn in (rate, ret):
+        words = svg_text(drawn.paths[0])
+        assert "trial" not in words, words
+        for phrase in ("episodes completed", "10-episode moving average", "40 episodes",
+                       "band: ±1 std over seeds"):
+            assert phrase in words, (phrase, words)
+        # the config's names, all of them: not mlrl as 'MLRL' beside sarsa and q_learning
+        assert drawn.labels == {"sarsa": "sarsa", "q_learning": "q_learning", "mlrl": "mlrl"}
+    clipped = 0
+    for name, arr in success.items():
+        ma = independent_moving_average(arr, 10)
+        m, s = ma.mean(axis=0), ma.std(axis=0, ddof=1)
+        lo, hi = rate.bands[name]
+        np.testing.assert_allclose(lo, np.maximum(m - s, 0.0), atol=1e-12)
+        np.testing.assert_allclose(hi, np.minimum(m + s, 1.0), atol=1e-12)
+        clipped += int((m - s < 0).sum() + (m + s > 1).sum())
+        # the return (1 a success, -1 otherwise here) has no range: its band is m ± std
+        r = independent_moving_average(np.where(arr, 1.0, -1.0), 10)
+        lo, hi = ret.bands[name]
+        np.testing.assert_allclose(hi - r.mean(axis=0), r.std(axis=0, ddof=1), atol=1e-12)
+        np.testing.assert_allclose(r.mean(axis=0) - lo, r.std(axis=0, ddof=1), atol=1e-12)
+    assert clipped > 0, "the data should have put a band outside [0, 1]"
+
+
+def test_legends_name_learners_one_way():
+    from mlrl_cli.plots.names import legend_names
+
+    assert legend_names(["sarsa1", "mlrl", "reference1"]) == {
+        "sarsa1": "SARSA1", "mlrl": "MLRL", "reference1": "Reference 1"}
+    assert legend_names(["sarsa", "q_learning", "mlrl"]) == {
+        "sarsa": "sarsa", "q_learning": "q_learning", "mlrl": "mlrl"}
+
+
 def test_dominance_summary_averages_cells_then_seeds(tmp_path):
     d1 = random_d1()
     res = load_results(write_results(tmp_path / "r", random_success(), d1=d1))

@@ -111,8 +111,10 @@ def test_every_code_block_runs(page, tmp_path):
         if lang == "yaml":
             check_yaml(body, tmp_path)
         elif lang == "python":
-            res = subprocess.run([sys.executable, "-c", body], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=600)
+            res = subprocess.run([sys.executable, "-c", body], cwd=tmp_path, capture_output=True,
+                                 text=True, env=env, timeout=600)
             assert res.returncode == 0, f"{page.name}: python block failed:\n{res.stderr[-2000:]}"
+            assert res.stdout.strip(), f"{page.name}: a python block prints what it shows"
         elif lang == "bash":
             for command in shell_commands(body) or []:
                 res = subprocess.run(command, shell=True, cwd=tmp_path, capture_output=True,

@@ -69,7 +69,8 @@ def figure_jobs(res: Results, out: Path, formats: tuple[str, ...]) -> dict:
     for dotted in res.swept:
         stem = f"{SWEEP_STEM}{dotted}"
         jobs[stem] = partial(late_rate_sweep, res, dotted, summary_window(res), out / stem,
-                             formats, rate=kind.rate, labels=kind.field_labels)
+                             formats, rate=kind.rate, labels=kind.field_labels,
+                             trial=kind.trial)
     return jobs
 
 

@@ -20,7 +20,7 @@ from matplotlib.ticker import FuncFormatter, MaxNLocator
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.drawn import Curves, SweepCurves
 from mlrl_cli.plots.load import PointKey, Results
-from mlrl_cli.plots.names import Labels, display_name, field_label, first_line, short_name
+from mlrl_cli.plots.names import Labels, field_label, first_line, legend_names, short_name
 from mlrl_cli.plots.tables import late_rates_at
 
 STYLE = {
@@ -40,6 +40,19 @@ def colour(learner: str, order: list[str]) -> str:
         return COLOURS[learner]
     cycle = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     return cycle[order.index(learner) % len(cycle)] if learner in order else cycle[0]
+
+
+BAND = "±1 std over seeds"
+"""The band of every learning curve (the spec's, for the capture rate: the standard deviation
+over runs, ddof = 1), cut to the quantity's range where it has one (a rate's [0, 1]): the
+spread of the seeds, not an interval of their mean (the tables' bootstrap intervals are that)."""
+
+
+def std_band(mean: np.ndarray, std: np.ndarray,
+             within: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """mean ± std, cut to `within` (the quantity's range) if given."""
+    lo, hi = mean - std, mean + std
+    return (lo, hi) if within is None else (np.maximum(lo, within[0]), np.minimum(hi, within[1]))
 
 
 def _plotted(ax, names) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -67,15 +80,19 @@ def save(fig: Figure, out_base: Path, formats: tuple[str, ...]) -> list[Path]:
 
 def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
                     formats: tuple[str, ...], quantity: str, fig_name: str, title: str,
-                    label=display_name) -> Curves:
+                    label=None, trial: str = "trial") -> Curves:
     """`quantity` (mean success over seeds) as a `window`-trial moving average per learner,
-    ±1 std over seeds as a band, references as dotted levels; `title`: what was run."""
+    ±1 std over seeds as a band (BAND), references as dotted levels; `title`: what was run;
+    `label(name, shown)`: a learner's legend entry, given its name and legend_names' (default
+    the latter); `trial`: what the kind calls a trial (TaskKind.trial: a Gymnasium episode)."""
     runs = res.runs[point]
     order = res.learner_names()
+    shown = legend_names(order)
+    label = label or (lambda name, text: text)
     refs = [n for n in res.references() if n in runs]
     n_trials = min(r.n_trials for r in runs.values())
     used = min(window, n_trials)
-    note = "" if used == window else f" (shortened from {window:,}: only {n_trials:,} trials)"
+    note = "" if used == window else f" (shortened from {window:,}: only {n_trials:,} {trial}s)"
     bands = {}
     with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=(6.4, 3.8))
@@ -85,34 +102,35 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
             x, m, s = x[:n_trials - used + 1], m[:n_trials - used + 1], s[:n_trials - used + 1]
             c = colour(name, order)
             # a short curve (a window as long as the run) would be invisible without markers
-            (line,) = ax.plot(x, m, color=c, label=label(name),
+            (line,) = ax.plot(x, m, color=c, label=label(name, shown[name]),
                               marker="o" if len(x) < 50 else None, markersize=3,
                               clip_on=len(x) >= 50)
             line.set_gid(name)
             if np.isfinite(s).any():
-                ax.fill_between(x, m - s, m + s, color=c, alpha=0.18, linewidth=0,
+                lo, hi = std_band(m, s, (0.0, 1.0))
+                ax.fill_between(x, lo, hi, color=c, alpha=0.18, linewidth=0,
                                 rasterized=True)   # vector files stay small
-                bands[name] = (m - s, m + s)
+                bands[name] = (lo, hi)
         references = {}
         for name in refs:
             level = runs[name].level
             references[name] = level
             line = ax.axhline(level, color=colour(name, order), linestyle=":", linewidth=1.6,
-                              label=f"{display_name(name)} ({level:.3f})")
+                              label=f"{label(name, shown[name])} ({level:.3f})")
             line.set_gid(name)
         ax.set_xlim(0, n_trials)
         ax.xaxis.set_major_locator(MaxNLocator(nbins=8, integer=True))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))
-        ax.set_xlabel("trials completed")
-        ax.set_ylabel(f"{quantity} [fraction of trials]")
+        ax.set_xlabel(f"{trial}s completed")
+        ax.set_ylabel(f"{quantity} [fraction of {trial}s]")
         low, high = ax.get_ylim()
-        # a rate; the band may reach past it. A little room below 0 and above 1 keeps a line
-        # that stays at 0 (or 1) in sight instead of under the axis.
+        # a rate, and so is its band. A little room below 0 and above 1 keeps a line that stays
+        # at 0 (or 1) in sight instead of under the axis.
         pad = 0.02 * (min(high, 1.0) - max(low, 0.0))
         ax.set_ylim(max(low, -pad), min(high, 1.0 + pad))
-        dotted = "; dotted: references (mean over all trials)" if refs else ""
-        ax.set_title(f"{fig_name}{quantity.capitalize()}, {used:,}-trial moving average{note}\n"
-                     f"{title}\nband: ±1 std over seeds{dotted}")
+        dotted = f"; dotted: references (mean over all {trial}s)" if refs else ""
+        ax.set_title(f"{fig_name}{quantity.capitalize()}, {used:,}-{trial} moving average{note}\n"
+                     f"{title}\nline: mean over seeds; band: {BAND}, within [0, 1]{dotted}")
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
         lines = _plotted(ax, [n for n in runs if n not in refs])
         labels = {ln.get_gid(): ln.get_label() for ln in ax.get_lines() if ln.get_gid() in runs}
@@ -123,10 +141,10 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
 def late_rate_sweep(res: Results, dotted: str, window: int, out_base: Path,
                     formats: tuple[str, ...] = ("png",),
                     settings: st.BootstrapSettings = st.BOOTSTRAP, *, rate: str,
-                    labels: Labels) -> SweepCurves:
+                    labels: Labels, trial: str = "trial") -> SweepCurves:
     """The rate (the kind's `rate`) over the last `window` trials against one swept field, one
     line per learner with its bootstrap confidence interval over seeds; other swept fields are
-    pooled; `labels`: the kind's names of its fields."""
+    pooled; `labels`: the kind's names of its fields; `trial`: its word for a trial."""
     values = list({p[res.swept.index(dotted)] for p in res.runs})
     try:
         values.sort()
@@ -136,6 +154,7 @@ def late_rate_sweep(res: Results, dotted: str, window: int, out_base: Path,
     # non-numeric values (e.g. a learner's target) stand at evenly spaced positions
     where = {v: (float(v) if numeric else float(i)) for i, v in enumerate(values)}
     order = res.learner_names()
+    shown = legend_names(order)
     refs = set(res.references())
     lines, intervals = {}, {}
     with matplotlib.rc_context(STYLE):
@@ -155,7 +174,7 @@ def late_rate_sweep(res: Results, dotted: str, window: int, out_base: Path,
             c = colour(name, order)
             style = dict(linestyle=":", marker="s", markersize=3.5) if name in refs else \
                 dict(linestyle="-", marker="o", markersize=3.5)
-            (line,) = ax.plot(xs, ys, color=c, label=display_name(name), **style)
+            (line,) = ax.plot(xs, ys, color=c, label=shown[name], **style)
             line.set_gid(name)
             ax.fill_between(xs, lo, hi, color=c, alpha=0.15, linewidth=0)
             intervals[name] = (lo, hi)
@@ -164,12 +183,12 @@ def late_rate_sweep(res: Results, dotted: str, window: int, out_base: Path,
         elif min(values) > 0 and len(values) > 2 and max(values) / min(values) >= 10:
             ax.set_xscale("log")
         ax.set_xlabel(field_label(dotted, labels))
-        ax.set_ylabel(f"{rate}, last {window:,} trials [fraction of trials]")
+        ax.set_ylabel(f"{rate}, last {window:,} {trial}s [fraction of {trial}s]")
         others = [s for s in res.swept if s != dotted]
         pooled = f"; pooled over {', '.join(others)}" if others else ""
         seeds, trials = res.budget(next(iter(res.runs)))
         ax.set_title(f"Late {rate} against {short_name(dotted, labels)}\n{res.kind} task, "
-                     f"{seeds} seeds, {trials:,} trials per point; "
+                     f"{seeds} seeds, {trials:,} {trial}s per point; "
                      f"band: {settings.confidence_level:.0%} bootstrap CI over seeds{pooled}")
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
         lines = _plotted(ax, order)

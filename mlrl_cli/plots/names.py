@@ -26,6 +26,15 @@ def display_name(learner: str) -> str:
     return NAMES.get(learner, learner)
 
 
+def legend_names(learners) -> dict[str, str]:
+    """How a results folder's figures name its learners, one way for all of them: the paper's
+    names (NAMES) when every learner has one, else each as its config names it (a Gymnasium
+    run's `sarsa`, `q_learning` and `mlrl`, not `sarsa`, `q_learning` and `MLRL`)."""
+    learners = list(learners)
+    paper = all(n in NAMES for n in learners)
+    return {n: NAMES[n] if paper else n for n in learners}
+
+
 def field_label(dotted: str, labels: Labels) -> str:
     return labels.get(dotted, (dotted, dotted))[1]
 
@@ -45,11 +54,12 @@ def suffix(res: Results, point: PointKey) -> str:
 
 
 def run_title(res: Results, point: PointKey, parts: list[str] = (), shown=(),
-              labels: Labels | None = None) -> str:
-    """What was run: task, a kind's `parts` (the capture task's σ²), seeds, trials, and the
-    sweep point's other fields (those not `shown` in the parts)."""
+              labels: Labels | None = None, trial: str = "trial") -> str:
+    """What was run: task, a kind's `parts` (the capture task's σ²), seeds, trials (in the
+    kind's word for one: TaskKind.trial), and the sweep point's other fields (those not
+    `shown` in the parts)."""
     seeds, trials = res.budget(point)
-    out = [f"{res.kind} task", *parts, f"{seeds} seeds", f"{trials:,} trials"]
+    out = [f"{res.kind} task", *parts, f"{seeds} seeds", f"{trials:,} {trial}s"]
     extra = [f"{short_name(k, labels or {})} = {fmt_value(v)}" for k, v in zip(res.swept, point)
              if k not in shown]
     return ", ".join(out + extra)

@@ -22,15 +22,16 @@ STATS = ("first", "last", "auc")
 
 
 def definitions(res: Results, rate: str,
-                settings: st.BootstrapSettings = st.BOOTSTRAP) -> list[str]:
-    """What the table's columns are; `rate` is what the kind calls its rate (TaskKind.rate)."""
+                settings: st.BootstrapSettings = st.BOOTSTRAP, trial: str = "trial") -> list[str]:
+    """What the table's columns are; `rate` and `trial` are what the kind calls its rate and
+    a trial (TaskKind.rate, TaskKind.trial)."""
     window = summary_window(res)
     mlrl = mlrl_learner(res)
     out = [
         f"- first, last: the {rate} of a seed (its mean success) over its first / last "
-        f"{window:,} trials, then the mean over seeds.",
+        f"{window:,} {trial}s, then the mean over seeds.",
         f"- auc: the normalised area under the learning curve: the {rate} of a seed over all "
-        "its trials, then the mean over seeds.",
+        f"its {trial}s, then the mean over seeds.",
         f"- [low, high]: {settings.confidence_level:.0%} percentile bootstrap interval over seeds "
         f"(scipy.stats.bootstrap, {settings.n_resamples:,} resamples, random state "
         f"{settings.random_state}).",
@@ -131,7 +132,8 @@ def rich_table(head: list[str], rows: list[list[str]], title: str, left: int) ->
 
 
 def write_summary(res: Results, df: pd.DataFrame, extras: list, out: Path, title: str,
-                  rate: str, settings: st.BootstrapSettings = st.BOOTSTRAP) -> list[Path]:
+                  rate: str, settings: st.BootstrapSettings = st.BOOTSTRAP,
+                  trial: str = "trial") -> list[Path]:
     """summary.csv (every number), summary.md (the table with its definitions) and each of a
     kind's extra tables (TaskKind.summary_extras: a csv and a section of summary.md), in `out`."""
     out.mkdir(parents=True, exist_ok=True)
@@ -141,7 +143,7 @@ def write_summary(res: Results, df: pd.DataFrame, extras: list, out: Path, title
     df.to_csv(paths[0], index=False)
     head, rows = display_rows(df, res.swept, mlrl, window)
     text = [f"# {title}", "", f"Results: `{res.folder}`", "", markdown_table(head, rows), "",
-            *definitions(res, rate, settings), ""]
+            *definitions(res, rate, settings, trial), ""]
     for extra in extras:
         paths.append(out / extra.csv)
         extra.table.to_csv(paths[-1], index=False)

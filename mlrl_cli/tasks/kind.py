@@ -84,6 +84,8 @@ class TaskKind:
     `summary_window`), with the values it then gets."""
     rate: str = "success rate"
     """What the mean success of trials is called in tables and figures."""
+    trial: str = "trial"
+    """What one trial is called in summaries, tables and figures (a Gymnasium episode)."""
     field_labels: dict[str, tuple[str, str]] = {}
     """Swept task fields as figures name them: dotted field -> (short name, axis label)."""
     figure_stems: tuple[str, ...] = ()

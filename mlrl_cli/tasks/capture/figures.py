@@ -14,7 +14,7 @@ from matplotlib.patches import Wedge
 from mlrl_cli.plots.drawn import Curves
 from mlrl_cli.plots.figures import STYLE, learning_curves, save
 from mlrl_cli.plots.load import PointKey
-from mlrl_cli.plots.names import display_name, first_line, run_title
+from mlrl_cli.plots.names import first_line, legend_names, run_title
 from mlrl_cli.tasks.capture.config import FIELD_LABELS, RATE
 from mlrl_cli.plots import stats as st
 from mlrl_cli.tasks.capture.dominance import (EDGE_FRACTION, CaptureResults, region_curves,
@@ -35,7 +35,7 @@ def title(res: CaptureResults, point: PointKey) -> str:
 def capture_rate_moving_average(res: CaptureResults, point: PointKey, window: int, out_base: Path,
                                 formats: tuple[str, ...] = ("png",)) -> Curves:
     """Figs. 5 and 6: the capture rate (mean success over seeds) as a `window`-trial moving
-    average per learner, ±1 std over seeds as a band, references as dotted levels."""
+    average per learner, ±1 std over seeds as a band (the spec's), references as dotted levels."""
     fig = {2000: "Fig. 5. ", 200: "Fig. 6. "}.get(window, "")
     return learning_curves(res, point, window, out_base, formats, RATE, fig, title(res, point))
 
@@ -89,8 +89,9 @@ def first_layer_dominance(res: CaptureResults, point: PointKey, learner: str, ou
         cbar = fig.colorbar(mesh, ax=list(axes), location="right", shrink=0.9, aspect=18, pad=0.02)
         cbar.set_label("D₁, dominance of the first layer\n(blue: high, red: low)")
         seeds = len(dom.seeds)
-        fig.suptitle(f"Fig. 7. Dominance of {display_name(learner)}'s first layer (x, y), mean "
-                     f"over {seeds} seeds\n{title(res, point)}\n▲: the robot O; dashed: bounds "
+        name = legend_names(res.learner_names())[learner]
+        fig.suptitle(f"Fig. 7. Dominance of {name}'s first layer (x, y), mean over {seeds} seeds"
+                     f"\n{title(res, point)}\n▲: the robot O; dashed: bounds "
                      "of the regions 'near robot' and 'edge of sight' of the summary"
                      + ("; grey: never updated in any seed" if dom.known else ""),
                      fontsize=9.5)
@@ -134,7 +135,8 @@ def dominance_against_trials(res: CaptureResults, point: PointKey, learner: str,
         ax.legend(loc="lower left", fontsize=8)
         left_out = "cells never updated left out" if dom.known else \
             "cells never updated count as D₁ = 1 (these results do not tell them apart)"
-        fig.suptitle(f"D₁ against trials: {display_name(learner)}'s first layer by region, mean "
+        name = legend_names(res.learner_names())[learner]
+        fig.suptitle(f"D₁ against trials: {name}'s first layer by region, mean "
                      f"over {len(dom.seeds)} seeds, 95% bootstrap band\n{title(res, point)}; "
                      f"{left_out}", fontsize=9.5)
         paths = save(fig, out_base, formats)

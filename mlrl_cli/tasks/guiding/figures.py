@@ -7,7 +7,7 @@ from pathlib import Path
 from mlrl_cli.plots.drawn import Curves
 from mlrl_cli.plots.figures import learning_curves
 from mlrl_cli.plots.load import PointKey, Results
-from mlrl_cli.plots.names import display_name, run_title
+from mlrl_cli.plots.names import run_title
 from mlrl_cli.tasks.guiding.config import RATE
 
 
@@ -18,8 +18,8 @@ def guiding_success_rate(res: Results, point: PointKey, window: int, out_base: P
     few."""
     runs = res.runs[point]
 
-    def label(name: str) -> str:
+    def label(name: str, shown: str) -> str:
         k = int(runs[name].successes.sum())
-        return f"{display_name(name)} ({k:,} success{'' if k == 1 else 'es'})"
+        return f"{shown} ({k:,} success{'' if k == 1 else 'es'})"
     return learning_curves(res, point, window, out_base, formats, RATE, "Fig. 8. ",
                            run_title(res, point), label)

@@ -18,7 +18,7 @@ from __future__ import annotations
 from functools import partial
 
 from mlrl_cli.core.spec import TDLearnerConfig
-from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE, GymnasiumTask
+from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE, TRIAL, GymnasiumTask
 from mlrl_cli.tasks.kind import TaskKind
 
 
@@ -26,6 +26,7 @@ class Gymnasium(TaskKind):
     name = "gymnasium"
     config_model = GymnasiumTask
     rate = RATE
+    trial = TRIAL
     defaults = {"seeds": 10, "trials": 500, "summary_window": 50}  # choice: a quick first run
     figure_stems = ("episode_return*", "success_rate*")
     curve_windows = (CURVE_WINDOW,)

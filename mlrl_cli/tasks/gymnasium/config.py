@@ -10,10 +10,12 @@ from mlrl_cli.schema import Strict
 from mlrl_cli.tasks.kind import TaskConfig
 
 RATE = "success rate"
+"""The mean success of episodes (`success` says what a success is)."""
+TRIAL = "episode"
+"""What a trial of this kind is called in its tables and figures."""
 CURVE_WINDOW = 10
 """Episodes in the moving average of the curves (choice: Sutton & Barto smooth Fig. 6.4 too;
 short enough to show the first episodes' climb)."""
-"""The mean success of episodes (`success` says what a success is)."""
 
 DISCRETE_NAME = "s"
 """The one component of a Discrete observation that `observation` does not split."""
