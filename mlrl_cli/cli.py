@@ -94,13 +94,19 @@ def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
         console.print(failure_table(outcome.failed, outcome.total))
         console.print("rerun the same command to retry only the failed units")
         raise typer.Exit(1)
+    from mlrl_cli.analysis.rates import measure_rates
+
     cfg = points[0].config
+    kind = tasks.get(cfg.task.kind)
     if cfg.summary_window > cfg.trials:
         console.print(f"[yellow]note[/]: summary_window {cfg.summary_window:,} is longer than the "
-                      f"run's {cfg.trials:,} trials: its first and last windows are the whole run",
-                      highlight=False, soft_wrap=True)
-    print_summary(min(cfg.summary_window, cfg.trials), by, cfg.learners,
-                  tasks.get(cfg.task.kind).rate, outcome)
+                      f"run's {cfg.trials:,} {kind.trial}s: its first and last windows are the "
+                      "whole run", highlight=False, soft_wrap=True)
+    window = min(cfg.summary_window, cfg.trials)
+    print_summary(window, by, cfg.learners, kind.rate, outcome.rates, kind.trial)
+    for measure in kind.measures:    # the return, read back from the folder just written
+        print_summary(window, by, cfg.learners, measure, measure_rates(out, measure), kind.trial,
+                      digits=2)
     console.print(f"results in [bold]{out}[/]")
 
 
@@ -118,14 +124,17 @@ def failure_table(failed, total: int) -> Table:
     return table
 
 
-def print_summary(window: int, by: list[str], learners, what: str, outcome) -> None:
+def print_summary(window: int, by: list[str], learners, what: str, rates,
+                  trial: str = "trial", digits: int = 3) -> None:
+    """`what` over the first and last `window` trials (`trial`: the kind's word for one), mean
+    ± std over seeds, per row of `by`, from per-seed `rates` (window_rates' columns)."""
     from mlrl_cli.analysis.rates import fmt_mean_std, sort_key, summarize_rates
 
-    summary = summarize_rates(outcome.rates, by)
+    summary = summarize_rates(rates, by)
     order = list(learners)  # by the swept values, then the learners in the config's order
     summary.sort(key=lambda row: sort_key(tuple(order.index(row[c]) if c == "learner" else row[c]
                                                 for c in by)))
-    table = Table(title=f"{what}, mean ± std over seeds (first / last {window:,} trials)")
+    table = Table(title=f"{what}, mean ± std over seeds (first / last {window:,} {trial}s)")
     for col in by:
         table.add_column(col)
     table.add_column("seeds", justify="right")
@@ -133,8 +142,8 @@ def print_summary(window: int, by: list[str], learners, what: str, outcome) -> N
     table.add_column(f"last {window:,}", justify="right")
     for d in summary:
         table.add_row(*[str(d[c]) for c in by], str(d["seeds"]),
-                      fmt_mean_std(d["early_mean"], d["early_std"]),
-                      fmt_mean_std(d["late_mean"], d["late_std"]))
+                      fmt_mean_std(d["early_mean"], d["early_std"], digits),
+                      fmt_mean_std(d["late_mean"], d["late_std"], digits))
     out_console.print(table)
 
 

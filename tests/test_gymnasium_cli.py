@@ -14,10 +14,30 @@ SMALL = ["--set", "seeds=4", "--set", "trials=30", "--set", "seeds_per_unit=2",
          "--set", "summary_window=10", "--set", "task.max_episode_steps=100"]
 
 
+def summary_rows(stdout: str, title: str) -> list[list[str]]:
+    """The rows of one table of a train or sweep summary, each a list of its cells."""
+    lines = stdout.split(title, 1)[1].split("└", 1)[0].splitlines()
+    return [[c.strip() for c in line.strip("│ ").split("│")] for line in lines if "│" in line]
+
+
 def test_train_then_plot_draws_the_return_curves_and_the_return_table(tmp_path):
     out = tmp_path / "cliff"
     res = mlrl("train", CLIFF, "--out", out, *SMALL)
     assert res.returncode == 0, res.stderr
+    # the summary: the success rate, then the return, each in episodes
+    words = " ".join(res.stdout.split())    # rich wraps a title
+    for what in ("success rate", "return"):
+        assert f"{what}, mean ± std over seeds (first / last 10 episodes)" in words, res.stdout
+    rates = {r[0]: r[1:] for r in summary_rows(res.stdout, "success rate, mean ± std")}
+    returns = {r[0]: r[1:] for r in summary_rows(res.stdout, "return, mean ± std")}
+    assert list(rates) == list(returns) == ["sarsa", "q_learning", "mlrl"]
+    episodes = pd.read_parquet(out / "trials.parquet")
+    for where, rows in (("first", episodes.trial < 10), ("last", episodes.trial >= 20)):
+        per_seed = episodes[rows].groupby(["learner", "seed"])["return"].mean()
+        for learner, cells in returns.items():
+            seeds = per_seed[learner]
+            assert cells[0] == "4" and cells[1 if where == "first" else 2] == \
+                f"{seeds.mean():.2f} ± {seeds.std(ddof=1):.2f}"
     trials = pd.read_parquet(out / "trials.parquet")
     assert set(trials["learner"]) == {"sarsa", "q_learning", "mlrl"} and len(trials) == 3 * 4 * 30
     assert trials["steps"].between(1, 100).all()
@@ -54,6 +74,9 @@ def test_workers_1_2_and_a_dask_cluster_write_the_same_bytes(tmp_path):
         res = mlrl("sweep", sweep, "--out", tmp_path / "dask", "--scheduler",
                    cluster.scheduler_address, *small, timeout=600)
         assert res.returncode == 0, res.stderr
+    returns = summary_rows(res.stdout, "return, mean ± std")
+    assert [r[:3] for r in returns] == [["40", "q_learning", "4"], ["40", "mlrl", "4"],
+                                        ["100", "q_learning", "4"], ["100", "mlrl", "4"]]
     one = tree_bytes(outs[1])
     assert len(one) == 2 * 2 * 2   # points x learners x blocks of seeds
     assert tree_bytes(outs[2]) == one

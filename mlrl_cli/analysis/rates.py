@@ -1,14 +1,29 @@
 """The summary `mlrl train` and `mlrl sweep` print: per learner (and sweep point), the rate over
 the first and the last `summary_window` trials, mean and std over seeds, from the per-seed
 rates of every unit (experiments.runner.window_rates: returned by the units run, read back for
-those skipped as complete). In numpy: a run never imports pandas for it (plain_parts)."""
+those skipped as complete); and, for a kind whose learners a column measures too (the
+return: TaskKind.measures), the same of that column, read from the finished results folder.
+In numpy: a run never imports pandas for it (plain_parts)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
+from mlrl_cli.plots.load import read_results, trial_runs
 from mlrl_cli.results import Columns
+
+
+def measure_rates(folder: Path, column: str) -> list[Columns]:
+    """Per unit-like group (learner and sweep point) of a finished results folder: each seed's
+    mean of the per-trial `column` over its first and last summary window, as window_rates
+    gives the rates (the columns summarize_rates takes)."""
+    res = read_results(folder)
+    return [{"learner": learner, **dict(zip(res.swept, point)), "seed": runs.seeds,
+             "early": runs.first, "late": runs.last}
+            for point, by_learner in trial_runs(res, column).items()
+            for learner, runs in by_learner.items()]
 
 
 def sort_key(values: tuple) -> tuple:
@@ -42,5 +57,5 @@ def summarize_rates(rates: list[Columns], by: list[str]) -> list[dict]:
     return rows
 
 
-def fmt_mean_std(mean: float, std: float) -> str:
-    return f"{mean:.3f} ± {std:.3f}" if np.isfinite(std) else f"{mean:.3f}"
+def fmt_mean_std(mean: float, std: float, digits: int = 3) -> str:
+    return f"{mean:.{digits}f} ± {std:.{digits}f}" if np.isfinite(std) else f"{mean:.{digits}f}"

@@ -86,6 +86,9 @@ class TaskKind:
     """What the mean success of trials is called in tables and figures."""
     trial: str = "trial"
     """What one trial is called in summaries, tables and figures (a Gymnasium episode)."""
+    measures: tuple[str, ...] = ()
+    """Per-trial columns besides success that measure its learners (the gymnasium kind: the
+    return): the summary of `mlrl train` and `mlrl sweep` shows their first and last windows."""
     field_labels: dict[str, tuple[str, str]] = {}
     """Swept task fields as figures name them: dotted field -> (short name, axis label)."""
     figure_stems: tuple[str, ...] = ()

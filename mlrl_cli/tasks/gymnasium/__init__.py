@@ -27,6 +27,7 @@ class Gymnasium(TaskKind):
     config_model = GymnasiumTask
     rate = RATE
     trial = TRIAL
+    measures = ("return",)   # Sutton & Barto judge the cliff walk by it (Fig. 6.4)
     defaults = {"seeds": 10, "trials": 500, "summary_window": 50}  # choice: a quick first run
     figure_stems = ("episode_return*", "success_rate*")
     curve_windows = (CURVE_WINDOW,)
