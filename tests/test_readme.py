@@ -133,3 +133,18 @@ def test_a_marked_block_runs_the_same_commands_made_cheap():
     assert shell_commands("# in the tests: not run (it needs a Dask cluster)\nmlrl sweep s\n") is None
     with pytest.raises(AssertionError):
         shell_commands("# in the tests: not run\nmlrl train c.yaml\n")
+
+
+def test_the_saved_agents_table_names_every_array_an_agent_file_holds(tmp_path):
+    import numpy as np
+
+    from mlrl_cli.results import SavedAgent, write_agent
+
+    text = (ROOT / "docs/results.md").read_text().split("## Saved agents", 1)[1]
+    table = text.split("\n\n")[2]       # the paragraph, then the table
+    documented = re.findall(r"^\| `(\w+)` \|", table, re.M)
+    q = np.zeros((2, 5, 3))
+    write_agent(tmp_path / "a.npz", SavedAgent("mlrl", [0, 1], 10, [{}, {}], q,
+                                                q.astype(np.int64), {"n_actions": 3}))
+    with np.load(tmp_path / "a.npz", allow_pickle=False) as z:
+        assert sorted(documented) == sorted(z.files) and len(documented) == len(z.files)
