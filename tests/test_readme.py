@@ -148,3 +148,37 @@ def test_the_saved_agents_table_names_every_array_an_agent_file_holds(tmp_path):
                                                 q.astype(np.int64), {"n_actions": 3}))
     with np.load(tmp_path / "a.npz", allow_pickle=False) as z:
         assert sorted(documented) == sorted(z.files) and len(documented) == len(z.files)
+
+
+def test_the_guiding_task_without_its_extra_is_one_line_naming_it(monkeypatch):
+    from mlrl_cli import tasks
+    from mlrl_cli.errors import ConfigError
+
+    guiding = __import__("mlrl_cli.tasks.guiding", fromlist=["EXTRA"])
+    real = guiding.find_spec
+    monkeypatch.setattr(guiding, "find_spec", lambda m: None if m == "cv2" else real(m))
+    with pytest.raises(ConfigError) as e:
+        load_experiment(ROOT / "configs/guiding/smoke.yaml")
+    assert "smoke.yaml" in str(e.value) and "opencv-python-headless" in str(e.value)
+    assert "pymunk" not in str(e.value) and "pip install -e '.[guiding]'" in str(e.value)
+    assert "\n" not in str(e.value)
+    assert tasks.get("guiding").config_model    # the kind itself still loads
+    extras = (ROOT / "pyproject.toml").read_text()
+    assert all(f'"{package}' in extras.split("guiding = [", 1)[1].split("]")[0]
+               for package in guiding.EXTRA.values())
+
+
+def test_the_gymnasium_learner_never_loads_the_guiding_tasks_dependencies():
+    code = """
+import sys
+from mlrl_cli import tasks
+from mlrl_cli.config import load_experiment
+cfg = load_experiment("configs/gym/cliffwalking.yaml", ["trials=5", "seeds=2"])
+tasks.get("gymnasium").run_unit(cfg, "mlrl", [0, 1])
+loaded = sorted({"pymunk", "cv2"} & set(sys.modules))
+assert not loaded, loaded
+print("ok")
+"""
+    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=300)
+    assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr

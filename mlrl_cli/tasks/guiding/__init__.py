@@ -59,12 +59,17 @@ Where the paper is silent, these are the choices (each also in its field's descr
 from __future__ import annotations
 
 from functools import partial
+from importlib.util import find_spec
 
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.tasks.guiding.config import (OBSERVATION, PREDICTED, RATE, REPORT_INPUTS,
                                            GuidingTask, OracleReference, PredictorConfig,
                                            RandomReference)
 from mlrl_cli.tasks.kind import TaskKind
+
+EXTRA = {"pymunk": "pymunk", "cv2": "opencv-python-headless"}
+"""The guiding task's own dependencies, by module: the package that provides it (pyproject's
+`guiding` extra: a user of the other kinds installs neither)."""
 
 
 class Guiding(TaskKind):
@@ -87,6 +92,10 @@ class Guiding(TaskKind):
         return Binning(config.predictor.output_range if config.predictor else 1.0)
 
     def check(self, config) -> None:
+        missing = [package for module, package in EXTRA.items() if find_spec(module) is None]
+        if missing:
+            raise ValueError(f"the guiding task needs {' and '.join(missing)}, which a plain "
+                             "install leaves out: pip install -e '.[guiding]'")
         uses_prediction = any(PREDICTED in layer.inputs for learner in config.learners.values()
                               if isinstance(learner, TDLearnerConfig) for layer in learner.layers)
         if uses_prediction and config.predictor is None:
