@@ -13,8 +13,9 @@ times `mlrl train` end to end (100 seeds x 20,000 trials) of paper.yaml's five l
 target (without optimal_full and optimal_belief) and of paper.yaml itself (seven), on 2 workers
 and on 1: wall time, and the CPU time (user + system) of the run's processes. With
 --baseline DIR (a checkout of another commit, e.g. `git archive main | tar -x -C DIR`) it times
-the same runs with that code, alternating with this one, and prints the ratio of the medians:
-the machine is shared and noisy, so compare in one run. (The baseline's first run fills its own
+the same runs with that code, back to back with this one (their order alternating), and prints
+the median of the pairs' ratios, of wall and of CPU time: the machine is shared and its load
+drifts, so compare in one run, pair by pair. (The baseline's first run fills its own
 numba cache: run it once before, or look at the medians of several.)
 
     python benchmarks/bench_core.py [--repeats 5] [--paper [--baseline DIR]]
@@ -144,15 +145,19 @@ def main() -> None:
                 for config, what in ((five, f"{n_learners - len(OPTIMAL)} learners (target)"),
                                      (PAPER, f"{n_learners} learners")):
                     runs = {c: [] for c in codes}
-                    for _ in range(n):
-                        for name, code in codes.items():
-                            runs[name].append(train_time(config, workers, code))
+                    for k in range(n):   # back to back, the order alternating: a pair shares its load
+                        for name in (list(codes) if k % 2 == 0 else list(codes)[::-1]):
+                            runs[name].append(train_time(config, workers, codes[name]))
                     wall = {c: statistics.median(w for w, _ in r) for c, r in runs.items()}
                     cpu = {c: statistics.median(u for _, u in r) for c, r in runs.items()}
                     goal = f"; target <= {target} s" if config == five else ""
+                    pairs = [(t[0] / b[0], t[1] / b[1])
+                             for t, b in zip(runs["this"], runs.get("baseline", []))]
                     versus = (f"; baseline {wall['baseline']:.2f} s wall, {cpu['baseline']:.1f} s "
-                              f"CPU, ratio {wall['this'] / wall['baseline']:.3f}"
-                              if "baseline" in wall else "")
+                              f"CPU; this / baseline, median of the pairs: wall "
+                              f"{statistics.median(w for w, _ in pairs):.3f}, CPU "
+                              f"{statistics.median(u for _, u in pairs):.3f}"
+                              if pairs else "")
                     print(f"mlrl train paper.yaml, {what}, {workers} worker{'s' * (workers > 1)}: "
                           f"{wall['this']:.2f} s wall, {cpu['this']:.1f} s CPU (median of {n}"
                           f"{goal}){versus}")

@@ -56,7 +56,8 @@ def main() -> None:
     codes = {"this": ROOT} | ({"baseline": args.baseline.resolve()} if args.baseline else {})
     extra = {"this": [] if args.workers is None else ["--workers", str(args.workers)]}
     print("load average (1, 5, 15 min) before: " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
-    for name, results in (("paper", args.paper), ("sigma sweep", args.sweep)):
+    # absolute: each code's `mlrl plot` runs in its own folder
+    for name, results in (("paper", args.paper.resolve()), ("sigma sweep", args.sweep.resolve())):
         runs: dict[str, list[tuple[float, float]]] = {c: [] for c in codes}
         for _ in range(args.repeats):
             for code, path in codes.items():

@@ -7,8 +7,9 @@ commands with this interpreter's `mlrl`; `python` blocks run in a fresh interpre
 blocks are configs, validated by the models and by the committed JSON Schema.
 
 A bash block may say how the tests run it, in a line `# in the tests: ...`:
-  - `--set k=v ...`: each `mlrl train` and `mlrl sweep` of the block gets these overrides (the
-    same command, made cheap: fewer seeds and trials);
+  - arguments (`--set k=v ...`, `--repeats 1`): each `mlrl train` and `mlrl sweep` of the block,
+    and each `python` script it runs (the benchmarks), gets them after its own (the same
+    command, made cheap: fewer seeds, trials or repetitions);
   - `not run (why)`: the block is not run, for the reason given (the suite itself, a cluster).
 Creating a venv and installing are left out of a block's commands: the tests run in one.
 """
@@ -73,7 +74,7 @@ def shell_commands(body: str) -> list[str] | None:
         assert re.match(r"not run \(.{10,}\)", mark), f"say why a block is not run: {mark!r}"
         return None
     extra = shlex.split(mark)
-    assert all(a == "--set" or "=" in a for a in extra), f"a mark is --set overrides: {mark!r}"
+    assert not extra or extra[0].startswith("--"), f"a mark is arguments or 'not run': {mark!r}"
     out = []
     for line in body.splitlines():
         if not line.strip() or line.startswith("#"):
@@ -86,6 +87,8 @@ def shell_commands(body: str) -> list[str] | None:
             if words[0] == "mlrl":
                 words = [sys.executable, "-m", "mlrl_cli", *words[1:],
                          *(extra if words[1] in ("train", "sweep") else [])]
+            elif words[0] in ("python", "python3") and words[1].endswith(".py"):
+                words = [sys.executable, *words[1:], *extra]
             out.append(shlex.join(words))
     return out
 
@@ -130,6 +133,8 @@ def test_a_marked_block_runs_the_same_commands_made_cheap():
     assert shell_commands(body) == [
         shlex.join([sys.executable, "-m", "mlrl_cli", "train", "c.yaml", "--set", "seeds=2"]),
         shlex.join([sys.executable, "-m", "mlrl_cli", "plot", "results/c"])]
+    assert shell_commands("# in the tests: --repeats 1\npython benchmarks/b.py --repeats 5\n") == [
+        shlex.join([sys.executable, "benchmarks/b.py", "--repeats", "5", "--repeats", "1"])]
     assert shell_commands("# in the tests: not run (it needs a Dask cluster)\nmlrl sweep s\n") is None
     with pytest.raises(AssertionError):
         shell_commands("# in the tests: not run\nmlrl train c.yaml\n")
