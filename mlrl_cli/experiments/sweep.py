@@ -7,8 +7,9 @@ from pathlib import Path
 
 import yaml
 
-from mlrl_cli.config import ExperimentConfig, SweepConfig
+from mlrl_cli.config import ExperimentConfig, SweepConfig, validate_experiment
 from mlrl_cli.errors import ConfigError
+from mlrl_cli.results import CONFIG, SWEEP, read_config, read_grid
 from mlrl_cli.schema import apply_overrides, read_yaml, set_dotted, validate
 from mlrl_cli.experiments.runner import Point
 
@@ -31,24 +32,40 @@ def load_sweep(path: Path, overrides: list[str]) -> tuple[SweepConfig, Experimen
         raw["seeds"] = sweep.seeds
     raw = apply_overrides(raw, overrides, source)  # the command line has the last word
     raw["name"] = sweep.name
-    base = validate(ExperimentConfig, raw, source)
+    base = validate_experiment(raw, source)
     if sweep.learners is not None:
         unknown = [n for n in sweep.learners if n not in base.learners]
         if unknown:
             raise ConfigError(f"{path}: learners: {unknown[0]!r} is not a learner of the base "
                               f"(it has {', '.join(base.learners)})")
         raw["learners"] = {n: raw["learners"][n] for n in sweep.learners}
-        base = validate(ExperimentConfig, raw, source)
+        base = validate_experiment(raw, source)
+    return sweep, base, grid_points(raw, sweep.grid, str(path))
+
+
+def grid_points(raw: dict, grid: dict[str, list], source: str) -> list[Point]:
+    """A point per combination of the grid's values, set on the base config `raw`."""
     points = []
-    keys = list(sweep.grid)
-    for values in itertools.product(*(sweep.grid[k] for k in keys)):
+    keys = list(grid)
+    for values in itertools.product(*(grid[k] for k in keys)):
         data = copy.deepcopy(raw)
         for key, value in zip(keys, values):
-            set_dotted(data, key, value, f"{path}: grid.{key}")
+            set_dotted(data, key, value, f"{source}: grid.{key}")
         where = ", ".join(f"{k}={v!r}" for k, v in zip(keys, values))
-        cfg = validate(ExperimentConfig, data, f"{path}: grid point {where}")
+        cfg = validate_experiment(data, f"{source}: grid point {where}")
         points.append(Point(cfg, dict(zip(keys, values))))
-    return sweep, base, points
+    return points
+
+
+def folder_points(out: Path) -> list[Point]:
+    """The points of the run a results folder holds: its resolved config.yaml, over
+    sweep.yaml's grid for a sweep's folder."""
+    raw = read_config(out)
+    path = Path(out) / SWEEP
+    if not path.is_file():
+        return [Point(validate_experiment(raw, str(Path(out) / CONFIG)))]
+    read_grid(out)    # a malformed sweep.yaml is its one line
+    return grid_points(raw, yaml.safe_load(path.read_text())["grid"], str(path))
 
 
 def sweep_yaml(sweep: SweepConfig, base: ExperimentConfig) -> str:

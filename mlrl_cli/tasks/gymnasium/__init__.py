@@ -6,7 +6,9 @@ a trial is an episode, the observation's named components are what layers see.
     envs      making the env, the vector env of a block of seeds, each run's streams
     run       one learner on a block of seeds, all stepping in one vector env
     kernel    the runner's learning step compiled (numba), the numpy reference's twin
-    agent     MLRLAgent, the learner in a user's own loop (`from mlrl_cli import MLRLAgent`)
+    agent     MLRLAgent, the learner in a user's own loop (`from mlrl_cli import MLRLAgent`),
+              and load_agent, a trained one of a results folder (of any task kind)
+    film      `mlrl render`: an episode through the env's own rgb_array frames
     returns   the summary's table of episode returns
     figures   return per episode and the success rate, mean over seeds with their bands
 
@@ -18,8 +20,18 @@ from __future__ import annotations
 from functools import partial
 
 from mlrl_cli.core.spec import TDLearnerConfig
+from mlrl_cli.errors import ConfigError
 from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE, TRIAL, GymnasiumTask
 from mlrl_cli.tasks.kind import TaskKind
+
+
+def _registered_limit(env_id: str) -> int | None:
+    import gymnasium as gym
+
+    try:
+        return gym.spec(env_id).max_episode_steps
+    except gym.error.Error:     # an id gymnasium.make resolves by other means: none known
+        return None
 
 
 class Gymnasium(TaskKind):
@@ -59,6 +71,18 @@ class Gymnasium(TaskKind):
                     if wrong:
                         raise ValueError(f"learners.{name}.layers.{k}.inputs.{c}: {wrong}")
 
+    def evaluation_config(self, config, max_steps: int | None):
+        """`max_steps` as the episodes' time limit; without it the task's (the config's
+        max_episode_steps, else the env's registered one), refused if there is none."""
+        task = config.task
+        if max_steps is not None:
+            task = task.model_copy(update={"max_episode_steps": max_steps})
+        elif task.max_episode_steps is None and _registered_limit(task.id) is None:
+            raise ConfigError(f"--max-steps: {task.id} has no step limit (nor has "
+                              "task.max_episode_steps), and a greedy policy may loop forever: "
+                              "give one, e.g. --max-steps 200")
+        return config.model_copy(update={"task": task})
+
     def warm_up(self, configs) -> None:
         if any(c.engine == "numba" for c in configs):
             from mlrl_cli.tasks.gymnasium.kernel import warm_up
@@ -69,6 +93,12 @@ class Gymnasium(TaskKind):
         from mlrl_cli.tasks.gymnasium.run import run_unit
 
         return run_unit(config, learner, seeds, on_trials, start)
+
+    def agent_view(self, task, fields, features, stream=None, env=None):
+        from mlrl_cli.tasks.gymnasium.envs import agent_view, make_env
+
+        return agent_view(env if env is not None else make_env(task), task.observation,
+                          features, stream)
 
     def results(self, res):
         from mlrl_cli.tasks.gymnasium.returns import EpisodeResults
@@ -85,6 +115,12 @@ class Gymnasium(TaskKind):
         from mlrl_cli.tasks.gymnasium.returns import summary_extras
 
         return summary_extras(res)
+
+    def render(self, config, seed, policy, out, max_time):
+        """The env's own rgb_array frames of one episode (mlrl_cli.tasks.gymnasium.film)."""
+        from mlrl_cli.tasks.gymnasium.film import film
+
+        return film(config.task, seed, policy, out, max_time)
 
 
 KIND = Gymnasium()
