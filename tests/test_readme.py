@@ -4,12 +4,13 @@ code block of README.md and docs/*.md runs.
 Blocks run page by page, in order, in a scratch folder that sees the repository's configs/ and
 benchmarks/ (a page's later block reads what an earlier one wrote). `bash` blocks run their
 commands with this interpreter's `mlrl`; `python` blocks run in a fresh interpreter; `yaml`
-blocks are configs, validated by the models and by the committed JSON Schema.
+blocks are configs, validated by the models and by the committed JSON Schema; `text` blocks
+are not code (a command's synopsis) and are not run.
 
 A bash block may say how the tests run it, in a line `# in the tests: ...`:
-  - arguments (`--set k=v ...`, `--repeats 1`): each `mlrl train` and `mlrl sweep` of the block,
-    and each `python` script it runs (the benchmarks), gets them after its own (the same
-    command, made cheap: fewer seeds, trials or repetitions);
+  - arguments: each `mlrl train` and `mlrl sweep` of the block gets the `--set k=v` ones, each
+    `python` script it runs (the benchmarks) the others, after its own (the same command, made
+    cheap: fewer seeds, trials or repetitions);
   - `not run (why)`: the block is not run, for the reason given (the suite itself, a cluster).
 Creating a venv and installing are left out of a block's commands: the tests run in one.
 """
@@ -64,7 +65,7 @@ def test_the_readme_is_short_and_links_every_page_of_the_guide():
 def test_every_block_has_a_language_the_tests_run():
     for page in PAGES:
         for lang, body in blocks(page):
-            assert lang in ("bash", "python", "yaml"), f"{page.name}: a ```{lang} block"
+            assert lang in ("bash", "python", "yaml", "text"), f"{page.name}: a ```{lang} block"
 
 
 def shell_commands(body: str) -> list[str] | None:
@@ -75,6 +76,9 @@ def shell_commands(body: str) -> list[str] | None:
         return None
     extra = shlex.split(mark)
     assert not extra or extra[0].startswith("--"), f"a mark is arguments or 'not run': {mark!r}"
+    sets = [a for k in range(0, len(extra) - 1) if extra[k] == "--set"
+            for a in extra[k:k + 2]]
+    others = [a for k, a in enumerate(extra) if a != "--set" and (k == 0 or extra[k - 1] != "--set")]
     out = []
     for line in body.splitlines():
         if not line.strip() or line.startswith("#"):
@@ -86,9 +90,9 @@ def shell_commands(body: str) -> list[str] | None:
             words[0] = words[0].removeprefix(".venv/bin/")
             if words[0] == "mlrl":
                 words = [sys.executable, "-m", "mlrl_cli", *words[1:],
-                         *(extra if words[1] in ("train", "sweep") else [])]
+                         *(sets if words[1] in ("train", "sweep") else [])]
             elif words[0] in ("python", "python3") and words[1].endswith(".py"):
-                words = [sys.executable, *words[1:], *extra]
+                words = [sys.executable, *words[1:], *others]
             out.append(shlex.join(words))
     return out
 
@@ -133,7 +137,9 @@ def test_a_marked_block_runs_the_same_commands_made_cheap():
     assert shell_commands(body) == [
         shlex.join([sys.executable, "-m", "mlrl_cli", "train", "c.yaml", "--set", "seeds=2"]),
         shlex.join([sys.executable, "-m", "mlrl_cli", "plot", "results/c"])]
-    assert shell_commands("# in the tests: --repeats 1\npython benchmarks/b.py --repeats 5\n") == [
+    assert shell_commands("# in the tests: --set seeds=2 --repeats 1\nmlrl train c.yaml && "
+                          "python benchmarks/b.py --repeats 5\n") == [
+        shlex.join([sys.executable, "-m", "mlrl_cli", "train", "c.yaml", "--set", "seeds=2"]),
         shlex.join([sys.executable, "benchmarks/b.py", "--repeats", "5", "--repeats", "1"])]
     assert shell_commands("# in the tests: not run (it needs a Dask cluster)\nmlrl sweep s\n") is None
     with pytest.raises(AssertionError):
