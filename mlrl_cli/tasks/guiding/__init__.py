@@ -59,6 +59,7 @@ Where the paper is silent, these are the choices (each also in its field's descr
 from __future__ import annotations
 
 from functools import partial
+from importlib.util import find_spec
 
 import gymnasium as gym
 
@@ -70,6 +71,10 @@ from mlrl_cli.tasks.kind import AgentView, TaskKind
 
 ENV_ID = "mlrl/Guiding-v0"
 """The task's Gymnasium env (registered by `import mlrl_cli`, mlrl_cli.tasks.KINDS)."""
+
+EXTRA = {"pymunk": "pymunk", "cv2": "opencv-python-headless"}
+"""The guiding task's own dependencies, by module: the package that provides it (pyproject's
+`guiding` extra: a user of the other kinds installs neither)."""
 
 
 class Guiding(TaskKind):
@@ -91,6 +96,10 @@ class Guiding(TaskKind):
         return Binning(config.predictor.output_range if config.predictor else 1.0)
 
     def check(self, config) -> None:
+        missing = [package for module, package in EXTRA.items() if find_spec(module) is None]
+        if missing:
+            raise ValueError(f"the guiding task needs {' and '.join(missing)}, which a plain "
+                             "install leaves out: pip install -e '.[guiding]'")
         uses_prediction = any(PREDICTED in layer.inputs for learner in config.learners.values()
                               if isinstance(learner, TDLearnerConfig) for layer in learner.layers)
         if uses_prediction and config.predictor is None:

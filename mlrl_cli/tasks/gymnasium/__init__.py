@@ -21,7 +21,7 @@ from functools import partial
 
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.errors import ConfigError
-from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE, GymnasiumTask
+from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE, TRIAL, GymnasiumTask
 from mlrl_cli.tasks.kind import TaskKind
 
 
@@ -38,6 +38,8 @@ class Gymnasium(TaskKind):
     name = "gymnasium"
     config_model = GymnasiumTask
     rate = RATE
+    trial = TRIAL
+    measures = ("return",)   # Sutton & Barto judge the cliff walk by it (Fig. 6.4)
     defaults = {"seeds": 10, "trials": 500, "summary_window": 50}  # choice: a quick first run
     figure_stems = ("episode_return*", "success_rate*")
     curve_windows = (CURVE_WINDOW,)
