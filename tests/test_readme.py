@@ -167,11 +167,11 @@ def test_the_guiding_task_without_its_extra_is_one_line_naming_it(monkeypatch):
 
     guiding = __import__("mlrl_cli.tasks.guiding", fromlist=["EXTRA"])
     real = guiding.find_spec
-    monkeypatch.setattr(guiding, "find_spec", lambda m: None if m == "cv2" else real(m))
+    monkeypatch.setattr(guiding, "find_spec", lambda m: None if m == "pymunk" else real(m))
     with pytest.raises(ConfigError) as e:
         load_experiment(ROOT / "configs/guiding/smoke.yaml")
-    assert "smoke.yaml" in str(e.value) and "opencv-python-headless" in str(e.value)
-    assert "pymunk" not in str(e.value) and "pip install -e '.[guiding]'" in str(e.value)
+    assert "smoke.yaml" in str(e.value) and "needs pymunk" in str(e.value)
+    assert "pip install -e '.[guiding]'" in str(e.value)
     assert "\n" not in str(e.value)
     assert tasks.get("guiding").config_model    # the kind itself still loads
     extras = (ROOT / "pyproject.toml").read_text()
@@ -179,14 +179,14 @@ def test_the_guiding_task_without_its_extra_is_one_line_naming_it(monkeypatch):
                for package in guiding.EXTRA.values())
 
 
-def test_the_gymnasium_learner_never_loads_the_guiding_tasks_dependencies():
+def test_the_gymnasium_learner_never_loads_the_guiding_tasks_physics():
     code = """
 import sys
 from mlrl_cli import tasks
 from mlrl_cli.config import load_experiment
 cfg = load_experiment("configs/gym/cliffwalking.yaml", ["trials=5", "seeds=2"])
 tasks.get("gymnasium").run_unit(cfg, "mlrl", [0, 1])
-loaded = sorted({"pymunk", "cv2"} & set(sys.modules))
+loaded = sorted({"pymunk"} & set(sys.modules))
 assert not loaded, loaded
 print("ok")
 """

@@ -72,9 +72,9 @@ from mlrl_cli.tasks.kind import AgentView, TaskKind
 ENV_ID = "mlrl/Guiding-v0"
 """The task's Gymnasium env (registered by `import mlrl_cli`, mlrl_cli.tasks.KINDS)."""
 
-EXTRA = {"pymunk": "pymunk", "cv2": "opencv-python-headless"}
+EXTRA = {"pymunk": "pymunk"}
 """The guiding task's own dependencies, by module: the package that provides it (pyproject's
-`guiding` extra: a user of the other kinds installs neither)."""
+`guiding` extra: a user of the other kinds goes without)."""
 
 
 class Guiding(TaskKind):
