@@ -45,10 +45,11 @@ def is_success(success: Success, terminated, truncated, total) -> np.ndarray:
     return ok if success.min_return is None else ok & (total >= success.min_return)
 
 
-class Reference:
-    """The numpy reference: the batched learner's own methods (MLRL.cells, select, learn)."""
+class NumpyEngine:
+    """The numpy engine, the compiled one's reference: the batched learner's own methods
+    (MLRL.cells, select, learn)."""
 
-    def __init__(self, learner: MLRL, features):
+    def __init__(self, learner: MLRL):
         self.learner = learner
         self.cells: list[np.ndarray] = []
         self.action = np.zeros(learner.q.shape[0], dtype=np.int64)
@@ -68,11 +69,11 @@ class Reference:
         self.cells = nxt
 
 
-class Compiled(Reference):
+class CompiledEngine(NumpyEngine):
     """The same, bit for bit, in one compiled loop per call (mlrl_cli.tasks.gymnasium.kernel)."""
 
     def __init__(self, learner: MLRL, features):
-        super().__init__(learner, features)
+        super().__init__(learner)
         self.features = features
         self.layers = kernel.layer_arrays(learner, features)
         self.rule = kernel.rule_of(learner)
@@ -95,7 +96,6 @@ class Compiled(Reference):
                           self.action)
 
 
-ENGINES = {"numpy": Reference, "numba": Compiled}
 
 
 def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: int,
@@ -112,7 +112,8 @@ def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: i
         learner = MLRL.from_config(learner_cfg, n_runs, n_actions(space))
         first_action = int(space.start)
         features = list(components(learner.layers).items())
-        agent = ENGINES[engine](learner, features)
+        agent = (CompiledEngine(learner, features) if engine == "numba"
+                 else NumpyEngine(learner))
         streams = [run_streams(s) for s in seeds]
         first = start.trials if start else 0
         resumes = bool(start and start.streams)   # a saved agent's tables alone: fresh streams
