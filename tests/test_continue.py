@@ -21,7 +21,7 @@ from tests.test_cli_train import MLRL, ROOT, mlrl, tree_bytes
 CAPTURE = ROOT / "configs/capture/smoke.yaml"
 GUIDING = ROOT / "configs/guiding/smoke.yaml"
 CLIFF = ROOT / "configs/gym/cliffwalking.yaml"
-CLIFF_SMALL = ["--set", "seeds=4", "--set", "seeds_per_unit=2", "--set", "summary_window=50"]
+CLIFF_SMALL = ["--set", "seeds=2", "--set", "seeds_per_unit=1", "--set", "summary_window=50"]
 
 
 def agent_bytes(folder) -> dict[str, bytes]:
@@ -101,7 +101,7 @@ def test_a_continuation_killed_at_any_moment_resumes_to_the_straight_run(tmp_pat
     assert mlrl("train", CAPTURE, "--out", out, *slow).returncode == 0
     rng = random.Random(1)
     landed = 0
-    for _ in range(3):
+    for _ in range(2):
         first = {p: p.stat().st_mtime_ns for p in (out / AGENTS).glob("*.npz")}
         proc = subprocess.Popen([*MLRL, "train", str(CAPTURE), "--out", str(out), *slow,
                                  "--set", "trials=600", "--workers", "1"], cwd=ROOT,

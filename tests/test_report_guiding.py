@@ -236,7 +236,7 @@ def test_the_section_appears_with_the_results_and_is_one_sentence_without(tmp_pa
     out = tmp_path / "b" / "reproduction.md"
     args = ["report", "--paper", str(capture_folders[0]), "--sigma015", str(capture_folders[1]),
             "--sweep", str(capture_folders[2]), "--guiding", str(tmp_path / "absent"),
-            "--out", str(out)]
+            "--guiding-references", str(tmp_path / "absent-too"), "--out", str(out)]
     result = CliRunner().invoke(report_app(), args)
     assert result.exit_code == 0, result.output
     without = out.read_text()
