@@ -21,6 +21,9 @@ from mlrl_cli.tasks.capture.config import COMPONENTS
 from mlrl_cli.tasks.gymnasium.envs import Draws, RunDraws, run_streams
 from tests.test_cli_train import ROOT, mlrl
 
+# its module-scoped runs are made once: the module's tests run on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_agent_api")
+
 CLIFF = ROOT / "configs/gym/cliffwalking.yaml"
 CLIFF_SETS = ["--set", "seeds=4", "--set", "seeds_per_unit=2", "--set", "trials=40",
               "--set", "task.max_episode_steps=60", "--set", "summary_window=10"]

@@ -15,13 +15,15 @@ import pytest
 from mlrl_cli.experiments.runner import plan_units
 from mlrl_cli.experiments.sweep import load_sweep
 from mlrl_cli.results import LOCK, TRIALS, agent_path, part_path
-from tests.test_cli_train import MLRL, ROOT, mlrl, tree_bytes
+from tests.test_cli_train import MLRL, ROOT, like_a_terminal, mlrl, tree_bytes
 from tests.test_results_lock import holder
 
 SWEEP = ROOT / "configs/capture/smoke-sweep.yaml"
-# the numpy engine makes each unit slow enough (~0.3 s) to be killed in the middle of a sweep;
-# it gives the very bytes the numba engine gives (tested in test_capture_core)
-SLOW = ["--set", "engine=numpy", "--set", "trials=600", "--set", "dominance_snapshots=[300, 600]"]
+# the numpy engine makes each unit slow enough (~0.5 s) to be killed in the middle of a sweep;
+# it gives the very bytes the numba engine gives (tested in test_capture_core), and the engine
+# is no part of a unit's identity: the runs a test does not interrupt take the fast one (FAST)
+FAST = ["--set", "trials=300", "--set", "dominance_snapshots=[150, 300]"]
+SLOW = ["--set", "engine=numpy", *FAST]
 UNITS = len(plan_units(load_sweep(SWEEP, [])[2]))   # points x learners x seed blocks: 28
 
 
@@ -48,7 +50,7 @@ def test_sweep_dataset_has_one_column_per_swept_field(tmp_path):
 def _start(out: Path, *extra):
     return subprocess.Popen([*MLRL, "sweep", str(SWEEP), "--out", str(out), *SLOW, *extra],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True, text=True)
+                            start_new_session=True, preexec_fn=like_a_terminal, text=True)
 
 
 def _parts(out: Path) -> int:
@@ -68,7 +70,7 @@ def _wait_for_parts(proc, out: Path, n: int, timeout=120.0):
 
 def test_sigkill_at_any_moment_then_rerun_gives_the_uninterrupted_dataset(tmp_path):
     reference = tmp_path / "ref"
-    res = mlrl("sweep", SWEEP, "--out", reference, *SLOW)
+    res = mlrl("sweep", SWEEP, "--out", reference, *FAST)
     assert res.returncode == 0, res.stderr
     expected = tree_bytes(reference)
     total = UNITS
@@ -85,7 +87,7 @@ def test_sigkill_at_any_moment_then_rerun_gives_the_uninterrupted_dataset(tmp_pa
         proc.wait()
         kills += 1
     assert 0 < _parts(out) < total, "no kill landed in the middle of the sweep"
-    res = mlrl("sweep", SWEEP, "--out", out, *SLOW)
+    res = mlrl("sweep", SWEEP, "--out", out, *FAST)     # resumed on the other engine
     assert res.returncode == 0, res.stderr
     assert "units already complete, skipped" in res.stderr
     assert tree_bytes(out) == expected
@@ -104,7 +106,7 @@ def test_ctrl_c_stops_promptly_keeps_completed_units(tmp_path):
     assert "interrupted" in err and "Traceback" not in err
     kept = _parts(out)
     assert kept >= 2
-    res = mlrl("sweep", SWEEP, "--out", out, *SLOW)
+    res = mlrl("sweep", SWEEP, "--out", out, *FAST)
     assert res.returncode == 0 and f"{kept} of {UNITS} units already complete" in res.stderr
 
 

@@ -1,6 +1,7 @@
 """`mlrl train` through the real console entry point."""
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -14,6 +15,12 @@ ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "configs/capture/smoke.yaml"
 MLRL = [sys.executable, "-X", "faulthandler", "-m", "mlrl_cli.cli"]
 """`mlrl` as the tests run it; a crash of the interpreter prints its Python stack to stderr."""
+
+
+def like_a_terminal() -> None:
+    """For Popen's preexec_fn: Ctrl-C (SIGINT) as a terminal delivers it, even when the tests
+    themselves run in the background (`pytest &`), whose children start with SIGINT ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def mlrl(*args, cwd=None, timeout=300):

@@ -94,11 +94,13 @@ def test_fewer_trials_or_another_change_is_refused_and_nothing_changes(tmp_path)
 
 
 def test_a_continuation_killed_at_any_moment_resumes_to_the_straight_run(tmp_path):
-    # the numpy engine (the numba one's very bytes) and a unit per seed: 28 units of ~0.1 s
-    slow = ["--set", "engine=numpy", "--set", "seeds_per_unit=1"]
+    # a unit per seed: 28 units; the continuations killed run on the numpy engine (~0.1 s a
+    # unit), the others on the numba one: the same bytes, and no part of a unit's identity
+    fast = ["--set", "seeds_per_unit=1"]
+    slow = ["--set", "engine=numpy", *fast]
     straight, out = tmp_path / "straight", tmp_path / "killed"
-    assert mlrl("train", CAPTURE, "--out", straight, *slow, "--set", "trials=600").returncode == 0
-    assert mlrl("train", CAPTURE, "--out", out, *slow).returncode == 0
+    assert mlrl("train", CAPTURE, "--out", straight, *fast, "--set", "trials=600").returncode == 0
+    assert mlrl("train", CAPTURE, "--out", out, *fast).returncode == 0
     rng = random.Random(1)
     landed = 0
     for _ in range(2):
@@ -120,7 +122,7 @@ def test_a_continuation_killed_at_any_moment_resumes_to_the_straight_run(tmp_pat
         landed += 0 < rewritten() < len(first)
     assert landed, "no kill landed in the middle of the continuation"
     assert 0 < _parts(out)
-    res = mlrl("train", CAPTURE, "--out", out, *slow, "--set", "trials=600")
+    res = mlrl("train", CAPTURE, "--out", out, *fast, "--set", "trials=600")
     assert res.returncode == 0, res.stderr
     _same_folders(out, straight)
     assert not list(out.rglob("*.tmp"))

@@ -36,6 +36,7 @@ def test_every_block_of_the_python_api_page_runs_as_written(tmp_path):
             assert res.stdout.strip(), "a block prints what it shows"
             outputs.append(res.stdout)
     assert [lang for lang, _ in _blocks()] == ["python", "python", "python", "bash", "python"]
+    assert len(_blocks()) == PAGE.read_text().count("```") // 2    # no block of another kind
     trained, loaded, greedy, folder = outputs
     assert trained.startswith("500 episodes") and "loaded: 500 episodes learned" in loaded
     assert "greedy episode: return -17 in 17 steps" in greedy     # the safe path (SARSA)

@@ -10,6 +10,9 @@ from mlrl_cli.experiments.evaluate import evaluation_seed
 from tests.test_continue import CAPTURE, CLIFF, GUIDING, agent_bytes
 from tests.test_cli_train import mlrl, tree_bytes
 
+# its module-scoped runs are made once: the module's tests run on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_eval")
+
 SHORT = ["--set", "dominance_snapshots=[100, 200]", "--set", "dominance_maps=[200]",
          "--set", "summary_window=100"]
 

@@ -22,6 +22,9 @@ from mlrl_cli.tasks.guiding.primitives import SEARCHES, Controller, Estimates
 from mlrl_cli.tasks.guiding.tracks import clip_to_tracks, steer, tracks_of
 from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose
 
+# its module-scoped runs are made once: the module's tests run on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_guiding_compiled")
+
 TRACKS = tracks_of(GuidingTask())
 
 

@@ -22,7 +22,7 @@ from mlrl_cli.analysis.load import load_results
 from mlrl_cli.analysis.workers import FigureWorkers, WorkerLost
 from mlrl_cli.errors import ConfigError, ResultsError
 from mlrl_cli.tasks.capture import figures as capture_fig
-from tests.test_cli_train import MLRL, ROOT
+from tests.test_cli_train import MLRL, ROOT, like_a_terminal
 from tests.test_plots import (config, dominance_frame, plot_app, random_d1, random_success,
                               trials_frame, write_parts)
 
@@ -164,6 +164,7 @@ def test_ctrl_c_ends_the_command_and_its_workers(tmp_path):
     # its own session: the Ctrl-C of a terminal, SIGINT to the foreground process group
     proc = subprocess.Popen([*MLRL, "plot", str(folder), "--out", str(tmp_path / "o"),
                              "--workers", "3"], cwd=ROOT, start_new_session=True,
+                            preexec_fn=like_a_terminal,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     workers: set[int] = set()

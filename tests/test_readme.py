@@ -109,7 +109,12 @@ def check_yaml(body: str, folder: Path) -> None:
         load_experiment(path)
 
 
-@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+RUN_ELSEWHERE = {"python-api.md": "tests/test_docs_python_api.py"}
+"""Pages whose blocks a test of their own runs as written, checking what they print."""
+
+
+@pytest.mark.parametrize("page", [p for p in PAGES if p.name not in RUN_ELSEWHERE],
+                         ids=lambda p: p.name)
 def test_every_code_block_runs(page, tmp_path):
     for name in ("configs", "benchmarks"):
         (tmp_path / name).symlink_to(ROOT / name)

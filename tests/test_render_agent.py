@@ -15,6 +15,9 @@ from mlrl_cli.tasks.guiding.render import record_episode
 from mlrl_cli.tasks.gymnasium.envs import make_env
 from tests.test_cli_train import ROOT, mlrl
 
+# its module-scoped runs are made once: the module's tests run on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_render_agent")
+
 GUIDING = ROOT / "configs/guiding/smoke.yaml"
 LAKE = ROOT / "configs/gym/frozenlake.yaml"
 SHORT = ["--set", "task.time_limit=10"]

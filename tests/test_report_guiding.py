@@ -23,6 +23,9 @@ from mlrl_cli.errors import ResultsError
 from tests.test_plots import write_parts
 from tests.test_report import contrary, paper_like, report_app, sweep
 
+# its module-scoped runs are made once: the module's tests run on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_report_guiding")
+
 SEEDS, TRIALS, WINDOW, TIME_LIMIT = 10, 200, 50, 300.0
 COARSE = {"guided_u": 5, "cage_u": 5}
 FINE = {**COARSE, "guided_cos": 3, "guided_sin": 3, "predicted": 3}
