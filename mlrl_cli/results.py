@@ -48,6 +48,7 @@ MANIFEST = "manifest.json"
 SWEEP = "sweep.yaml"
 TRIALS = "trials.parquet"
 EVAL = "eval.parquet"
+EVAL_MEASURES = ("success", "return")   # what `mlrl eval` scores per seed (mean over trials)
 AGENTS = "agents"
 AGENT = "agent"     # a unit's saved agent beside its tables, as a task kind's runner returns them
 LOCK = ".lock"

@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 
 from mlrl_cli.analysis.rates import sort_key
-from mlrl_cli.plots.stats import estimate, mean
-from mlrl_cli.results import EVAL, Columns, read_config, read_grid, read_parts
+from mlrl_cli.plots.stats import estimate, mean, seed_scores
+from mlrl_cli.results import EVAL, EVAL_MEASURES, Columns, read_config, read_grid, read_parts
 from mlrl_cli.tasks.kind import SummaryExtra
 
-MEASURES = ("success", "return")
+MEASURES = EVAL_MEASURES
 
 
 def summarize_eval(scores: list[Columns], by: list[str]) -> list[dict]:
@@ -55,12 +55,7 @@ def read_eval_scores(folder: Path) -> tuple[list[Columns], list[str]] | None:
     scores = []
     for _, part in read_parts(folder, EVAL, [*by, "seed", "trained", *MEASURES]):
         rows = part.to_pydict()
-        seed = np.asarray(rows["seed"])
-        seeds = list(dict.fromkeys(seed.tolist()))
-        scores.append({**{c: rows[c][0] for c in by}, "seed": np.asarray(seeds),
-                       "trained": int(rows["trained"][0]),
-                       **{m: np.array([np.asarray(rows[m], dtype=float)[seed == s].mean()
-                                       for s in seeds]) for m in MEASURES}})
+        scores.append(seed_scores({c: rows[c][0] for c in by}, rows, MEASURES))
     return scores, by
 
 

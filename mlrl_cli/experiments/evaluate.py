@@ -27,9 +27,10 @@ from mlrl_cli.experiments.execute import Outcome, Steps, run_jobs, warm_up
 from mlrl_cli.experiments.runner import Unit, by_kind, plan_jobs, plan_units
 from mlrl_cli.experiments.sweep import folder_points
 from mlrl_cli.plots.parts import column_array
-from mlrl_cli.results import (EVAL, TRIALS, Columns, agent_path, hold, part_path, read_agent,
-                              read_part, remove_stale_temporaries, unit_trials, with_columns,
-                              write_parts)
+from mlrl_cli.plots.stats import seed_scores
+from mlrl_cli.results import (EVAL, EVAL_MEASURES, TRIALS, Columns, agent_path, hold, part_path,
+                              read_agent, read_part, remove_stale_temporaries, unit_trials,
+                              with_columns, write_parts)
 
 EVALUATION = 0x6576616C    # "eval": the evaluation streams' root is SeedSequence([seed, EVALUATION])
 COLUMNS = ("learner", "seed", "trial", "success", "return", "steps", "trained", "epsilon",
@@ -102,19 +103,13 @@ def compute_eval(job: EvalJob, out: str, on_trials=None) -> dict[str, Columns]:
     return rows
 
 
-def seed_scores(unit: Unit, rows) -> Columns:
+def unit_scores(unit: Unit, rows) -> Columns:
     """Per seed of a unit: its success rate and mean return over the evaluation's trials."""
-    seed = np.asarray(rows["seed"])
-    of_seed = [seed == s for s in unit.seeds]
-    return {"learner": unit.learner, **unit.point.columns,
-            "seed": np.asarray(unit.seeds, dtype=np.int64),
-            "trained": int(np.asarray(rows["trained"])[0]),
-            "success": np.array([np.asarray(rows["success"])[m].mean() for m in of_seed]),
-            "return": np.array([np.asarray(rows["return"])[m].mean() for m in of_seed])}
+    return seed_scores({"learner": unit.learner, **unit.point.columns}, rows, EVAL_MEASURES)
 
 
 def write_eval(job: EvalJob, out: str, by_learner: dict[str, Columns]):
-    """Each unit's eval part; per unit (its seed_scores, None) or (None, the error)."""
+    """Each unit's eval part; per unit (its unit_scores, None) or (None, the error)."""
     done = []
     for unit in job.units:
         try:
@@ -123,7 +118,7 @@ def write_eval(job: EvalJob, out: str, by_learner: dict[str, Columns]):
         except Exception as e:  # noqa: BLE001 - one unit's failure is reported as that unit's
             done.append((None, e))
             continue
-        done.append((seed_scores(unit, rows), None))
+        done.append((unit_scores(unit, rows), None))
     return done
 
 
@@ -183,7 +178,7 @@ def evaluate(out: Path, learners: list[str] | None, trials: int | None, epsilon:
             if rows is None:
                 todo.append(unit)
             else:
-                outcome.rates.append(seed_scores(unit, rows))
+                outcome.rates.append(unit_scores(unit, rows))
         outcome.skipped = len(units) - len(todo)
         if outcome.skipped:
             console.print(f"[dim]{outcome.skipped} of {len(units)} units already evaluated "
