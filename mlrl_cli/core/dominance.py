@@ -14,6 +14,9 @@ def _over_full_grid(q: np.ndarray, layers: list[Layer],
     """per_cell(rows) over every cell of the full grid (every component of every layer), where
     rows[k] is layer k's action values there [run, full cell, action]; then `reduce` over the
     components the first layer does not see -> [run, *first layer's bins], in its order."""
+    if any(layer.tilings > 1 for layer in layers):
+        raise ValueError("D_1 (eq. 15) is defined for layers of one tiling: a cell of the full "
+                         "grid is then an observation's cell in every layer")
     components = layer_components(layers)
     names = list(components)
     # every cell, the last component fastest (itertools.product's order)

@@ -14,6 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
+from mlrl_cli.core.learner import tables
+
 
 @njit(cache=True, inline="always")
 def explore_action(u_choice, n_actions):
@@ -28,35 +30,36 @@ def tied_rank(u_choice, n_tied):
 
 
 def layer_tables(layers, features):
-    """The arrays that describe the layers to the compiled loop.
+    """The arrays that describe the learner's tables (its layers' tilings, core.learner.tables)
+    to the compiled loop.
 
-    `features` lists the distinct (component, bins) pairs the task must bin each step.
-    Returns (layer_feature, layer_stride, layer_ncomp, offsets), all int64.
+    `features` lists the distinct features (core/tiles.py) the task must bin each step.
+    Returns (table_feature, table_stride, table_ncomp, offsets), all int64, [table, component]
+    and [table].
     """
-    n_layers = len(layers)
-    width = max(len(layer.components) for layer in layers)
-    layer_feature = np.zeros((n_layers, width), dtype=np.int64)
-    layer_stride = np.zeros((n_layers, width), dtype=np.int64)
-    layer_ncomp = np.zeros(n_layers, dtype=np.int64)
-    offsets = np.zeros(n_layers, dtype=np.int64)
-    offset = 0
-    for k, layer in enumerate(layers):
-        layer_ncomp[k] = len(layer.components)
-        for c, (name, n, stride) in enumerate(zip(layer.components, layer.bins, layer.strides)):
-            layer_feature[k, c] = features.index((name, n))
-            layer_stride[k, c] = stride
-        offsets[k] = offset
-        offset += layer.n_cells
-    return layer_feature, layer_stride, layer_ncomp, offsets
+    all_tables = tables(layers)
+    n_tables = len(all_tables)
+    width = max(len(table.features) for table in all_tables)
+    table_feature = np.zeros((n_tables, width), dtype=np.int64)
+    table_stride = np.zeros((n_tables, width), dtype=np.int64)
+    table_ncomp = np.zeros(n_tables, dtype=np.int64)
+    offsets = np.zeros(n_tables, dtype=np.int64)
+    for k, table in enumerate(all_tables):
+        table_ncomp[k] = len(table.features)
+        for c, (feature, stride) in enumerate(zip(table.features, table.strides)):
+            table_feature[k, c] = features.index(feature)
+            table_stride[k, c] = stride
+        offsets[k] = table.offset
+    return table_feature, table_stride, table_ncomp, offsets
 
 
 def feature_strides(layers, features) -> tuple[tuple[int, ...], ...]:
-    """Each layer's stride of each of `features` (0 for a feature it does not see), so that a
-    layer's cell is its offset plus sum over features of bin * stride: tuples, which a compiled
+    """Each table's stride of each of `features` (0 for a feature it does not read), so that a
+    table's cell is its offset plus sum over features of bin * stride: tuples, which a compiled
     loop takes as constants of its type (one compilation per shape, loops over them unrolled)."""
-    layer_feature, layer_stride, layer_ncomp, _ = layer_tables(layers, features)
-    dense = np.zeros((len(layers), len(features)), dtype=np.int64)
-    for k in range(len(layers)):
-        for c in range(layer_ncomp[k]):
-            dense[k, layer_feature[k, c]] = layer_stride[k, c]
+    table_feature, table_stride, table_ncomp, _ = layer_tables(layers, features)
+    dense = np.zeros((len(table_ncomp), len(features)), dtype=np.int64)
+    for k in range(len(table_ncomp)):
+        for c in range(table_ncomp[k]):
+            dense[k, table_feature[k, c]] = table_stride[k, c]
     return tuple(tuple(int(v) for v in row) for row in dense)

@@ -1,8 +1,20 @@
 """The MLRL learner (paper, section 2.4), batched over runs, in plain numpy.
 
-Q(o, a) = b + sum_k w_k Q_k(phi_k(o), a)                        (eq. 12, plus the bias b)
+Q(o, a) = b + sum_k w_k Q_k(o, a)                                (eq. 12, plus the bias b)
 delta   = r + gamma' Q(o', a') - Q(o, a)                          (the one TD error)
 Q_k(phi_k(o), a) += alpha_k delta   for every layer k             (eq. 13, alpha_k absorbing w_k)
+
+A layer of one tiling (the paper's) is one table, Q_k(o, a) = Q_k(phi_k(o), a). A layer of T_k
+offset tilings (tile coding, Sutton & Barto 9.5.4; `core/tiles.py` says how each is displaced)
+is T_k tables, one per tiling t, and its value is the sum of the cells its tilings pick:
+
+Q_k(o, a) = sum_t Q_kt(phi_kt(o), a)
+Q_kt(phi_kt(o), a) += (alpha_k / T_k) delta   for every tiling t of every layer k
+
+the semi-gradient update of a linear function of the tilings' binary features, all layers by
+the one delta. In floating point Q(o, a) is summed table by table, layers in order and a
+layer's tilings in order: b + w_1 Q_10 + w_1 Q_11 + ... + w_2 Q_20 + ... (T_k = 1: eq. 12's sum,
+bit for bit).
 
 SARSA1 and SARSA2 are the one-layer cases. The learner knows nothing of any task: a layer is
 declared by the names of the observation components it sees and their numbers of bins, and is
@@ -13,47 +25,95 @@ written in the same order as there.
 
 Arrays are batch-first: `[run, ...]`. All layers of all runs live in one table
 `q[run, cell, action]`, layer k owning the cells `offset_k ... offset_k + n_cells_k - 1`;
-`updates`, of the same shape (int64), counts how often each value was updated (eq. 13).
+`updates`, of the same shape (int64), counts how often each value was updated (eq. 13). Within
+a layer, tiling t owns the cells from t * cells_per_tiling on, row-major over its components'
+tiles (the last fastest): bins_i a component for one tiling (cells_per_tiling = prod bins_i,
+today's layer), bins_i + 1 for T_k > 1 (cells_per_tiling = prod (bins_i + 1)); n_cells_k =
+T_k * cells_per_tiling.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
 from mlrl_cli.core.spec import TDLearnerConfig
+from mlrl_cli.core.tiles import Feature, run_key, tiles as feature_tiles, tiling_features
 
 
 @dataclass(frozen=True)
 class Layer:
-    """One table Q_k over the bins of its own subset of the observation."""
+    """One layer Q_k over the bins of its own subset of the observation: one table per tiling."""
 
     components: tuple[str, ...]
     bins: tuple[int, ...]
     weight: float
     step_size: float
+    tilings: int = 1
+
+    @property
+    def tiles(self) -> tuple[int, ...]:
+        """Each component's tiles in one tiling: its bins, one more for offset tilings."""
+        return self.bins if self.tilings == 1 else tuple(n + 1 for n in self.bins)
+
+    @property
+    def cells_per_tiling(self) -> int:
+        return int(np.prod(self.tiles))
 
     @property
     def n_cells(self) -> int:
-        return int(np.prod(self.bins))
+        return self.tilings * self.cells_per_tiling
 
     @property
     def strides(self) -> tuple[int, ...]:
-        """Row-major strides: the last component varies fastest."""
+        """Row-major strides within a tiling: the last component varies fastest."""
         strides, acc = [], 1
-        for n in reversed(self.bins):
+        for n in reversed(self.tiles):
             strides.append(acc)
             acc *= n
         return tuple(reversed(strides))
 
-    def cell(self, bin_index: dict[tuple[str, int], np.ndarray]) -> np.ndarray:
-        """phi_k(o): the layer's cell from the per-(component, bins) indices."""
-        cell = np.zeros_like(next(iter(bin_index.values())), dtype=np.int64)
-        for name, n, stride in zip(self.components, self.bins, self.strides):
-            cell = cell + bin_index[(name, n)].astype(np.int64) * stride
+    def features(self, tiling: int = 0) -> tuple[Feature, ...]:
+        """The features (core/tiles.py) tiling `tiling` reads, in the layer's order."""
+        return tiling_features(self.components, self.bins, self.tilings, tiling)
+
+    def cell(self, bin_index: dict[Feature, np.ndarray], tiling: int = 0) -> np.ndarray:
+        """phi_kt(o): tiling t's cell in the layer from the per-feature indices."""
+        cell = np.full_like(next(iter(bin_index.values())), tiling * self.cells_per_tiling,
+                            dtype=np.int64)
+        for feature, stride in zip(self.features(tiling), self.strides):
+            cell = cell + bin_index[feature].astype(np.int64) * stride
         return cell
+
+
+class Table(NamedTuple):
+    """One table of the learner, a layer's tiling: what it reads, where it lies, how it learns."""
+
+    features: tuple[Feature, ...]   # its features, in the layer's order of components
+    strides: tuple[int, ...]        # each feature's row-major stride
+    offset: int                     # its first cell in q
+    weight: float                   # w_k, its layer's (eq. 12)
+    step_size: float                # alpha_k / T_k (eq. 13 split over the layer's tilings)
+
+
+def tables(layers: list[Layer]) -> list[Table]:
+    """Every layer's tilings as tables, in the order of `q` (the module's layout)."""
+    out, offset = [], 0
+    for layer in layers:
+        step = layer.step_size / layer.tilings
+        for t in range(layer.tilings):
+            out.append(Table(layer.features(t), layer.strides,
+                             offset + t * layer.cells_per_tiling, layer.weight, step))
+        offset += layer.n_cells
+    return out
+
+
+def features(layers: list[Layer]) -> list[Feature]:
+    """The distinct features the tables read, in order of first appearance (for layers of one
+    tiling: `components`' (name, bins) pairs)."""
+    return list(dict.fromkeys(f for table in tables(layers) for f in table.features))
 
 
 def components(layers: list[Layer]) -> dict[str, int]:
@@ -67,11 +127,14 @@ def components(layers: list[Layer]) -> dict[str, int]:
 
 def layout(layers: list[Layer]) -> list[dict]:
     """Where each layer lives in the one table: its inputs {component: bins}, weight, step
-    size, first cell and number of cells (a saved agent's description of its `q`)."""
+    size, first cell and number of cells (a saved agent's description of its `q`); a layer of
+    offset tilings also its `tilings` T, its cells being T * prod(bins_i + 1), tiling t's from
+    offset + t * prod(bins_i + 1) on (the module's layout)."""
     out, offset = [], 0
     for layer in layers:
         out.append({"inputs": dict(zip(layer.components, layer.bins)), "weight": layer.weight,
-                    "step_size": layer.step_size, "offset": offset, "cells": layer.n_cells})
+                    "step_size": layer.step_size, "offset": offset, "cells": layer.n_cells,
+                    **({"tilings": layer.tilings} if layer.tilings > 1 else {})})
         offset += layer.n_cells
     return out
 
@@ -88,7 +151,8 @@ def restore_tables(learner, q: np.ndarray, updates: np.ndarray) -> None:
 
 def layers_from_config(cfg: TDLearnerConfig) -> list[Layer]:
     return [
-        Layer(tuple(spec.inputs), tuple(spec.inputs.values()), spec.weight, spec.step_size)
+        Layer(tuple(spec.inputs), tuple(spec.inputs.values()), spec.weight, spec.step_size,
+              spec.tilings)
         for spec in cfg.layers
     ]
 
@@ -118,7 +182,8 @@ class MLRL:
         self.gamma = gamma
         self.target = target
         self.n_actions = n_actions
-        self._bins = components(layers)
+        self.tables = tables(layers)
+        self._features = features(layers)
         self.offsets = np.cumsum([0] + [layer.n_cells for layer in layers])[:-1]
         self.q = np.zeros((n_runs, sum(layer.n_cells for layer in layers), n_actions))
         self.updates = np.zeros(self.q.shape, dtype=np.int64)
@@ -142,22 +207,30 @@ class MLRL:
         """The tables [run, cell, action] set to saved ones (restore_tables)."""
         restore_tables(self, q, updates)
 
-    def cells(self, bin_index: dict[tuple[str, int], np.ndarray]) -> list[np.ndarray]:
-        """Absolute rows of `q`, one array [run] per layer; every index is checked against its
-        bins (a bin past the end would be another layer's cell)."""
-        for name, n in self._bins.items():
-            b = bin_index[(name, n)]
+    def cells(self, bin_index: dict[Feature, np.ndarray]) -> list[np.ndarray]:
+        """Absolute rows of `q`, one array [run] per table (a layer's tiling); every index is
+        checked against its feature's tiles (a bin past the end would be another's cell)."""
+        for feature in self._features:
+            b = bin_index[feature]
             low, high = b.min(), b.max()
+            n = feature_tiles(feature)
             if low < 0 or high >= n:
                 bad = low if low < 0 else high
-                raise IndexError(f"{name}: bin {bad} is outside 0 ... {n - 1}")
-        return [off + layer.cell(bin_index) for off, layer in zip(self.offsets, self.layers)]
+                raise IndexError(f"{feature[0]}: bin {bad} is outside 0 ... {n - 1}")
+        out = []
+        for table in self.tables:
+            cell = np.full_like(bin_index[table.features[0]], table.offset, dtype=np.int64)
+            for feature, stride in zip(table.features, table.strides):
+                cell = cell + bin_index[feature].astype(np.int64) * stride
+            out.append(cell)
+        return out
 
     def q_values(self, cells: list[np.ndarray]) -> np.ndarray:
-        """Q(o, .) = b + sum_k w_k Q_k(phi_k(o), .), shape [run, action] (eq. 12)."""
+        """Q(o, .) = b + sum_k w_k sum_t Q_kt(phi_kt(o), .), shape [run, action] (eq. 12),
+        table by table."""
         total = np.full((len(self._runs), self.n_actions), self.bias)
-        for layer, cell in zip(self.layers, cells):
-            total = total + layer.weight * self.q[self._runs, cell]
+        for table, cell in zip(self.tables, cells):
+            total = total + table.weight * self.q[self._runs, cell]
         return total
 
     def select(self, q_values: np.ndarray, u_explore: np.ndarray, u_choice: np.ndarray):
@@ -177,10 +250,11 @@ class MLRL:
         return target - q_now
 
     def update(self, cells: list[np.ndarray], actions: np.ndarray, delta: np.ndarray, active):
-        """Q_k(phi_k(o), a) += alpha_k delta for every layer, in the runs marked active (eq. 13)."""
+        """Q_kt(phi_kt(o), a) += (alpha_k / T_k) delta for every table, in the runs marked
+        active (eq. 13)."""
         runs = self._runs[active]
-        for layer, cell in zip(self.layers, cells):
-            self.q[runs, cell[active], actions[active]] += layer.step_size * delta[active]
+        for table, cell in zip(self.tables, cells):
+            self.q[runs, cell[active], actions[active]] += table.step_size * delta[active]
             self.updates[runs, cell[active], actions[active]] += 1
 
     def learn(self, cells, action, reward, cells_next, discount, terminal, u_next, active):
@@ -209,8 +283,9 @@ class SingleMLRL:
     order, so it equals MLRL with n_runs=1 bit for bit (tested): Q(o, .) = b + sum_k w_k Q_k
     (eq. 12), one TD error, Q_k += alpha_k delta on every layer (eq. 13).
 
-    A layer's cell comes from the components' bin indices, {name: index}; `q[cell, action]`
-    holds all layers as MLRL's `q[0]` does. The arithmetic reads and writes `q` and `updates`
+    A table's cell (a layer's tiling) comes from the features' bin indices, {run_key(feature):
+    index} (core/tiles.py: {name: index} for layers of one tiling); `q[cell, action]` holds all
+    layers as MLRL's `q[0]` does, and "layers" below are its tables. The arithmetic reads and writes `q` and `updates`
     through flat memoryviews of their buffers: a Python float in and out at the cost of a list's
     item, where indexing the arrays would make a numpy scalar each time.
     """
@@ -221,13 +296,15 @@ class SingleMLRL:
         self.bias, self.epsilon, self.gamma, self.target = bias, epsilon, gamma, target
         self._q_learning = target == "q_learning"
         self.n_actions = n_actions
-        offsets = np.cumsum([0] + [layer.n_cells for layer in layers])[:-1]
-        # per layer: (offset, ((component, stride), ...))
-        self._plan = [(int(off), tuple(zip(layer.components, layer.strides)))
-                      for off, layer in zip(offsets, layers)]
-        self._weights = tuple(layer.weight for layer in layers)
-        self._steps = tuple(layer.step_size for layer in layers)
-        self._bins = [dict(zip(layer.components, layer.bins)) for layer in layers]
+        self.tables = tables(layers)
+        # per table: (offset, ((key, stride), ...))
+        self._plan = [(table.offset, tuple((run_key(f), stride)
+                                           for f, stride in zip(table.features, table.strides)))
+                      for table in self.tables]
+        self._weights = tuple(table.weight for table in self.tables)
+        self._steps = tuple(table.step_size for table in self.tables)
+        self._bins = [{run_key(f): feature_tiles(f) for f in table.features}
+                      for table in self.tables]
         self.q = np.zeros((sum(layer.n_cells for layer in layers), n_actions))
         self.updates = np.zeros(self.q.shape, dtype=np.int64)
         # q.flat[cell * n_actions + action], updated in place (restore writes into the arrays),
@@ -245,15 +322,16 @@ class SingleMLRL:
         """The tables [cell, action] set to saved ones (restore_tables)."""
         restore_tables(self, q, updates)
 
-    def cells(self, bin_index: dict[str, int]) -> list[int]:
-        """Absolute rows of `q`, one per layer; every index is checked against its bins."""
+    def cells(self, bin_index: dict) -> list[int]:
+        """Absolute rows of `q`, one per table; every index is checked against its tiles."""
         out = []
         for (off, parts), bins in zip(self._plan, self._bins):
             cell = off
             for name, stride in parts:
                 b = bin_index[name]
                 if not 0 <= b < bins[name]:
-                    raise IndexError(f"{name}: bin {b} is outside 0 ... {bins[name] - 1}")
+                    component = name if isinstance(name, str) else name[0]
+                    raise IndexError(f"{component}: bin {b} is outside 0 ... {bins[name] - 1}")
                 cell += b * stride
             out.append(cell)
         return out

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, model_serializer, model_validator
 
 from mlrl_cli.schema import Strict
 
@@ -26,9 +26,29 @@ class LayerSpec(Strict):
         0.08,
         gt=0,
         le=1,
-        description="alpha_k, the layer's step size in eq. 13, absorbing w_k (unitless, in (0, 1]). "
+        description="alpha_k, the layer's step size in eq. 13, absorbing w_k (unitless, in (0, 1]); "
+        "a layer of T tilings moves each of its T active cells by alpha_k / T times the TD error. "
         "Default 0.08 (paper).",
     )
+    tilings: int = Field(
+        1,
+        ge=1,
+        description="T_k, offset tilings of the layer (tile coding, Sutton & Barto 2nd ed., "
+        "9.5.4): the layer's value is the sum of one cell per tiling, tiling t displaced along "
+        "its i-th component by ((2i + 1) t mod T) / T of a tile's width, each tiling holding "
+        "bins + 1 tiles a component (mlrl_cli/core/tiles.py). Continuous components only (the "
+        "task kind refuses others). Default 1 (choice): one table of `bins` bins a component, "
+        "the layers of MLRL; Sutton & Barto's mountain car has 8.",
+    )
+
+    @model_serializer(mode="wrap")
+    def _one_tiling_unwritten(self, handler):
+        """A layer of one tiling dumps as before tilings existed: the same resolved config and
+        the same unit names (the hash of its dump) for every config that does not use them."""
+        data = handler(self)
+        if self.tilings == 1 and isinstance(data, dict):
+            data.pop("tilings", None)
+        return data
 
 
 class TDLearnerConfig(Strict):

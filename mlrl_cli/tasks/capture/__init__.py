@@ -23,9 +23,11 @@ from functools import partial
 
 import gymnasium as gym
 
+from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.tasks.capture.config import (COMPONENTS, FIELD_LABELS, PAPER_WINDOWS, RATE,
-                                           REPORT_INPUTS, CaptureExperiment, CaptureTask,
-                                           OptimalReferenceConfig, ReferenceConfig, robot_cells)
+                                           REPORT_INPUTS, SIGN_UNTILED, CaptureExperiment,
+                                           CaptureTask, OptimalReferenceConfig, ReferenceConfig,
+                                           robot_cells)
 from mlrl_cli.tasks.kind import AgentView, TaskKind
 
 ENV_ID = "mlrl/Capture-v0"
@@ -64,6 +66,11 @@ class Capture(TaskKind):
                     and robot_cells(step, learner.grid_step) is None):
                 raise ValueError(f"learners.{name}.grid_step: {learner.grid_step} does not "
                                  f"divide task.robot_step ({step})")
+            for k, layer in enumerate(learner.layers if isinstance(learner, TDLearnerConfig)
+                                      else ()):
+                if layer.tilings > 1 and layer.inputs.get("ydot") == 2:
+                    raise ValueError(f"learners.{name}.layers.{k}.tilings: {layer.tilings} "
+                                     f"tilings, but {SIGN_UNTILED}")
 
     def identity(self, config):
         """The snapshots: a unit's dominance part holds those it took."""
@@ -86,7 +93,7 @@ class Capture(TaskKind):
         where the run left it."""
         from mlrl_cli.tasks.capture.binning import Binning
 
-        for c, _ in features:
+        for c, *_ in features:
             if c not in COMPONENTS:
                 raise ValueError(f"a layer sees {c!r}, not a component of the capture task "
                                  f"({', '.join(COMPONENTS)})")

@@ -14,6 +14,10 @@ from mlrl_cli.tasks.kind import ReportInput, TaskConfig
 COMPONENTS = ("x", "y", "ydot")
 """Observation components, in the order of the observation vector o = (x, y, ydot)."""
 
+SIGN_UNTILED = ("ydot with 2 bins is binned by its sign (spec), a line at 0 that offset tilings "
+                "would move; give ydot 3 bins or more, or the layer one tiling")
+"""Why a layer of offset tilings may not see ydot's 2 bins (mlrl_cli/core/tiles.py)."""
+
 RATE = "capture rate"
 # The paper's moving-average windows [trials]: Fig. 5 (2,000) and Fig. 6 (200).
 PAPER_WINDOWS = (2000, 200)

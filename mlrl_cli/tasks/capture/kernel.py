@@ -41,8 +41,9 @@ class TaskParams(NamedTuple):
 
 class TDLayout(NamedTuple):
     """What run_td_block takes of a learner (`run.td_layout`): its features (the components
-    its layers see, as codes X, Y, YDOT, and their bins) and, per layer, the stride of each
-    feature (0 if it does not see it), its first cell, weight and step size; then its bias,
+    its tables read, as codes X, Y, YDOT, their bins and their tilings' displacements,
+    mlrl_cli/core/tiles.py) and, per table (a layer's tiling; "layer" below), the stride of
+    each feature (0 if it does not read it), its first cell, weight and step size; then its bias,
     epsilon, gamma and target. The per-feature and per-layer fields are tuples: numba compiles
     the loop once per number of layers and of features, with the loops over them unrolled and
     their parameters in registers (about a fifth of the time, against arrays of a layout read
@@ -50,10 +51,12 @@ class TDLayout(NamedTuple):
 
     components: tuple        # [feature] component code
     bins: tuple              # [feature] its number of bins
-    strides: tuple           # [layer][feature]
-    offsets: tuple           # [layer] its first cell in q
-    weights: tuple           # [layer] w_k (eq. 12)
-    step_sizes: tuple        # [layer] alpha_k (eq. 13)
+    shifts: tuple            # [feature] its tiling's displacement d (0.0: one tiling)
+    tiles: tuple             # [feature] its indices: bins, or bins + 1 (an offset tiling)
+    strides: tuple           # [table][feature] (a table: a layer's tiling)
+    offsets: tuple           # [table] its first cell in q
+    weights: tuple           # [table] w_k, its layer's (eq. 12)
+    step_sizes: tuple        # [table] alpha_k / T_k (eq. 13)
     bias: float
     epsilon: float
     gamma: float
@@ -81,21 +84,23 @@ def task_params(task) -> TaskParams:
 
 
 @njit(cache=True, inline="always")
-def _bin(component, value, n_bins, sight_radius, ydot_max):
-    """binning.Binning.index of one value: floor(raw), clamped to the bins. For the raw values
-    left after the clamps, 0 <= raw < n_bins, int() (a truncation) is that floor."""
+def _bin(component, value, n_bins, shift, tiles, sight_radius, ydot_max):
+    """binning.Binning.index of one value: floor(raw + shift), clamped to the `tiles` indices
+    (shift 0.0 and tiles n_bins: one tiling, where x + 0.0 is x). For the raw values left after
+    the clamps, 0 <= raw < tiles, int() (a truncation) is that floor. ydot's sign (2 bins) is
+    of one tiling only (the config's check)."""
     if component == X:
-        raw = value / sight_radius * n_bins
+        raw = value / sight_radius * n_bins + shift
     elif component == Y:
-        raw = (value + sight_radius) / (2 * sight_radius) * n_bins
+        raw = (value + sight_radius) / (2 * sight_radius) * n_bins + shift
     else:
         if n_bins == 2:
             return 1 if value >= 0 else 0
-        raw = (value + ydot_max) / (2 * ydot_max) * n_bins
+        raw = (value + ydot_max) / (2 * ydot_max) * n_bins + shift
     if raw < 0:
         return 0
-    if raw >= n_bins:
-        return n_bins - 1
+    if raw >= tiles:
+        return tiles - 1
     return int(raw)
 
 
@@ -135,6 +140,7 @@ def run_td_block(q, updates, p, layout, draws, out):
     """
     L, T, u, sigma, ydot_max = p.sight_radius, p.steps, p.mean_step, p.std, p.ydot_max
     feat_comp, feat_bins, strides = layout.components, layout.bins, layout.strides
+    feat_shift, feat_tiles = layout.shifts, layout.tiles
     offsets, weights, step_sizes = layout.offsets, layout.weights, layout.step_sizes
     bias, epsilon, gamma, q_learning = layout.bias, layout.epsilon, layout.gamma, layout.q_learning
     sign_u, noise, policy = draws.sign_u, draws.noise, draws.policy
@@ -150,7 +156,8 @@ def run_td_block(q, updates, p, layout, draws, out):
     for f in range(n_features):
         if feat_comp[f] == X:
             for s in range(T + 1):
-                x_bins[s, f] = _bin(X, xs[s], feat_bins[f], L, ydot_max)
+                x_bins[s, f] = _bin(X, xs[s], feat_bins[f], feat_shift[f], feat_tiles[f], L,
+                                    ydot_max)
     fbin = np.zeros(n_features, dtype=np.int64)
     cells = np.zeros(n_layers, dtype=np.int64)
     cells_next = np.zeros(n_layers, dtype=np.int64)
@@ -170,7 +177,8 @@ def run_td_block(q, updates, p, layout, draws, out):
                     if c == X:
                         fbin[f] = x_bins[t + 1, f]
                     else:
-                        fbin[f] = _bin(c, y if c == Y else ydot, feat_bins[f], L, ydot_max)
+                        fbin[f] = _bin(c, y if c == Y else ydot, feat_bins[f], feat_shift[f],
+                                       feat_tiles[f], L, ydot_max)
                 q0, q1, q2 = bias, bias, bias  # Q(o_{t+1}, .) (eq. 12)
                 for j in range(n_layers):
                     cell = offsets[j]

@@ -15,7 +15,8 @@ import numpy as np
 
 from mlrl_cli.core.dominance import dominance, updated
 from mlrl_cli.core.kernels import feature_strides, layer_tables
-from mlrl_cli.core.learner import MLRL, components, layout
+from mlrl_cli.core.learner import MLRL, features as learner_features, layout
+from mlrl_cli.core.tiles import offset, tiles
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.results import AGENT, TRIALS, Columns, SavedAgent, trial_columns
 from mlrl_cli.tasks.capture import env, optimal
@@ -63,11 +64,11 @@ def run_block_numpy(task: CaptureTask, learner: MLRL | None, reference: str | No
     actor = optimal.Actor(task, optimum) if optimum is not None else None
     n_runs, n_trials = draws.sign_u.shape
     success, steps, returns = outcome_arrays((n_runs, n_trials))
-    features = list(components(learner.layers).items()) if learner else []
+    features = learner_features(learner.layers) if learner else []
     binning = Binning(task)
 
     def bins(state):
-        return {(c, n): binning.index(c, getattr(state, c), n) for c, n in features}
+        return {f: binning.index(f[0], getattr(state, f[0]), f[1], offset(f)) for f in features}
 
     for k in range(n_trials):
         state = env.reset(task, draws.sign_u[:, k], draws.noise[:, k, 0])
@@ -202,7 +203,7 @@ class _LearnerRun:
             block = _run_reference_numba(task, self.reference, draws)
         for dst, src in zip((self.success, self.steps, self.returns), block):
             dst[:, start:stop] = src
-        if self.is_td and len(learner.layers) > 1 and done in snapshots:
+        if self.is_td and len(learner.layers) > 1 and done in snapshots and untiled(learner):
             self.snaps[done] = dominance(learner.q, learner.layers, learner.bias)
             self.updated[done] = updated(learner.q, learner.layers)
 
@@ -213,16 +214,25 @@ class _LearnerRun:
                              streams, trials, self.learner)
 
 
+def untiled(learner: MLRL) -> bool:
+    """Whether every layer has one tiling: D_1 (eq. 15) is defined over the bins of such
+    layers (a cell of the full grid is an observation's cell in every layer); a learner with
+    offset tilings gets no dominance snapshots (docs/gymnasium.md, "Tile-coded layers")."""
+    return all(layer.tilings == 1 for layer in learner.layers)
+
+
 def td_layout(learner: MLRL) -> TDLayout:
-    """What run_td_block takes of the learner: its layers as tuples (its type, so one
-    compilation per number of layers and of features) and its constants."""
-    features = list(components(learner.layers).items())
+    """What run_td_block takes of the learner: its tables (its layers' tilings) as tuples (its
+    type, so one compilation per number of tables and of features) and its constants."""
+    features = learner_features(learner.layers)
     codes = {name: i for i, name in enumerate(COMPONENTS)}
     _, _, _, offsets = layer_tables(learner.layers, features)
-    return TDLayout(tuple(codes[c] for c, _ in features), tuple(n for _, n in features),
+    return TDLayout(tuple(codes[f[0]] for f in features), tuple(f[1] for f in features),
+                    tuple(float(offset(f) or 0.0) for f in features),
+                    tuple(tiles(f) for f in features),
                     feature_strides(learner.layers, features), tuple(int(o) for o in offsets),
-                    tuple(float(layer.weight) for layer in learner.layers),
-                    tuple(float(layer.step_size) for layer in learner.layers),
+                    tuple(float(table.weight) for table in learner.tables),
+                    tuple(float(table.step_size) for table in learner.tables),
                     learner.bias, learner.epsilon, learner.gamma, learner.target == "q_learning")
 
 

@@ -2,7 +2,7 @@
 load them from numba's on-disk cache), and solve the optimal references the units will ask for."""
 from __future__ import annotations
 
-from mlrl_cli.core.learner import components, layers_from_config
+from mlrl_cli.core.learner import features, layers_from_config, tables
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.tasks.capture.config import CaptureTask, OptimalReferenceConfig, ReferenceConfig
 from mlrl_cli.tasks.capture import optimal
@@ -14,11 +14,11 @@ def warm_up(configs) -> None:
     is not loaded: loading one costs tens of ms, the optimal ones' DP imports scipy)."""
     learners = [learner for cfg in configs for learner in cfg.learners.values()]
     task = CaptureTask(steps_per_trial=2)
-    shapes = set()  # the TD kernel is compiled per number of layers and of features
+    shapes = set()  # the TD kernel is compiled per number of tables and of features
     for ln in learners:
         if isinstance(ln, TDLearnerConfig):
             layers = layers_from_config(ln)
-            shape = (len(layers), len(components(layers)))
+            shape = (len(tables(layers)), len(features(layers)))
             if shape not in shapes:
                 shapes.add(shape)
                 run_capture(task, ln, [0], 2, [], "numba")

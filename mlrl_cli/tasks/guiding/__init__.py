@@ -161,8 +161,8 @@ class Guiding(TaskKind):
         from mlrl_cli.tasks.guiding.predictor import load_predictor
 
         pcfg = fields.predictor if fields is not None else None
-        predictor = (load_predictor(task, pcfg) if pcfg and PREDICTED in dict(features)
-                     else None)
+        sees_prediction = any(f[0] == PREDICTED for f in features)
+        predictor = load_predictor(task, pcfg) if pcfg and sees_prediction else None
         bins = ObservationBins(features, predictor, pcfg)
         env = env if env is not None else gym.make(ENV_ID, task=task)
         if stream is not None:

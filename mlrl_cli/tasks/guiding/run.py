@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from mlrl_cli.core.generators import generator_from, state_of
-from mlrl_cli.core.learner import SingleMLRL, components, layout
+from mlrl_cli.core.learner import SingleMLRL, features, layout
 from mlrl_cli.core.predictor import MeshPredictor
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.results import AGENT, TRIALS, SavedAgent, trials_table
@@ -45,7 +45,7 @@ class LearnerAgent:
                  predictor: MeshPredictor | None, pcfg: PredictorConfig | None):
         self.learner = SingleMLRL.from_config(cfg, N_ACTIONS)
         self.policy = policy
-        self.bins = ObservationBins(components(self.learner.layers).items(), predictor, pcfg)
+        self.bins = ObservationBins(features(self.learner.layers), predictor, pcfg)
 
     def _cells(self, obs: np.ndarray) -> list[int]:
         return self.learner.cells(self.bins(obs))

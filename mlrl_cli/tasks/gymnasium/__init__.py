@@ -70,6 +70,9 @@ class Gymnasium(TaskKind):
                     wrong = observation.check_bins(c, n)
                     if wrong:
                         raise ValueError(f"learners.{name}.layers.{k}.inputs.{c}: {wrong}")
+                    wrong = observation.check_bins(c, n, layer.tilings)
+                    if wrong:
+                        raise ValueError(f"learners.{name}.layers.{k}.tilings: {wrong}")
 
     def evaluation_config(self, config, max_steps: int | None):
         """`max_steps` as the episodes' time limit; without it the task's (the config's

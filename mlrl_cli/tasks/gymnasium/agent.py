@@ -40,7 +40,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from mlrl_cli import tasks
 from mlrl_cli.core.generators import generator_from
-from mlrl_cli.core.learner import SingleMLRL, components, layers_from_config, layout
+from mlrl_cli.core.learner import SingleMLRL, features as learner_features, layers_from_config, layout
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.errors import ConfigError, ResultsError
 from mlrl_cli.results import (CONFIG, SavedAgent, agent_paths, read_agent, read_config, read_grid,
@@ -147,11 +147,11 @@ class MLRLAgent:
                                            self.learner.updates[None], meta))
 
     def _build(self, cfg: TDLearnerConfig, seed: int,
-               make_view: Callable[[list[tuple[str, int]]], AgentView], *, name: str = "",
+               make_view: Callable[[list[tuple]], AgentView], *, name: str = "",
                setting: dict | None = None, observation: Any = None, task=None) -> None:
         """The agent of `cfg` and `seed` in the view `make_view` gives of its features;
         `task`, the task model of a config's agent (None: an agent of a user's env)."""
-        features = list(components(layers_from_config(cfg)).items())
+        features = learner_features(layers_from_config(cfg))
         try:
             view = make_view(features)
             self.n_actions = n_actions(view.env.action_space)

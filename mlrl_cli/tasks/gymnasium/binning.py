@@ -5,7 +5,9 @@ An observation, one run's or a vector env's batch of them, is first laid out as 
 flattened Box); a component reads one column. Discrete components: a mixed-radix digit of
 their column, binned by bin = value * bins // values (bins <= values; equal is the identity).
 Box components: floor((value - low) / (high - low) * bins), values outside [low, high] in the
-edge bins. Every value is checked: a discrete value outside its space, or a NaN, is an error
+edge bins; in a layer of offset tilings, each tiling's grid displaced (mlrl_cli/core/tiles.py),
+bins + 1 tiles. A discrete component has no offset tilings: its values are points, not an
+interval, and the identity binning (bins = values) would give every tiling the same cells. Every value is checked: a discrete value outside its space, or a NaN, is an error
 naming the component, never a bin of another cell.
 """
 from __future__ import annotations
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
+from mlrl_cli.core.tiles import grid_index, offset, run_key
 from mlrl_cli.tasks.gymnasium.config import BOX_NAME, DISCRETE_NAME, BoxComponent
 
 WHERE = "task.observation"
@@ -63,11 +66,15 @@ class Observation:
     def names(self) -> tuple[str, ...]:
         return tuple(self.components)
 
-    def check_bins(self, name: str, n_bins: int) -> str | None:
-        """What is wrong with giving this component n_bins bins, or None."""
+    def check_bins(self, name: str, n_bins: int, tilings: int = 1) -> str | None:
+        """What is wrong with giving this component n_bins bins in a layer of `tilings`
+        tilings, or None."""
         c = self.components[name]
         if c.discrete and n_bins > c.values:
             return f"{n_bins} bins, but {name} has {c.values} values"
+        if c.discrete and tilings > 1:
+            return (f"{tilings} tilings, but {name} is discrete ({c.values} values): offset "
+                    "tilings need continuous components (Box elements)")
         return None
 
     def columns(self, obs, n_runs: int) -> np.ndarray:
@@ -103,33 +110,38 @@ class Observation:
             return column // c.divisor % c.values
         return column
 
-    def index(self, name: str, value: np.ndarray, n_bins: int) -> np.ndarray:
-        """The component's bins [run] (the kind's binning, see the module docstring)."""
+    def index(self, name: str, value: np.ndarray, n_bins: int,
+              shift: float | None = None) -> np.ndarray:
+        """The component's bins [run] (the kind's binning, see the module docstring); of an
+        offset tiling displaced by `shift` (a Box component's)."""
         c = self.components[name]
         if c.discrete:
+            if shift is not None:
+                raise ValueError(self.check_bins(name, n_bins, 2))
             return value if n_bins == c.values else value * n_bins // c.values
-        raw = np.floor((value - c.low) / (c.high - c.low) * n_bins)
-        return np.clip(raw, 0, n_bins - 1).astype(np.int64)
+        return grid_index((value - c.low) / (c.high - c.low) * n_bins, n_bins, shift)
 
-    def bins(self, cols: np.ndarray, features) -> dict[tuple[str, int], np.ndarray]:
-        """The learner's bin indices {(component, bins): [run]} (MLRL.cells) of the columns."""
-        return {(name, n): self.index(name, self.value(name, cols), n) for name, n in features}
+    def bins(self, cols: np.ndarray, features) -> dict[tuple, np.ndarray]:
+        """The learner's bin indices {feature: [run]} (MLRL.cells) of the columns."""
+        return {f: self.index(f[0], self.value(f[0], cols), f[1], offset(f)) for f in features}
 
     def check_features(self, features) -> None:
-        """ValueError unless every (component, bins) of `features` is one of these components
-        with a number of bins it can take."""
-        for name, n in features:
+        """ValueError unless every feature (core/tiles.py) is one of these components with a
+        number of bins, and tilings, it can take."""
+        for f in features:
+            name = f[0]
             if name not in self.components:
                 raise ValueError(f"a layer sees {name!r}, not a component of the observation "
                                  f"({', '.join(self.names)})")
-            wrong = self.check_bins(name, n)
+            wrong = self.check_bins(name, f[1], 1 if offset(f) is None else 2)
             if wrong:
                 raise ValueError(wrong)
 
-    def one(self, obs, features) -> dict[str, int]:
-        """One observation's bins {component: bin} (SingleMLRL.cells): `bins` of a batch of one."""
+    def one(self, obs, features) -> dict:
+        """One observation's bins {run_key(feature): bin} (SingleMLRL.cells): `bins` of a batch
+        of one."""
         bins = self.bins(self.columns(obs, 1), features)
-        return {name: int(b[0]) for (name, _), b in bins.items()}
+        return {run_key(f): int(b[0]) for f, b in bins.items()}
 
 
 def _split(n: int, spec) -> dict[str, Component]:

@@ -19,15 +19,16 @@ from mlrl_cli.core.learner import MLRL
 
 
 class Layers(NamedTuple):
-    """The layers as the kernels read them: core.kernels.layer_tables, then weights and step
-    sizes, arrays [layer] or [layer, component]."""
+    """The learner's tables (its layers' tilings, core.learner.tables; "layer" in the kernels
+    below) as the kernels read them: core.kernels.layer_tables, then weights and step sizes,
+    arrays [table] or [table, component]."""
 
-    feature: np.ndarray      # [layer, component]: the feature (column of `bins`) it reads
-    stride: np.ndarray       # [layer, component]: its row-major stride in the layer
-    ncomp: np.ndarray        # [layer]: the layer's number of components
-    offsets: np.ndarray      # [layer]: the layer's first cell in `q`
-    weights: np.ndarray      # [layer]: w_k (eq. 12)
-    step_sizes: np.ndarray   # [layer]: alpha_k (eq. 13)
+    feature: np.ndarray      # [table, component]: the feature (column of `bins`) it reads
+    stride: np.ndarray       # [table, component]: its row-major stride in the tiling
+    ncomp: np.ndarray        # [table]: the table's number of components
+    offsets: np.ndarray      # [table]: the table's first cell in `q`
+    weights: np.ndarray      # [table]: w_k, its layer's (eq. 12)
+    step_sizes: np.ndarray   # [table]: alpha_k / T_k (eq. 13)
 
 
 class Rule(NamedTuple):
@@ -50,11 +51,11 @@ class Transition(NamedTuple):
     live: np.ndarray
 
 
-def layer_arrays(learner: MLRL, features: list[tuple[str, int]]) -> Layers:
-    """The learner's layers over `features`, the distinct (component, bins) pairs binned."""
-    layers = learner.layers
-    return Layers(*layer_tables(layers, features), np.array([layer.weight for layer in layers]),
-                  np.array([layer.step_size for layer in layers]))
+def layer_arrays(learner: MLRL, features: list) -> Layers:
+    """The learner's tables over `features`, the distinct features binned (core/tiles.py)."""
+    return Layers(*layer_tables(learner.layers, features),
+                  np.array([table.weight for table in learner.tables]),
+                  np.array([table.step_size for table in learner.tables]))
 
 
 def rule_of(learner: MLRL) -> Rule:

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from mlrl_cli.core.generators import generator_from
-from mlrl_cli.core.learner import MLRL, components, layout
+from mlrl_cli.core.learner import MLRL, features as learner_features, layout
 from mlrl_cli.results import AGENT, TRIALS, SavedAgent, trials_table
 from mlrl_cli.tasks.gymnasium import kernel
 from mlrl_cli.tasks.gymnasium.binning import Observation
@@ -77,7 +77,7 @@ class CompiledEngine(NumpyEngine):
         self.features = features
         self.layers = kernel.layer_arrays(learner, features)
         self.rule = kernel.rule_of(learner)
-        self.cells = np.zeros((learner.q.shape[0], len(learner.layers)), dtype=np.int64)
+        self.cells = np.zeros((learner.q.shape[0], len(learner.tables)), dtype=np.int64)
         self._bins_out = np.zeros((learner.q.shape[0], len(features)), dtype=np.int64)
 
     def _bins(self, bins) -> np.ndarray:
@@ -111,7 +111,7 @@ def run_episodes(task: GymnasiumTask, learner_cfg, seeds: list[int], n_trials: i
         observation = Observation(envs.vec.single_observation_space, task.observation)
         learner = MLRL.from_config(learner_cfg, n_runs, n_actions(space))
         first_action = int(space.start)
-        features = list(components(learner.layers).items())
+        features = learner_features(learner.layers)
         agent = (CompiledEngine(learner, features) if engine == "numba"
                  else NumpyEngine(learner))
         streams = [run_streams(s) for s in seeds]
