@@ -228,6 +228,30 @@ def test_a_tiled_run_continues_to_a_straight_runs_bytes_and_its_agents_load(tmp_
     cells = agent.learner.cells(agent._bins(obs))
     assert len(cells) == 16
     np.testing.assert_array_equal(agent.q_values(obs), agent.q[cells].sum(axis=0))
+    _the_steps_figure_is_each_episodes_mean_on_a_log_axis(out, tmp_path)
+
+
+def _the_steps_figure_is_each_episodes_mean_on_a_log_axis(out, tmp_path):
+    """Of that folder: the steps figure's lines are each episode's mean length over seeds (no
+    moving average, as Fig. 10.2), on a log axis, for every learner."""
+    import matplotlib
+    import pandas as pd
+
+    from mlrl_cli.analysis.load import load_results
+    from mlrl_cli.tasks.gymnasium import figures
+
+    res = load_results(out)
+    with matplotlib.rc_context({"svg.fonttype": "none"}):
+        drawn = figures.episode_steps(res, (), 1, tmp_path / "steps", ("svg",))
+    trials = pd.read_parquet(out / "trials.parquet")
+    for name, (x, m) in drawn.lines.items():
+        mean = trials[trials.learner == name].groupby("trial").steps.mean()
+        np.testing.assert_array_equal(x, np.arange(1, 9))
+        np.testing.assert_allclose(m, mean.to_numpy())
+    assert set(drawn.lines) == {"sarsa_tiles", "mlrl_tiles", "table"}
+    text = drawn.paths[0].read_text()
+    assert "steps per episode (log scale)" in text and "no moving average" in text
+    assert all(lo.min() >= 1.0 for lo, _ in drawn.bands.values())    # cut for the log axis
 
 
 def test_the_mountain_car_sarsa_learns_as_the_books_fig_10_2():

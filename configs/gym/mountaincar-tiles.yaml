@@ -3,7 +3,7 @@
 # limit: semi-gradient SARSA with tile coding, 8 tilings of 8 x 8 tiles over position and
 # velocity, step size 0.5 (alpha = 0.5/8 a tiling), epsilon 0, gamma 1, values starting at 0
 # (optimistic: every reward is -1), 100 runs of 500 episodes. Beside it MLRL, a coarse tiled
-# layer added to the same fine one, and the fine layer with one tiling (a single untiled table).
+# layer (4 x 4) added to the same fine one, and a single untiled table.
 # `mlrl train configs/gym/mountaincar-tiles.yaml && mlrl plot results/gym-mountaincar-tiles`
 # (docs/gymnasium.md gives its runtime and numbers; --set seeds=10 for a first look)
 name: gym-mountaincar-tiles
@@ -37,13 +37,13 @@ learners:
     gamma: 1.0
     bias: 0.0
     layers:
-      - {inputs: {position_coarse: 4, velocity_coarse: 4}, tilings: 8, step_size: 0.1}
-      - {inputs: {position: 8, velocity: 8}, tilings: 8, step_size: 0.5}
-  table:                                # the same fine layer, one tiling
-    kind: td
+      - {inputs: {position_coarse: 4, velocity_coarse: 4}, tilings: 8, step_size: 0.25}
+      - {inputs: {position: 8, velocity: 8}, tilings: 8, step_size: 0.25}   # steps sum to 0.5
+  table:                                # one untiled table of about the tiles' memory (576
+    kind: td                            # cells, the tiles' 8 x 9 x 9 = 648), the same step on Q
     target: sarsa
     epsilon: 0.0
     gamma: 1.0
     bias: 0.0
     layers:
-      - {inputs: {position: 8, velocity: 8}, step_size: 0.5}
+      - {inputs: {position: 24, velocity: 24}, step_size: 0.5}

@@ -61,7 +61,7 @@ def run_key(feature: Feature):
 def grid_index(scaled: np.ndarray, n_bins: int, shift: float | None = None) -> np.ndarray:
     """Bins [run] of values already scaled to bins (bins (value - low) / (high - low)): floor,
     clamped to 0 ... n_bins - 1; of an offset tiling (`shift` = d), floor(scaled + d) clamped
-    to 0 ... n_bins."""
+    to 0 ... n_bins (`shift` an array: each displacement, broadcast against `scaled`)."""
     if shift is None:
         return np.clip(np.floor(scaled), 0, n_bins - 1).astype(np.int64)
     return np.clip(np.floor(scaled + shift), 0, n_bins).astype(np.int64)

@@ -10,7 +10,7 @@ a trial is an episode, the observation's named components are what layers see.
               and load_agent, a trained one of a results folder (of any task kind)
     film      `mlrl render`: an episode through the env's own rgb_array frames
     returns   the summary's table of episode returns
-    figures   return per episode and the success rate, mean over seeds with their bands
+    figures   return and steps per episode and the success rate, mean over seeds with bands
 
 `KIND` is what the registry hands out; naming the kind makes its env once (to read its spaces),
 its methods import the runner, figures and tables when called.
@@ -21,7 +21,8 @@ from functools import partial
 
 from mlrl_cli.core.spec import TDLearnerConfig
 from mlrl_cli.errors import ConfigError
-from mlrl_cli.tasks.gymnasium.config import CURVE_WINDOW, RATE, TRIAL, GymnasiumTask
+from mlrl_cli.tasks.gymnasium.config import (CURVE_WINDOW, RATE, STEPS_WINDOW, TRIAL,
+                                             GymnasiumTask)
 from mlrl_cli.tasks.kind import TaskKind
 
 
@@ -41,8 +42,8 @@ class Gymnasium(TaskKind):
     trial = TRIAL
     measures = ("return",)   # Sutton & Barto judge the cliff walk by it (Fig. 6.4)
     defaults = {"seeds": 10, "trials": 500, "summary_window": 50}  # choice: a quick first run
-    figure_stems = ("episode_return*", "success_rate*")
-    curve_windows = (CURVE_WINDOW,)
+    figure_stems = ("episode_return*", "episode_steps*", "success_rate*")
+    curve_windows = (CURVE_WINDOW, STEPS_WINDOW)
 
     def components(self, config) -> tuple[str, ...]:
         return self.binning(config).names
@@ -109,10 +110,13 @@ class Gymnasium(TaskKind):
         return EpisodeResults.read(res)
 
     def figures(self, res, point, tail, out, formats):
-        """The return per episode and the success rate, CURVE_WINDOW-episode moving averages."""
-        return {f"{stem}{tail}": partial(self.draw_figure, stem, res, point, CURVE_WINDOW,
+        """The return per episode and the success rate, CURVE_WINDOW-episode moving averages,
+        and the steps per episode (STEPS_WINDOW, a log axis)."""
+        windows = {"episode_return": CURVE_WINDOW, "episode_steps": STEPS_WINDOW,
+                   "success_rate": CURVE_WINDOW}
+        return {f"{stem}{tail}": partial(self.draw_figure, stem, res, point, window,
                                          out / f"{stem}{tail}", formats)
-                for stem in ("episode_return", "success_rate")}
+                for stem, window in windows.items()}
 
     def summary_extras(self, res):
         from mlrl_cli.tasks.gymnasium.returns import summary_extras

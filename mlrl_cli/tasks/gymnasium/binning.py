@@ -113,7 +113,8 @@ class Observation:
     def index(self, name: str, value: np.ndarray, n_bins: int,
               shift: float | None = None) -> np.ndarray:
         """The component's bins [run] (the kind's binning, see the module docstring); of an
-        offset tiling displaced by `shift` (a Box component's)."""
+        offset tiling displaced by `shift` (a Box component's; with values [run, 1] and
+        shifts [tiling], the bins [run, tiling] of each)."""
         c = self.components[name]
         if c.discrete:
             if shift is not None:
@@ -122,8 +123,22 @@ class Observation:
         return grid_index((value - c.low) / (c.high - c.low) * n_bins, n_bins, shift)
 
     def bins(self, cols: np.ndarray, features) -> dict[tuple, np.ndarray]:
-        """The learner's bin indices {feature: [run]} (MLRL.cells) of the columns."""
-        return {f: self.index(f[0], self.value(f[0], cols), f[1], offset(f)) for f in features}
+        """The learner's bin indices {feature: [run]} (MLRL.cells) of the columns. The offset
+        tilings of one (component, bins) are binned together, [run, tiling] at once: a layer
+        of 8 tilings over 6 components is 48 features, which one numpy call each would make
+        cost more than the env's step."""
+        out, tiled = {}, {}
+        for f in features:
+            if offset(f) is None:
+                out[f] = self.index(f[0], self.value(f[0], cols), f[1])
+            else:
+                tiled.setdefault(f[:2], []).append(f)
+        for (name, n), group in tiled.items():
+            shifts = np.array([offset(f) for f in group])
+            tiles = self.index(name, self.value(name, cols)[:, None], n, shifts)
+            for j, f in enumerate(group):
+                out[f] = tiles[:, j]
+        return out
 
     def check_features(self, features) -> None:
         """ValueError unless every feature (core/tiles.py) is one of these components with a

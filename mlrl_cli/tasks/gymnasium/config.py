@@ -17,6 +17,11 @@ CURVE_WINDOW = 10
 """Episodes in the moving average of the curves (choice: Sutton & Barto smooth Fig. 6.4 too;
 short enough to show the first episodes' climb)."""
 
+STEPS_WINDOW = 1
+"""Episodes in the moving average of the steps-per-episode figure: 1, each episode's own mean
+over seeds, as Sutton & Barto's Fig. 10.2 draws the mountain car (choice; its log axis shows
+the first episodes' thousands beside the later hundreds without smoothing them away)."""
+
 DISCRETE_NAME = "s"
 """The one component of a Discrete observation that `observation` does not split."""
 

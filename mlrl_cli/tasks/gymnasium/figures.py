@@ -1,5 +1,6 @@
 """A Gymnasium experiment's figures, one function each: the return per episode (Sutton & Barto's
-Fig. 6.4 for the cliff walk) and the success rate; the kind's `figures` (the package's
+Fig. 6.4 for the cliff walk), the steps per episode on a log axis (their Fig. 10.2 for the
+mountain car) and the success rate; the kind's `figures` (the package's
 __init__.py) makes a sweep point's jobs of them for `mlrl plot`."""
 from __future__ import annotations
 
@@ -22,12 +23,31 @@ def episode_return(res: EpisodeResults, point: PointKey, window: int, out_base: 
     """Return per episode: each seed's `window`-episode moving average of its returns, the mean
     over seeds as a line, ±1 std over seeds as a band (the band of every learning curve,
     BAND; a return has no range to cut it to)."""
-    runs = res.returns[point]
+    return _per_episode(res, res.returns[point], point, window, out_base, formats,
+                        ("Return", f"return per {TRIAL} [sum of rewards]"))
+
+
+def episode_steps(res: EpisodeResults, point: PointKey, window: int, out_base: Path,
+                  formats: tuple[str, ...] = ("png",)) -> Curves:
+    """Steps per episode on a log axis, as Sutton & Barto draw mountain car's (Fig. 10.2):
+    each seed's `window`-episode moving average of its episodes' lengths (STEPS_WINDOW: each
+    episode's own), the mean over seeds as a line, ±1 std over seeds as a band cut to one step
+    at the least (a log axis has no 0)."""
+    return _per_episode(res, res.lengths[point], point, window, out_base, formats,
+                        ("Steps", f"steps per {TRIAL} (log scale)"), floor=1.0)
+
+
+def _per_episode(res: EpisodeResults, runs, point: PointKey, window: int, out_base: Path,
+                 formats: tuple[str, ...], names: tuple[str, str],
+                 floor: float | None = None) -> Curves:
+    """A per-episode column's curves (`runs`, {learner: Runs}): `names` its title's word and
+    its axis label; `floor`, a log y axis whose band is cut there."""
     order = res.learner_names()
     shown = legend_names(order)
     n_episodes = min(r.n_trials for r in runs.values())
     used = min(window, n_episodes)
     note = "" if used == window else f" (shortened from {window:,}: only {n_episodes:,} {TRIAL}s)"
+    average = f"{used:,}-{TRIAL} moving average" if used > 1 else "no moving average"
     lines, bands = {}, {}
     with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=(6.4, 3.8))
@@ -40,15 +60,17 @@ def episode_return(res: EpisodeResults, point: PointKey, window: int, out_base: 
             line.set_gid(name)
             lines[name] = (x, m)
             if np.isfinite(s).any():
-                lo, hi = std_band(m, s)
+                lo, hi = std_band(m, s, None if floor is None else (floor, np.inf))
                 ax.fill_between(x, lo, hi, color=c, alpha=0.18, linewidth=0, rasterized=True)
                 bands[name] = (lo, hi)
+        if floor is not None:
+            ax.set_yscale("log")
         ax.set_xlim(0, n_episodes)
         ax.xaxis.set_major_locator(MaxNLocator(nbins=8, integer=True))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))
         ax.set_xlabel(f"{TRIAL}s completed")
-        ax.set_ylabel(f"return per {TRIAL} [sum of rewards]")
-        ax.set_title(f"Return per {TRIAL}, {used:,}-{TRIAL} moving average{note}\n"
+        ax.set_ylabel(names[1])
+        ax.set_title(f"{names[0]} per {TRIAL}, {average}{note}\n"
                      f"{run_title(res, point, trial=TRIAL)} ({res.value(point, 'task.id', '?')})"
                      f"\nline: mean over seeds; band: {BAND}")
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
