@@ -28,7 +28,7 @@ Arrays are batch-first: `[run, ...]`. All layers of all runs live in one table
 `updates`, of the same shape (int64), counts how often each value was updated (eq. 13). Within
 a layer, tiling t owns the cells from t * cells_per_tiling on, row-major over its components'
 tiles (the last fastest): bins_i a component for one tiling (cells_per_tiling = prod bins_i,
-today's layer), bins_i + 1 for T_k > 1 (cells_per_tiling = prod (bins_i + 1)); n_cells_k =
+the paper's layer), bins_i + 1 for T_k > 1 (cells_per_tiling = prod (bins_i + 1)); n_cells_k =
 T_k * cells_per_tiling.
 """
 from __future__ import annotations
@@ -81,11 +81,16 @@ class Layer:
 
     def cell(self, bin_index: dict[Feature, np.ndarray], tiling: int = 0) -> np.ndarray:
         """phi_kt(o): tiling t's cell in the layer from the per-feature indices."""
-        cell = np.full_like(next(iter(bin_index.values())), tiling * self.cells_per_tiling,
-                            dtype=np.int64)
-        for feature, stride in zip(self.features(tiling), self.strides):
-            cell = cell + bin_index[feature].astype(np.int64) * stride
-        return cell
+        return _cell(tiling * self.cells_per_tiling, self.features(tiling), self.strides,
+                     bin_index)
+
+
+def _cell(first: int, features, strides, bin_index: dict[Feature, np.ndarray]) -> np.ndarray:
+    """first + sum_i bin_i * stride_i, per run: a table's cell from its features' indices."""
+    cell = np.full_like(bin_index[features[0]], first, dtype=np.int64)
+    for feature, stride in zip(features, strides):
+        cell = cell + bin_index[feature].astype(np.int64) * stride
+    return cell
 
 
 class Table(NamedTuple):
@@ -217,13 +222,7 @@ class MLRL:
             if low < 0 or high >= n:
                 bad = low if low < 0 else high
                 raise IndexError(f"{feature[0]}: bin {bad} is outside 0 ... {n - 1}")
-        out = []
-        for table in self.tables:
-            cell = np.full_like(bin_index[table.features[0]], table.offset, dtype=np.int64)
-            for feature, stride in zip(table.features, table.strides):
-                cell = cell + bin_index[feature].astype(np.int64) * stride
-            out.append(cell)
-        return out
+        return [_cell(t.offset, t.features, t.strides, bin_index) for t in self.tables]
 
     def q_values(self, cells: list[np.ndarray]) -> np.ndarray:
         """Q(o, .) = b + sum_k w_k sum_t Q_kt(phi_kt(o), .), shape [run, action] (eq. 12),
