@@ -265,3 +265,24 @@ def test_the_mountain_car_sarsa_learns_as_the_books_fig_10_2():
     assert mean[0] > 1000 and r.success.all()
     assert 100 <= mean[80:].mean() <= 200, mean[80:].mean()
     assert r.steps.max() < cfg.task.max_episode_steps
+
+
+def test_the_train_summary_gives_the_steps_per_episode_of_its_windows(tmp_path):
+    """Every gymnasium run's summary has the steps per episode over the first and last
+    summary_window episodes (the mountain car config's last 400: episodes 101-500)."""
+    import pandas as pd
+
+    from tests.test_gymnasium_cli import summary_rows
+
+    out = tmp_path / "mc"
+    res = mlrl("train", TILES, "--out", out, "--set", "seeds=2", "--set", "trials=5",
+               "--set", "summary_window=3", "--set", "task.max_episode_steps=200")
+    assert res.returncode == 0, res.stderr
+    assert "steps, mean ± std over seeds (first / last 3 episodes)" in " ".join(res.stdout.split())
+    rows = {r[0]: r[1:] for r in summary_rows(res.stdout, "steps, mean ± std")}
+    assert list(rows) == ["sarsa_tiles", "mlrl_tiles", "table"]
+    trials = pd.read_parquet(out / "trials.parquet")
+    late = trials[trials.trial >= 2].groupby(["learner", "seed"]).steps.mean()
+    for learner, cells in rows.items():
+        seeds = late[learner]
+        assert cells[2] == f"{seeds.mean():.2f} ± {seeds.std(ddof=1):.2f}", learner

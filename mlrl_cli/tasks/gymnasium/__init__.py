@@ -40,7 +40,8 @@ class Gymnasium(TaskKind):
     config_model = GymnasiumTask
     rate = RATE
     trial = TRIAL
-    measures = ("return",)   # Sutton & Barto judge the cliff walk by it (Fig. 6.4)
+    measures = ("return", "steps")   # Sutton & Barto judge the cliff walk by the return
+    # (Fig. 6.4), the mountain car by the steps per episode (Fig. 10.2)
     defaults = {"seeds": 10, "trials": 500, "summary_window": 50}  # choice: a quick first run
     figure_stems = ("episode_return*", "episode_steps*", "success_rate*")
     curve_windows = (CURVE_WINDOW, STEPS_WINDOW)
