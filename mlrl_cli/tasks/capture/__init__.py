@@ -126,7 +126,8 @@ class Capture(TaskKind):
     def figure_notes(self, res):
         if res.dominance:
             return []
-        return [res.dominance_note or "no learner with >= 2 layers: no dominance figure"]
+        return [res.dominance_note or "no learner with >= 2 layers of one tiling each: no "
+                "dominance figure (D_1 is not taken for tiled layers)"]
 
     def summary_extras(self, res):
         from mlrl_cli.tasks.capture.dominance import summary_extras
