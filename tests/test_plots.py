@@ -776,3 +776,21 @@ def test_a_seed_in_two_parts_twice_or_short_is_one_line(tmp_path, again):
     match = "of 300 trials recorded" if again["seeds"] == [4] else "duplicate rows"
     with pytest.raises(ResultsError, match=match):
         read_results(folder)
+
+
+def test_names_in_a_sentence_are_listed_as_english_lists_them():
+    from mlrl_cli.plots.names import in_words
+
+    assert in_words(["SARSA1"]) == "SARSA1"
+    assert in_words(["SARSA1", "MLRL"]) == "SARSA1 and MLRL"
+    assert in_words(["SARSA1", "SARSA2", "MLRL"]) == "SARSA1, SARSA2 and MLRL"
+
+
+def test_seed_scores_are_each_seeds_mean_in_the_order_seeds_appear():
+    rows = {"seed": [3, 3, 1, 1, 1], "trained": [10] * 5, "success": [1, 0, 1, 1, 0],
+            "return": [2.0, 0.0, 3.0, 3.0, 0.0]}
+    scores = st.seed_scores({"learner": "mlrl"}, rows, ("success", "return"))
+    assert scores["learner"] == "mlrl" and scores["trained"] == 10
+    assert scores["seed"].tolist() == [3, 1]
+    np.testing.assert_allclose(scores["success"], [0.5, 2 / 3])
+    np.testing.assert_allclose(scores["return"], [1.0, 2.0])

@@ -53,6 +53,11 @@ def suffix(res: Results, point: PointKey) -> str:
     return "".join(f"__{k}={fmt_value(v)}" for k, v in zip(res.swept, point))
 
 
+def in_words(names: list[str]) -> str:
+    """Names as a sentence lists them: "A", "A and B", "A, B and C"."""
+    return " and ".join([", ".join(names[:-1]), names[-1]] if len(names) > 2 else names)
+
+
 def run_title(res: Results, point: PointKey, parts: list[str] = (), shown=(),
               labels: Labels | None = None, trial: str = "trial") -> str:
     """What was run: task, a kind's `parts` (the capture task's σ²), seeds, trials (in the

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.names import display_name
+from mlrl_cli.plots.names import display_name, in_words
 from mlrl_cli.plots.tables import fmt_ci, markdown_table
 from mlrl_cli.plots.verdicts import judge
 from mlrl_cli.results import TRIALS, read_parts
@@ -99,7 +99,7 @@ def lengths_markdown(rows: list[dict], window: int, mlrl: str) -> list[str]:
     flat = not rising and all(t is not None for t in end["trends"].values())
     say = (f"At {end['trials']:,} trials every learner is flat within noise: the run has reached "
            "where the learners stop rising." if flat else
-           f"At {end['trials']:,} trials {' and '.join(rising)} "
+           f"At {end['trials']:,} trials {in_words(rising)} "
            f"{'is' if len(rising) == 1 else 'are'} still rising: the run goes on "
            "(`mlrl train configs/guiding/paper.yaml --set trials=N` continues it)."
            if rising else f"At {end['trials']:,} trials no learner is shown rising.")

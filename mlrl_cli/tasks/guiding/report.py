@@ -11,7 +11,7 @@ import pandas as pd
 
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
-from mlrl_cli.plots.names import display_name
+from mlrl_cli.plots.names import display_name, in_words
 from mlrl_cli.plots.load import Results, mlrl_learner, read_results, trial_runs
 from mlrl_cli.plots.runs import Runs
 from mlrl_cli.plots.tables import (REPORT_COMMAND, definitions, figures_md, fmt_ci,
@@ -390,7 +390,7 @@ def _guiding_conclusion(res: Results, verdicts: dict[tuple[str, str], cl.Verdict
     rising = [display_name(n) for n in still_rising(res)]
     budget = (f"These verdicts are for {seeds} seeds × {trials:,} trials (the paper's text gives "
               "no number of trials or seeds for Fig. 8)"
-              + (f"; {' and '.join(rising)} {'was' if len(rising) == 1 else 'were'} still rising "
+              + (f"; {in_words(rising)} {'was' if len(rising) == 1 else 'were'} still rising "
                  "at the end, so a longer run could change them." if rising else "."))
     return [f"In all, the claim {whole}; " + "; ".join(parts) + ".", "", budget]
 
