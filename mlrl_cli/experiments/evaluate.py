@@ -38,13 +38,21 @@ COLUMNS = ("learner", "seed", "trial", "success", "return", "steps", "trained", 
 
 
 @dataclass(frozen=True)
+class Evaluation:
+    """What an evaluation is: its trials per seed, its exploration, and the step limit that
+    ends a trial (None: the task's own limits). A unit's eval part records all three."""
+
+    trials: int
+    epsilon: float
+    max_steps: int | None = None
+
+
+@dataclass(frozen=True)
 class EvalJob:
     """Units of one point that share their seeds, evaluated together (on the same draws)."""
 
     units: tuple[Unit, ...]
-    trials: int
-    epsilon: float
-    max_steps: int | None = None
+    how: Evaluation
 
     @property
     def name(self) -> str:
@@ -52,7 +60,7 @@ class EvalJob:
 
     @property
     def n_trials(self) -> int:
-        return sum(len(u.seeds) for u in self.units) * self.trials
+        return sum(len(u.seeds) for u in self.units) * self.how.trials
 
 
 def evaluation_seed(seed: int) -> int:
@@ -62,17 +70,17 @@ def evaluation_seed(seed: int) -> int:
     return (int(high) & 0x7FFFFFFF) << 32 | int(low)
 
 
-def not_learning(config, trials: int, epsilon: float, max_steps: int | None = None):
-    """The config with `trials` trials, every learner's step sizes 0 and its epsilon set,
-    under the task kind's limits for an evaluation (TaskKind.evaluation_config)."""
-    config = tasks.get(config.task.kind).evaluation_config(config, max_steps)
+def not_learning(config, how: Evaluation):
+    """The config with the evaluation's trials, every learner's step sizes 0 and its epsilon
+    set, under the task kind's limits for an evaluation (TaskKind.evaluation_config)."""
+    config = tasks.get(config.task.kind).evaluation_config(config, how.max_steps)
     learners = {}
     for name, learner in config.learners.items():
         if isinstance(learner, TDLearnerConfig):
             layers = [layer.model_copy(update={"step_size": 0.0}) for layer in learner.layers]
-            learner = learner.model_copy(update={"layers": layers, "epsilon": epsilon})
+            learner = learner.model_copy(update={"layers": layers, "epsilon": how.epsilon})
         learners[name] = learner
-    return config.model_copy(update={"trials": trials, "learners": learners})
+    return config.model_copy(update={"trials": how.trials, "learners": learners})
 
 
 def compute_eval(job: EvalJob, out: str, on_trials=None) -> dict[str, Columns]:
@@ -81,8 +89,9 @@ def compute_eval(job: EvalJob, out: str, on_trials=None) -> dict[str, Columns]:
     cfg = first.point.config
     seeds = list(first.seeds)
     agents = {u.learner: read_agent(agent_path(Path(out), u.name)) for u in job.units}
+    how = job.how
     ran = tasks.get(cfg.task.kind).run_units(
-        not_learning(cfg, job.trials, job.epsilon, job.max_steps), list(agents),
+        not_learning(cfg, how), list(agents),
         [evaluation_seed(s) for s in seeds], on_trials,
         {learner: agent.tables_only() for learner, agent in agents.items()})
     back = {evaluation_seed(s): s for s in seeds}
@@ -98,8 +107,8 @@ def compute_eval(job: EvalJob, out: str, on_trials=None) -> dict[str, Columns]:
             "return": np.asarray(trials["return"], dtype=np.float64),
             "steps": np.asarray(trials["steps"], dtype=np.int64),
             "trained": np.full(n, agents[learner].trials, dtype=np.int64),
-            "epsilon": np.full(n, job.epsilon, dtype=np.float64),
-            "max_steps": np.full(n, job.max_steps or 0, dtype=np.int64)}
+            "epsilon": np.full(n, how.epsilon, dtype=np.float64),
+            "max_steps": np.full(n, how.max_steps or 0, dtype=np.int64)}
     return rows
 
 
@@ -130,10 +139,9 @@ def run_eval(job: EvalJob, out: str, on_trials=None):
 EVALUATING = Steps(compute_eval, write_eval, run_eval)
 
 
-def read_eval(unit: Unit, out: Path, trials: int, epsilon: float,
-              max_steps: int | None) -> Columns | None:
-    """The unit's eval part if it is this evaluation's (the same trials and epsilon, of its
-    agent as it is on disk): its rows; else None."""
+def read_eval(unit: Unit, out: Path, how: Evaluation) -> Columns | None:
+    """The unit's eval part if it is this evaluation's (the same trials, epsilon and limit, of
+    its agent as it is on disk): its rows; else None."""
     path = part_path(out, EVAL, unit.name)
     if not path.is_file():
         return None
@@ -141,9 +149,9 @@ def read_eval(unit: Unit, out: Path, trials: int, epsilon: float,
     rows = {c: column_array(path, part, c, t) for c, t in
             (("seed", np.int64), ("trial", np.int64), ("success", bool), ("return", np.float64),
              ("trained", np.int64), ("epsilon", np.float64), ("max_steps", np.int64))}
-    same = (len(rows["trial"]) == trials * len(unit.seeds)
-            and (rows["trial"] < trials).all() and (rows["epsilon"] == epsilon).all()
-            and (rows["max_steps"] == (max_steps or 0)).all()
+    same = (len(rows["trial"]) == how.trials * len(unit.seeds)
+            and (rows["trial"] < how.trials).all() and (rows["epsilon"] == how.epsilon).all()
+            and (rows["max_steps"] == (how.max_steps or 0)).all()
             and (rows["trained"] == unit_trials(out, unit.name)).all())
     return rows if same else None
 
@@ -156,8 +164,9 @@ def evaluate(out: Path, learners: list[str] | None, trials: int | None, epsilon:
     the units evaluated now or before."""
     out = Path(out)
     points = folder_points(out)
+    how = Evaluation(trials or points[0].config.summary_window, epsilon, max_steps)
     for point in points:    # one line now, not one per unit later
-        not_learning(point.config, 1, epsilon, max_steps)
+        not_learning(point.config, how)
     units = plan_units(points)
     names = list(dict.fromkeys(u.learner for u in units))
     for learner in learners or []:
@@ -168,13 +177,12 @@ def evaluate(out: Path, learners: list[str] | None, trials: int | None, epsilon:
              and unit_trials(out, u.name) > 0]
     if not units:
         raise ResultsError(f"{out}: no saved agents to evaluate (train first: agents/ is empty)")
-    n = trials or points[0].config.summary_window
     with hold(out):
         remove_stale_temporaries(out)
         outcome = Outcome(total=len(units))
         todo = []
         for unit in units:
-            rows = read_eval(unit, out, n, epsilon, max_steps)
+            rows = read_eval(unit, out, how)
             if rows is None:
                 todo.append(unit)
             else:
@@ -189,7 +197,7 @@ def evaluate(out: Path, learners: list[str] | None, trials: int | None, epsilon:
         if todo:
             warm_up(todo)
             done = {u.name: unit_trials(out, u.name) for u in todo}
-            jobs = [EvalJob(job.units, n, epsilon, max_steps) for job in plan_jobs(todo, done)]
+            jobs = [EvalJob(job.units, how) for job in plan_jobs(todo, done)]
             run_jobs(jobs, out, outcome, EVALUATING, workers=workers, client=client,
                      console=console)
     return outcome, units
