@@ -404,3 +404,24 @@ def test_a_trained_agents_film_beside_the_figures_is_linked(tmp_path):
     assert "### A trained agent to watch" in md
     assert "[MLRL, seed 3, greedy](figures/guiding-paper/mlrl-trained-seed3.gif)" in md
     assert f"--agent {guiding} --learner mlrl --seed 3" in md
+
+
+def test_the_run_stops_where_sarsa1_and_mlrl_are_flat_whatever_sarsa2_does():
+    """Issue 22's rule: continued until SARSA1 and MLRL are flat within noise. Synthetic
+    successes of 20 seeds x 1,000 trials: flat ones at a fixed rate, a rising one from 0 to 0.9
+    over the run (its slope, 0.045 per 50 trials, is far outside a flat one's interval)."""
+    from mlrl_cli.tasks.guiding.lengths import length_rows, lengths_markdown
+
+    rng = np.random.default_rng(5)
+    flat = lambda p: rng.random((20, 1000)) < p                          # noqa: E731
+    rising = lambda: rng.random((20, 1000)) < np.linspace(0.0, 0.9, 1000)  # noqa: E731
+
+    def said(scores):
+        rows = length_rows(scores, 50, "mlrl", ("sarsa1", "sarsa2"))
+        return lengths_markdown(rows, 50, "mlrl")[2]
+
+    assert said({"sarsa1": flat(0.4), "sarsa2": rising(), "mlrl": flat(0.45)}).endswith(
+        "At 1,000 trials SARSA1 and MLRL are flat within noise: the run has reached where they "
+        "stop rising, the rule it is continued by (SARSA2 still rising).")
+    assert "At 1,000 trials MLRL is still rising: the run goes on" in said(
+        {"sarsa1": flat(0.4), "sarsa2": flat(0.1), "mlrl": rising()})

@@ -21,9 +21,12 @@ from mlrl_cli.plots.tables import fmt_ci, markdown_table
 from mlrl_cli.plots.verdicts import judge
 from mlrl_cli.results import TRIALS, read_parts
 
-STEPS = (400, 1000, 2000, 3000, 4000, 5000)
+STEPS = (400, 1000, 1500, 2000, 3000, 4000, 5000)
 """The lengths the paper run is continued to, each step about an hour on 2 cores or less
-(issue 22: until the learners are flat within noise, or 5,000 trials)."""
+(issue 22: until SARSA1 and MLRL are flat within noise, or 5,000 trials)."""
+STOP_WHEN_FLAT = ("sarsa1",)
+"""With MLRL, the learners whose trends decide where the run stops (issue 22): the claim's
+closest comparison; SARSA2's table, 27 times SARSA1's, may rise slowly far longer."""
 
 
 def success_matrices(folder: Path, learners: list[str]) -> dict[str, np.ndarray]:
@@ -94,15 +97,22 @@ def lengths_markdown(rows: list[dict], window: int, mlrl: str) -> list[str]:
                        for o in others]
                     + [_trend_text(r["trends"][n]) for n in names])
     end = rows[-1]
-    rising = [display_name(n) for n in names if end["trends"][n] is not None
+    rising = [n for n in names if end["trends"][n] is not None
               and st.interval_sign(*end["trends"][n][1][1:]) > 0]
-    flat = not rising and all(t is not None for t in end["trends"].values())
-    say = (f"At {end['trials']:,} trials every learner is flat within noise: the run has reached "
-           "where the learners stop rising." if flat else
-           f"At {end['trials']:,} trials {in_words(rising)} "
-           f"{'is' if len(rising) == 1 else 'are'} still rising: the run goes on "
-           "(`mlrl train configs/guiding/paper.yaml --set trials=N` continues it)."
-           if rising else f"At {end['trials']:,} trials no learner is shown rising.")
+    # the rule the run is continued by (issue 22): until MLRL and SARSA1 are flat within noise
+    rule = [n for n in (STOP_WHEN_FLAT[0], mlrl) if n in names]
+    words = lambda ns: in_words([display_name(n) for n in ns])       # noqa: E731
+    if rule and not set(rule) & set(rising) and all(end["trends"][n] for n in rule):
+        say = (f"At {end['trials']:,} trials {words(rule)} "
+               f"{'is' if len(rule) == 1 else 'are'} flat within noise: the run has reached "
+               "where they stop rising, the rule it is continued by"
+               + (f" ({words(rising)} still rising)." if rising else "."))
+    elif rising:
+        say = (f"At {end['trials']:,} trials {words(rising)} "
+               f"{'is' if len(rising) == 1 else 'are'} still rising: the run goes on "
+               "(`mlrl train configs/guiding/paper.yaml --set trials=N` continues it).")
+    else:
+        say = f"At {end['trials']:,} trials no learner is shown rising."
     return [markdown_table(head, body), "",
             f"Each length's numbers are those of the trials before it (a continued run holds "
             f"exactly an uninterrupted run's trials). Rates: mean over seeds [95% bootstrap CI] "
