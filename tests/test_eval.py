@@ -159,3 +159,12 @@ def test_mlrl_report_shows_the_evaluation_beside_the_online_rates(capture_run, t
     assert "| learner | epsilon | seeds | trials trained | capture rate | mean return |" in section
     assert section.count("| mlrl | 0.0 | 4 | 200 |") == 1
     assert "Evaluation of" not in md.split(f"### Evaluation of `{capture_run}`")[0]
+
+
+def test_a_mean_return_and_its_interval_share_their_decimals():
+    from mlrl_cli.analysis.evaluation import fmt_return
+
+    assert fmt_return(74.0, 66.71, 81.35) == "74.00 [66.71, 81.35]"
+    assert fmt_return(-124.93, -126.21, -123.5) == "-124.9 [-126.2, -123.5]"
+    assert fmt_return(0.5, 0.25, 0.75) == "0.500 [0.250, 0.750]"
+    assert fmt_return(-17.0, float("nan"), float("nan")) == "-17.00"

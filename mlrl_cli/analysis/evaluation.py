@@ -42,6 +42,14 @@ def fmt_interval(point: float, low: float, high: float, spec: str = ".3f") -> st
     return f"{point:{spec}} [{low:{spec}}, {high:{spec}}]"
 
 
+def fmt_return(point: float, low: float, high: float) -> str:
+    """A mean return and its interval with the same decimals, 4 significant digits for the
+    largest of them (74.00 [66.71, 81.35], -124.9 [-126.2, -123.5]); 3 decimals below 1."""
+    largest = max((abs(v) for v in (point, low, high) if np.isfinite(v)), default=0.0)
+    digits = int(np.floor(np.log10(largest))) + 1 if largest >= 1 else 1
+    return fmt_interval(point, low, high, f".{max(0, 4 - digits)}f")
+
+
 EVAL_CSV = "eval.csv"
 
 
@@ -90,7 +98,7 @@ def eval_markdown(table, rate: str) -> list[str]:
     for _, r in table.iterrows():
         lines.append(f"| {' | '.join(str(r[c]) for c in by)} | {r['seeds']} | {r['trained']:,} | "
                      f"{fmt_interval(r['success'], r['success_lo'], r['success_hi'])} | "
-                     f"{fmt_interval(r['return'], r['return_lo'], r['return_hi'], '.4g')} |")
+                     f"{fmt_return(r['return'], r['return_lo'], r['return_hi'])} |")
     return lines
 
 
@@ -119,7 +127,7 @@ def eval_console(table, rate: str, title: str = "evaluation (mlrl eval: learning
     for _, r in table.iterrows():
         out.add_row(*[str(r[c]) for c in by], str(r["seeds"]), f"{r['trained']:,}",
                     fmt_interval(r["success"], r["success_lo"], r["success_hi"]),
-                    fmt_interval(r["return"], r["return_lo"], r["return_hi"], ".4g"))
+                    fmt_return(r["return"], r["return_lo"], r["return_hi"]))
     return out
 
 
