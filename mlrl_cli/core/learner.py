@@ -189,7 +189,6 @@ class MLRL:
         self.n_actions = n_actions
         self.tables = tables(layers)
         self._features = features(layers)
-        self.offsets = np.cumsum([0] + [layer.n_cells for layer in layers])[:-1]
         self.q = np.zeros((n_runs, sum(layer.n_cells for layer in layers), n_actions))
         self.updates = np.zeros(self.q.shape, dtype=np.int64)
         self._runs = np.arange(n_runs)

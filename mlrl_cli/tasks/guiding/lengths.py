@@ -100,7 +100,7 @@ def lengths_markdown(rows: list[dict], window: int, mlrl: str) -> list[str]:
     rising = [n for n in names if end["trends"][n] is not None
               and st.interval_sign(*end["trends"][n][1][1:]) > 0]
     # the rule the run is continued by (issue 22): until MLRL and SARSA1 are flat within noise
-    rule = [n for n in (STOP_WHEN_FLAT[0], mlrl) if n in names]
+    rule = [n for n in (*STOP_WHEN_FLAT, mlrl) if n in names]
     words = lambda ns: in_words([display_name(n) for n in ns])       # noqa: E731
     if rule and not set(rule) & set(rising) and all(end["trends"][n] for n in rule):
         say = (f"At {end['trials']:,} trials {words(rule)} "
