@@ -4,6 +4,7 @@ the section present with the results and one sentence without them."""
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -354,12 +355,22 @@ def test_the_references_run_apart_are_a_table_beside_the_learners(tmp_path, capt
                    guiding_references=refs_dir)
     md = build_report(folders, tmp_path / "a" / "reproduction.md").read_text()
     body = md.split("### The references, run apart")[1].split("\n### ")[0]
-    assert "20 seeds × 10 trials each" in body and "Fig. 8 draws the learners only" in body
+    assert "20 seeds × 10 trials each" in body
+    assert "Fig. 8 draws their rates as dotted levels, marked 'own run'" in body
     assert "| Oracle | 20 | 0.900 [0.900, 0.900] | 180 of 200 |" in body
     assert "| Random | 20 | 0.000 [0.000, 0.000] | 0 of 200 |" in body
     mlrl_late = read_success(guiding)["mlrl"][:, -WINDOW:].mean()
     assert f"{mlrl_late / 0.9:.0%} of Oracle's rate" in md
     assert f"--guiding-references {refs_dir}" in md
+    # Fig. 8 draws them from their own run: dotted at their mean over all their trials, the
+    # learners' curves over the learners' 200 trials (not cut to the references' 10)
+    both = replace(load_results(guiding), beside=load_results(refs_dir))
+    fig = fg.guiding_success_rate(both, (), WINDOW, tmp_path / "f8")
+    assert fig.references == {"oracle": pytest.approx(0.9), "random": 0.0}
+    assert fig.labels["oracle"] == "Oracle (180 successes): 0.900, own run"
+    assert fig.lines["mlrl"][0][-1] == TRIALS and set(fig.lines) == {"sarsa1", "sarsa2", "mlrl"}
+    alone = fg.guiding_success_rate(load_results(guiding), (), WINDOW, tmp_path / "f8a")
+    assert alone.references == {}
     folders.pop("guiding_references")
     md = build_report(folders, tmp_path / "b" / "reproduction.md").read_text()
     body = md.split("### The references, run apart")[1].split("\n### ")[0].strip()

@@ -90,7 +90,9 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
     shown = legend_names(order)
     label = label or (lambda name, text: text)
     refs = [n for n in res.references() if n in runs]
-    n_trials = min(r.n_trials for r in runs.values())
+    apart = res.references_beside()
+    n_trials = min(r.n_trials for n, r in runs.items() if n not in refs) if len(refs) < len(runs) \
+        else min(r.n_trials for r in runs.values())
     used = min(window, n_trials)
     note = "" if used == window else f" (shortened from {window:,}: only {n_trials:,} {trial}s)"
     bands = {}
@@ -112,11 +114,14 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
                                 rasterized=True)   # vector files stay small
                 bands[name] = (lo, hi)
         references = {}
-        for name in refs:
-            level = runs[name].level
+        apart_shown = legend_names([*order, *apart])
+        for name, of in [*((n, runs[n]) for n in refs), *apart.items()]:
+            level = of.level
             references[name] = level
-            line = ax.axhline(level, color=colour(name, order), linestyle=":", linewidth=1.6,
-                              label=f"{label(name, shown[name])} ({level:.3f})")
+            mark = ", own run" if name in apart else ""
+            line = ax.axhline(level, color=colour(name, [*order, *apart]), linestyle=":",
+                              linewidth=1.6,
+                              label=f"{label(name, shown.get(name, apart_shown[name]))}: {level:.3f}{mark}")
             line.set_gid(name)
         ax.set_xlim(0, n_trials)
         ax.xaxis.set_major_locator(MaxNLocator(nbins=8, integer=True))
@@ -128,12 +133,16 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
         # at 0 (or 1) in sight instead of under the axis.
         pad = 0.02 * (min(high, 1.0) - max(low, 0.0))
         ax.set_ylim(max(low, -pad), min(high, 1.0 + pad))
-        dotted = f"; dotted: references (mean over all {trial}s)" if refs else ""
+        dotted = f"; dotted: references (mean over all {trial}s)" if refs or apart else ""
+        if apart:
+            seeds, their = res.beside.budget(next(iter(res.beside.runs)))
+            dotted += f"\n'own run': run apart, {seeds} seeds × {their:,} {trial}s"
         ax.set_title(f"{fig_name}{quantity.capitalize()}, {used:,}-{trial} moving average{note}\n"
                      f"{title}\nline: mean over seeds; band: {BAND}, within [0, 1]{dotted}")
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))
         lines = _plotted(ax, [n for n in runs if n not in refs])
-        labels = {ln.get_gid(): ln.get_label() for ln in ax.get_lines() if ln.get_gid() in runs}
+        labels = {ln.get_gid(): ln.get_label() for ln in ax.get_lines()
+                  if ln.get_gid() in runs or ln.get_gid() in apart}
         paths = save(fig, out_base, formats)
     return Curves(paths, used, lines, bands, references, first_line(ax.get_title()), labels)
 

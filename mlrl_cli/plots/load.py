@@ -27,6 +27,9 @@ class Results:
     swept: list[str]                                       # dotted fields of the sweep grid
     runs: dict[PointKey, dict[str, Runs]]                  # point -> learner -> its success
     notes: list[str] = field(default_factory=list)         # e.g. fewer seeds than configured
+    beside: Results | None = None
+    """References run apart (their own folder, one point), drawn as dotted levels beside these
+    learners' curves: a reference does not learn, so its level holds at any length."""
 
     @property
     def task(self) -> dict[str, Any]:
@@ -57,6 +60,14 @@ class Results:
         layers = self._learner(name).get("layers") or []
         return [layer for layer in layers if isinstance(layer, dict)] if isinstance(layers, list) \
             else []
+
+    def references_beside(self) -> dict[str, Runs]:
+        """The references of `beside` this folder lacks, each its Runs ({} if none)."""
+        if self.beside is None:
+            return {}
+        (their,) = self.beside.runs.values()
+        return {n: their[n] for n in self.beside.references()
+                if n in their and n not in self.learner_names()}
 
     def budget(self, point: PointKey) -> tuple[int, int]:
         """(seeds, trials) of the largest learner at a point: what was run there."""

@@ -14,9 +14,9 @@ from mlrl_cli.tasks.guiding.config import RATE
 def guiding_success_rate(res: Results, point: PointKey, window: int, out_base: Path,
                          formats: tuple[str, ...] = ("png",)) -> Curves:
     """Fig. 8: the success rate of the guiding task over trials, moving average, mean over
-    seeds with ±1 std as a band; the legend counts each learner's successes, since they may be
-    few."""
-    runs = res.runs[point]
+    seeds with ±1 std as a band, the references dotted (from their own run if `res.beside`);
+    the legend counts each learner's successes, since they may be few."""
+    runs = res.runs[point] | res.references_beside()
 
     def label(name: str, shown: str) -> str:
         k = int(runs[name].successes.sum())

@@ -4,6 +4,7 @@ and the paper's claim judged."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -343,7 +344,7 @@ def trained_films(res: Results, md_dir: Path, h: str) -> list[str]:
 def references_section(refs: Results | None, why: str, df: pd.DataFrame | None, h: str
                        ) -> list[str]:
     """The references' own run (they do not learn: their rate is the same at any length, so
-    it is run once, apart from the learners'; Fig. 8 draws the learners only)."""
+    it is run once, apart from the learners'; Fig. 8 draws their levels, marked 'own run')."""
     md = [f"{h}# The references, run apart", ""]
     if refs is None:
         return md + [why, ""]
@@ -361,7 +362,8 @@ def references_section(refs: Results | None, why: str, df: pd.DataFrame | None, 
         f"{trials:,} trials each, in the same world; they do not learn, so their rate does not "
         "change with more trials, and the paper run, continued, does not run them again. "
         + "; ".join(f"{display_name(n)} {what.get(_spec(refs, n).get('target'), 'a fixed controller')}"
-                    for n in refs.learner_names()) + ". Fig. 8 draws the learners only.", "",
+                    for n in refs.learner_names()) + ". Fig. 8 draws their rates as dotted levels, marked "
+        "'own run'.", "",
         markdown_table(["reference", "seeds", f"{RATE}, all trials", "successes",
                         "mean duration [s]", "time to success [s]"], rows), ""]
 
@@ -418,6 +420,8 @@ def report(loaded: tuple[tuple[Results | None, str], tuple[Results | None, str]]
            fig_root: Path, md_dir: Path, draw, console=None) -> ReportPart:
     """The paper's experiment, with the references' own run beside its learners."""
     (res, why), references = loaded
+    if res is not None and references[0] is not None:
+        res = replace(res, beside=references[0])      # Fig. 8 draws their levels
     md, verdicts = guiding_section(res, why, _drawn(res, fig_root, draw, console), md_dir,
                                    references)
     return ReportPart(JUDGING, _guiding_glance(res, verdicts), md)
