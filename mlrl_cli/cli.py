@@ -182,7 +182,9 @@ def eval_(
     cfg = units[0].point.config
     n = trials or cfg.summary_window
     how = "greedy" if epsilon == 0 else f"epsilon {epsilon:g}"
-    table = eval_console(eval_frame(outcome.rates, by, list(cfg.learners)),
+    table = eval_console(eval_frame(outcome.rates, by, list(cfg.learners),
+                                    [n for n, spec in cfg.learners.items()
+                                     if spec.kind == "reference"]),
                          tasks.get(cfg.task.kind).rate,
                          f"evaluation, learning off, {how}: {n:,} trials per seed")
     out_console.print(table)

@@ -156,8 +156,10 @@ def test_mlrl_report_shows_the_evaluation_beside_the_online_rates(capture_run, t
                             sweep=sweep(tmp_path / "s")), tmp_path / "docs" / "r.md", workers=1)
     md = out.read_text()
     section = md.split(f"### Evaluation of `{capture_run}`")[1]
-    assert "| learner | epsilon | seeds | trials trained | capture rate | mean return |" in section
-    assert section.count("| mlrl | 0.0 | 4 | 200 |") == 1
+    assert ("| learner | epsilon | seeds | trials trained | trials a seed | capture rate | "
+            "mean return |") in section
+    assert section.count("| mlrl | 0.0 | 4 | 200 | 30 |") == 1
+    assert section.count("| reference1 | 0.0 | 4 | – (a reference) | 30 |") == 1  # not trained
     assert "Evaluation of" not in md.split(f"### Evaluation of `{capture_run}`")[0]
 
 

@@ -436,3 +436,52 @@ def test_the_run_stops_where_sarsa1_and_mlrl_are_flat_whatever_sarsa2_does():
         "stop rising, the rule it is continued by (SARSA2 still rising).")
     assert "At 1,000 trials MLRL is still rising: the run goes on" in said(
         {"sarsa1": flat(0.4), "sarsa2": flat(0.1), "mlrl": rising()})
+
+
+def _write_eval(folder: Path, success: dict[tuple[str, float], np.ndarray], trained: int,
+                trials: int = 4) -> None:
+    """eval.parquet: a part per (learner, epsilon), `trials` rows a seed whose mean success is
+    the seed's given rate."""
+    out = folder / "eval.parquet"
+    out.mkdir()
+    for k, ((name, epsilon), per_seed) in enumerate(success.items()):
+        seed = np.repeat(np.arange(len(per_seed)), trials)
+        wins = np.concatenate([np.arange(trials) < round(r * trials) for r in per_seed])
+        df = pd.DataFrame({"learner": name, "seed": seed, "trial": np.tile(np.arange(trials),
+                           len(per_seed)), "success": wins, "return": wins * 10.0,
+                           "steps": 40, "trained": trained, "epsilon": epsilon, "max_steps": 0})
+        pq_write(out / f"part-{k:04d}.parquet", df)
+
+
+def pq_write(path: Path, df: pd.DataFrame) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    pq.write_table(pa.Table.from_pandas(df, preserve_index=False), path)
+
+
+def test_online_and_greedy_rates_stand_side_by_side_per_seed(tmp_path):
+    """The greedy evaluation (epsilon 0 only) beside the online last-window rate, learner by
+    learner in config order, with their difference taken seed by seed; a learner never
+    evaluated is left out; no evaluation, no section."""
+    from mlrl_cli.tasks.guiding.report import online_and_greedy
+
+    success = rates({"sarsa1": 0.3, "sarsa2": 0.1, "mlrl": 0.5}, seed=2)
+    folder, _ = write_guiding(tmp_path / "g", success)
+    assert online_and_greedy(load_results(folder), None, WINDOW, "##") == []
+    greedy = {"mlrl": np.linspace(0, 1, SEEDS).round(2), "sarsa1": np.full(SEEDS, 0.25)}
+    _write_eval(folder, {("mlrl", 0.0): greedy["mlrl"], ("sarsa1", 0.0): greedy["sarsa1"],
+                         ("mlrl", 0.05): np.ones(SEEDS)}, trained=TRIALS)
+    md = online_and_greedy(load_results(folder), None, WINDOW, "##")
+    assert md[0] == "### Online and greedy at the end"
+    rows = [line for line in "\n".join(md).splitlines()
+            if line.startswith("| ") and not line.startswith("| learner")]
+    assert [r.split(" | ")[0] for r in rows] == ["| SARSA1", "| MLRL"]
+    for row, name in zip(rows, ("sarsa1", "mlrl")):
+        cells = row.strip("| ").split(" | ")
+        on = success[name][:, -WINDOW:].mean(axis=1)
+        g = np.round(greedy[name] * 4) / 4            # 4 trials a seed
+        assert cells[1] == f"{TRIALS:,}"
+        assert cells[2].startswith(f"{on.mean():.3f} [")
+        assert cells[3].startswith(f"{g.mean():.3f} [")
+        assert cells[4].startswith(f"{(g - on).mean():.3f} [")

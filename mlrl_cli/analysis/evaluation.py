@@ -16,8 +16,9 @@ MEASURES = EVAL_MEASURES
 
 
 def summarize_eval(scores: list[Columns], by: list[str]) -> list[dict]:
-    """Per value of `by`: seeds, the trials trained (lowest and highest) and, for each of
-    MEASURES, (mean, low, high) over the seeds' scores, the seeds in their order."""
+    """Per value of `by`: seeds, the trials trained (lowest and highest), the fewest trials a
+    seed was evaluated on and, for each of MEASURES, (mean, low, high) over the seeds' scores,
+    the seeds in their order."""
     groups: dict[str, list[Columns]] = {}
     for s in scores:
         groups.setdefault(repr([s[c] for c in by]), []).append(s)
@@ -27,7 +28,8 @@ def summarize_eval(scores: list[Columns], by: list[str]) -> list[dict]:
         order = np.argsort(seeds, kind="stable")
         trained = [g["trained"] for g in group]
         row = {**{c: group[0][c] for c in by}, "seeds": len(seeds),
-               "trained": (min(trained), max(trained))}
+               "trained": (min(trained), max(trained)),
+               "evaluated": min(g["evaluated"] for g in group)}
         for measure in MEASURES:
             values = np.concatenate([g[measure] for g in group])[order]
             row[measure] = estimate((values,), mean)
@@ -73,33 +75,50 @@ def eval_table(folder: Path):
     if read is None:
         return None
     scores, by = read
-    return eval_frame(scores, by, list(read_config(folder).get("learners", {})))
+    learners = read_config(folder).get("learners", {})
+    return eval_frame(scores, by, list(learners),
+                      [n for n, spec in learners.items()
+                       if isinstance(spec, dict) and spec.get("kind") == "reference"])
 
 
-def eval_frame(scores: list[Columns], by: list[str], learners: list[str]):
-    """summarize_eval as a DataFrame: a row per value of `by`, the learners in their order."""
+def eval_frame(scores: list[Columns], by: list[str], learners: list[str],
+               references: list[str] = ()):
+    """summarize_eval as a DataFrame: a row per value of `by`, the learners in their order;
+    `learns` is False for `references` (fixed controllers: they train on nothing)."""
     import pandas as pd
 
     rows = summarize_eval(scores, by)
     rows.sort(key=lambda row: learners.index(row["learner"]) if row["learner"] in learners else 0)
     return pd.DataFrame([{**{c: row[c] for c in by}, "seeds": row["seeds"],
                           "trained": row["trained"][1],
+                          "learns": row["learner"] not in references,
+                          "evaluated": row["evaluated"],
                           **{f"{m}{suffix}": value for m in MEASURES
                              for suffix, value in zip(("", "_lo", "_hi"), row[m])}}
                          for row in rows])
 
 
+OWN_COLUMNS = ("seeds", "trained", "learns", "evaluated")
+"""eval_frame's columns beside those it is grouped by and the measures'."""
+
+
+def _eval_cells(table, rate: str) -> tuple[list[str], list[list[str]], list[str]]:
+    """The evaluation table's head, its rows as text, and the columns it is grouped by."""
+    by = [c for c in table.columns if c not in OWN_COLUMNS and not c.startswith(MEASURES)]
+    head = [*by, "seeds", "trials trained", "trials a seed", rate, "mean return"]
+    rows = [[*(str(r[c]) for c in by), str(r["seeds"]),
+             f"{r['trained']:,}" if r["learns"] else "– (a reference)", f"{r['evaluated']:,}",
+             fmt_interval(r["success"], r["success_lo"], r["success_hi"]),
+             fmt_return(r["return"], r["return_lo"], r["return_hi"])]
+            for _, r in table.iterrows()]
+    return head, rows, by
+
+
 def eval_markdown(table, rate: str) -> list[str]:
     """The evaluation table in markdown: mean [95% bootstrap interval over seeds]."""
-    by = [c for c in table.columns if c not in ("seeds", "trained") and
-          not c.startswith(MEASURES)]
-    lines = [f"| {' | '.join(by)} | seeds | trials trained | {rate} | mean return |",
-             "|" + "---|" * (len(by) + 4)]
-    for _, r in table.iterrows():
-        lines.append(f"| {' | '.join(str(r[c]) for c in by)} | {r['seeds']} | {r['trained']:,} | "
-                     f"{fmt_interval(r['success'], r['success_lo'], r['success_hi'])} | "
-                     f"{fmt_return(r['return'], r['return_lo'], r['return_hi'])} |")
-    return lines
+    head, rows, _ = _eval_cells(table, rate)
+    return [f"| {' | '.join(head)} |", "|" + "---|" * len(head),
+            *(f"| {' | '.join(row)} |" for row in rows)]
 
 
 def eval_extra(folder: Path, rate: str) -> SummaryExtra | None:
@@ -119,15 +138,12 @@ def eval_console(table, rate: str, title: str = "evaluation (mlrl eval: learning
     """The evaluation table as `mlrl plot` and `mlrl eval` print it."""
     from rich.table import Table
 
-    by = [c for c in table.columns if c not in ("seeds", "trained") and
-          not c.startswith(MEASURES)]
+    head, rows, by = _eval_cells(table, rate)
     out = Table(title=title, caption="mean [95% bootstrap interval over seeds]")
-    for c in [*by, "seeds", "trained", rate, "mean return"]:
-        out.add_column(c, justify="left" if c in by else "right")
-    for _, r in table.iterrows():
-        out.add_row(*[str(r[c]) for c in by], str(r["seeds"]), f"{r['trained']:,}",
-                    fmt_interval(r["success"], r["success_lo"], r["success_hi"]),
-                    fmt_return(r["return"], r["return_lo"], r["return_hi"]))
+    for i, c in enumerate(head):
+        out.add_column(c, justify="left" if i < len(by) else "right")
+    for row in rows:
+        out.add_row(*row)
     return out
 
 
@@ -136,6 +152,10 @@ def eval_section(folder: Path, rate: str) -> list[str]:
     table = eval_table(folder)
     if table is None:
         return []
+    why = ("The online rates above include exploration and learning; these are what each "
+           "policy has learned, run as it is" if table["learns"].any() else
+           "References do not learn: this is a fresh run of them, as `mlrl eval` runs the "
+           "learners")
     return [f"### Evaluation of `{folder}` (`mlrl eval`: learning off, fresh trials)", "",
-            "The online rates above include exploration and learning; these are what each "
-            "policy has learned, run as it is.", "", *eval_markdown(table, rate), ""]
+            f"{why}. Mean over seeds [95% bootstrap interval over seeds] of each seed's rate and "
+            "mean return over its evaluation trials.", "", *eval_markdown(table, rate), ""]

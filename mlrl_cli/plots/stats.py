@@ -125,11 +125,13 @@ def window_rate(scores: np.ndarray, window: int, where: str) -> np.ndarray:
 def seed_scores(head: dict, rows, measures: tuple[str, ...]) -> dict:
     """A unit's per-trial rows (columns `seed`, `trained` and each of `measures`) as per-seed
     scores: `head` (what was run: learner, swept values), the seeds in the order they first
-    appear, the trials the agent had trained, and each measure's mean over the seed's trials."""
+    appear, the trials the agent had trained, the fewest trials a seed was scored on, and each
+    measure's mean over the seed's trials."""
     seed = np.asarray(rows["seed"])
     seeds = list(dict.fromkeys(seed.tolist()))
     return {**head, "seed": np.asarray(seeds, dtype=np.int64),
             "trained": int(np.asarray(rows["trained"])[0]),
+            "evaluated": int(min(np.count_nonzero(seed == s) for s in seeds)),
             **{m: np.array([np.asarray(rows[m], dtype=float)[seed == s].mean() for s in seeds])
                for m in measures}}
 

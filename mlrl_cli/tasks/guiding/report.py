@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mlrl_cli.analysis.evaluation import read_eval_scores
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.names import display_name, in_words
@@ -315,8 +316,58 @@ def guiding_section(res: Results | None, why: str, drawn, md_dir: Path,
            verdict_table(list(verdicts.values())), "", *_guiding_conclusion(res, verdicts), "",
            f"{h}# The claim at every length the run reached", "",
            *lengths_markdown(lengths, window, mlrl or "mlrl"),
+           *online_and_greedy(res, refs, window, h),
            *trained_films(res, md_dir, h)]
     return md, verdicts
+
+
+def online_and_greedy(res: Results, refs: Results | None, window: int, h: str) -> list[str]:
+    """Each learner's online rate at the end of the run beside its greedy one (`mlrl eval`,
+    epsilon 0, of the same seeds), and their difference per seed; the references' rate over
+    their own run beside theirs. [] if neither folder was evaluated greedily."""
+    rows = []
+    for run, online_of in ((res, "last"), (refs, "mean")):
+        read = read_eval_scores(run.folder) if run is not None else None
+        if read is None:
+            continue
+        greedy_of = _greedy_by_learner(read[0])
+        for name in (n for n in run.learner_names() if n in greedy_of):
+            seeds, greedy, trained = greedy_of[name]
+            runs = run.runs[()][name]
+            if not np.isin(seeds, runs.seeds).all():
+                continue
+            online = getattr(runs, online_of)[np.searchsorted(runs.seeds, seeds)]
+            learns = name not in run.references()
+            rows.append([display_name(name), f"{trained:,}" if learns else "– (a reference)",
+                         fmt_ci(*st.estimate((online,), st.mean)) + ("" if learns else " (all)"),
+                         fmt_ci(*st.estimate((greedy,), st.mean)),
+                         fmt_ci(*st.estimate((greedy - online,), st.mean))])
+    if not rows:
+        return []
+    return [f"{h}# Online and greedy at the end", "",
+            markdown_table(["learner", "trials trained", f"online, last {window:,} trials",
+                            "greedy (`mlrl eval`, ε = 0)", "greedy − online"], rows), "",
+            f"Online: each seed's rate over the last {window:,} trials of the run, exploring "
+            "and learning (a reference's: over all the trials of its own run, marked 'all'); "
+            "greedy: the same seed's agent run by `mlrl eval` on fresh trials, learning off, "
+            "no exploration (the evaluation sections below give its trials); greedy − online: "
+            "the difference per seed. Mean over seeds [95% bootstrap CI].", ""]
+
+
+def _greedy_by_learner(scores: list) -> dict[str, tuple[np.ndarray, np.ndarray, int]]:
+    """Per learner: the seeds, their greedy (epsilon 0) success rates and the trials trained
+    (the fewest, over units), from read_eval_scores' per-unit scores."""
+    out: dict[str, list] = {}
+    for s in scores:
+        if float(s["epsilon"]) == 0.0:
+            out.setdefault(s["learner"], []).append(s)
+    merged = {}
+    for name, units in out.items():
+        seeds = np.concatenate([u["seed"] for u in units])
+        order = np.argsort(seeds, kind="stable")
+        merged[name] = (seeds[order], np.concatenate([u["success"] for u in units])[order],
+                        min(u["trained"] for u in units))
+    return merged
 
 
 FILM = "{learner}-trained-seed{seed}.gif"
