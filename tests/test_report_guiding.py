@@ -461,9 +461,9 @@ def pq_write(path: Path, df: pd.DataFrame) -> None:
 
 
 def test_online_and_greedy_rates_stand_side_by_side_per_seed(tmp_path):
-    """The greedy evaluation (epsilon 0) beside the online last-window rate, learner by learner
-    in config order, with their difference taken seed by seed, then any other epsilon's rate;
-    a learner never evaluated greedily is left out; no evaluation, no section."""
+    """The greedy evaluation (epsilon 0 only) beside the online last-window rate, learner by
+    learner in config order, with their difference taken seed by seed; a learner never
+    evaluated is left out; no evaluation, no section."""
     from mlrl_cli.tasks.guiding.report import online_and_greedy
 
     success = rates({"sarsa1": 0.3, "sarsa2": 0.1, "mlrl": 0.5}, seed=2)
@@ -485,6 +485,3 @@ def test_online_and_greedy_rates_stand_side_by_side_per_seed(tmp_path):
         assert cells[2].startswith(f"{on.mean():.3f} [")
         assert cells[3].startswith(f"{g.mean():.3f} [")
         assert cells[4].startswith(f"{(g - on).mean():.3f} [")
-        # the other epsilon, learning off, beside (MLRL's evaluated at 0.05 succeed always)
-        assert cells[5] == ("1.000 [1.000, 1.000]" if name == "mlrl" else "–")
-    assert "| greedy − online | `mlrl eval`, ε = 0.05 |" in md[2]

@@ -323,19 +323,14 @@ def guiding_section(res: Results | None, why: str, drawn, md_dir: Path,
 
 def online_and_greedy(res: Results, refs: Results | None, window: int, h: str) -> list[str]:
     """Each learner's online rate at the end of the run beside its greedy one (`mlrl eval`,
-    epsilon 0, of the same seeds) and their difference per seed, then its rate at any other
-    epsilon it was evaluated with, learning off (which tells exploration from learning); the
-    references' rate over their own run beside theirs. [] if neither folder was evaluated
-    greedily."""
-    runs_read = []
+    epsilon 0, of the same seeds), and their difference per seed; the references' rate over
+    their own run beside theirs. [] if neither folder was evaluated greedily."""
+    rows = []
     for run, online_of in ((res, "last"), (refs, "mean")):
         read = read_eval_scores(run.folder) if run is not None else None
-        if read is not None:
-            runs_read.append((run, online_of, _evaluated(read[0])))
-    others = sorted({e for *_, by in runs_read for e in by if e != 0.0})
-    rows = []
-    for run, online_of, evaluated in runs_read:
-        greedy_of = evaluated.get(0.0, {})
+        if read is None:
+            continue
+        greedy_of = _greedy_by_learner(read[0])
         for name in (n for n in run.learner_names() if n in greedy_of):
             seeds, greedy, trained = greedy_of[name]
             runs = run.runs[()][name]
@@ -346,38 +341,32 @@ def online_and_greedy(res: Results, refs: Results | None, window: int, h: str) -
             rows.append([display_name(name), f"{trained:,}" if learns else "– (a reference)",
                          fmt_ci(*st.estimate((online,), st.mean)) + ("" if learns else " (all)"),
                          fmt_ci(*st.estimate((greedy,), st.mean)),
-                         fmt_ci(*st.estimate((greedy - online,), st.mean))]
-                        + [fmt_ci(*st.estimate((evaluated[e][name][1],), st.mean))
-                           if name in evaluated.get(e, {}) else "–" for e in others])
+                         fmt_ci(*st.estimate((greedy - online,), st.mean))])
     if not rows:
         return []
     return [f"{h}# Online and greedy at the end", "",
             markdown_table(["learner", "trials trained", f"online, last {window:,} trials",
-                            "greedy (`mlrl eval`, ε = 0)", "greedy − online",
-                            *(f"`mlrl eval`, ε = {e:g}" for e in others)], rows), "",
+                            "greedy (`mlrl eval`, ε = 0)", "greedy − online"], rows), "",
             f"Online: each seed's rate over the last {window:,} trials of the run, exploring "
             "and learning (a reference's: over all the trials of its own run, marked 'all'); "
             "greedy: the same seed's agent run by `mlrl eval` on fresh trials, learning off, "
-            "no exploration; greedy − online: the difference per seed"
-            + ("; `mlrl eval` at ε > 0: learning off, exploring as the run did, which tells "
-               "what exploration does from what learning does" if others else "")
-            + " (the evaluation sections below give their trials). Mean over seeds [95% "
-            "bootstrap CI].", ""]
+            "no exploration (the evaluation sections below give its trials); greedy − online: "
+            "the difference per seed. Mean over seeds [95% bootstrap CI].", ""]
 
 
-def _evaluated(scores: list) -> dict[float, dict[str, tuple[np.ndarray, np.ndarray, int]]]:
-    """Per epsilon, per learner: the seeds, their success rates and the trials trained (the
-    fewest, over units), from read_eval_scores' per-unit scores."""
-    out: dict[tuple[float, str], list] = {}
+def _greedy_by_learner(scores: list) -> dict[str, tuple[np.ndarray, np.ndarray, int]]:
+    """Per learner: the seeds, their greedy (epsilon 0) success rates and the trials trained
+    (the fewest, over units), from read_eval_scores' per-unit scores."""
+    out: dict[str, list] = {}
     for s in scores:
-        out.setdefault((float(s["epsilon"]), s["learner"]), []).append(s)
-    merged: dict[float, dict] = {}
-    for (epsilon, name), units in out.items():
+        if float(s["epsilon"]) == 0.0:
+            out.setdefault(s["learner"], []).append(s)
+    merged = {}
+    for name, units in out.items():
         seeds = np.concatenate([u["seed"] for u in units])
         order = np.argsort(seeds, kind="stable")
-        merged.setdefault(epsilon, {})[name] = (
-            seeds[order], np.concatenate([u["success"] for u in units])[order],
-            min(u["trained"] for u in units))
+        merged[name] = (seeds[order], np.concatenate([u["success"] for u in units])[order],
+                        min(u["trained"] for u in units))
     return merged
 
 
