@@ -485,3 +485,8 @@ def test_online_and_greedy_rates_stand_side_by_side_per_seed(tmp_path):
         assert cells[2].startswith(f"{on.mean():.3f} [")
         assert cells[3].startswith(f"{g.mean():.3f} [")
         assert cells[4].startswith(f"{(g - on).mean():.3f} [")
+    # the greedy rates compared as the claim's verdict compares the online ones (SARSA2 was
+    # not evaluated: no comparison with it)
+    diff = (np.round(greedy["mlrl"] * 4) / 4).mean() - 0.25
+    assert f"rates compared as the claim's verdict compares the online ones: MLRL − SARSA1 " \
+           f"{diff:.3f} [" in md[-2] and "SARSA2" not in md[-2]

@@ -18,7 +18,7 @@ from mlrl_cli.plots.load import Results, mlrl_learner, read_results, trial_runs
 from mlrl_cli.plots.runs import Runs
 from mlrl_cli.plots.tables import (REPORT_COMMAND, definitions, figures_md, fmt_ci,
                                    learner_summary, markdown_table, summary_window)
-from mlrl_cli.plots.verdicts import verdict_table
+from mlrl_cli.plots.verdicts import judge, verdict_table
 from mlrl_cli.results import has_results
 from mlrl_cli.tasks.guiding import claims as cl
 from mlrl_cli.tasks.guiding.config import PREDICTOR, RATE, REPORT_INPUTS
@@ -246,7 +246,7 @@ def guiding_observations(res: Results, df: pd.DataFrame, references: Results | N
                      else "")
         out.append(f"- {name} succeeded in {r['successes']:,} of {r['trials_run']:,} trials "
                    f"({r['successes'] / r['trials_run']:.1%}), in {r['seeds_with_success']} of "
-                   f"{r['seeds']} seeds, at most {r['most_in_one_seed']} in one seed; "
+                   f"{r['seeds']} seeds, at most {r['most_in_one_seed']:,} in one seed; "
                    f"{_trend(res.runs[()][r['learner']], window)}{took}{of_oracle}.")
     learners = df[~df["learner"].isin(refs)]
     total, trials = int(learners["successes"].sum()), int(learners["trials_run"].sum())
@@ -325,12 +325,14 @@ def online_and_greedy(res: Results, refs: Results | None, window: int, h: str) -
     """Each learner's online rate at the end of the run beside its greedy one (`mlrl eval`,
     epsilon 0, of the same seeds), and their difference per seed; the references' rate over
     their own run beside theirs. [] if neither folder was evaluated greedily."""
-    rows = []
+    rows, mlrl, greedy_rates = [], mlrl_learner(res), {}
     for run, online_of in ((res, "last"), (refs, "mean")):
         read = read_eval_scores(run.folder) if run is not None else None
         if read is None:
             continue
         greedy_of = _greedy_by_learner(read[0])
+        if run is res:
+            greedy_rates = {n: g for n, (_, g, _) in greedy_of.items()}
         for name in (n for n in run.learner_names() if n in greedy_of):
             seeds, greedy, trained = greedy_of[name]
             runs = run.runs[()][name]
@@ -344,6 +346,9 @@ def online_and_greedy(res: Results, refs: Results | None, window: int, h: str) -
                          fmt_ci(*st.estimate((greedy - online,), st.mean))])
     if not rows:
         return []
+    compared = [f"{display_name(mlrl)} − {display_name(o)} {fmt_ci(*d)} ({judge(*d[1:])})"
+                for o in ("sarsa1", "sarsa2") if mlrl in greedy_rates and o in greedy_rates
+                for d in [st.estimate((greedy_rates[mlrl], greedy_rates[o]), st.mean_difference)]]
     return [f"{h}# Online and greedy at the end", "",
             markdown_table(["learner", "trials trained", f"online, last {window:,} trials",
                             "greedy (`mlrl eval`, ε = 0)", "greedy − online"], rows), "",
@@ -351,7 +356,9 @@ def online_and_greedy(res: Results, refs: Results | None, window: int, h: str) -
             "and learning (a reference's: over all the trials of its own run, marked 'all'); "
             "greedy: the same seed's agent run by `mlrl eval` on fresh trials, learning off, "
             "no exploration (the evaluation sections below give its trials); greedy − online: "
-            "the difference per seed. Mean over seeds [95% bootstrap CI].", ""]
+            "the difference per seed. Mean over seeds [95% bootstrap CI]."
+            + (f" The greedy rates compared as the claim's verdict compares the online ones: "
+               f"{'; '.join(compared)}." if compared else ""), ""]
 
 
 def _greedy_by_learner(scores: list) -> dict[str, tuple[np.ndarray, np.ndarray, int]]:
