@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from mlrl_cli.analysis.rates import sort_key
-from mlrl_cli.plots.stats import estimate, mean, seed_scores
-from mlrl_cli.results import EVAL, EVAL_MEASURES, Columns, read_config, read_grid, read_parts
+from mlrl_cli.plots.load import read_eval_scores
+from mlrl_cli.plots.stats import estimate, mean
+from mlrl_cli.results import EVAL_MEASURES, Columns, read_config
 from mlrl_cli.tasks.kind import SummaryExtra
 
 MEASURES = EVAL_MEASURES
@@ -55,20 +56,6 @@ def fmt_return(point: float, low: float, high: float) -> str:
 EVAL_CSV = "eval.csv"
 
 
-def read_eval_scores(folder: Path) -> tuple[list[Columns], list[str]] | None:
-    """Per unit of DIR/eval.parquet, its per-seed scores (as `mlrl eval` summarises them),
-    and the columns they are grouped by (swept fields, learner); None without an evaluation."""
-    folder = Path(folder)
-    if not (folder / EVAL).exists():
-        return None
-    by = read_grid(folder) + ["learner", "epsilon"]
-    scores = []
-    for _, part in read_parts(folder, EVAL, [*by, "seed", "trained", *MEASURES]):
-        rows = part.to_pydict()
-        scores.append(seed_scores({c: rows[c][0] for c in by}, rows, MEASURES))
-    return scores, by
-
-
 def eval_table(folder: Path):
     """The folder's evaluation summarised (eval_frame), or None if it has none."""
     read = read_eval_scores(folder)
@@ -102,12 +89,16 @@ OWN_COLUMNS = ("seeds", "trained", "learns", "evaluated")
 """eval_frame's columns beside those it is grouped by and the measures'."""
 
 
-def _eval_cells(table, rate: str) -> tuple[list[str], list[list[str]], list[str]]:
-    """The evaluation table's head, its rows as text, and the columns it is grouped by."""
+def _eval_cells(table, rate: str, short: bool = False
+                ) -> tuple[list[str], list[list[str]], list[str]]:
+    """The evaluation table's head, its rows as text, and the columns it is grouped by;
+    `short`: the terminal's narrower head."""
     by = [c for c in table.columns if c not in OWN_COLUMNS and not c.startswith(MEASURES)]
-    head = [*by, "seeds", "trials trained", "trials a seed", rate, "mean return"]
+    head = [*by, "seeds", *(("trained", "per seed") if short else
+                            ("trials trained", "trials a seed")), rate, "mean return"]
+    not_trained = "–" if short else "– (a reference)"
     rows = [[*(str(r[c]) for c in by), str(r["seeds"]),
-             f"{r['trained']:,}" if r["learns"] else "– (a reference)", f"{r['evaluated']:,}",
+             f"{r['trained']:,}" if r["learns"] else not_trained, f"{r['evaluated']:,}",
              fmt_interval(r["success"], r["success_lo"], r["success_hi"]),
              fmt_return(r["return"], r["return_lo"], r["return_hi"])]
             for _, r in table.iterrows()]
@@ -138,10 +129,11 @@ def eval_console(table, rate: str, title: str = "evaluation (mlrl eval: learning
     """The evaluation table as `mlrl plot` and `mlrl eval` print it."""
     from rich.table import Table
 
-    head, rows, by = _eval_cells(table, rate)
-    out = Table(title=title, caption="mean [95% bootstrap interval over seeds]")
-    for i, c in enumerate(head):
-        out.add_column(c, justify="left" if i < len(by) else "right")
+    head, rows, by = _eval_cells(table, rate, short=True)
+    out = Table(title=title, caption="mean [95% bootstrap interval over seeds]; per seed: "
+                "the trials each seed was evaluated on")
+    for i, c in enumerate(head):       # what was run is never cut short: the numbers wrap
+        out.add_column(c, justify="left" if i < len(by) else "right", no_wrap=i < len(by))
     for row in rows:
         out.add_row(*row)
     return out

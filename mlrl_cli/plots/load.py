@@ -15,7 +15,8 @@ from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.parts import describe, pivot, read_runs
 from mlrl_cli.plots.runs import Runs
-from mlrl_cli.results import CONFIG, TRIALS, read_config, read_grid
+from mlrl_cli.results import (CONFIG, EVAL, EVAL_MEASURES, TRIALS, Columns, read_config,
+                              read_grid, read_parts)
 
 PointKey = tuple  # the swept values of one sweep point, in the order of `Results.swept`; () if no sweep
 
@@ -194,3 +195,17 @@ def _check_budget(res: Results, point: PointKey, what: str, n_seeds: int, n_tria
 def fmt_value(v) -> str:
     """A swept value as text: 0.0225, not 0.022500000000000003."""
     return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def read_eval_scores(folder: Path) -> tuple[list[Columns], list[str]] | None:
+    """Per unit of DIR/eval.parquet, its per-seed scores (as `mlrl eval` summarises them),
+    and the columns they are grouped by (swept fields, learner); None without an evaluation."""
+    folder = Path(folder)
+    if not (folder / EVAL).exists():
+        return None
+    by = read_grid(folder) + ["learner", "epsilon"]
+    scores = []
+    for _, part in read_parts(folder, EVAL, [*by, "seed", "trained", *EVAL_MEASURES]):
+        rows = part.to_pydict()
+        scores.append(st.seed_scores({c: rows[c][0] for c in by}, rows, EVAL_MEASURES))
+    return scores, by

@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from mlrl_cli.analysis.evaluation import read_eval_scores
 from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.names import display_name, in_words
-from mlrl_cli.plots.load import Results, mlrl_learner, read_results, trial_runs
+from mlrl_cli.plots.load import (Results, mlrl_learner, read_eval_scores, read_results,
+                                 trial_runs)
 from mlrl_cli.plots.runs import Runs
 from mlrl_cli.plots.tables import (REPORT_COMMAND, definitions, figures_md, fmt_ci,
                                    learner_summary, markdown_table, summary_window)
