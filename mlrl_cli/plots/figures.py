@@ -91,8 +91,8 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
     label = label or (lambda name, text: text)
     refs = [n for n in res.references() if n in runs]
     apart = res.references_beside()
-    n_trials = min(r.n_trials for n, r in runs.items() if n not in refs) if len(refs) < len(runs) \
-        else min(r.n_trials for r in runs.values())
+    drawn = [r for n, r in runs.items() if n not in refs] or list(runs.values())
+    n_trials = min(r.n_trials for r in drawn)          # the curves', not the references'
     used = min(window, n_trials)
     note = "" if used == window else f" (shortened from {window:,}: only {n_trials:,} {trial}s)"
     bands = {}
@@ -114,14 +114,14 @@ def learning_curves(res: Results, point: PointKey, window: int, out_base: Path,
                                 rasterized=True)   # vector files stay small
                 bands[name] = (lo, hi)
         references = {}
-        apart_shown = legend_names([*order, *apart])
+        everyone = [*order, *apart]
+        shown_all = {**legend_names(everyone), **shown}
         for name, of in [*((n, runs[n]) for n in refs), *apart.items()]:
             level = of.level
             references[name] = level
             mark = ", own run" if name in apart else ""
-            line = ax.axhline(level, color=colour(name, [*order, *apart]), linestyle=":",
-                              linewidth=1.6,
-                              label=f"{label(name, shown.get(name, apart_shown[name]))}: {level:.3f}{mark}")
+            line = ax.axhline(level, color=colour(name, everyone), linestyle=":", linewidth=1.6,
+                              label=f"{label(name, shown_all[name])}: {level:.3f}{mark}")
             line.set_gid(name)
         ax.set_xlim(0, n_trials)
         ax.xaxis.set_major_locator(MaxNLocator(nbins=8, integer=True))
