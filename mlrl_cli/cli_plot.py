@@ -39,19 +39,25 @@ def plot(
     format: str = typer.Option("png", "--format", help="Comma-separated formats: png, pdf, svg."),
     workers: Optional[int] = typer.Option(None, "--workers", help=WORKERS_HELP,
                                            show_default="the machine's cores"),
+    references: Optional[Path] = typer.Option(
+        None, "--references", help="Results of references run apart (`mlrl train "
+        "configs/guiding/references.yaml`): drawn as dotted levels beside the learners' "
+        "curves, marked 'own run'."),
 ):
     """Draw the figures (Figs. 5-8, sweep) and the statistics table of a results folder."""
     from mlrl_cli.analysis.draw import parse_formats, start_drawing
     from mlrl_cli.analysis.evaluation import eval_extra
     from mlrl_cli.analysis.load import load_results
     from mlrl_cli.analysis.workers import FigureWorkers
-    from mlrl_cli.plots.load import mlrl_learner
+    from mlrl_cli.plots.load import mlrl_learner, with_references
     from mlrl_cli.plots.tables import (display_rows, rich_table, summary, summary_window,
                                        write_summary)
 
     formats = parse_formats(format)
     with FigureWorkers(workers) as pool:   # they import matplotlib while the results are read
         res = load_results(results)
+        if references is not None:
+            res = with_references(res, load_results(references))
         kind = tasks.get(res.kind)
         out = out or Path(results) / "figures"
         drawing = start_drawing(res, out, formats, pool)

@@ -490,3 +490,36 @@ def test_online_and_greedy_rates_stand_side_by_side_per_seed(tmp_path):
     diff = (np.round(greedy["mlrl"] * 4) / 4).mean() - 0.25
     assert f"rates compared as the claim's verdict compares the online ones: MLRL − SARSA1 " \
            f"{diff:.3f} [" in md[-2] and "SARSA2" not in md[-2]
+
+
+def test_mlrl_plot_draws_references_run_apart_and_refuses_what_cannot_stand_there(
+        tmp_path, capture_folders, monkeypatch):
+    """`mlrl plot DIR --references REFS`: Fig. 8 with REFS' references dotted, marked 'own
+    run'; REFS without references, or of another task, is one line and exit 2."""
+    from mlrl_cli.cli import app
+
+    guiding, _ = write_guiding(tmp_path / "g", rates({"sarsa1": 0.1, "sarsa2": 0.15,
+                                                      "mlrl": 0.4}, seed=1))
+    oracle = np.zeros((20, 10), bool)
+    oracle[:, :7] = True                               # 7 of 10 in every seed
+    refs, _ = write_guiding(tmp_path / "r", {"oracle": oracle})
+    _with_config(refs, name="guiding-references", seeds=20, trials=10, summary_window=10,
+                 learners={"oracle": {"kind": "reference", "target": "oracle"}})
+    drawn = []
+    real = fg.guiding_success_rate
+    monkeypatch.setattr(fg, "guiding_success_rate", lambda *a: drawn.append(real(*a)) or drawn[-1])
+    result = CliRunner().invoke(app, ["plot", str(guiding), "--out", str(tmp_path / "figs"),
+                                      "--workers", "1", "--references", str(refs)])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "figs" / "success_rate.png").is_file()
+    (fig,) = drawn
+    assert fig.references == {"oracle": pytest.approx(0.7)}
+    assert fig.labels["oracle"].endswith(": 0.700, own run")
+    for wrong, needle in ((guiding, "holds no references (learners of kind: reference), only "
+                                    "sarsa1, sarsa2, mlrl"),
+                          (capture_folders[0], "results of the capture task, not of the "
+                                               "guiding task")):
+        result = CliRunner().invoke(app, ["plot", str(guiding), "--out", str(tmp_path / "x"),
+                                          "--workers", "1", "--references", str(wrong)])
+        assert result.exit_code == 2 and needle in result.output, result.output
+        assert len(result.output.strip().splitlines()) == 1

@@ -5,7 +5,7 @@ folder's owner; every problem is a one-line ResultsError naming the file. Knows 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -195,6 +195,23 @@ def _check_budget(res: Results, point: PointKey, what: str, n_seeds: int, n_tria
 def fmt_value(v) -> str:
     """A swept value as text: 0.0225, not 0.022500000000000003."""
     return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def with_references(res: Results, refs: Results, flag: str = "--references") -> Results:
+    """`res` with the references of `refs`, a run of its own, beside its learners (Fig. 8's
+    dotted levels). One line naming `flag` if they cannot stand there: another task kind, a
+    sweep on either side (a point's references are that point's), or no reference in `refs`."""
+    where = f"{flag} {refs.folder}"
+    if refs.kind != res.kind:
+        raise ResultsError(f"{where}: results of the {refs.kind or '?'} task, not of the "
+                           f"{res.kind} task of {res.folder}")
+    if res.swept or refs.swept:
+        raise ResultsError(f"{where}: references run apart stand beside one experiment, not a "
+                           f"sweep ({(res if res.swept else refs).folder} is one)")
+    if not refs.references():
+        raise ResultsError(f"{where}: holds no references (learners of kind: reference), only "
+                           f"{', '.join(refs.learner_names())}")
+    return replace(res, beside=refs)
 
 
 def read_eval_scores(folder: Path) -> tuple[list[Columns], list[str]] | None:

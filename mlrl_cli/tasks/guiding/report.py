@@ -4,7 +4,6 @@ and the paper's claim judged."""
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +13,7 @@ from mlrl_cli.errors import ResultsError
 from mlrl_cli.plots import stats as st
 from mlrl_cli.plots.names import display_name, in_words
 from mlrl_cli.plots.load import (Results, mlrl_learner, read_eval_scores, read_results,
-                                 trial_runs)
+                                 trial_runs, with_references)
 from mlrl_cli.plots.runs import Runs
 from mlrl_cli.plots.tables import (REPORT_COMMAND, definitions, figures_md, fmt_ci,
                                    learner_summary, markdown_table, summary_window)
@@ -479,7 +478,7 @@ def report(loaded: tuple[tuple[Results | None, str], tuple[Results | None, str]]
     """The paper's experiment, with the references' own run beside its learners."""
     (res, why), references = loaded
     if res is not None and references[0] is not None:
-        res = replace(res, beside=references[0])      # Fig. 8 draws their levels
+        res = with_references(res, references[0], "--guiding-references")  # Fig. 8's levels
     md, verdicts = guiding_section(res, why, _drawn(res, fig_root, draw, console), md_dir,
                                    references)
     return ReportPart(JUDGING, _guiding_glance(res, verdicts), md)
