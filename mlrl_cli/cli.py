@@ -165,9 +165,9 @@ def eval_(
 ):
     """Run every saved agent (and reference) with learning off on fresh trials; write
     DIR/eval.parquet and print each learner's success rate and mean return."""
-    from mlrl_cli.analysis.evaluation import eval_console, eval_frame
+    from mlrl_cli.analysis.evaluation import eval_console, eval_frame, reference_names
     from mlrl_cli.experiments.evaluate import evaluate
-    from mlrl_cli.results import EVAL, read_grid
+    from mlrl_cli.results import EVAL, read_config, read_grid
 
     outcome, units = evaluate(folder, learner, trials, epsilon, max_steps=max_steps,
                               workers=workers, console=console)
@@ -183,8 +183,7 @@ def eval_(
     n = trials or cfg.summary_window
     how = "greedy" if epsilon == 0 else f"epsilon {epsilon:g}"
     table = eval_console(eval_frame(outcome.rates, by, list(cfg.learners),
-                                    [n for n, spec in cfg.learners.items()
-                                     if spec.kind == "reference"]),
+                                    reference_names(read_config(folder))),
                          tasks.get(cfg.task.kind).rate,
                          f"evaluation, learning off, {how}: {n:,} trials per seed")
     out_console.print(table)

@@ -18,6 +18,7 @@ from mlrl_cli.analysis.report import build_report, redraw
 from mlrl_cli.plots import stats as st
 from mlrl_cli.tasks.guiding import claims as cl
 from mlrl_cli.tasks.guiding import figures as fg
+from mlrl_cli.plots.tables import fmt_ci
 from mlrl_cli.tasks.guiding.report import (guiding_results, guiding_section, guiding_summary,
                                            still_rising)
 from mlrl_cli.errors import ResultsError
@@ -438,18 +439,18 @@ def test_the_run_stops_where_sarsa1_and_mlrl_are_flat_whatever_sarsa2_does():
         {"sarsa1": flat(0.4), "sarsa2": flat(0.1), "mlrl": rising()})
 
 
-def _write_eval(folder: Path, success: dict[tuple[str, float], np.ndarray], trained: int,
+def _write_eval(folder: Path, parts: list[tuple[str, float, np.ndarray, np.ndarray, int]],
                 trials: int = 4) -> None:
-    """eval.parquet: a part per (learner, epsilon), `trials` rows a seed whose mean success is
-    the seed's given rate."""
+    """eval.parquet: a part per (learner, epsilon, seeds, their rates, trials trained), with
+    `trials` rows a seed whose mean success is the seed's rate (rounded to a quarter)."""
     out = folder / "eval.parquet"
     out.mkdir()
-    for k, ((name, epsilon), per_seed) in enumerate(success.items()):
-        seed = np.repeat(np.arange(len(per_seed)), trials)
+    for k, (name, epsilon, seeds, per_seed, trained) in enumerate(parts):
         wins = np.concatenate([np.arange(trials) < round(r * trials) for r in per_seed])
-        df = pd.DataFrame({"learner": name, "seed": seed, "trial": np.tile(np.arange(trials),
-                           len(per_seed)), "success": wins, "return": wins * 10.0,
-                           "steps": 40, "trained": trained, "epsilon": epsilon, "max_steps": 0})
+        df = pd.DataFrame({"learner": name, "seed": np.repeat(seeds, trials),
+                           "trial": np.tile(np.arange(trials), len(seeds)), "success": wins,
+                           "return": wins * 10.0, "steps": 40, "trained": trained,
+                           "epsilon": epsilon, "max_steps": 0})
         pq_write(out / f"part-{k:04d}.parquet", df)
 
 
@@ -460,36 +461,82 @@ def pq_write(path: Path, df: pd.DataFrame) -> None:
     pq.write_table(pa.Table.from_pandas(df, preserve_index=False), path)
 
 
+def _table_rows(md: list[str]) -> dict[str, list[str]]:
+    return {cells[0]: cells for line in "\n".join(md).splitlines()
+            if line.startswith("| ") and not line.startswith("| learner")
+            for cells in [line.strip("| ").split(" | ")]}
+
+
 def test_online_and_greedy_rates_stand_side_by_side_per_seed(tmp_path):
     """The greedy evaluation (epsilon 0 only) beside the online last-window rate, learner by
-    learner in config order, with their difference taken seed by seed; a learner never
-    evaluated is left out; no evaluation, no section."""
+    learner in config order, the difference taken seed by seed (seeds met in any order, over
+    several parts); a reference beside its rate over all its trials; an evaluation of another
+    length of the run named and left out; a learner never evaluated absent; no evaluation, no
+    section."""
     from mlrl_cli.tasks.guiding.report import online_and_greedy
 
     success = rates({"sarsa1": 0.3, "sarsa2": 0.1, "mlrl": 0.5}, seed=2)
+    success["oracle"] = np.zeros((SEEDS, TRIALS), bool)
+    success["oracle"][:, :TRIALS // 2] = True          # all its trials: 0.5, its last: 0
     folder, _ = write_guiding(tmp_path / "g", success)
+    _with_config(folder, learners={**LEARNERS, "oracle": {"kind": "reference",
+                                                          "target": "oracle"}})
     assert online_and_greedy(load_results(folder), None, WINDOW, "##") == []
-    greedy = {"mlrl": np.linspace(0, 1, SEEDS).round(2), "sarsa1": np.full(SEEDS, 0.25)}
-    _write_eval(folder, {("mlrl", 0.0): greedy["mlrl"], ("sarsa1", 0.0): greedy["sarsa1"],
-                         ("mlrl", 0.05): np.ones(SEEDS)}, trained=TRIALS)
+    rng = np.random.default_rng(4)
+    greedy = {"mlrl": rng.integers(0, 5, SEEDS) / 4, "sarsa1": np.full(SEEDS, 0.25),
+              "oracle": np.full(SEEDS, 0.75)}
+    seeds = np.arange(SEEDS)
+    shuffled = rng.permutation(SEEDS)                   # MLRL's seeds: out of order, 2 parts
+    _write_eval(folder, [("mlrl", 0.0, shuffled[:4], greedy["mlrl"][shuffled[:4]], TRIALS),
+                         ("mlrl", 0.0, shuffled[4:], greedy["mlrl"][shuffled[4:]], TRIALS),
+                         ("sarsa1", 0.0, seeds, greedy["sarsa1"], TRIALS),
+                         ("sarsa2", 0.0, seeds, np.ones(SEEDS), TRIALS - 50),   # stale
+                         ("oracle", 0.0, seeds, greedy["oracle"], TRIALS),
+                         ("mlrl", 0.05, seeds, np.ones(SEEDS), TRIALS)])
     md = online_and_greedy(load_results(folder), None, WINDOW, "##")
     assert md[0] == "### Online and greedy at the end"
-    rows = [line for line in "\n".join(md).splitlines()
-            if line.startswith("| ") and not line.startswith("| learner")]
-    assert [r.split(" | ")[0] for r in rows] == ["| SARSA1", "| MLRL"]
-    for row, name in zip(rows, ("sarsa1", "mlrl")):
-        cells = row.strip("| ").split(" | ")
-        on = success[name][:, -WINDOW:].mean(axis=1)
-        g = np.round(greedy[name] * 4) / 4            # 4 trials a seed
-        assert cells[1] == f"{TRIALS:,}"
-        assert cells[2].startswith(f"{on.mean():.3f} [")
-        assert cells[3].startswith(f"{g.mean():.3f} [")
-        assert cells[4].startswith(f"{(g - on).mean():.3f} [")
-    # the greedy rates compared as the claim's verdict compares the online ones (SARSA2 was
-    # not evaluated: no comparison with it)
-    diff = (np.round(greedy["mlrl"] * 4) / 4).mean() - 0.25
-    assert f"rates compared as the claim's verdict compares the online ones: MLRL − SARSA1 " \
-           f"{diff:.3f} [" in md[-2] and "SARSA2" not in md[-2]
+    rows = _table_rows(md)
+    assert list(rows) == ["SARSA1", "MLRL", "Oracle"]
+    for name in ("sarsa1", "mlrl", "oracle"):
+        cells = rows[display(name)]
+        on = (success[name].mean(axis=1) if name == "oracle"
+              else success[name][:, -WINDOW:].mean(axis=1))
+        assert cells[1] == str(SEEDS)
+        assert cells[2] == (f"{TRIALS:,}" if name != "oracle" else "– (a reference)")
+        assert cells[3] == fmt_ci(*st.estimate((on,), st.mean)) + (" (all)" if name == "oracle"
+                                                                   else "")
+        assert cells[4] == fmt_ci(*st.estimate((greedy[name],), st.mean))
+        # only the interval depends on pairing each seed's greedy rate with its online one
+        assert cells[5] == fmt_ci(*st.estimate((greedy[name] - on,), st.mean))
+    assert "Not shown: SARSA2 (evaluated after 150 trials, its run has 200: `mlrl eval` it " \
+           "again)." in md[-2]
+    # the greedy rates compared as the claim's verdict compares the online ones (SARSA2's
+    # evaluation is of another length: no comparison with it)
+    d = st.estimate((greedy["mlrl"], greedy["sarsa1"]), st.mean_difference)
+    assert f"compares the online ones: MLRL − SARSA1 {fmt_ci(*d)} (" in md[-2]
+    assert "MLRL − SARSA2" not in md[-2]
+
+
+def display(name: str) -> str:
+    from mlrl_cli.plots.names import display_name
+
+    return display_name(name)
+
+
+def test_references_stand_beside_one_experiment_only(tmp_path):
+    from mlrl_cli.plots.load import with_references
+
+    guiding, _ = write_guiding(tmp_path / "g", rates({"sarsa1": 0.1, "sarsa2": 0.15,
+                                                      "mlrl": 0.4}, seed=1))
+    refs, _ = write_guiding(tmp_path / "r", {"oracle": np.ones((20, 10), bool)})
+    _with_config(refs, seeds=20, trials=10, summary_window=10,
+                 learners={"oracle": {"kind": "reference", "target": "oracle"}})
+    res, their = load_results(guiding), load_results(refs)
+    assert with_references(res, their).references_beside().keys() == {"oracle"}
+    for a, b in ((replace(res, swept=["task.time_limit"]), their),
+                 (res, replace(their, swept=["task.time_limit"]))):
+        with pytest.raises(ResultsError, match="stand beside one experiment, not a sweep"):
+            with_references(a, b)
 
 
 def test_mlrl_plot_draws_references_run_apart_and_refuses_what_cannot_stand_there(

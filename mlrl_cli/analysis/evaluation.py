@@ -62,10 +62,14 @@ def eval_table(folder: Path):
     if read is None:
         return None
     scores, by = read
-    learners = read_config(folder).get("learners", {})
-    return eval_frame(scores, by, list(learners),
-                      [n for n, spec in learners.items()
-                       if isinstance(spec, dict) and spec.get("kind") == "reference"])
+    config = read_config(folder)
+    return eval_frame(scores, by, list(config.get("learners", {})), reference_names(config))
+
+
+def reference_names(config: dict) -> list[str]:
+    """The learners of a results folder's config.yaml that are references (fixed controllers)."""
+    return [n for n, spec in config.get("learners", {}).items()
+            if isinstance(spec, dict) and spec.get("kind") == "reference"]
 
 
 def eval_frame(scores: list[Columns], by: list[str], learners: list[str],

@@ -322,47 +322,59 @@ def guiding_section(res: Results | None, why: str, drawn, md_dir: Path,
 
 def online_and_greedy(res: Results, refs: Results | None, window: int, h: str) -> list[str]:
     """Each learner's online rate at the end of the run beside its greedy one (`mlrl eval`,
-    epsilon 0, of the same seeds), and their difference per seed; the references' rate over
-    their own run beside theirs. [] if neither folder was evaluated greedily."""
-    rows, mlrl, greedy_rates = [], mlrl_learner(res), {}
-    for run, online_of in ((res, "last"), (refs, "mean")):
-        read = read_eval_scores(run.folder) if run is not None else None
-        if read is None:
-            continue
-        greedy_of = _greedy_by_learner(read[0])
-        if run is res:
-            greedy_rates = {n: g for n, (_, g, _) in greedy_of.items()}
-        for name in (n for n in run.learner_names() if n in greedy_of):
+    epsilon 0) of the same seeds, and their difference seed by seed; a reference's rate over
+    all its trials beside its own (the references' folder's, or the run's). A learner whose
+    evaluation is of another length of the run, or of seeds it lacks, is named and left out.
+    [] if neither folder was evaluated greedily."""
+    rows, left_out, greedy_rates, shown = [], [], {}, set()
+    for run in (r for r in (res, refs) if r is not None):
+        read = read_eval_scores(run.folder)
+        greedy_of = _greedy_by_learner(read[0]) if read is not None else {}
+        for name in (n for n in run.learner_names() if n in greedy_of and n not in shown):
             seeds, greedy, trained = greedy_of[name]
             runs = run.runs[()][name]
-            if not np.isin(seeds, runs.seeds).all():
-                continue
-            online = getattr(runs, online_of)[np.searchsorted(runs.seeds, seeds)]
             learns = name not in run.references()
-            rows.append([display_name(name), f"{trained:,}" if learns else "– (a reference)",
+            if not np.isin(seeds, runs.seeds).all():
+                left_out.append(f"{display_name(name)} (evaluated on seeds its run lacks)")
+                continue
+            if learns and trained != (runs.n_trials,):
+                left_out.append(f"{display_name(name)} (evaluated after "
+                                f"{in_words([f'{t:,}' for t in trained])} trials, its run has "
+                                f"{runs.n_trials:,}: `mlrl eval` it again)")
+                continue
+            shown.add(name)
+            online = (runs.last if learns else runs.mean)[np.searchsorted(runs.seeds, seeds)]
+            if run is res and learns:
+                greedy_rates[name] = greedy
+            rows.append([display_name(name), str(len(seeds)),
+                         f"{runs.n_trials:,}" if learns else "– (a reference)",
                          fmt_ci(*st.estimate((online,), st.mean)) + ("" if learns else " (all)"),
                          fmt_ci(*st.estimate((greedy,), st.mean)),
                          fmt_ci(*st.estimate((greedy - online,), st.mean))])
-    if not rows:
+    if not rows and not left_out:
         return []
+    mlrl = mlrl_learner(res)
     compared = [f"{display_name(mlrl)} − {display_name(o)} {fmt_ci(*d)} ({judge(*d[1:])})"
                 for o in ("sarsa1", "sarsa2") if mlrl in greedy_rates and o in greedy_rates
                 for d in [st.estimate((greedy_rates[mlrl], greedy_rates[o]), st.mean_difference)]]
     return [f"{h}# Online and greedy at the end", "",
-            markdown_table(["learner", "trials trained", f"online, last {window:,} trials",
-                            "greedy (`mlrl eval`, ε = 0)", "greedy − online"], rows), "",
+            *([markdown_table(["learner", "seeds", "trials trained",
+                               f"online, last {window:,} trials", "greedy (`mlrl eval`, ε = 0)",
+                               "greedy − online"], rows), ""] if rows else []),
             f"Online: each seed's rate over the last {window:,} trials of the run, exploring "
-            "and learning (a reference's: over all the trials of its own run, marked 'all'); "
-            "greedy: the same seed's agent run by `mlrl eval` on fresh trials, learning off, "
-            "no exploration (the evaluation sections below give its trials); greedy − online: "
-            "the difference per seed. Mean over seeds [95% bootstrap CI]."
+            "and learning (a reference's: over all its trials, marked 'all'); greedy: the same "
+            "seed's agent run by `mlrl eval` on fresh trials, learning off, no exploration (the "
+            "evaluation sections below give its trials); greedy − online: the difference seed "
+            "by seed, over the seeds evaluated. Mean over seeds [95% bootstrap CI]."
             + (f" The greedy rates compared as the claim's verdict compares the online ones: "
-               f"{'; '.join(compared)}." if compared else ""), ""]
+               f"{'; '.join(compared)}." if compared else "")
+            + (f" Not shown: {in_words(left_out)}." if left_out else ""), ""]
 
 
-def _greedy_by_learner(scores: list) -> dict[str, tuple[np.ndarray, np.ndarray, int]]:
-    """Per learner: the seeds, their greedy (epsilon 0) success rates and the trials trained
-    (the fewest, over units), from read_eval_scores' per-unit scores."""
+def _greedy_by_learner(scores: list) -> dict[str, tuple[np.ndarray, np.ndarray, tuple]]:
+    """Per learner: the seeds (ascending), their greedy (epsilon 0) success rates and the
+    trials their agents had trained (each length found, ascending), from read_eval_scores'
+    per-unit scores."""
     out: dict[str, list] = {}
     for s in scores:
         if float(s["epsilon"]) == 0.0:
@@ -372,7 +384,7 @@ def _greedy_by_learner(scores: list) -> dict[str, tuple[np.ndarray, np.ndarray, 
         seeds = np.concatenate([u["seed"] for u in units])
         order = np.argsort(seeds, kind="stable")
         merged[name] = (seeds[order], np.concatenate([u["success"] for u in units])[order],
-                        min(u["trained"] for u in units))
+                        tuple(sorted({int(u["trained"]) for u in units})))
     return merged
 
 
@@ -477,7 +489,7 @@ def report(loaded: tuple[tuple[Results | None, str], tuple[Results | None, str]]
            fig_root: Path, md_dir: Path, draw, console=None) -> ReportPart:
     """The paper's experiment, with the references' own run beside its learners."""
     (res, why), references = loaded
-    if res is not None and references[0] is not None:
+    if res is not None and references[0] is not None and references[0].references():
         res = with_references(res, references[0], "--guiding-references")  # Fig. 8's levels
     md, verdicts = guiding_section(res, why, _drawn(res, fig_root, draw, console), md_dir,
                                    references)
