@@ -165,8 +165,9 @@ def eval_(
 ):
     """Run every saved agent (and reference) with learning off on fresh trials; write
     DIR/eval.parquet and print each learner's success rate and mean return."""
-    from mlrl_cli.analysis.evaluation import eval_console, eval_frame, reference_names
+    from mlrl_cli.analysis.evaluation import eval_console, eval_frame
     from mlrl_cli.experiments.evaluate import evaluate
+    from mlrl_cli.plots.load import reference_names
     from mlrl_cli.results import EVAL, read_config, read_grid
 
     outcome, units = evaluate(folder, learner, trials, epsilon, max_steps=max_steps,

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from mlrl_cli.analysis.rates import sort_key
-from mlrl_cli.plots.load import read_eval_scores
-from mlrl_cli.plots.stats import estimate, mean
+from mlrl_cli.plots.load import read_eval_scores, reference_names
+from mlrl_cli.plots.stats import estimate, mean, merged_seed_scores
 from mlrl_cli.results import EVAL_MEASURES, Columns, read_config
 from mlrl_cli.tasks.kind import SummaryExtra
 
@@ -25,15 +25,13 @@ def summarize_eval(scores: list[Columns], by: list[str]) -> list[dict]:
         groups.setdefault(repr([s[c] for c in by]), []).append(s)
     rows = []
     for group in sorted(groups.values(), key=lambda g: sort_key(tuple(g[0][c] for c in by))):
-        seeds = np.concatenate([g["seed"] for g in group])
-        order = np.argsort(seeds, kind="stable")
+        seeds, values = merged_seed_scores(group, MEASURES)
         trained = [g["trained"] for g in group]
         row = {**{c: group[0][c] for c in by}, "seeds": len(seeds),
                "trained": (min(trained), max(trained)),
                "evaluated": min(g["evaluated"] for g in group)}
         for measure in MEASURES:
-            values = np.concatenate([g[measure] for g in group])[order]
-            row[measure] = estimate((values,), mean)
+            row[measure] = estimate((values[measure],), mean)
         rows.append(row)
     return rows
 
@@ -64,12 +62,6 @@ def eval_table(folder: Path):
     scores, by = read
     config = read_config(folder)
     return eval_frame(scores, by, list(config.get("learners", {})), reference_names(config))
-
-
-def reference_names(config: dict) -> list[str]:
-    """The learners of a results folder's config.yaml that are references (fixed controllers)."""
-    return [n for n, spec in config.get("learners", {}).items()
-            if isinstance(spec, dict) and spec.get("kind") == "reference"]
 
 
 def eval_frame(scores: list[Columns], by: list[str], learners: list[str],

@@ -45,11 +45,9 @@ class Results:
         spec = self.config.get("learners", {}).get(name, {})
         return spec if isinstance(spec, dict) else {}
 
-    def learner_kind(self, name: str) -> str:
-        return str(self._learner(name).get("kind", "td"))
-
     def references(self) -> list[str]:
-        return [n for n in self.learner_names() if self.learner_kind(n) == "reference"]
+        refs = reference_names(self.config)
+        return [n for n in self.learner_names() if n in refs]
 
     def learner_names(self) -> list[str]:
         """Learners in config order, then any others found in the data."""
@@ -85,6 +83,13 @@ class Results:
                 return default
             node = node[part]
         return node
+
+
+def reference_names(config: dict) -> list[str]:
+    """The learners of a config (config.yaml's, as a dict) that are references (fixed
+    controllers, `kind: reference`), in its order."""
+    return [n for n, spec in config.get("learners", {}).items()
+            if isinstance(spec, dict) and spec.get("kind") == "reference"]
 
 
 def mlrl_learner(results: Results) -> str | None:

@@ -136,6 +136,14 @@ def seed_scores(head: dict, rows, measures: tuple[str, ...]) -> dict:
                for m in measures}}
 
 
+def merged_seed_scores(units: list[dict], measures) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Several units' seed_scores (of one learner) as one: the seeds ascending, and each
+    measure's scores in that order."""
+    seeds = np.concatenate([u["seed"] for u in units])
+    order = np.argsort(seeds, kind="stable")
+    return seeds[order], {m: np.concatenate([u[m] for u in units])[order] for m in measures}
+
+
 def area_under_curve(scores: np.ndarray) -> np.ndarray:
     """Per seed: the normalised area under the learning curve, the mean success over all trials."""
     return np.asarray(scores, dtype=float).mean(axis=-1)

@@ -381,10 +381,8 @@ def _greedy_by_learner(scores: list) -> dict[str, tuple[np.ndarray, np.ndarray, 
             out.setdefault(s["learner"], []).append(s)
     merged = {}
     for name, units in out.items():
-        seeds = np.concatenate([u["seed"] for u in units])
-        order = np.argsort(seeds, kind="stable")
-        merged[name] = (seeds[order], np.concatenate([u["success"] for u in units])[order],
-                        tuple(sorted({int(u["trained"]) for u in units})))
+        seeds, scores = st.merged_seed_scores(units, ("success",))
+        merged[name] = (seeds, scores["success"], tuple(sorted({int(u["trained"]) for u in units})))
     return merged
 
 
