@@ -329,3 +329,26 @@ def test_the_guiding_task_learns_with_traces_per_second():
         run = run_guiding(cfg.task, learner.model_copy(update={"trace_decay": lam}), [0], 2)
         per_decision = run.agent.updates.sum() / (n_tables * run.steps.sum())
         assert per_decision == 1.0 if lam == 0 else per_decision > 1.5, (lam, per_decision)
+
+
+def test_the_memory_check_counts_the_traces_lists(monkeypatch):
+    """A plan that fits without traces but not with them is refused before anything is
+    written: the traced cells' lists (core.kernels.trace_arrays) are counted with the tables."""
+    from mlrl_cli.experiments import plan
+    from mlrl_cli.experiments.runner import Point, plan_units
+    smoke = ROOT / "configs/capture/smoke.yaml"
+    plain = plan_units([Point(load_experiment(smoke, []))])
+    traced = plan_units([Point(load_experiment(smoke, [f"learners.{u.learner}.trace_decay=0.9"
+                                                        for u in plain[:1]]))])
+    unit, traced_unit = plain[0], traced[0]
+    assert traced_unit.learner == unit.learner
+    arrays = kernels.trace_arrays(kernels.trace_rule_of(traced_unit.point.config.learners[
+        unit.learner]), len(unit.seeds), 1, 1)
+    per_cell = sum(a.nbytes for a in arrays[:3]) // len(unit.seeds)
+    assert per_cell == plan.BYTES_PER_TRACE       # one cell, one action: what the plan counts
+    need, traced_need = plan.unit_memory(unit), plan.unit_memory(traced_unit)
+    assert traced_need > need
+    monkeypatch.setattr(plan, "machine_memory", lambda: (need + traced_need) // 2)
+    plan.check_memory([unit], 1)
+    with pytest.raises(ConfigError, match="needs at least"):
+        plan.check_memory([traced_unit], 1)

@@ -78,17 +78,24 @@ BYTES_PER_TRIAL = 1 + 8 + 8
 BYTES_PER_CELL = 8 + 8
 """What a learner keeps of each cell and action [bytes]: Q (float64) and its update count
 (int64)."""
+BYTES_PER_TRACE = 3 * 8 + 8 + 8
+"""What eligibility traces (trace_decay > 0) add for each cell and action [bytes]: its entry in
+the list of traced cells (cell, action, table: int64), its trace (float64) and its slot
+(int64), core.kernels.trace_arrays."""
 
 
 def unit_memory(unit: Unit) -> int:
-    """A lower bound of the memory a unit needs [bytes]: its learner's tables (one action per
-    cell counted: a kind has at least one) and its outcome arrays, for each of its seeds."""
+    """A lower bound of the memory a unit needs [bytes]: its learner's tables and, with
+    eligibility traces, their lists (one action per cell counted: a kind has at least one) and
+    its outcome arrays, for each of its seeds."""
     cfg = unit.point.config
+    learner = cfg.learners[unit.learner]
     cells = 0
-    for layer in getattr(cfg.learners[unit.learner], "layers", []):
+    for layer in getattr(learner, "layers", []):
         tiles = [n + (layer.tilings > 1) for n in layer.inputs.values()]
         cells += layer.tilings * math.prod(tiles)
-    return len(unit.seeds) * (cells * BYTES_PER_CELL + cfg.trials * BYTES_PER_TRIAL)
+    per_cell = BYTES_PER_CELL + (BYTES_PER_TRACE if getattr(learner, "trace_decay", 0) else 0)
+    return len(unit.seeds) * (cells * per_cell + cfg.trials * BYTES_PER_TRIAL)
 
 
 def machine_memory() -> int | None:
