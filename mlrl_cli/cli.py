@@ -128,8 +128,8 @@ def _run(points, out: Path, run: str, resolved_yaml: str, workers: int,
     for measure in kind.measures:    # the return, read back from the folder just written
         rates = [r for r in measure_rates(out, measure) if r["learner"] in shown]
         print_summary(window, by, shown, measure, rates, kind.trial, digits=2)
-    for table in kind.train_tables(out):    # e.g. a classic POMDP's exact levels
-        out_console.print(table)
+    # e.g. a classic POMDP's exact levels; whole in a log, like the summary's
+    print_tables(out_console, *kind.train_tables(out))
     if outcome.continued:    # the same tables as a straight run's, so said beside them
         console.print(f"{outcome.continued} of {outcome.total} units were continued from their "
                       f"saved agents; the tables are of every {kind.trial} of the run")

@@ -73,27 +73,44 @@ def test_the_install_hint_keeps_its_extra(capsys):
     assert "pip install -e '.[guiding]'" in capsys.readouterr().err
 
 
+def _piped(tmp_path: Path, args: list[str]) -> str:
+    """What `mlrl ARGS` writes to a file as its stdout (no terminal, no COLUMNS)."""
+    env = {"PATH": "/usr/bin:/bin", "COLUMNS": "", "TERM": "dumb"}
+    with open(tmp_path / "stdout.txt", "w") as stdout:
+        subprocess.run([sys.executable, "-m", "mlrl_cli", *args], stdout=stdout,
+                       stderr=subprocess.PIPE, check=True, cwd=tmp_path, env=env)
+    return (tmp_path / "stdout.txt").read_text()
+
+
+def _whole(text: str, names: tuple[str, ...], tables: int = 2) -> None:
+    """Every name whole on its own row of a table; no row wrapped, nothing cut; the table
+    lines of at most `tables` widths."""
+    rows = [line for line in text.splitlines() if line.startswith("│")]
+    assert set(names) <= {line.split("│")[1].strip() for line in rows}, text
+    assert "…" not in text
+    assert len({len(line) for line in text.splitlines() if line[:1] in "┏┃┡│└"}) <= tables
+
+
 def test_tables_piped_to_a_file_are_whole(tmp_path):
     """The capture smoke config, trained and plotted with stdout a file: every learner's
     name whole on its own row, no row wrapped onto a second line."""
     smoke = ["--set", "seeds=2", "--set", "trials=100", "--set", "summary_window=50",
              "--set", "dominance_snapshots=[50, 100]", "--set", "dominance_maps=[100]"]
     out = tmp_path / "r"
-    mlrl = [sys.executable, "-m", "mlrl_cli"]
-    env = {"PATH": "/usr/bin:/bin", "COLUMNS": "", "TERM": "dumb"}
     for args in (["train", str(ROOT / "configs/capture/smoke.yaml"), "--out", str(out),
                   "--workers", "1", *smoke], ["plot", str(out), "--workers", "1"]):
-        with open(tmp_path / "stdout.txt", "w") as stdout:
-            subprocess.run(mlrl + args, stdout=stdout, stderr=subprocess.PIPE, check=True,
-                           cwd=tmp_path, env=env)
-        text = (tmp_path / "stdout.txt").read_text()
-        rows = [line for line in text.splitlines() if line.startswith("│")]
-        names = [line.split("│")[1].strip() for line in rows]
-        for name in ("sarsa1", "sarsa2", "mlrl", "reference1", "reference2", "optimal_full",
-                     "optimal_belief"):
-            assert name in names, (args[0], name, text)
-        assert "…" not in text
-        assert len({len(line) for line in text.splitlines() if line[:1] in "┏┃┡│└"}) <= 2
+        _whole(_piped(tmp_path, args), ("sarsa1", "sarsa2", "mlrl", "reference1", "reference2",
+                                        "optimal_full", "optimal_belief"))
+
+
+def test_a_classic_pomdps_exact_levels_piped_to_a_file_are_whole(tmp_path):
+    """The tables `mlrl train` adds for a classic POMDP (its exact levels, each learner's
+    greedy policy valued) are whole in a log too: `sarsa_lambda` was cut at 80 columns."""
+    text = _piped(tmp_path, ["train", str(ROOT / "configs/pomdp/tiger.yaml"), "--out",
+                             str(tmp_path / "r"), "--workers", "1", "--set", "seeds=2",
+                             "--set", "trials=20", "--set", "summary_window=10"])
+    assert "best memoryless" in text, text
+    _whole(text, ("sarsa1", "q_learning", "sarsa_lambda", "q_lambda"), tables=4)
 
 
 def test_the_command_list_shows_each_commands_summary_whole():

@@ -153,13 +153,13 @@ def report(results: dict[str, CaptureResults], fig_root: Path, md_dir: Path, dra
     for key in ("paper", "sigma015"):
         res = results[key]
         if console:
-            console.print(f"report: {res.folder}", highlight=False)
+            console.print(f"report: {res.folder}", highlight=False, markup=False)
         drawn = draw(res, fig_root / str(res.config.get("name", key)))
         md, verdicts[key] = experiment_section(res, headings[key], drawn, md_dir)
         sections += md
     sweep = results["sweep"]
     if console:
-        console.print(f"report: {sweep.folder}", highlight=False)
+        console.print(f"report: {sweep.folder}", highlight=False, markup=False)
     drawn = draw(sweep, fig_root / str(sweep.config.get("name", "sweep")))
     sweep_md, sweep_verdicts = sweep_section(sweep, drawn, md_dir)
     glance = _overview(verdicts, sweep_verdicts, short,

@@ -519,7 +519,7 @@ def _drawn(res: Results | None, fig_root: Path, draw, console):
     if res is None:
         return None
     if console:
-        console.print(f"report: {res.folder}", highlight=False)
+        console.print(f"report: {res.folder}", highlight=False, markup=False)
     return draw(res, fig_root / str(res.config.get("name", "guiding")))
 
 
