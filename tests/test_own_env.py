@@ -116,6 +116,24 @@ def test_a_module_that_registers_nothing_says_so(tmp_path):
     assert len(message.splitlines()) == 1
 
 
+def test_a_module_in_the_working_directory_alone_is_found(tmp_path, monkeypatch):
+    """The module beside neither the config nor installed: found in the working directory
+    (the second place looked in); from another working directory, the one-line error."""
+    project, configs = tmp_path / "project", tmp_path / "configs"
+    project.mkdir(), configs.mkdir()
+    (project / "quiet_w.py").write_text(QUIET + "\ngym.register(id='QuietW-v0', "
+                                        "entry_point=Quiet, max_episode_steps=5)\n")
+    path = _config(configs, 'id: "quiet_w:QuietW-v0"')
+    monkeypatch.chdir(configs)
+    with pytest.raises(ConfigError, match="no module named 'quiet_w'"):
+        load_experiment(path)
+    monkeypatch.chdir(project)
+    cfg = load_experiment(path)
+    from mlrl_cli.tasks.gymnasium.envs import registered_limit
+
+    assert registered_limit(cfg.task) == 5
+
+
 def test_an_entry_point_names_the_class_and_its_limit_is_the_configs(tmp_path):
     """The class of a module that registers nothing, by task.entry_point: made under the id;
     eval then needs a limit (none registered), which task.max_episode_steps gives."""

@@ -62,7 +62,10 @@ class Draws:
             self.drawn_from[r] = state_of(self.generators[r])
             self.buffer[r] = self.generators[r].random((self.block, 2))
             self.next[r] = 0
-        return u[:, 0], u[:, 1]
+        # two contiguous rows, whatever the count of runs: a compiled loop that takes them
+        # is compiled for one array layout (u[:, 0] is strided but for one run)
+        explore, choice = np.ascontiguousarray(u.T)
+        return explore, choice
 
 
 class RunDraws:
