@@ -28,12 +28,28 @@ def _base(node: ast.expr) -> str | None:
     return None
 
 
+def _root(node: ast.expr) -> ast.expr:
+    """The expression a subscript indexes at last: x[i][j] -> x, obj.x[i] -> obj.x."""
+    while isinstance(node, ast.Subscript):
+        node = node.value
+    return node
+
+
+def _reads_itself(target: ast.Subscript, value: ast.expr) -> bool:
+    """Whether `value` reads the table `target` writes into (q[i] = q[i] + d)."""
+    root = ast.dump(_root(target))
+    return any(isinstance(n, ast.Subscript) and ast.dump(_root(n)) == root
+               for n in ast.walk(value))
+
+
 def _is_table(name: str | None) -> bool:
     return name is not None and (name in TABLE_NAMES or name.endswith(("_q", "_updates")))
 
 
 def table_writes(source: str) -> list[tuple[int, str]]:
-    """(line, enclosing function) of every augmented write into a table's subscript."""
+    """(line, enclosing function) of every update of a table's subscript: augmented
+    (q[i] += d), or assigned from itself (q[i] = q[i] + d); a table set from elsewhere (its
+    restore from a saved agent) is not an update."""
     tree = ast.parse(source)
     found = []
 
@@ -42,6 +58,10 @@ def table_writes(source: str) -> list[tuple[int, str]]:
             function = node.name
         if isinstance(node, ast.AugAssign) and isinstance(node.target, ast.Subscript) \
                 and _is_table(_base(node.target)):
+            found.append((node.lineno, function))
+        if isinstance(node, ast.Assign) and any(
+                isinstance(t, ast.Subscript) and _is_table(_base(t)) and _reads_itself(t, node.value)
+                for t in node.targets):
             found.append((node.lineno, function))
         for child in ast.iter_child_nodes(node):
             visit(child, function)
@@ -76,9 +96,12 @@ def test_the_check_finds_a_loop_of_its_own():
         "    def learn(self, i, delta):\n"
         "        self.learner.q[i] += delta\n"
         "        self._q[i] -= delta\n"
-        "        total[i] += delta\n")
+        "        total[i] += delta\n"
+        "    def step(self, i, delta, saved):\n"
+        "        self.q[i] = self.q[i] + delta\n"
+        "        self.q[:] = saved.q\n")
     assert table_writes(source) == [(4, "run_block"), (5, "run_block"), (8, "learn"),
-                                    (9, "learn")]
+                                    (9, "learn"), (12, "step")]
 
 
 def test_every_compiled_loop_calls_the_compiled_rule():
