@@ -104,10 +104,14 @@ class Gymnasium(TaskKind):
             raise ConfigError(str(e)) from None
 
     def warm_up(self, configs) -> None:
-        if any(c.engine == "numba" for c in configs):
+        from mlrl_cli.core.spec import TDLearnerConfig
+
+        learners = [ln for c in configs if c.engine == "numba" for ln in c.learners.values()
+                    if isinstance(ln, TDLearnerConfig)]
+        if learners:
             from mlrl_cli.tasks.gymnasium.kernel import warm_up
 
-            warm_up()
+            warm_up(learners)
 
     def run_unit(self, config, learner, seeds, on_trials=None, start=None):
         from mlrl_cli.tasks.gymnasium.run import run_unit

@@ -74,19 +74,22 @@ def first_actions(q, bins, tables, rule, u_explore, u_choice, mask, cells, actio
                           traces_of(trace_rule, traces, r))
 
 
-def warm_up() -> None:
-    """Compile both kernels (or load them from numba's cache) for the runner's dtypes, each
-    target, with and without traces."""
+def warm_up(learners) -> None:
+    """Compile both kernels (or load them from numba's cache) for the runner's dtypes, for
+    each target and traces (with or without) that `learners` (TD learner configs) use: loading
+    one costs about 0.15 s, so a kind nobody uses is not loaded."""
     q = np.zeros((1, 2, 2))
     bins = np.zeros((1, 1), np.int64)
     floats, flags = np.zeros(1), np.ones(1, bool)
     cells, action = np.zeros((1, 1), np.int64), np.zeros(1, np.int64)
     tables = Tables(np.zeros(1, np.int64), np.ones((1, 1), np.int64), np.ones(1), np.ones(1))
-    for rule in (Sarsa(0.0, 0.0, 1.0), QLearning(0.0, 0.0, 1.0)):
-        for trace_rule in (NoTraceRule(0.0, False, 0.0), TraceRule(0.5, False, 1e-4)):
-            traces = trace_arrays(trace_rule, 1, *q.shape[1:])
-            first_actions(q, bins, tables, rule, floats, floats, flags, cells, action,
-                          trace_rule, traces)
-            learn_step(q, np.zeros(q.shape, np.int64), bins, tables, rule,
-                       Transition(floats, ~flags, floats, floats, flags), cells, action,
-                       trace_rule, traces)
+    rules = {"sarsa": Sarsa(0.0, 0.0, 1.0), "q_learning": QLearning(0.0, 0.0, 1.0)}
+    trace_rules = (NoTraceRule(0.0, False, 0.0), TraceRule(0.5, False, 1e-4))
+    for target, traced in sorted({(ln.target, ln.trace_decay > 0) for ln in learners}):
+        rule, trace_rule = rules[target], trace_rules[traced]
+        traces = trace_arrays(trace_rule, 1, *q.shape[1:])
+        first_actions(q, bins, tables, rule, floats, floats, flags, cells, action,
+                      trace_rule, traces)
+        learn_step(q, np.zeros(q.shape, np.int64), bins, tables, rule,
+                   Transition(floats, ~flags, floats, floats, flags), cells, action,
+                   trace_rule, traces)

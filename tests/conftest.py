@@ -1,0 +1,66 @@
+"""Before the suite's workers start: numba's on-disk cache filled once.
+
+Every kernel is compiled with `cache=True`, so a process loads it from `__pycache__` when an
+earlier one compiled it. On a fresh checkout (CI) the cache is empty, and the two test workers
+and the `mlrl` commands they start, all starting at once, each compiled the same kernels (a
+capture learner's shape about 15 s, the guiding world's about a minute). Here, before xdist
+starts its workers, two chains of tiny `mlrl train` runs of the shipped configs (one a core)
+compile the kernels most tests use once; the tests then load them. On a warm cache the chains
+cost a few seconds. Only the suite's controller does it (not each worker), only for the whole
+suite (`pytest` without paths, as CI runs it) and only on more than one worker: a run of some
+tests, or `-n 0`, starts at once. Measured on a fresh checkout (2 cores): 11:29 without it, 10:55
+with it (90 s of it the chains); the suite's CPU 1,320 s and 1,256 s.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--workers", "1", "--checkpoint", "0"]
+CAPTURE = ["--set", "seeds=1", "--set", "trials=2", "--set", "dominance_snapshots=[2]",
+           "--set", "dominance_maps=[2]"]
+GYM = ["--set", "seeds=1", "--set", "trials=2"]
+GUIDING = ["--set", "seeds=1", "--set", "trials=1", "--set", "task.time_limit=5"]
+CHAINS = [
+    [("configs/capture/paper.yaml", CAPTURE), ("configs/pomdp/tiger.yaml", GYM),
+     ("configs/gym/mountaincar-tiles.yaml", GYM)],
+    [("configs/gym/cliffwalking.yaml", GYM), ("configs/guiding/smoke.yaml", GUIDING)],
+]
+"""Two chains of (config, --set options), each run in order, the two side by side."""
+
+
+def _chain(runs, folder: Path) -> list[str]:
+    """The shell-free commands of one chain: `mlrl train` of each config into `folder`."""
+    return [[sys.executable, "-m", "mlrl_cli", "train", str(ROOT / config), "--out",
+             str(folder / Path(config).stem), *TINY, *options] for config, options in runs]
+
+
+def _run_chain(commands) -> subprocess.Popen:
+    script = " && ".join(subprocess.list2cmdline(c) for c in commands)
+    return subprocess.Popen(["/bin/sh", "-c", script], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session):
+    config = session.config
+    workers = getattr(config.option, "numprocesses", None)
+    whole = config.args_source == pytest.Config.ArgsSource.TESTPATHS
+    if hasattr(config, "workerinput") or not whole or not workers or workers == 1:
+        return
+    start = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="mlrl-warm-") as tmp:
+        chains = [_run_chain(_chain(runs, Path(tmp) / str(i))) for i, runs in enumerate(CHAINS)]
+        errors = [p.communicate()[1] for p in chains]
+    failed = [e for p, e in zip(chains, errors) if p.returncode]
+    # a chain that fails compiles less: the tests then compile the rest, and say what failed
+    note = f"; a warm-up chain failed: {failed[0].strip().splitlines()[-1]}" if failed else ""
+    reporter = config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line(f"numba's cache warmed in {time.monotonic() - start:.0f} s{note}")
