@@ -194,8 +194,12 @@ def test_bad_sweep_files(tmp_path, content, needle):
     assert not (tmp_path / "never").exists()
 
 
-def test_an_unreachable_scheduler_is_one_line_and_nothing_written(tmp_path):
+def test_an_unreachable_scheduler_is_one_line_and_nothing_written(tmp_path, monkeypatch):
+    """Within the timeout Dask's config gives it (1 s here; 10 s by default)."""
+    monkeypatch.setenv("DASK_MLRL__SCHEDULER_TIMEOUT", "1s")
+    start = time.monotonic()
     res = mlrl("sweep", SWEEP, "--out", tmp_path / "never", "--scheduler", "tcp://127.0.0.1:1")
+    assert time.monotonic() - start < 9        # not the default's 10 s of trying
     assert res.returncode == 2 and res.stderr.count("\n") == 1
     assert "--scheduler tcp://127.0.0.1:1: cannot reach a Dask scheduler" in res.stderr
     assert not (tmp_path / "never").exists()

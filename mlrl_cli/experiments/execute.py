@@ -75,8 +75,13 @@ def connect(scheduler: str):
     for name in ["distributed", "tornado", *logging.root.manager.loggerDict]:
         if name.split(".")[0] in ("distributed", "tornado"):    # tornado: distributed's comms
             logging.getLogger(name).setLevel(logging.CRITICAL)
+    import dask
+
+    # how long to keep trying a scheduler that is not (yet) there: 10 s, or Dask's own config
+    # key mlrl.scheduler-timeout (e.g. DASK_MLRL__SCHEDULER_TIMEOUT=60s for a slow start)
+    timeout = dask.config.get("mlrl.scheduler-timeout", "10s")
     try:
-        return Client(scheduler, timeout="10s")
+        return Client(scheduler, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as e:
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise ConfigError(f"--scheduler {scheduler}: cannot reach a Dask scheduler ({reason})") from None
