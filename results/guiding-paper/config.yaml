@@ -194,7 +194,7 @@ learners:
     epsilon: 0.05
     gamma: 0.95
 seeds: 20
-trials: 8000
+trials: 9000
 summary_window: 50
 seeds_per_unit: 1
 engine: numba
