@@ -211,10 +211,9 @@ class MLRL:
             trace_threshold
         self.e = np.zeros(self.q.shape) if trace_decay > 0 else None   # [run, cell, action]
         self._cell_steps = np.zeros(self.q.shape[1])    # alpha_k / T_k of each cell's table
-        first = 0
-        for layer in layers:       # the expression of tables()' step_size
-            self._cell_steps[first:first + layer.n_cells] = layer.step_size / layer.tilings
-            first += layer.n_cells
+        ends = [t.offset for t in self.tables[1:]] + [self.q.shape[1]]
+        for table, end in zip(self.tables, ends):
+            self._cell_steps[table.offset:end] = table.step_size
 
     @classmethod
     def from_config(cls, cfg: TDLearnerConfig, n_runs: int, n_actions: int):

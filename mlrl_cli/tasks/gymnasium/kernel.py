@@ -15,9 +15,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from mlrl_cli.core.kernels import (NoTraceRule, QLearning, Sarsa, Step, Tables, TraceRule, begin,
-                                   compiled_tables, learn, rule_of, table_cells, trace_arrays,
-                                   traces_of)
+from mlrl_cli.core.kernels import (Step, Tables, begin, compiled_tables, learn, rule_of,
+                                   table_cells, trace_arrays, trace_rule_of, traces_of)
 from mlrl_cli.core.learner import MLRL
 
 
@@ -76,17 +75,16 @@ def first_actions(q, bins, tables, rule, u_explore, u_choice, mask, cells, actio
 
 def warm_up(learners) -> None:
     """Compile both kernels (or load them from numba's cache) for the runner's dtypes, for
-    each target and traces (with or without) that `learners` (TD learner configs) use: loading
-    one costs about 0.15 s, so a kind nobody uses is not loaded."""
+    each rule and traces type (core.kernels' rule_of, trace_rule_of) that `learners` (TD
+    learner configs) use: loading one costs about 0.15 s, so a kind nobody uses is not loaded."""
     q = np.zeros((1, 2, 2))
     bins = np.zeros((1, 1), np.int64)
     floats, flags = np.zeros(1), np.ones(1, bool)
     cells, action = np.zeros((1, 1), np.int64), np.zeros(1, np.int64)
     tables = Tables(np.zeros(1, np.int64), np.ones((1, 1), np.int64), np.ones(1), np.ones(1))
-    rules = {"sarsa": Sarsa(0.0, 0.0, 1.0), "q_learning": QLearning(0.0, 0.0, 1.0)}
-    trace_rules = (NoTraceRule(0.0, False, 0.0), TraceRule(0.5, False, 1e-4))
-    for target, traced in sorted({(ln.target, ln.trace_decay > 0) for ln in learners}):
-        rule, trace_rule = rules[target], trace_rules[traced]
+    kinds = {(type(rule_of(ln)), type(trace_rule_of(ln))): ln for ln in learners}
+    for ln in kinds.values():
+        rule, trace_rule = rule_of(ln), trace_rule_of(ln)
         traces = trace_arrays(trace_rule, 1, *q.shape[1:])
         first_actions(q, bins, tables, rule, floats, floats, flags, cells, action,
                       trace_rule, traces)
