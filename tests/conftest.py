@@ -13,6 +13,7 @@ with it (90 s of it the chains); the suite's CPU 1,320 s and 1,256 s.
 """
 from __future__ import annotations
 
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -35,14 +36,14 @@ CHAINS = [
 """Two chains of (config, --set options), each run in order, the two side by side."""
 
 
-def _chain(runs, folder: Path) -> list[str]:
-    """The shell-free commands of one chain: `mlrl train` of each config into `folder`."""
+def _chain(runs, folder: Path) -> list[list[str]]:
+    """The commands of one chain (argument lists): `mlrl train` of each config into `folder`."""
     return [[sys.executable, "-m", "mlrl_cli", "train", str(ROOT / config), "--out",
              str(folder / Path(config).stem), *TINY, *options] for config, options in runs]
 
 
 def _run_chain(commands) -> subprocess.Popen:
-    script = " && ".join(subprocess.list2cmdline(c) for c in commands)
+    script = " && ".join(shlex.join(c) for c in commands)     # POSIX quoting for sh
     return subprocess.Popen(["/bin/sh", "-c", script], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, cwd=ROOT)
 
@@ -60,7 +61,8 @@ def pytest_sessionstart(session):
         errors = [p.communicate()[1] for p in chains]
     failed = [e for p, e in zip(chains, errors) if p.returncode]
     # a chain that fails compiles less: the tests then compile the rest, and say what failed
-    note = f"; a warm-up chain failed: {failed[0].strip().splitlines()[-1]}" if failed else ""
+    last = failed[0].strip().splitlines()[-1:] if failed else []
+    note = f"; a warm-up chain failed: {last[0] if last else 'no message'}" if failed else ""
     reporter = config.pluginmanager.get_plugin("terminalreporter")
     if reporter is not None:
         reporter.write_line(f"numba's cache warmed in {time.monotonic() - start:.0f} s{note}")
