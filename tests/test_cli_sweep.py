@@ -205,6 +205,15 @@ def test_an_unreachable_scheduler_is_one_line_and_nothing_written(tmp_path, monk
     assert not (tmp_path / "never").exists()
 
 
+@pytest.mark.parametrize("setting", ["abc", "0s"])
+def test_a_bad_scheduler_timeout_is_one_line(tmp_path, monkeypatch, setting):
+    monkeypatch.setenv("DASK_MLRL__SCHEDULER_TIMEOUT", setting)
+    res = mlrl("sweep", SWEEP, "--out", tmp_path / "never", "--scheduler", "tcp://127.0.0.1:1")
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert f"mlrl.scheduler-timeout: a duration such as 10s or 1m, got {setting!r}" in res.stderr
+    assert not (tmp_path / "never").exists()
+
+
 def test_trial_counter_counts_each_trial_once():
     from rich.progress import Progress
 

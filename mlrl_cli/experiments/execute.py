@@ -76,10 +76,18 @@ def connect(scheduler: str):
         if name.split(".")[0] in ("distributed", "tornado"):    # tornado: distributed's comms
             logging.getLogger(name).setLevel(logging.CRITICAL)
     import dask
+    from dask.utils import parse_timedelta
 
     # how long to keep trying a scheduler that is not (yet) there: 10 s, or Dask's own config
     # key mlrl.scheduler-timeout (e.g. DASK_MLRL__SCHEDULER_TIMEOUT=60s for a slow start)
-    timeout = dask.config.get("mlrl.scheduler-timeout", "10s")
+    setting = dask.config.get("mlrl.scheduler-timeout", "10s")
+    try:
+        timeout = parse_timedelta(setting, "s")
+    except (KeyError, ValueError, TypeError):
+        timeout = None
+    if timeout is None or not timeout > 0:
+        raise ConfigError(f"Dask's config mlrl.scheduler-timeout: a duration such as 10s or "
+                          f"1m, got {setting!r}")
     try:
         return Client(scheduler, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as e:
