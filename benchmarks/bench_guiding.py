@@ -34,7 +34,12 @@ components:
 
 The wrappers cost time of their own, partly in the wrapped component, partly in its caller;
 both parts are measured on an empty method (`wrapper_cost`) and taken off per call, and the
-table's total is printed beside the clean run's wall time, which it should come near. With
+table's total is printed beside the clean run's wall time, which it should come near.
+
+Last (issue 30), what the world's compiled route into chipmunk buys: the learner regime again
+with the primitives on pymunk's public API (`public_run_looking`: one compiled call per physics
+step, pymunk's properties and Space.step between), on the same episodes bit for bit, alternated
+with the route; and the cheapest conceivable public world, as a bound. With
 --profile it prints the hottest functions of one clean repetition (cProfile) instead.
 
     python benchmarks/bench_guiding.py [--repeats 5] [--seconds 3600] [--profile]
@@ -68,7 +73,8 @@ from mlrl_cli.tasks.guiding.camera import CameraModel  # noqa: E402
 from mlrl_cli.tasks.guiding.config import PredictorConfig  # noqa: E402
 from mlrl_cli.tasks.guiding.env import GuidingEnv  # noqa: E402
 from mlrl_cli.tasks.guiding.perception import Perception  # noqa: E402
-from mlrl_cli.tasks.guiding.primitives import Controller  # noqa: E402
+from mlrl_cli.tasks.guiding.primitives import (CONTROL, ESTIMATE, Controller, plan,  # noqa: E402
+                                               quick_look)
 from mlrl_cli.tasks.guiding.chipmunk import step_space  # noqa: E402
 from mlrl_cli.tasks.guiding.world import GuidingWorld, Pose  # noqa: E402
 from numba import njit  # noqa: E402
@@ -279,6 +285,147 @@ def public_step_cost(n: int = 20_000) -> float:
     return statistics.median(times)
 
 
+@njit(cache=True)
+def _rules_stand_in(state, control, estimate, handles, x, y, a, x2, y2, a2):
+    """The least a compiled call of a public-API world's step could do: take the poses
+    pymunk gave, hand back both control bodies' commands."""
+    s = state[0]
+    s.guided_x, s.guided_y, s.guided_angle = x, y, a
+    s.guiding_x, s.guiding_y, s.guiding_angle = x2, y2, a2
+    return 0.2 * np.cos(a), 0.2 * np.sin(a), 0.0, 0.2 * np.cos(a2), 0.2 * np.sin(a2), 0.1
+
+
+def public_world_step_bound(n: int = 20_000) -> float:
+    """Seconds of one physics step of the cheapest world on pymunk's public API (median of 5),
+    on chipmunk_step_cost's world: the rules as one compiled call per step that does nothing
+    but take the poses and return the commands (their own arithmetic is added apart), both
+    control bodies' velocities set, Space.step, both poses read. What a public-API primitive
+    must pay per step at the least, beside the compiled loop's own arithmetic."""
+    task = GuidingEnv().task
+    world = GuidingWorld(task, Pose(1.0, 1.5, 0.0), Pose(1.4, 1.5, math.pi))
+    guided, guiding, space, dt = world.guided, world.guiding, world.space, task.physics_dt
+    state, handles = world.state, world.chipmunk.handles
+    control, estimate = np.zeros(1, dtype=CONTROL), np.zeros(1, dtype=ESTIMATE)
+    gb, gc, qb, qc = guided.body, guided.control, guiding.body, guiding.control
+
+    def steps(k: int) -> None:
+        (x, y), a, (x2, y2), a2 = gb.position, gb.angle, qb.position, qb.angle
+        for _ in range(k):
+            vx, vy, w, ux, uy, u = _rules_stand_in(state, control, estimate, handles,
+                                                   x, y, a, x2, y2, a2)
+            gc.velocity, gc.angular_velocity = (vx, vy), w
+            qc.velocity, qc.angular_velocity = (ux, uy), u
+            space.step(dt)
+            (x, y), a, (x2, y2), a2 = gb.position, gb.angle, qb.position, qb.angle
+
+    steps(10)
+    times = []
+    for _ in range(5):
+        start = time.perf_counter()
+        steps(n)
+        times.append((time.perf_counter() - start) / n)
+    return statistics.median(times)
+
+
+# -- a world on pymunk's public API, for what the route buys (issue 30) -------------------------
+
+@njit(cache=True)
+def _public_step(state, control, estimate, handles, k, q, x, y, a, x2, y2, a2, settle, look,
+                 command):
+    """One compiled call per physics step of a primitive on pymunk's public API: with settle,
+    the poses pymunk gave after the last step go into the state (and a quick look follows if
+    due, as run_steps has it); with command, the next step's commands, in physics_step's
+    order (the guiding robot's plan, then the guided robot's rules), as both control bodies'
+    (vx, vy, omega)."""
+    s, c, e = state[0], control[0], estimate[0]
+    if settle:
+        s.guided_x, s.guided_y, s.guided_angle = x, y, a
+        s.guiding_x, s.guiding_y, s.guiding_angle = x2, y2, a2
+        s.steps += 1
+        if look:
+            quick_look(s, c, e, k, q)
+    if not command:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    vx, vy, w, neck = plan(s, c, e, k)
+    v, wg = guided.command(s, handles[0], k.world.guided)
+    ga = s.guided_angle
+    s.neck = neck
+    return v * np.cos(ga), v * np.sin(ga), wg, vx, vy, w
+
+
+def public_run_looking(self, n, every, rng, look, first=0, last=None):
+    """Controller.run_looking with pymunk's public API between compiled calls: per physics
+    step, one compiled call (`_public_step`), both control bodies' velocities set, Space.step,
+    both poses read. The guided robot's rare random turn still draws through the route's
+    handle on rng's bit generator (numpy's, not pymunk's)."""
+    w = self.world
+    handles = w.chipmunk.use(rng).handles
+    gb, gc, qb, qc = w.guided.body, w.guided.control, w.guiding.body, w.guiding.control
+    space, dt = w.space, self.task.physics_dt
+    state, control, estimate, k = w.state, self.control, self.est.record, self.steering
+    last = n if last is None else last
+    vx, vy, om, ux, uy, u = _public_step(state, control, estimate, handles, k, look, 0.0, 0.0,
+                                         0.0, 0.0, 0.0, 0.0, False, False, True)
+    for step in range(first, last):
+        gc.velocity, gc.angular_velocity = (vx, vy), om
+        qc.velocity, qc.angular_velocity = (ux, uy), u
+        space.step(dt)
+        (x, y), a, (x2, y2), a2 = gb.position, gb.angle, qb.position, qb.angle
+        done = step + 1
+        vx, vy, om, ux, uy, u = _public_step(state, control, estimate, handles, k, look, x, y, a,
+                                             x2, y2, a2, True, done % every == 0 and done != n,
+                                             step + 1 < last)
+
+
+def public_decision_cost(seconds: float, repeats: int) -> tuple[float, float, bool]:
+    """(us per decision with the route, with public_run_looking, whether both ran the same
+    episodes): the learner regime of `simulate`, the two alternated, median of `repeats`."""
+    route_run = Controller.run_looking
+    Controller.run_looking = public_run_looking
+    try:
+        simulate(30.0, 99, learns=True)     # compile _public_step
+    finally:
+        Controller.run_looking = route_run
+    route, public, same = [], [], True
+    for k in range(repeats):
+        for which in (route_run, public_run_looking):
+            Controller.run_looking = which
+            try:
+                sim, wall, n = simulate(seconds, k, learns=True)
+            finally:
+                Controller.run_looking = route_run
+            (route if which is route_run else public).append((sim, wall / n))
+        same &= route[-1][0] == public[-1][0]
+    return (statistics.median(w for _, w in route) * 1e6,
+            statistics.median(w for _, w in public) * 1e6, same)
+
+
+def print_public(seconds: float, repeats: int) -> None:
+    """The learner regime with the primitives on pymunk's public API (public_run_looking)
+    against the route, alternated; and what one of its compiled calls costs doing nothing."""
+    route, public, same = public_decision_cost(seconds, repeats)
+    if not same:
+        raise SystemExit("the public-API primitives ran other episodes than the route's")
+    env = GuidingEnv()
+    env.reset(seed=1)
+    ctrl = Controller(env.task, env.world, env.estimates, 1)
+    args = (env.world.state, ctrl.control, env.estimates.record,
+            env.world.chipmunk.use(env.np_random).handles, ctrl.steering, env._quick_look,
+            *[1.0] * 6, False, False, False)
+    times = []
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(5000):
+            _public_step(*args)
+        times.append((time.perf_counter() - start) / 5000)
+    print(f"\nthe primitives on pymunk's public API (issue 30; the learner regime, the same "
+          f"episodes bit for bit, alternated with the route, median of {repeats} x "
+          f"{seconds:.0f} simulated s): {public:.0f} us a decision against the route's "
+          f"{route:.0f} us, {public / route:.2f}x; of it, numba's unboxing of the step's "
+          f"arguments (the steering and quick-look records) {statistics.median(times) * 1e6:.1f}"
+          f" us a physics step")
+
+
 def route_step_cost(n: int = 20_000) -> float:
     """Seconds of one physics step of the world through the compiled route, called from Python
     as the per-step path does (GuidingWorld.step: the guided robot's rules and IR rays, the
@@ -330,6 +477,15 @@ def print_split(seconds: float) -> None:
           f"{public / route:.1f}x a step; per decision {public * steps * 1e6:.0f} us of "
           f"public physics alone against the compiled primitive loop's {loop * 1e6:.0f} us "
           f"with its quick looks: {public * steps / loop:.1f}x")
+    bound = public_world_step_bound()
+    arithmetic = max(loop - step * steps, 0.0)   # the loop's own: rules, IR, neck, looks
+    public_decision = total / decisions - loop + bound * steps + arithmetic
+    print(f"    the cheapest public-API world: {bound * 1e6:.1f} us a step (one compiled call "
+          f"that only hands over poses and commands, both bodies driven, Space.step, both "
+          f"poses read), plus the loop's own arithmetic ({arithmetic * 1e6:.0f} us a decision: "
+          f"the loop less cpSpaceStep) would take {public_decision * 1e6:.0f} us a decision "
+          f"against {total / decisions * 1e6:.0f} us: the route buys at least "
+          f"{public_decision / (total / decisions):.2f}x a decision")
 
 
 def main() -> None:
@@ -362,6 +518,7 @@ def main() -> None:
         print(f"    {per_decision * 1e6:.0f} us per decision; the paper's 10 h of predictor "
               f"training: {PAPER_TRAINING / rtf:.1f} s")
     print_split(args.seconds)
+    print_public(args.seconds, args.repeats)
 
 
 if __name__ == "__main__":

@@ -269,21 +269,24 @@ class Faults:
     def disk_full(self) -> None:
         mount = self.work / "tiny"
         mount.mkdir(exist_ok=True)
-        if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=600k",
+        # half of what the straight run writes, in tmpfs pages: the run cannot fit
+        need = sum(p.stat().st_size for p in self.straight("train").rglob("*") if p.is_file())
+        size = max(need // 2 // 4096, 1) * 4
+        if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}k",
                                                 "tmpfs", str(mount)]).returncode != 0:
             raise SkipFault("needs root to mount a small tmpfs")
         try:
             out = mount / "run"
             res = mlrl("train", SMOKE, "--out", out, *RUN)
             if res.returncode == 0:
-                raise RuntimeError("the run fitted in 600 kB")
+                raise RuntimeError(f"the run fitted in {size} kB (it writes {need:,} bytes)")
             if "Traceback" in res.stderr:
                 raise Broke("a traceback")
             lock = out / ".lock"
             if lock.exists() and lock.stat().st_size == 0 and not (out / "manifest.json").exists():
                 raise Broke("an empty lock left")
             filler = mount / "filler"
-            with open(filler, "wb") as f:
+            with open(filler, "wb", buffering=0) as f:   # unbuffered: the close cannot fail
                 try:
                     while True:
                         f.write(b"\0" * 4096)
@@ -342,7 +345,7 @@ def main() -> None:
     table = Table(title="faults injected into mlrl runs")
     for col in ("fault", "outcome", "what broke"):
         table.add_column(col)
-    held = broke = skipped = 0
+    held = broke = skipped = failed = 0
     with tempfile.TemporaryDirectory() as tmp:
         f = Faults(Path(tmp))
         for name, run in faults(f).items():
@@ -357,12 +360,16 @@ def main() -> None:
             except SkipFault as e:
                 skipped += 1
                 table.add_row(name, "skipped", str(e))
+            except Exception as e:          # the harness's own failure, not a promise's
+                failed += 1
+                table.add_row(name, "[yellow]not run[/]", f"{type(e).__name__}: {e}")
             else:
                 held += 1
                 table.add_row(name, "held", "")
             console.print(f"{name}: {time.monotonic() - start:.1f} s", highlight=False)
     console.print(table)
-    console.print(f"{held} held, {broke} broke" + (f", {skipped} skipped" if skipped else ""))
+    console.print(f"{held} held, {broke} broke" + (f", {skipped} skipped" if skipped else "")
+                  + (f", {failed} not run (the script's own error)" if failed else ""))
 
 
 if __name__ == "__main__":

@@ -6,7 +6,9 @@ primitives and camera, the MLRL learner of configs/guiding/smoke.yaml) on short 
 it resets the world as often as it can, while a second thread keeps the cyclic collector
 running (what a progress bar or a reader thread does in a real run, at its worst) and glibc
 fills freed memory with a byte (MALLOC_PERTURB_), so that a use after free shows at once
-instead of one time in thousands. A child that dies counts one crash; its signal is reported.
+instead of one time in thousands (after one calm trial of its own that loads numba's kernels:
+under the collecting thread that loading alone took a minute or more). A child that dies
+counts one crash; its signal is reported.
 The figure is crashes per reset over all children, with a 95% upper bound (the rule of three
 when there is none).
 
@@ -38,6 +40,9 @@ def collect():
     while not stop:
         gc.collect()
 thread = threading.Thread(target=collect, daemon=True)
+# numba's kernels loaded (or compiled) first, calm: the collector's thread holds the GIL through
+# each whole collection, and the loading is not what is stressed (the resets are)
+run_guiding(cfg.task, cfg.learners["sarsa1"], [{seed} + 100_000], 1)
 if {hostile}:
     thread.start()
 result = run_guiding(cfg.task, cfg.learners["sarsa1"], [{seed}], {trials})
