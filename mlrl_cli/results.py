@@ -352,22 +352,25 @@ def remove_stale_temporaries(out: Path) -> None:
 
 def claim(out: Path, plan: str, run: str, name: str, units: int, resolved_yaml: str,
           extra_files: dict[str, str] | None = None,
-          lengths: dict[str, int] | None = None) -> None:
+          lengths: dict[str, int] | None = None, replaces: str | None = None) -> None:
     """Claim `out` for the plan whose hash is `plan` (`run`: train or sweep, `name`: the
     experiment's): write config.yaml, the extra files and the manifest, with `lengths`, the
     trials each learner is run to (a train whose learners have different lengths: config.yaml
     holds the last command's trials, the manifest every learner's). A folder holding another
-    plan's results, or anything that is not a results folder, is refused."""
+    plan's results, or anything that is not a results folder, is refused; but for the plan
+    `replaces`, one whose units are all this plan's (learners added to its run), this plan
+    takes the folder over."""
     manifest = out / MANIFEST
     old = read_manifest(out) if manifest.is_file() else None
     failed = old is not None and old.get("plan") != plan and not _holds_results(out)
     if failed:
         old = None    # a claim whose run computed nothing (it failed): the new one replaces it
-    if old is not None and old.get("plan") != plan:
+    if old is not None and old.get("plan") not in (plan, replaces):
         raise ConfigError(
             f"{out}: holds results of a different {old.get('kind', 'run')} "
             f"({old.get('name', '?')}, plan {old.get('plan')}); this one is plan {plan}. "
-            "Use another --out or remove the folder")
+            "Use another --out or remove the folder (a train's folder takes a config that "
+            "adds learners to its run, not one that changes its task, seeds or learners)")
     if old is None and not failed and out.exists() and any(p.name != LOCK
                                                            for p in out.iterdir()):
         raise ConfigError(f"{out}: exists and is not an mlrl results folder; use another --out")
@@ -377,7 +380,7 @@ def claim(out: Path, plan: str, run: str, name: str, units: int, resolved_yaml: 
         write_text_atomic(out / CONFIG, resolved_yaml)
         for file, text in (extra_files or {}).items():
             write_text_atomic(out / file, text)
-        if old is None or (lengths and old.get("lengths") != lengths):
+        if old is None or old.get("plan") != plan or (lengths and old.get("lengths") != lengths):
             write_text_atomic(manifest, json.dumps({**(old or {}), **new}, indent=1))
     except OSError as e:     # a full disk: the atomic writes left nothing half-written
         raise ConfigError(f"{out}: cannot write there ({e.strerror or e})") from None

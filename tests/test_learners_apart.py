@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from mlrl_cli.analysis.load import load_results
 from mlrl_cli.analysis.report import redraw
@@ -61,6 +62,39 @@ def test_train_learner_continues_only_it_and_equals_a_straight_run(tmp_path):
     res = mlrl("train", SMOKE, "--out", out, "--learner", "sarsa9", *SHORT)
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
     assert "--learner sarsa9" in res.stderr and files(out) == plotted
+
+
+def _smoke_with(tmp_path: Path, name: str, learners: tuple[str, ...], **changes) -> Path:
+    raw = yaml.safe_load(SMOKE.read_text())
+    raw["learners"] = {k: {**v, **changes.get(k, {})} for k, v in raw["learners"].items()
+                       if k in learners}
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    return path
+
+
+def test_a_learner_added_to_a_config_runs_alone_into_the_folder_of_the_run_before(tmp_path):
+    two = _smoke_with(tmp_path, "two", ("sarsa1", "mlrl"))
+    three = _smoke_with(tmp_path, "three", ("sarsa1", "mlrl", "sarsa2"))
+    out, straight = tmp_path / "grown", tmp_path / "straight"
+    run = ["--set", "trials=100", *SHORT]
+    assert mlrl("train", two, "--out", out, *run).returncode == 0
+    before = files(out)
+    res = mlrl("train", three, "--out", out, *run)
+    assert res.returncode == 0, res.stderr
+    said = res.stdout + res.stderr
+    assert "sarsa2 added" in said and "4 of 6 units already complete" in said
+    after = files(out)
+    # the old learners' parts and agents untouched; the folder is a straight run of three
+    assert all(after[k] == v for k, v in before.items() if k not in ("config.yaml", MANIFEST))
+    assert mlrl("train", three, "--out", straight, *run).returncode == 0
+    assert after == files(straight)
+    # a learner changed (not added) is another run: one line, exit 2, the folder as it was
+    changed = _smoke_with(tmp_path, "changed", ("sarsa1", "mlrl", "sarsa2", "sarsa9"),
+                          mlrl={"epsilon": 0.2})
+    res = mlrl("train", changed, "--out", out, *run)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "adds learners" in res.stderr and files(out) == after
 
 
 @pytest.fixture

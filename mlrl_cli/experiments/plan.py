@@ -11,11 +11,13 @@ from pathlib import Path
 from rich.console import Console
 
 from mlrl_cli import tasks
-from mlrl_cli.errors import ConfigError
+from mlrl_cli.errors import ConfigError, ResultsError
 from mlrl_cli.experiments.execute import Outcome, connect, execute, trials_on_disk
 from mlrl_cli.experiments.runner import (Point, Unit, by_kind, of_learners, plan_hash,
                                          plan_units)
-from mlrl_cli.results import CONFIG, claim, hold, learner_lengths, read_config
+from mlrl_cli.experiments.sweep import checked_units
+from mlrl_cli.results import (CONFIG, MANIFEST, claim, hold, learner_lengths, read_config,
+                              read_manifest)
 
 
 def run_plan(points: list[Point], out: Path, run: str, resolved_yaml: str, workers: int,
@@ -45,8 +47,12 @@ def run_plan(points: list[Point], out: Path, run: str, resolved_yaml: str, worke
                 lengths = {**{n: points[0].config.trials for n in names},
                            **lengths_on_disk(out, names, learners)}
                 lengths.update({n: points[0].config.trials for n in learners or names})
+            grown = grown_from(out, units) if run == "train" else None
             claim(out, plan_hash(units), run, units[0].point.config.name if units else "",
-                  len(units), resolved_yaml, extra_files, lengths)
+                  len(units), resolved_yaml, extra_files, lengths, grown and grown[0])
+            if grown:
+                say(f"{out}: learner(s) {', '.join(grown[1])} added to the run it holds (its "
+                    "other learners' results are kept as they are)")
             # what start-up built (imports, config, plan) lives as long as the process: frozen,
             # the collections of forked workers never walk it nor copy its pages
             gc.freeze()
@@ -57,6 +63,29 @@ def run_plan(points: list[Point], out: Path, run: str, resolved_yaml: str, worke
     finally:
         if client is not None:
             client.close()
+
+
+def grown_from(out: Path, units: list[Unit]) -> tuple[str, list[str]] | None:
+    """(the plan a train folder records, the learners added) if `units` are that plan's units
+    and those of new learners alone: a config that adds learners to the run the folder holds
+    (each of its learners, task and seeds as they were). None for anything else: the same
+    plan, another one, or a folder whose config.yaml does not match its manifest."""
+    if not (out / MANIFEST).is_file():
+        return None
+    try:
+        if read_manifest(out).get("kind") != "train":
+            return None
+        old = checked_units(out)
+    except (ConfigError, ResultsError):
+        return None
+    old_names, old_learners = {u.name for u in old}, {u.learner for u in old}
+    new_names = {u.name for u in units}
+    added = list(dict.fromkeys(u.learner for u in units if u.learner not in old_learners))
+    if not added or not old_names <= new_names:
+        return None
+    if any(u.learner not in added for u in units if u.name not in old_names):
+        return None               # an old learner's units changed (its seeds): another run
+    return plan_hash(old), added
 
 
 def lengths_on_disk(out: Path, names: list[str], learners: list[str] | None) -> dict[str, int]:

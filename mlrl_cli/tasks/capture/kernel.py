@@ -11,9 +11,15 @@ constants (`TDLayout`), a block's draws (`streams.Draws`) and the outcomes it fi
 The layers' layout is part of the kernel's type (tuples), and so is the target (the rule's
 type: no branch on it per step); what depends on the step alone (x and its bins) is tabled once
 per call. The rule's steps (core.kernels' table_cells, q_value(s), select, td_error,
-td_update) are called one by one in the loop's body, in core.kernels.learn's order: numba
-inlining `learn` whole into this loop made a step a sixth slower (measured with
-benchmarks/bench_core.py; the pieces called here cost nothing against the loop of before).
+td_update) are called one by one in the loop's body, in core.kernels.learn_one_step's order,
+rather than learn_one_step itself: inlined, a function's array parameters (q, updates, cells,
+qv) become copies of the loop's variables, which numba (0.68) increfs where the inlined body
+begins and decrefs where it ends, at every step, its reference-count pruning stopped by the
+loops between. Measured 2026-12-23: 5 increfs and 4 decrefs more a step in the loop's LLVM IR,
+a step a fifth to a third slower (benchmarks/bench_core.py's kernel, 42-52 ns against 52-70;
+a bare learning loop 27 ns against 39-56); called without inlining, a third slower still. The
+pieces called here take scalars and the loop's own arrays, one level deep, and cost nothing
+against the loop of before. With traces, `learn` is called whole: the traces cost more.
 """
 from __future__ import annotations
 
@@ -177,9 +183,8 @@ def run_td_block(q, updates, p, layout, draws, out, traces):
                         cells[j] = cells_next[j]
                 else:
                     table_cells(tables, fbin, cells_next)
-                    # core.kernels.learn, its calls in this loop's own body: inlined whole
-                    # into this loop, learn costs a sixth more per step (measured,
-                    # benchmarks/bench_core.py); the steps are its, in its order
+                    # core.kernels.learn_one_step, its calls in this loop's own body (the
+                    # module's docstring: inlined whole, it costs a fifth more a step)
                     q_now = q_value(qr, tables, rule.bias, cells, a)
                     q_values(qr, tables, rule.bias, cells_next, qv)
                     if q_learning(rule):
