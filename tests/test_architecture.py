@@ -296,6 +296,13 @@ def test_every_kinds_runner_is_built_on_the_one_skeleton(name):
     dataclasses = [n.name for n in ast.walk(tree) if isinstance(n, ast.ClassDef)
                    and any(getattr(d, "id", None) == "dataclass" for d in n.decorator_list)]
     assert not dataclasses, dataclasses
+    # its trials run as a UnitLoop on run_loops, which reports the progress (the kind does not)
+    loops = [n.name for n in ast.walk(tree) if isinstance(n, ast.ClassDef)
+             and any(getattr(b, "id", None) == "UnitLoop" for b in n.bases)]
+    assert loops, f"{module}: no UnitLoop"
+    calls = {getattr(n.func, "id", getattr(n.func, "attr", None)) for n in ast.walk(tree)
+             if isinstance(n, ast.Call)}
+    assert "run_loops" in calls and "progress" not in calls
 
 
 def _guiding_records(least: int) -> set[str]:

@@ -3,6 +3,13 @@
 What is the same for every kind lives here, and a kind's runner (`tasks/<kind>/run.py`) supplies
 only its own: its env step, its binning and the record of a trial.
 
+    run_loops    the one skeleton that runs units, of every kind: each unit's UnitLoop runs its
+                 trials piece by piece (units that share their draws, the capture task's
+                 learners on one block of seeds, step through each piece together), the
+                 progress is reported after each piece, and each unit ends with its UnitResult.
+    UnitLoop     what a kind supplies: built on its UnitRun, a generator of the pieces of its
+                 trials (its env step, binning and learner, recording each trial on the unit)
+                 and the result it leaves.
     UnitRun      the bookkeeping of a unit, from its seeds and, when continued, its saved agent:
                  where it starts (the trials it holds), whether its streams go on from the
                  agent's, each run's streams from its seed (core.generators.run_streams), the
@@ -16,7 +23,7 @@ only its own: its env step, its binning and the record of a trial.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, NamedTuple
+from typing import Any, Callable, Iterator, NamedTuple
 
 import numpy as np
 
@@ -140,3 +147,34 @@ class UnitRun:
         agent = SavedAgent("", self.seeds, self.n_trials, streams, q, updates, meta)
         return UnitResult(self.seeds, self.outcomes, agent, self.first, self.columns,
                           datasets or {}, own or {})
+
+
+class UnitLoop:
+    """A kind's own part of running one unit (`run_loops` is the rest). Built on the unit's
+    `UnitRun` (its streams from the seeds or the saved agent, its learner's tables restored),
+    `pieces` runs the unit's trials in pieces, recording each ended trial on the unit
+    (`UnitRun.record`) and yielding how many trials, over all its runs, each piece ended;
+    `result` is what the unit leaves once they are run (`UnitRun.result`)."""
+
+    unit: UnitRun
+
+    def pieces(self) -> Iterator[int]:
+        raise NotImplementedError
+
+    def result(self) -> UnitResult:
+        raise NotImplementedError
+
+
+def run_loops(loops: dict[str, UnitLoop]) -> dict[str, UnitResult]:
+    """Run units, {name: its UnitLoop}: every unit's next piece in turn until all are done (the
+    units that share a block of draws step through it together), each piece's trials
+    reported to the unit's progress; then every unit's result."""
+    going = {name: loop.pieces() for name, loop in loops.items()}
+    while going:
+        for name, pieces in list(going.items()):
+            trials = next(pieces, None)
+            if trials is None:
+                del going[name]
+            else:
+                loops[name].unit.progress(trials)
+    return {name: loop.result() for name, loop in loops.items()}

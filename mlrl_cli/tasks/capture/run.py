@@ -1,10 +1,11 @@
 """The capture experiment (paper, 3.1): one learner over a set of seeds, trial by trial.
 
 `run_units` is the capture task's runner of the units that share a block of seeds (one per
-learner): `run_captures` draws each run's random numbers block by block (`streams`), once for
-every learner, steps each learner through them with the compiled loop (`kernel`, engine "numba")
-or the numpy reference (`run_block_numpy`, engine "numpy"), and takes dominance snapshots after
-the configured trials; `run_units` turns the results into their tables.
+learner): `run_captures` runs them on tasks/unit.py's skeleton (`run_loops`), each learner a
+`UnitLoop` (`_LearnerRun`) that steps through the blocks of every run's random numbers
+(`streams`, drawn once for every learner, `_Blocks`) with the compiled loop (`kernel`, engine
+"numba") or the numpy reference (`run_block_numpy`, engine "numpy"), and takes dominance
+snapshots after the configured trials; `run_units` here turns the results into their tables.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ from mlrl_cli.tasks.capture.config import (COMPONENTS, DOMINANCE, UPDATED, Captu
 from mlrl_cli.tasks.capture.kernel import (TDLayout, run_reference_block, run_td_block,
                                            task_params)
 from mlrl_cli.tasks.capture.streams import Draws, draw_block, run_generators
-from mlrl_cli.tasks.unit import UnitResult, UnitRun, outcome_arrays
+from mlrl_cli.tasks.unit import UnitLoop, UnitResult, UnitRun, outcome_arrays, run_loops
 
 BLOCK_TRIALS = 1000
 """Trials drawn and stepped at once; results do not depend on it (streams are per kind)."""
@@ -120,7 +121,6 @@ def run_captures(
     learner's `own` holds its D_1 snapshots {trial: [run, *first layer bins]} ("dominance"),
     which of those cells were ever updated ("updated"), its first layer's components
     ("first_layer") and the learner (MLRL, "learner")."""
-    n_runs = len(seeds)
     generators = [run_generators(s) for s in seeds]
     units = {name: UnitRun(seeds, n_trials, start[name] if start else None, on_trials)
              for name in learner_cfgs}
@@ -130,23 +130,39 @@ def run_captures(
         for streams, state in zip(generators, saved.streams):   # none: tables only
             for name, generator in streams.items():
                 generator.bit_generator.state = state[name]
-    runs = {name: _LearnerRun(task, cfg, units[name], engine) for name, cfg in learner_cfgs.items()}
-    edges = _block_edges(first, n_trials, snapshots)
-    for begin, stop in zip(edges[:-1], edges[1:]):
-        draws = draw_block(generators, stop - begin, task.steps_per_trial)
-        for run in runs.values():
-            run.step_block(task, draws, begin - first, stop - first, stop, snapshots)
-            run.unit.progress((stop - begin) * n_runs)
-    streams = [{name: g.bit_generator.state for name, g in run_streams.items()}
-               for run_streams in generators]
-    return {name: run.result(streams) for name, run in runs.items()}
+    blocks = _Blocks(generators, task.steps_per_trial, _block_edges(first, n_trials, snapshots))
+    return run_loops({name: _LearnerRun(task, cfg, units[name], engine, blocks, snapshots)
+                      for name, cfg in learner_cfgs.items()})
 
 
-class _LearnerRun:
-    """One learner's state across the blocks of a run_captures; its outcomes are its unit's."""
+class _Blocks:
+    """The draws of a run_captures' blocks of trials, each drawn once from the seeds' streams
+    for every learner (they step through a block in turn, run_loops' order) and kept until
+    the next is asked for."""
 
-    def __init__(self, task: CaptureTask, cfg, unit: UnitRun, engine: str):
-        self.engine, self.unit = engine, unit
+    def __init__(self, generators: list[dict], steps: int, edges: list[int]):
+        self.generators, self.steps, self.edges = generators, steps, edges
+        self.at, self.draws = None, None
+
+    def block(self, begin: int, stop: int) -> Draws:
+        if self.at != begin:
+            self.at, self.draws = begin, draw_block(self.generators, stop - begin, self.steps)
+        return self.draws
+
+    def streams(self) -> list[dict]:
+        """Each run's streams where they are now."""
+        return [{name: g.bit_generator.state for name, g in run_streams.items()}
+                for run_streams in self.generators]
+
+
+class _LearnerRun(UnitLoop):
+    """One learner of a run_captures: its blocks of trials (the shared `blocks`) through the
+    compiled loop or the numpy reference, its D_1 snapshots after the `snapshots` trials."""
+
+    def __init__(self, task: CaptureTask, cfg, unit: UnitRun, engine: str, blocks: _Blocks,
+                 snapshots: list[int]):
+        self.task, self.engine, self.unit = task, engine, unit
+        self.blocks, self.snapshots = blocks, snapshots
         self.is_td = isinstance(cfg, TDLearnerConfig)
         self.learner = (MLRL.from_config(cfg, len(unit.seeds), env.N_ACTIONS) if self.is_td
                         else None)
@@ -159,11 +175,16 @@ class _LearnerRun:
         self.snaps: dict[int, np.ndarray] = {}
         self.updated: dict[int, np.ndarray] = {}
 
-    def step_block(self, task: CaptureTask, draws: Draws, start: int, stop: int, done: int,
-                   snapshots: list[int]) -> None:
+    def pieces(self):
+        edges, first = self.blocks.edges, self.unit.first
+        for begin, stop in zip(edges[:-1], edges[1:]):
+            self.step_block(self.blocks.block(begin, stop), begin - first, stop - first, stop)
+            yield (stop - begin) * len(self.unit.seeds)
+
+    def step_block(self, draws: Draws, start: int, stop: int, done: int) -> None:
         """Trials start ... stop - 1 of this run's arrays; `done`: the trials completed after
         them (the run's own count, which names the snapshots)."""
-        learner = self.learner
+        task, learner = self.task, self.learner
         if self.engine == "numpy":
             block = run_block_numpy(task, learner, self.reference, draws, self.optimum)
         elif self.optimum is not None:
@@ -175,14 +196,15 @@ class _LearnerRun:
             block = _run_reference_numba(task, self.reference, draws)
         for dst, src in zip(self.unit.outcomes, block):
             dst[:, start:stop] = src
-        if self.is_td and len(learner.layers) > 1 and done in snapshots and untiled(learner):
+        if self.is_td and len(learner.layers) > 1 and done in self.snapshots and untiled(learner):
             self.snaps[done] = dominance(learner.q, learner.layers, learner.bias)
             self.updated[done] = updated(learner.q, learner.layers)
 
-    def result(self, streams: list[dict]) -> UnitResult:
+    def result(self) -> UnitResult:
         lr = self.learner
         meta = {"n_actions": env.N_ACTIONS, **({"layers": layout(lr.layers)} if lr else {})}
-        return self.unit.result(streams, lr.q if lr else None, lr.updates if lr else None, meta,
+        return self.unit.result(self.blocks.streams(), lr.q if lr else None,
+                                lr.updates if lr else None, meta,
                                 own={"dominance": self.snaps, "updated": self.updated,
                                      "first_layer": lr.layers[0].components if lr else (),
                                      "learner": lr})

@@ -1,8 +1,10 @@
 """The guiding experiment (paper, 4.2): learners on the guiding robot's observation, one
 primitive per decision, discounted by gamma ** dt (eq. 14), beside the references.
 
-Each run owns its streams, core.generators.run_streams(seed) (tasks/unit.py's UnitRun keeps
-them, the outcomes and the saved agent, as for every kind): the environment's (its pymunk
+A unit runs on tasks/unit.py's skeleton (`run_loops`; its `UnitLoop`, `_Trials`, runs one run
+at a time, a trial a piece). Each run owns its streams, core.generators.run_streams(seed)
+(the unit's UnitRun keeps them, the outcomes and the saved agent, as for every kind): the
+environment's (its pymunk
 world, start poses and the guided robot's random turns, via `reset(seed=...)` once) and the
 learner's (two uniforms per decision). The learner is the capture task's, decided one run at a
 time through `SingleMLRL` (core/single.py: the compiled rule, one call a decision).
@@ -23,7 +25,7 @@ from mlrl_cli.tasks.guiding.config import (GuidingTask, OracleReference, Predict
 from mlrl_cli.tasks.guiding.env import N_ACTIONS, GuidingEnv
 from mlrl_cli.tasks.guiding.predictor import get_predictor
 from mlrl_cli.tasks.guiding.references import Oracle
-from mlrl_cli.tasks.unit import UnitResult, UnitRun
+from mlrl_cli.tasks.unit import UnitLoop, UnitResult, UnitRun, run_loops
 
 
 class LearnerAgent:
@@ -85,42 +87,59 @@ def run_guiding(task: GuidingTask, learner_cfg, seeds: list[int], n_trials: int,
     saved agent of fewer trials) if given: the outcomes then hold the trials from start.trials
     on. Each trial's simulated duration is a column of its own."""
     unit = UnitRun(seeds, n_trials, start, on_trials, columns=("duration",))
-    learns = isinstance(learner_cfg, TDLearnerConfig)
-    streams, tables = [], []
-    for r, (env_seed, policy) in enumerate(unit.fresh_streams()):
-        env = GuidingEnv(task)
-        if unit.resumes:
-            policy, env.np_random = unit.saved_stream(r, "policy"), unit.saved_stream(r, "env")
-        agent = LearnerAgent(learner_cfg, policy, predictor, pcfg) if learns \
-            else ReferenceAgent(learner_cfg, policy)
-        if learns:
-            unit.restore(agent.learner, r)
-        for k in range(unit.trials):
-            obs, _ = env.reset(seed=env_seed if k == 0 and not unit.resumes else None)
-            action = agent.begin(obs) if learns else agent.begin(env)
-            total, n = 0.0, 0
-            while True:
-                obs, reward, terminated, truncated, info = env.step(action)
-                total += reward
-                n += 1
-                done = terminated or truncated
-                if learns:     # the last update too, from the trial's last observation
-                    action = agent.learn(obs, reward, terminated, info["dt"])
-                elif not done:
-                    action = agent.act(env)
-                if done:
-                    break
-            unit.record(r, k, terminated, n, total, duration=info["time"])
-            unit.progress(1)
-        streams.append({"env": state_of(env.np_random), "policy": state_of(policy)})
-        if learns:
-            tables.append((agent.learner.q, agent.learner.updates))
-        env.close()
-    meta = {"n_actions": N_ACTIONS}
-    if learns:
-        meta["layers"] = layout(agent.learner.layers)
-    return unit.result(streams, np.stack([q for q, _ in tables]) if learns else None,
-                       np.stack([n for _, n in tables]) if learns else None, meta)
+    return run_loops({"": _Trials(task, learner_cfg, unit, predictor, pcfg)})[""]
+
+
+class _Trials(UnitLoop):
+    """One learner's (or reference's) trials on a unit's seeds, run by run (run_guiding)."""
+
+    def __init__(self, task: GuidingTask, learner_cfg, unit: UnitRun,
+                 predictor: MeshPredictor | None, pcfg: PredictorConfig | None):
+        self.task, self.cfg, self.unit = task, learner_cfg, unit
+        self.predictor, self.pcfg = predictor, pcfg
+        self.learns = isinstance(learner_cfg, TDLearnerConfig)
+        self.streams, self.tables, self.layers = [], [], None
+
+    def pieces(self):
+        unit, learns = self.unit, self.learns
+        for r, (env_seed, policy) in enumerate(unit.fresh_streams()):
+            env = GuidingEnv(self.task)
+            if unit.resumes:
+                policy, env.np_random = unit.saved_stream(r, "policy"), unit.saved_stream(r, "env")
+            agent = LearnerAgent(self.cfg, policy, self.predictor, self.pcfg) if learns \
+                else ReferenceAgent(self.cfg, policy)
+            if learns:
+                unit.restore(agent.learner, r)
+            for k in range(unit.trials):
+                obs, _ = env.reset(seed=env_seed if k == 0 and not unit.resumes else None)
+                action = agent.begin(obs) if learns else agent.begin(env)
+                total, n = 0.0, 0
+                while True:
+                    obs, reward, terminated, truncated, info = env.step(action)
+                    total += reward
+                    n += 1
+                    done = terminated or truncated
+                    if learns:     # the last update too, from the trial's last observation
+                        action = agent.learn(obs, reward, terminated, info["dt"])
+                    elif not done:
+                        action = agent.act(env)
+                    if done:
+                        break
+                unit.record(r, k, terminated, n, total, duration=info["time"])
+                yield 1
+            self.streams.append({"env": state_of(env.np_random), "policy": state_of(policy)})
+            if learns:
+                self.tables.append((agent.learner.q, agent.learner.updates))
+                self.layers = agent.learner.layers
+            env.close()
+
+    def result(self) -> UnitResult:
+        meta = {"n_actions": N_ACTIONS}
+        if not self.learns:
+            return self.unit.result(self.streams, None, None, meta)
+        meta["layers"] = layout(self.layers)
+        return self.unit.result(self.streams, np.stack([q for q, _ in self.tables]),
+                                np.stack([n for _, n in self.tables]), meta)
 
 
 def run_unit(config, learner: str, seeds: list[int], on_trials=None,
