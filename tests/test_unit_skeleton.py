@@ -3,6 +3,8 @@ piece in turn (the capture task's learners step through each shared block of dra
 each piece's trials to its unit's progress, then each unit's result."""
 from __future__ import annotations
 
+import pytest
+
 from mlrl_cli.tasks.unit import UnitLoop, UnitRun, run_loops
 
 
@@ -35,3 +37,31 @@ def test_a_piece_of_no_trials_reports_nothing():
     log, reported = [], []
     run_loops({"a": Loop("a", [2, 0], log, reported)})
     assert log == [("a", 0), ("a", 1)] and reported == [("a", 2)]
+
+
+def test_an_error_in_one_unit_closes_every_units_pieces_at_once():
+    closed = []
+
+    class Failing(Loop):
+        def pieces(self):
+            try:
+                yield 2
+                raise RuntimeError("env broke")
+            finally:
+                closed.append(self.name)
+
+    class Held(Loop):
+        def pieces(self):
+            try:
+                yield 2
+                yield 2
+            finally:
+                closed.append(self.name)
+
+    log, reported = [], []
+    with pytest.raises(RuntimeError):
+        try:
+            run_loops({"held": Held("held", [2, 2], log, reported),
+                       "failing": Failing("failing", [2, 2], log, reported)})
+        finally:   # the error's traceback still holds run_loops' frame: no collection yet
+            assert sorted(closed) == ["failing", "held"]

@@ -170,11 +170,15 @@ def run_loops(loops: dict[str, UnitLoop]) -> dict[str, UnitResult]:
     units that share a block of draws step through it together), each piece's trials
     reported to the unit's progress; then every unit's result."""
     going = {name: loop.pieces() for name, loop in loops.items()}
-    while going:
-        for name, pieces in list(going.items()):
-            trials = next(pieces, None)
-            if trials is None:
-                del going[name]
-            else:
-                loops[name].unit.progress(trials)
+    try:
+        while going:
+            for name, pieces in list(going.items()):
+                trials = next(pieces, None)
+                if trials is None:
+                    del going[name]
+                else:
+                    loops[name].unit.progress(trials)
+    finally:      # an error or an interrupt: every unit's envs closed now, not when collected
+        for pieces in going.values():
+            pieces.close()
     return {name: loop.result() for name, loop in loops.items()}
