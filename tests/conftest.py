@@ -28,10 +28,18 @@ CAPTURE = ["--set", "seeds=1", "--set", "trials=2", "--set", "dominance_snapshot
            "--set", "dominance_maps=[2]"]
 GYM = ["--set", "seeds=1", "--set", "trials=2"]
 GUIDING = ["--set", "seeds=1", "--set", "trials=1", "--set", "task.time_limit=5"]
+# the capture loop's shape of two tables on three features with Q-learning, with traces and
+# without, which many tests use (test_capture_core's mlrl_q, test_traces, the q-tiles digests):
+# run after the paper config's kernels are cached, on the chain that ends first
+CAPTURE_Q = [*CAPTURE, "--set", "learners.mlrl.target=q_learning",
+             "--set", "learners.mlrl.trace_decay=0.9", "--set", "learners.sarsa2.target=q_learning",
+             "--set", "learners.sarsa2.layers=[{inputs: {x: 4, y: 20}}, "
+                      "{inputs: {x: 4, y: 20, ydot: 2}}]"]
 CHAINS = [
     [("configs/capture/paper.yaml", CAPTURE), ("configs/pomdp/tiger.yaml", GYM),
      ("configs/gym/mountaincar-tiles.yaml", GYM)],
-    [("configs/gym/cliffwalking.yaml", GYM), ("configs/guiding/smoke.yaml", GUIDING)],
+    [("configs/gym/cliffwalking.yaml", GYM), ("configs/guiding/smoke.yaml", GUIDING),
+     ("configs/capture/paper.yaml", CAPTURE_Q)],
 ]
 """Two chains of (config, --set options), each run in order, the two side by side."""
 
