@@ -28,13 +28,11 @@ CAPTURE = ["--set", "seeds=1", "--set", "trials=2", "--set", "dominance_snapshot
            "--set", "dominance_maps=[2]"]
 GYM = ["--set", "seeds=1", "--set", "trials=2"]
 GUIDING = ["--set", "seeds=1", "--set", "trials=1", "--set", "task.time_limit=5"]
-# the capture loop's shape of two tables on three features with Q-learning, with traces and
-# without, which many tests use (test_capture_core's mlrl_q, test_traces, the q-tiles digests):
-# run after the paper config's kernels are cached, on the chain that ends first
-CAPTURE_Q = [*CAPTURE, "--set", "learners.mlrl.target=q_learning",
-             "--set", "learners.mlrl.trace_decay=0.9", "--set", "learners.sarsa2.target=q_learning",
-             "--set", "learners.sarsa2.layers=[{inputs: {x: 4, y: 20}}, "
-                      "{inputs: {x: 4, y: 20, ydot: 2}}]"]
+# the capture loop's shape of two tables on three features with Q-learning, which several
+# tests use (test_capture_core's mlrl_q, test_traces at lambda = 0, the q-tiles digests): run
+# after the paper config's kernels are cached, on the chain that ends first (its traced twin
+# too made this chain the longer by 15 s, more than it saved)
+CAPTURE_Q = [*CAPTURE, "--set", "learners.mlrl.target=q_learning"]
 CHAINS = [
     [("configs/capture/paper.yaml", CAPTURE), ("configs/pomdp/tiger.yaml", GYM),
      ("configs/gym/mountaincar-tiles.yaml", GYM)],
