@@ -369,8 +369,8 @@ def claim(out: Path, plan: str, run: str, name: str, units: int, resolved_yaml: 
         raise ConfigError(
             f"{out}: holds results of a different {old.get('kind', 'run')} "
             f"({old.get('name', '?')}, plan {old.get('plan')}); this one is plan {plan}. "
-            "Use another --out or remove the folder (a train's folder takes a config that "
-            "adds learners to its run, not one that changes its task, seeds or learners)")
+            "Use another --out or remove the folder (a folder takes a config that adds "
+            "learners to its run, not one that changes its task, seeds, grid or learners)")
     if old is None and not failed and out.exists() and any(p.name != LOCK
                                                            for p in out.iterdir()):
         raise ConfigError(f"{out}: exists and is not an mlrl results folder; use another --out")

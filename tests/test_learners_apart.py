@@ -97,6 +97,21 @@ def test_a_learner_added_to_a_config_runs_alone_into_the_folder_of_the_run_befor
     assert "adds learners" in res.stderr and files(out) == after
 
 
+def test_a_learner_added_to_a_sweeps_base_runs_alone_into_the_sweeps_folder(tmp_path):
+    for name, learners in (("two", ("sarsa1", "mlrl")), ("three", ("sarsa1", "mlrl", "sarsa2"))):
+        base = _smoke_with(tmp_path, f"base-{name}", learners)
+        (tmp_path / f"sweep-{name}.yaml").write_text(yaml.safe_dump(
+            {"name": "grown-sweep", "base": base.name, "grid": {"task.agent_var": [0.0225, 0.15]}}))
+    out, straight = tmp_path / "grown", tmp_path / "straight"
+    run = ["--set", "trials=100", *SHORT]
+    assert mlrl("sweep", tmp_path / "sweep-two.yaml", "--out", out, *run).returncode == 0
+    res = mlrl("sweep", tmp_path / "sweep-three.yaml", "--out", out, *run)
+    assert res.returncode == 0, res.stderr
+    assert "8 of 12 units already complete" in res.stdout + res.stderr
+    assert mlrl("sweep", tmp_path / "sweep-three.yaml", "--out", straight, *run).returncode == 0
+    assert files(out) == files(straight)
+
+
 @pytest.fixture
 def apart(tmp_path) -> tuple[Path, dict[str, np.ndarray]]:
     """A guiding folder: SARSA1 and MLRL 400 trials, SARSA2 continued alone to 1,000."""

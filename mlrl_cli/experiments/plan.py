@@ -47,7 +47,7 @@ def run_plan(points: list[Point], out: Path, run: str, resolved_yaml: str, worke
                 lengths = {**{n: points[0].config.trials for n in names},
                            **lengths_on_disk(out, names, learners)}
                 lengths.update({n: points[0].config.trials for n in learners or names})
-            grown = grown_from(out, units) if run == "train" else None
+            grown = grown_from(out, units, run)
             claim(out, plan_hash(units), run, units[0].point.config.name if units else "",
                   len(units), resolved_yaml, extra_files, lengths, grown and grown[0])
             if grown:
@@ -65,15 +65,16 @@ def run_plan(points: list[Point], out: Path, run: str, resolved_yaml: str, worke
             client.close()
 
 
-def grown_from(out: Path, units: list[Unit]) -> tuple[str, list[str]] | None:
-    """(the plan a train folder records, the learners added) if `units` are that plan's units
-    and those of new learners alone: a config that adds learners to the run the folder holds
-    (each of its learners, task and seeds as they were). None for anything else: the same
-    plan, another one, or a folder whose config.yaml does not match its manifest."""
+def grown_from(out: Path, units: list[Unit], run: str) -> tuple[str, list[str]] | None:
+    """(the plan a folder of a `run` (train or sweep) records, the learners added) if `units`
+    are that plan's units and those of new learners alone: a config that adds learners to the
+    run the folder holds (each of its learners, task, seeds and sweep points as they were).
+    None for anything else: the same plan, another one, a folder of the other kind of run, or
+    one whose config.yaml does not match its manifest."""
     if not (out / MANIFEST).is_file():
         return None
     try:
-        if read_manifest(out).get("kind") != "train":
+        if read_manifest(out).get("kind") != run:
             return None
         old = checked_units(out)
     except (ConfigError, ResultsError):
