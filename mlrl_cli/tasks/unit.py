@@ -22,6 +22,7 @@ only its own: its env step, its binning and the record of a trial.
 """
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator, NamedTuple
 
@@ -149,7 +150,7 @@ class UnitRun:
                           datasets or {}, own or {})
 
 
-class UnitLoop:
+class UnitLoop(ABC):
     """A kind's own part of running one unit (`run_loops` is the rest). Built on the unit's
     `UnitRun` (its streams from the seeds or the saved agent, its learner's tables restored),
     `pieces` runs the unit's trials in pieces, recording each ended trial on the unit
@@ -158,11 +159,13 @@ class UnitLoop:
 
     unit: UnitRun
 
+    @abstractmethod
     def pieces(self) -> Iterator[int]:
-        raise NotImplementedError
+        """The unit's trials, piece by piece: each yields the trials it ended."""
 
+    @abstractmethod
     def result(self) -> UnitResult:
-        raise NotImplementedError
+        """What the unit leaves, once its pieces are run."""
 
 
 def run_loops(loops: dict[str, UnitLoop]) -> dict[str, UnitResult]:
