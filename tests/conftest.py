@@ -72,3 +72,16 @@ def pytest_sessionstart(session):
     reporter = config.pluginmanager.get_plugin("terminalreporter")
     if reporter is not None:
         reporter.write_line(f"numba's cache warmed in {time.monotonic() - start:.0f} s{note}")
+
+
+# modules whose tests take the longest (20-65 s each on a fresh checkout: docs run as written,
+# capture shapes compiled), moved to the front of the collection, whole, so that xdist hands
+# them out first and the suite's tail is made of short tests: a long one there leaves the other
+# worker idle for its length
+SLOW_FIRST = ("test_readme", "test_docs_python_api", "test_tiles", "test_traces",
+              "test_capture_core", "test_same_bytes")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: i for i, name in enumerate(SLOW_FIRST)}
+    items.sort(key=lambda item: rank.get(Path(str(item.fspath)).stem, len(rank)))   # stable
