@@ -236,22 +236,33 @@ def _space_steps(route, n, dt):
         step_space(route, dt)
 
 
-def chipmunk_step_cost(n: int = 20_000) -> float:
-    """Seconds of one chipmunk cpSpaceStep alone (median of 5), on a world whose two robots
-    drive into each other (contacts to solve), called from compiled code."""
+def _contact_world():
+    """(task, world) of two robots driving into each other (contacts to solve)."""
     task = GuidingEnv().task
     world = GuidingWorld(task, Pose(1.0, 1.5, 0.0), Pose(1.4, 1.5, math.pi))
     for robot in (world.guided, world.guiding):
         a = robot.pose.angle
         robot.control.velocity = (0.2 * math.cos(a), 0.2 * math.sin(a))
-    cp = world.chipmunk.use(np.random.default_rng(0))
-    _space_steps(cp, 10, task.physics_dt)
+    return task, world
+
+
+def _seconds_per_step(steps, n: int) -> float:
+    """Seconds of one of `steps(k)`'s k steps: 10 to warm up, then the median of 5 x n."""
+    steps(10)
     times = []
     for _ in range(5):
         start = time.perf_counter()
-        _space_steps(cp, n, task.physics_dt)
+        steps(n)
         times.append((time.perf_counter() - start) / n)
     return statistics.median(times)
+
+
+def chipmunk_step_cost(n: int = 20_000) -> float:
+    """Seconds of one chipmunk cpSpaceStep alone (median of 5), on a world whose two robots
+    drive into each other (contacts to solve), called from compiled code."""
+    task, world = _contact_world()
+    cp = world.chipmunk.use(np.random.default_rng(0))
+    return _seconds_per_step(lambda k: _space_steps(cp, k, task.physics_dt), n)
 
 
 def public_step_cost(n: int = 20_000) -> float:
@@ -260,12 +271,8 @@ def public_step_cost(n: int = 20_000) -> float:
     and both robots' poses and the guided robot's velocity read back, as the compiled route
     does each step. A lower bound of a public-API world: the guided robot's rules, its IR rays
     and the neck would still come on top."""
-    task = GuidingEnv().task
-    world = GuidingWorld(task, Pose(1.0, 1.5, 0.0), Pose(1.4, 1.5, math.pi))
+    task, world = _contact_world()
     guided, guiding, space, dt = world.guided, world.guiding, world.space, task.physics_dt
-    for robot in (guided, guiding):
-        a = robot.pose.angle
-        robot.control.velocity = (0.2 * math.cos(a), 0.2 * math.sin(a))
 
     def steps(k: int) -> None:
         for _ in range(k):
@@ -276,13 +283,7 @@ def public_step_cost(n: int = 20_000) -> float:
             _ = (guided.body.position, guided.body.angle, guided.body.velocity,
                  guiding.body.position, guiding.body.angle)
 
-    steps(10)
-    times = []
-    for _ in range(5):
-        start = time.perf_counter()
-        steps(n)
-        times.append((time.perf_counter() - start) / n)
-    return statistics.median(times)
+    return _seconds_per_step(steps, n)
 
 
 @njit(cache=True)
@@ -301,8 +302,7 @@ def public_world_step_bound(n: int = 20_000) -> float:
     but take the poses and return the commands (their own arithmetic is added apart), both
     control bodies' velocities set, Space.step, both poses read. What a public-API primitive
     must pay per step at the least, beside the compiled loop's own arithmetic."""
-    task = GuidingEnv().task
-    world = GuidingWorld(task, Pose(1.0, 1.5, 0.0), Pose(1.4, 1.5, math.pi))
+    task, world = _contact_world()
     guided, guiding, space, dt = world.guided, world.guiding, world.space, task.physics_dt
     state, handles = world.state, world.chipmunk.handles
     control, estimate = np.zeros(1, dtype=CONTROL), np.zeros(1, dtype=ESTIMATE)
@@ -318,13 +318,7 @@ def public_world_step_bound(n: int = 20_000) -> float:
             space.step(dt)
             (x, y), a, (x2, y2), a2 = gb.position, gb.angle, qb.position, qb.angle
 
-    steps(10)
-    times = []
-    for _ in range(5):
-        start = time.perf_counter()
-        steps(n)
-        times.append((time.perf_counter() - start) / n)
-    return statistics.median(times)
+    return _seconds_per_step(steps, n)
 
 
 # -- a world on pymunk's public API, for what the route buys (issue 30) -------------------------
@@ -412,17 +406,17 @@ def print_public(seconds: float, repeats: int) -> None:
     args = (env.world.state, ctrl.control, env.estimates.record,
             env.world.chipmunk.use(env.np_random).handles, ctrl.steering, env._quick_look,
             *[1.0] * 6, False, False, False)
-    times = []
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(5000):
+
+    def calls(k: int) -> None:
+        for _ in range(k):
             _public_step(*args)
-        times.append((time.perf_counter() - start) / 5000)
+
+    unboxing = _seconds_per_step(calls, 5000)
     print(f"\nthe primitives on pymunk's public API (issue 30; the learner regime, the same "
           f"episodes bit for bit, alternated with the route, median of {repeats} x "
           f"{seconds:.0f} simulated s): {public:.0f} us a decision against the route's "
           f"{route:.0f} us, {public / route:.2f}x; of it, numba's unboxing of the step's "
-          f"arguments (the steering and quick-look records) {statistics.median(times) * 1e6:.1f}"
+          f"arguments (the steering and quick-look records) {unboxing * 1e6:.1f}"
           f" us a physics step")
 
 
@@ -433,15 +427,12 @@ def route_step_cost(n: int = 20_000) -> float:
     task = GuidingEnv().task
     world = GuidingWorld(task, Pose(1.0, 1.5, 0.0), Pose(1.4, 1.5, math.pi))
     rng = np.random.default_rng(0)
-    for _ in range(10):
-        world.step(0.2, 0.1, 0.0, rng)
-    times = []
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(n):
+
+    def steps(k: int) -> None:
+        for _ in range(k):
             world.step(0.2, 0.1, 0.0, rng)
-        times.append((time.perf_counter() - start) / n)
-    return statistics.median(times)
+
+    return _seconds_per_step(steps, n)
 
 
 def print_split(seconds: float) -> None:
