@@ -74,8 +74,9 @@ def grown_from(out: Path, units: list[Unit], run: str) -> tuple[str, list[str]] 
     if not (out / MANIFEST).is_file():
         return None
     try:
-        if read_manifest(out).get("kind") != run:
-            return None
+        recorded = read_manifest(out)
+        if recorded.get("kind") != run or recorded.get("plan") == plan_hash(units):
+            return None           # another kind of run, or this run itself (a rerun)
         old = checked_units(out)
     except (ConfigError, ResultsError):
         return None
